@@ -23,9 +23,30 @@ def consistent_twin(case):
     return build_twin(plant=PLANT, case=case, effects=Effects.none(), timestep=H, scene=False).model
 
 
+def implicitfast_step_matrices(A, B, h):
+    """One ``implicitfast`` Euler step of ``q'' = A[2:, :2] q + A[2:, 2:] q' + B u``, exactly.
+
+    MuJoCo's documented scheme for velocity-dependent forces: ``v+ = v + h (M + h D)^-1 f``,
+    ``q+ = q + h v+``; written here with ``M^-1 K = -A[2:, :2]``, ``M^-1 D = -A[2:, 2:]``.
+    """
+    n = A.shape[0] // 2
+    Kn, Dn, Bn = -A[n:, :n], -A[n:, n:], B[n:]
+    W = np.linalg.inv(np.eye(n) + h * Dn)  # (M + h D)^-1 M
+    dv_dq, dv_dv, dv_du = -h * W @ Kn, np.eye(n) - h * W @ Dn, h * W @ Bn
+    top = np.hstack([np.eye(n) + h * dv_dq, h * dv_dv])
+    A_d = np.vstack([top, np.hstack([dv_dq, dv_dv])])
+    return A_d, np.vstack([h * dv_du, dv_du])
+
+
 @pytest.mark.parametrize("case", CASES, ids=lambda c: c.name)
 def test_transition_matrices_are_the_reduced_model(case):
-    """mjd_transitionFD: (A_d - I)/h and B_d/h equal A and B2 within 1 % of each norm."""
+    """mjd_transitionFD equals one implicitfast step of the design model, entry by entry.
+
+    The reference is computed from ``design_model`` alone (no MuJoCo): each entry of
+    ``A_d`` and ``B_d`` within 1e-7 absolute (the finite-difference step is 1e-6 on a
+    linear model). The damping entries ``-c_d/J_d`` and ``-c_l/J_l`` move ``A_d`` by
+    ``h c / J`` = 1e-3 and 7.7e-4: ten thousand times the tolerance.
+    """
     m = consistent_twin(case)
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
@@ -38,9 +59,11 @@ def test_transition_matrices_are_the_reduced_model(case):
     assert nx == 4
     A_d, B_d = A_d[np.ix_(order, order)], B_d[order][:, [ids.ctrl_motor]]
     ref = design_model(PLANT, case.J_d_star, case.J_l, friction_states=False)
-    A, B = (A_d - np.eye(4)) / H, B_d / H
-    assert np.linalg.norm(A - ref.A) <= 0.01 * np.linalg.norm(ref.A)
-    assert np.linalg.norm(B - ref.B2) <= 0.01 * np.linalg.norm(ref.B2)
+    A_ref, B_ref = implicitfast_step_matrices(np.asarray(ref.A), np.asarray(ref.B2), H)
+    np.testing.assert_allclose(A_d, A_ref, rtol=0, atol=1e-7)
+    np.testing.assert_allclose(B_d, B_ref, rtol=1e-6, atol=0)
+    # the damping entries are resolved: a twin without c_d would be off by h c_d / J_d
+    assert abs(A_d[2, 2] - A_ref[2, 2]) < 1e-4 * H * PLANT.c_d / case.J_d_star
 
     # the belt mode: the twin's discrete pole pair mapped back to continuous time
     s = np.log(np.linalg.eigvals(A_d).astype(complex)) / H
