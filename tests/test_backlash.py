@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from twin.backlash import backlash_disturbance, dead_zone, gap_position
+from oracles import backlash_disturbance, dead_zone, gap_position
 from twin.parameters import InertiaBox, PlantParams
 from twin.reduced_model import ReducedPlant
 from twin.scenario import LuGreMode, ReducedOptions

@@ -144,11 +144,11 @@ def test_the_lugre_bristle_observer_settles_hinf_where_the_paper_filter_limit_cy
 
 
 def test_bristle_curve_advance_is_the_exact_lugre_solution():
-    """The observer's update equals the integrated bristle ODE of twin.lugre (frozen speed)."""
+    """The observer's update equals the integrated bristle ODE of eq. 18 (tests/oracles.py) (frozen speed)."""
     from scipy.integrate import solve_ivp
 
     from twin.closed_loop import bristle_curves
-    from twin.lugre import bristle_rate
+    from oracles import bristle_rate
 
     plant = Scenario().plant
     for curve, f in zip(bristle_curves(plant), (plant.lugre_drive, plant.lugre_load)):

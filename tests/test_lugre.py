@@ -1,6 +1,9 @@
 """LuGre friction (eq. 17-20) and its linearization (eq. 21-23).
 
-Facts checked:
+The curves are the oracles of ``tests/oracles.py`` (written from the paper, not
+used by the program); the program's LuGre is the reduced model's ODE
+(:class:`~twin.reduced_model.ReducedPlant`), the design model's bristle rows and
+:meth:`~twin.parameters.LuGre.linearization_gain`. Facts checked:
 
 - after settling at a constant speed ``v`` the friction is the steady-state
   curve ``g(v) sgn(v) + sigma2 v`` (relative 1e-6), four decades of speed,
@@ -22,17 +25,17 @@ from hypothesis import strategies as st
 from scipy import signal
 from scipy.integrate import solve_ivp
 
-from twin.lugre import (
+from oracles import (
     bristle_rate,
     friction_torque,
     linear_bristle_rate,
     linear_friction_torque,
-    linearization_gain,
     steady_state_friction,
     stribeck,
 )
-from twin.parameters import LuGre, PlantParams
-from twin.reduced_model import design_model
+from twin.parameters import InertiaBox, LuGre, PlantParams
+from twin.reduced_model import ReducedPlant, design_model
+from twin.scenario import LuGreMode, ReducedOptions
 
 PLANT = PlantParams()
 DISCS = {
@@ -43,7 +46,7 @@ SPEEDS = np.logspace(-3, 1, 9)  # rad/s, four decades
 
 
 def _g(f: LuGre, v: float) -> float:
-    """The Stribeck curve written out independently of twin.lugre."""
+    """The Stribeck curve written out once more, scalar, to check the oracle."""
     return f.coulomb + (f.static - f.coulomb) * math.exp(
         -(abs(v) / f.stribeck_velocity) ** f.stribeck_exponent)
 
@@ -140,8 +143,9 @@ def test_linearization_gain_is_eq_23_at_the_paper_speeds(disc):
     f, _, speed = DISCS[disc]
     paper_speed = {"drive": 0.1012, "load": 0.16548}[disc]  # rad/s, paper section 2.4
     assert speed == paper_speed
-    a = linearization_gain(f, speed)
+    a = f.linearization_gain(speed)
     assert a == pytest.approx(f.sigma0 * paper_speed / f.coulomb, rel=1e-15)
+    assert f.linearization_gain(-speed) == a  # |v_avg|
     prop = {"drive": PLANT.linearization_gain_drive, "load": PLANT.linearization_gain_load}[disc]
     assert prop == pytest.approx(a, rel=1e-15)
 
@@ -177,7 +181,7 @@ def test_nonlinear_bristle_follows_the_lag_at_the_average_speed(disc):
     makes tiny when ``v_avg >> v_s`` (assumption of eq. 21).
     """
     f, _, speed = DISCS[disc]
-    a = linearization_gain(f, speed)
+    a = f.sigma0 * speed / f.coulomb
     t = np.linspace(0.0, 10.0 / a, 200)
     sol = solve_ivp(lambda _, z: [float(bristle_rate(f, z[0], speed))], (0.0, t[-1]), [0.0],
                     t_eval=t, method="LSODA", rtol=1e-12, atol=1e-18 * f.static / f.sigma0)
@@ -186,3 +190,39 @@ def test_nonlinear_bristle_follows_the_lag_at_the_average_speed(disc):
     stribeck_residual = _g(f, speed) / f.coulomb - 1.0
     assert deviation <= 1.01 * stribeck_residual + 1e-9
     assert deviation < 1e-8
+
+
+states = st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), velocities, velocities,
+                   st.floats(-1.0, 1.0), st.floats(-1.0, 1.0))
+
+
+@given(x=states, mode=st.sampled_from(list(LuGreMode)))
+def test_reduced_plant_friction_is_eq_17_18_or_eq_22(x, mode):
+    """The ODE's bristle rates and friction torques against the oracles, both discs, each mode."""
+    case = InertiaBox().nominal()
+    plant = ReducedPlant(PLANT, case, ReducedOptions(dead_zone=False, lugre=mode))
+    fd, fl = PLANT.lugre_drive, PLANT.lugre_load
+    x = list(x)
+    x[4] *= fd.static / fd.sigma0
+    x[5] *= fl.static / fl.sigma0
+    tau = 0.1
+    if mode is LuGreMode.NONLINEAR:
+        rates = (float(bristle_rate(fd, x[4], x[2])), float(bristle_rate(fl, x[5], x[3])))
+        torques = (float(friction_torque(fd, x[4], x[2])), float(friction_torque(fl, x[5], x[3])))
+    elif mode is LuGreMode.LINEAR:
+        rates = (float(linear_bristle_rate(fd, x[4], x[2], PLANT.mean_speed_drive)),
+                 float(linear_bristle_rate(fl, x[5], x[3], PLANT.mean_speed_load)))
+        torques = (float(linear_friction_torque(fd, x[4], x[2], PLANT.mean_speed_drive)),
+                   float(linear_friction_torque(fl, x[5], x[3], PLANT.mean_speed_load)))
+    else:
+        rates = torques = (0.0, 0.0)
+    got = plant.derivatives(x, tau)
+    assert got[4:] == pytest.approx(list(rates), rel=1e-12, abs=1e-15)
+    assert plant.friction(x) == pytest.approx(torques, rel=1e-12, abs=1e-15)
+    # Newton on each disc with the engaged belt T = K_L delta (eq. 9-10)
+    g = PLANT.transmission.teeth_idler_bottom * PLANT.transmission.teeth_load / (
+        PLANT.transmission.teeth_drive_pinion * PLANT.transmission.teeth_idler_top)
+    T = PLANT.K_L * (x[0] / g - x[1])
+    assert got[2] == pytest.approx((tau - PLANT.c_d * x[2] - torques[0] - T / g) / case.J_d_star,
+                                   rel=1e-9, abs=1e-9)
+    assert got[3] == pytest.approx((T - PLANT.c_l * x[3] - torques[1]) / case.J_l, rel=1e-9, abs=1e-9)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -11,8 +12,8 @@ from scipy.linalg import expm
 from scipy.optimize import brentq
 
 from twin.errors import ParameterError
-from twin.lugre import steady_state_friction, stribeck
-from twin.parameters import InertiaBox, PlantParams
+from oracles import friction_torque, gap_position, steady_state_friction, stribeck
+from twin.parameters import InertiaBox, InertiaCase, PlantParams
 from twin.reduced_model import ReducedPlant, design_model
 from twin.reduced_sim import MAX_STEP_RATE, ReducedSimulator, mechanical_rate
 from twin.scenario import LuGreMode, ReducedOptions
@@ -151,14 +152,53 @@ def test_rest_is_an_exact_equilibrium_and_stepping_is_deterministic():
     assert a.state == [0.0] * 6 and a.time == 0.0
 
 
-def test_signals_are_the_reduced_plant_functions():
+def test_signals_are_the_paper_formulas_at_the_simulated_state():
+    """Gap position ``clip(theta_d/g_dl - theta_l, +-alpha)`` and eq. 17-18 friction, from the oracles."""
     sim = ReducedSimulator(PLANT, BOX.nominal(), FULL, timestep=H)
     sim.advance(0.15, 700)
     x = sim.state
-    plant = ReducedPlant(PLANT, BOX.nominal(), FULL)
     assert (sim.theta_d, sim.theta_l, sim.omega_d, sim.omega_l) == tuple(x[:4])
-    assert sim.backlash_angle == plant.gap_position(x[0], x[1])
-    assert (sim.friction_d, sim.friction_l) == plant.friction(x)
+    assert x[2] > 0.1 and abs(x[4]) > 0  # moving, with a bristle deflection
+    delta = x[0] / PLANT.transmission.g_dl - x[1]
+    assert sim.backlash_angle == pytest.approx(float(gap_position(delta, PLANT.backlash)), rel=1e-14)
+    assert sim.friction_d == pytest.approx(float(friction_torque(PLANT.lugre_drive, x[4], x[2])), rel=1e-12)
+    assert sim.friction_l == pytest.approx(float(friction_torque(PLANT.lugre_load, x[5], x[3])), rel=1e-12)
+
+
+# Steady friction across the Stribeck region: two heavy discs (1000 kg m^2, so the
+# friction barely changes their speed) coasting inside a 10 rad gap (the belt never
+# engages: each disc slides alone). Once the bristles have settled, the friction is
+# the measured deceleration, -J dw/dt - c w: no friction function of the program
+# is read, only the integrated speeds.
+HEAVY = InertiaCase("heavy", 1000.0, 1000.0)
+WIDE_GAP = dataclasses.replace(PLANT, backlash=10.0)
+STRIBECK_SPEEDS = (0.004, 0.01, 0.02, 0.03, 0.06)  # rad/s; v_s = 0.02 on both discs
+
+
+@pytest.mark.parametrize("sign", (1.0, -1.0), ids=("forward", "backward"))
+def test_steady_friction_follows_the_stribeck_curve_across_v_s(sign):
+    """Measured friction within 0.1 % of ``g(v) sgn(v)`` (eq. 19) on both discs, ``v/v_s`` 0.2 .. 3.
+
+    A hump ``F_s - F_c`` 10 % off moves the friction by 2.9 % at 0.004 rad/s on the
+    drive (0.5 / 15 of the total), 30 times the tolerance.
+    """
+    h, settle, window = 1e-3, 6.0, 0.5
+    for v in STRIBECK_SPEEDS:
+        v *= sign
+        sim = ReducedSimulator(WIDE_GAP, HEAVY, FULL, timestep=h)
+        sim.reset([0.0, 0.0, v, v, 0.0, 0.0])
+        sim.advance(0.0, round(settle / h))
+        w0 = np.array(sim.state[2:4])
+        sim.advance(0.0, round(window / h))
+        w1 = np.array(sim.state[2:4])
+        assert abs(sim.backlash_angle) < WIDE_GAP.backlash  # never engaged
+        measured = -HEAVY.J_d_star * (w1 - w0) / window - np.array([PLANT.c_d, PLANT.c_l]) * (w0 + w1) / 2
+        for disc, f, w in (("drive", PLANT.lugre_drive, (w0[0] + w1[0]) / 2),
+                           ("load", PLANT.lugre_load, (w0[1] + w1[1]) / 2)):
+            expected = math.copysign(
+                f.coulomb + (f.static - f.coulomb) * math.exp(-(abs(w) / f.stribeck_velocity) ** 2), w)
+            got = measured[0] if disc == "drive" else measured[1]
+            assert got == pytest.approx(expected, rel=1e-3), f"{disc} at {v} rad/s"
 
 
 def test_bad_arguments_name_the_parameter():

@@ -8,7 +8,7 @@ import pytest
 
 from twin import builder
 from twin.builder import twin_spec
-from twin.lugre import steady_state_friction
+from oracles import steady_state_friction
 from twin.parameters import InertiaBox, PlantParams
 from twin.physics import twin_ids
 from twin.scenario import Effects

@@ -83,6 +83,10 @@ class LuGre:
         require_positive("stribeck_velocity", self.stribeck_velocity)
         require_positive("stribeck_exponent", self.stribeck_exponent)
 
+    def linearization_gain(self, mean_speed: float) -> float:
+        """``a = sigma0 |v_avg| / F_c`` (1/s): the pole of the linear bristle lag ``z' = v - a z`` (eq. 21-23)."""
+        return self.sigma0 * abs(mean_speed) / self.coulomb
+
 
 def _load_lugre() -> LuGre:
     return LuGre(sigma0=50.0, sigma1=0.05, coulomb=0.05, static=0.07, stribeck_velocity=0.02)
@@ -164,14 +168,12 @@ class PlantParams:
     @property
     def linearization_gain_drive(self) -> float:
         """``sigma0 * |omega_d| / F_c`` of eq. 22-23 on the drive, 1/s."""
-        f = self.lugre_drive
-        return f.sigma0 * self.mean_speed_drive / f.coulomb
+        return self.lugre_drive.linearization_gain(self.mean_speed_drive)
 
     @property
     def linearization_gain_load(self) -> float:
         """``sigma0 * |omega_l| / F_c`` of eq. 22-23 on the load, 1/s."""
-        f = self.lugre_load
-        return f.sigma0 * self.mean_speed_load / f.coulomb
+        return self.lugre_load.linearization_gain(self.mean_speed_load)
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from twin.errors import require_positive
-from twin.lugre import linearization_gain
 from twin.parameters import InertiaCase, PlantParams
 from twin.scenario import LuGreMode, ReducedOptions
 
@@ -94,7 +93,7 @@ def design_model(plant: PlantParams, J_d_star: float, J_l: float, *,
     if friction_states:
         for row, col, f, speed, J in ((2, 4, plant.lugre_drive, plant.mean_speed_drive, J_d_star),
                                       (3, 5, plant.lugre_load, plant.mean_speed_load, J_l)):
-            a = linearization_gain(f, speed)
+            a = f.linearization_gain(speed)
             A[row, row] -= f.sigma1 / J  # sigma1 * omega
             A[row, col] = -(f.sigma0 - f.sigma1 * a) / J  # (sigma0 - sigma1 a) z
             A[col, row] = 1.0  # z' = omega - a z
@@ -138,8 +137,8 @@ class ReducedPlant:
         self.plant, self.case, self.options = plant, case, options
         self._g = plant.transmission.g_dl
         self._alpha = plant.backlash if options.dead_zone else 0.0
-        self._a_d = linearization_gain(plant.lugre_drive, plant.mean_speed_drive)
-        self._a_l = linearization_gain(plant.lugre_load, plant.mean_speed_load)
+        self._a_d = plant.linearization_gain_drive
+        self._a_l = plant.linearization_gain_load
 
     def belt_torque(self, theta_d: float, theta_l: float) -> float:
         """``K_L D_alpha(delta)``: torque the load belt transmits, at the load (N m)."""

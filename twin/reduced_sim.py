@@ -51,7 +51,6 @@ import math
 import numpy as np
 
 from twin.errors import ParameterError, require_positive
-from twin.lugre import linearization_gain
 from twin.parameters import InertiaCase, PlantParams
 from twin.reduced_model import ReducedPlant, design_model
 from twin.scenario import LuGreMode, ReducedOptions
@@ -227,8 +226,7 @@ def _integrate(sim: ReducedSimulator, tau: float, nsteps: int) -> list[float]:
     Fcd, dFd, ivsd, nd = fd.coulomb, fd.static - fd.coulomb, 1.0 / fd.stribeck_velocity, fd.stribeck_exponent
     Fcl, dFl, ivsl, nl = fl.coulomb, fl.static - fl.coulomb, 1.0 / fl.stribeck_velocity, fl.stribeck_exponent
     s0d, s1d, s0l, s1l = fd.sigma0, fd.sigma1, fl.sigma0, fl.sigma1
-    a_d = linearization_gain(fd, p.mean_speed_drive)
-    a_l = linearization_gain(fl, p.mean_speed_load)
+    a_d, a_l = p.linearization_gain_drive, p.linearization_gain_load
     if not friction:
         s0d = s1d = s0l = s1l = 0.0
     # viscous coefficient of the mechanical part: c + sigma1 (the sigma1 * omega of sigma1 z')
