@@ -1,8 +1,9 @@
 """``belt-twin bench``: every figure measured and written, in its CI form (``--quick``).
 
 No test here asserts a time: the bench's figures are checked for presence,
-finiteness and their arithmetic relations, and the raw-stepping baseline for
-stepping the very states of the closed loop (its final state bit for bit).
+finiteness and the counts the quick sizes ask for, and the raw-stepping baseline
+for stepping the very states of the closed loop (its final state bit for bit,
+checked here, not read from the bench's report).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import sys
 
 import pytest
 
+from checkout import belt_twin_argv, checkout_env
 from controllers.design import DESIGNS
 from twin.bench import TARGET_SAMPLES, ClosedLoopBench, MonteCarloBench, ReproduceBench, SynthesisBench, \
     check_targets
@@ -43,10 +45,10 @@ def quick(tmp_path_factory):
     root = tmp_path_factory.mktemp("bench")
     home = root / "home"
     home.mkdir()
-    env = dict(os.environ, HOME=str(home), MUJOCO_GL="egl", XDG_CACHE_HOME=str(home / "cache"),
-               XDG_CONFIG_HOME=str(home / "config"), XDG_DATA_HOME=str(home / "data"))
+    env = checkout_env(HOME=str(home), MUJOCO_GL="egl", XDG_CACHE_HOME=str(home / "cache"),
+                       XDG_CONFIG_HOME=str(home / "config"), XDG_DATA_HOME=str(home / "data"))
     out = root / "bench.json"
-    proc = subprocess.run([sys.executable, "-m", "twin", "bench", "--quick", "--quiet", "--json", str(out)],
+    proc = subprocess.run(belt_twin_argv("bench", "--quick", "--quiet", "--json", str(out)),
                           cwd=root, env=env, capture_output=True, text=True, timeout=600)
     return proc, out, root
 
@@ -82,40 +84,61 @@ def test_every_figure_is_a_finite_positive_number(quick):
     assert data["machine"]["mujoco"] and data["machine"]["python"]
 
 
-def test_the_figures_agree_with_each_other(quick):
-    """Ratios from the same run's timings; sizes as measured."""
+def test_the_figures_count_what_the_quick_sizes_ask(quick):
+    """Counts against the default scenario's numbers, written here: 0.2 s at 0.1 ms physics, 1 ms control.
+
+    No ratio of the bench's own timings is recomputed here (that would repeat its
+    formulas): the timings are only checked for being positive, and a part for
+    being at most its whole.
+    """
     _, out, _ = quick
     data = json.loads(out.read_text())
-    cl, mc, rp, sizes = data["closed_loop"], data["monte_carlo"], data["reproduce"], data["sizes"]
-    assert cl["twin_over_raw"] == pytest.approx(cl["twin_s"] / cl["raw_step_s"], rel=1e-12)
-    assert cl["twin_over_raw_rest"] == pytest.approx(cl["twin_s"] / cl["raw_rest_s"], rel=1e-12)
-    assert cl["reduced_over_twin"] == pytest.approx(cl["reduced_s"] / cl["twin_s"], rel=1e-12)
-    assert cl["raw_step_us"] == pytest.approx(cl["raw_step_s"] / cl["physics_steps"] * 1e6, rel=1e-12)
-    assert cl["physics_steps"] == cl["control_samples"] * 10  # 1 ms control period, 0.1 ms physics step
-    assert cl["seconds"] == pytest.approx(sizes["duration"], rel=1e-12)
-    assert cl["build_s"] < cl["twin_s"] + cl["raw_step_s"]  # a part of the run, timed apart (no speed claim)
+    cl, mc, rp, render = data["closed_loop"], data["monte_carlo"], data["reproduce"], data["render"]
+    assert cl["seconds"] == pytest.approx(0.2, rel=1e-12)
+    assert cl["physics_steps"] == 2000 and cl["control_samples"] == 200
+    assert cl["build_s"] < cl["twin_s"]  # building the twin is a part of the twin's run
+    assert mc["samples"] == os.cpu_count() == mc["workers"] and mc["controllers"] == len(DESIGNS)
+    assert 0 < rp["session_s"] < rp["reproduce_s"] and rp["session_bytes"] > 0
+    assert 2 <= render["frames"] <= 8 and [render["width"], render["height"]] == [160, 120]
     for name in DESIGNS:
         s = data["synthesis"][name]
-        assert s["certificate_s"] == pytest.approx(s["repeated_s"] - s["synthesis_s"], rel=1e-9, abs=1e-12)
-        assert s["solver_iterations"] >= 1
-    for way in ("one_by_one", "batched", "sweep_serial", "sweep_all_cores"):
-        assert mc[f"{way}_per_s"] == pytest.approx(mc["samples"] / mc[f"{way}_s"], rel=1e-12)
-    assert mc["samples"] == sizes["samples"] and mc["controllers"] == len(DESIGNS)
-    assert mc["projected_s"] == pytest.approx(TARGET_SAMPLES / mc["sweep_all_cores_per_s"], rel=1e-12)
-    assert mc["stepping_floor_s"] == pytest.approx(
-        TARGET_SAMPLES * len(DESIGNS) * mc["stepping_s"] / os.cpu_count(), rel=1e-12)
-    assert mc["workers"] == os.cpu_count()
-    assert rp["runs"] == 30 and rp["session_bytes"] > 0
-    assert 0 < rp["session_share"] < 1
-    assert rp["session_share"] == pytest.approx(rp["session_s"] / rp["reproduce_s"], rel=1e-12)
-    assert 2 <= data["render"]["frames"] <= sizes["render_frames"]  # the video's frames (render's own count)
-    assert [data["render"]["width"], data["render"]["height"]] == sizes["render_size"]
+        assert s["synthesis_s"] <= s["repeated_s"] and s["solver_iterations"] >= 1
 
 
-def test_raw_stepping_replays_the_closed_loop_bit_for_bit(quick):
-    """The baseline steps the states the closed loop stepped: the same final state, exactly."""
-    _, out, _ = quick
-    assert json.loads(out.read_text())["closed_loop"]["replay_exact"] is True
+def test_raw_stepping_replays_the_closed_loop_bit_for_bit():
+    """The baseline (``twin.bench._replay``) steps the very states of the closed loop.
+
+    Checked here on a 0.1 s run, not read from the bench's own ``replay_exact``
+    flag: the replayed final state equals the trajectory's last sample exactly, and
+    a replay with one torque changed by 1e-9 N m does not.
+    """
+    import dataclasses
+
+    from twin.bench import _replay
+    from twin.builder import build_twin
+    from twin.closed_loop import LoopSettings, run_closed_loop
+    from twin.designs import design_one
+    from twin.physics import twin_ids
+    from twin.scenario import Scenario
+
+    scenario = dataclasses.replace(Scenario(), duration=0.1)
+    design = design_one(scenario, "hinf")
+    case = scenario.box.nominal()
+    trajectory = run_closed_loop(scenario=scenario, design=design, plant="twin", case=case)
+    twin = build_twin(plant=scenario.plant, case=case, effects=scenario.effects,
+                      timestep=scenario.physics_timestep, scene=False)
+    ids = twin_ids(twin.model)
+    substeps = LoopSettings.from_scenario(scenario, scenario.effects).substeps
+    torques = trajectory.tau[:-1].tolist()
+    assert max(abs(t) for t in torques) > 0.01  # the controller acted
+    data = _replay(twin.model, ids, torques, substeps)
+    final = (data.qpos[ids.qpos_drive], data.qpos[ids.qpos_load], data.qvel[ids.qvel_load])
+    assert final == (trajectory.theta_d[-1], trajectory.theta_l[-1], trajectory.omega_l[-1])
+    assert data.qvel[ids.qvel_drive] == trajectory.omega_d[-1]
+    torques[len(torques) // 2] += 1e-9
+    other = _replay(twin.model, ids, torques, substeps)
+    assert (other.qpos[ids.qpos_drive], other.qvel[ids.qvel_drive]) != (trajectory.theta_d[-1],
+                                                                        trajectory.omega_d[-1])
 
 
 def test_targets_are_listed_and_not_judged_on_quick_sizes(quick):

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 
 from controllers.spec import DesignSpec, LQSpec
+from checkout import belt_twin_argv, checkout_env
 from twin.cli import main
 from twin.scenario import Scenario, load_scenario, save_scenario
 
@@ -65,14 +64,12 @@ def test_out_that_is_a_file_exits_2(tmp_path, capsys):
     assert "out" in capsys.readouterr().err and target.read_text() == "x"
 
 
-def test_bad_weights_exit_2_from_the_console_script(tmp_path):
+def test_bad_weights_exit_2_from_a_fresh_process(tmp_path):
+    """``python -m twin`` of this checkout, started outside it (tests/checkout.py)."""
     bad = tmp_path / "bad.toml"
     bad.write_text("[design.hinf]\nW_u = -1.0\n")
-    beside = Path(sys.executable).parent / "belt-twin"
-    script = str(beside) if beside.is_file() else shutil.which("belt-twin")
-    assert script, "the belt-twin console script is not installed (pip install -e .)"
-    proc = subprocess.run([script, "design", "--scenario", str(bad), "--out", str(tmp_path / "out")],
-                          cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(belt_twin_argv("design", "--scenario", str(bad), "--out", str(tmp_path / "out")),
+                          cwd=tmp_path, env=checkout_env(), capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert "design.hinf.W_u = -1.0: expected a finite number > 0" in proc.stderr
     assert not (tmp_path / "out").exists()

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -12,23 +11,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from checkout import belt_twin_argv, checkout_env
 from twin.cli import main
 from twin.parameters import InertiaBox, PlantParams
 from twin.reduced_model import STATE_NAMES, belt_mode, design_model
 from twin.scenario import Scenario, save_scenario
 
 
-def _console_script() -> str:
-    """The installed ``belt-twin`` entry point (beside this interpreter, else on PATH)."""
-    beside = Path(sys.executable).parent / "belt-twin"
-    found = str(beside) if beside.is_file() else shutil.which("belt-twin")
-    assert found, "the belt-twin console script is not installed (pip install -e .)"
-    return found
-
-
 def _run_script(args, cwd):
-    return subprocess.run([_console_script(), *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=120)
+    """``python -m twin`` of this checkout in a fresh process started in ``cwd`` (tests/checkout.py)."""
+    return subprocess.run(belt_twin_argv(*args), cwd=cwd, env=checkout_env(), capture_output=True,
+                          text=True, timeout=120)
 
 
 def _json(capsys, argv) -> dict:
@@ -103,7 +96,7 @@ def test_bad_scenario_exits_2_in_process(tmp_path, capsys, filename):
     assert captured.err.count("\n") == 1
 
 
-def test_bad_scenarios_exit_2_from_the_console_script(tmp_path):
+def test_bad_scenarios_exit_2_from_a_fresh_process(tmp_path):
     for filename, (text, name, expected) in BAD_SCENARIOS.items():
         path = tmp_path / filename
         path.write_text(text)
@@ -119,7 +112,7 @@ def test_bad_scenarios_exit_2_from_the_console_script(tmp_path):
         assert expected in result.stderr
 
 
-def test_console_script_prints_the_same_json(tmp_path, capsys):
+def test_a_fresh_process_prints_the_same_json(tmp_path, capsys):
     result = _run_script(["model", "--json"], cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert json.loads(result.stdout) == _json(capsys, ["model", "--json"])
@@ -130,3 +123,14 @@ def test_unknown_option_is_a_usage_error():
     with pytest.raises(SystemExit) as info:
         main(["model", "--no-such-option"])
     assert info.value.code == 2
+
+
+def test_the_fresh_process_runs_this_checkout(tmp_path):
+    """The subprocess tests start ``python -m twin`` of the tree under test, from outside it."""
+    from checkout import CHECKOUT
+
+    code = "import twin, controllers; print(twin.__file__); print(controllers.__file__)"
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=checkout_env(), capture_output=True,
+                         text=True, timeout=60, check=True)
+    for line in out.stdout.split():
+        assert Path(line).resolve().is_relative_to(CHECKOUT), line

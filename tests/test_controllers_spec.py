@@ -92,5 +92,8 @@ def test_controllers_never_import_twin():
 
     code = ("import sys, controllers.design, controllers.certificate, controllers.runtime; "
             "print(sorted(m for m in sys.modules if m == 'twin' or m.startswith('twin.')))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    from checkout import checkout_env
+
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                         env=checkout_env())
     assert out.returncode == 0 and out.stdout.strip() == "[]"

@@ -17,6 +17,7 @@ import av
 import numpy as np
 import pytest
 
+from checkout import belt_twin_argv, checkout_env
 from twin.cli import main
 from twin.gl_backend import library_missing
 from twin.runfolder import atomic_run_folder
@@ -140,7 +141,7 @@ def test_a_missing_or_reduced_only_folder_is_refused(tmp_path, tmp_home, monkeyp
 def belt_twin(run_dir, env_changes, *args):
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     env.update(env_changes)
-    return subprocess.run([sys.executable, "-m", "twin", "render", str(run_dir), *args], env=env,
+    return subprocess.run(belt_twin_argv("render", str(run_dir), *args), env=checkout_env(env),
                           capture_output=True, text=True, timeout=300)
 
 

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from checkout import belt_twin_argv, checkout_env
 from twin.cli import main
 from twin.designs import design_all
 from twin.runfolder import check_run_folder
@@ -146,9 +147,8 @@ def test_a_killed_sweep_resumes_from_its_finished_samples(runs, home, tmp_path):
     """Killed (SIGTERM) once some samples are checkpointed; the rerun computes only the rest, same result."""
     scenario = _scenario_file(tmp_path)
     out = tmp_path / "resumed"
-    cmd = [sys.executable, "-m", "twin", "validate", "--scenario", str(scenario), "--out", str(out),
-           "--workers", "2", "--quiet"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    cmd = belt_twin_argv("validate", "--scenario", str(scenario), "--out", str(out), "--workers", "2", "--quiet")
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=checkout_env())
     seen, deadline = 0, time.monotonic() + 240
     try:
         while time.monotonic() < deadline and proc.poll() is None:
@@ -168,7 +168,7 @@ def test_a_killed_sweep_resumes_from_its_finished_samples(runs, home, tmp_path):
     assert not out.exists()  # an interrupted run leaves no run folder
     assert _checkpoint(tmp_path, "resumed")  # but its finished results
 
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=checkout_env())
     assert done.returncode == runs["local1"].exit_code, done.stderr
     summary = done.stdout.split("(", 1)[1]
     computed = int(summary.split(" results computed")[0].split("; ")[1])
