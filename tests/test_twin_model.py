@@ -95,20 +95,62 @@ def test_the_xml_alone_carries_the_nominal_values():
     assert (xml.nq, xml.na, xml.nu) == (built.nq, built.na, built.nu) == (4, 2, 1)
 
 
+def stored_energy(m: mujoco.MjModel, d: mujoco.MjData) -> float:
+    """Kinetic ``v' M v / 2`` plus the belts' spring energy ``K (L - clip(L, dead band))^2 / 2`` (J).
+
+    Written from the model's mass matrix and tendon fields, not from MuJoCo's
+    energy routines. The LuGre bristles' ``sigma0 z^2 / 2`` and the contact's
+    penetration energy are left out: both are >= 0, so leaving them out only
+    makes the passivity bound below stricter for the rest.
+    """
+    M = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, M)
+    energy = 0.5 * float(d.qvel @ M @ d.qvel)
+    for i in range(m.ntendon):
+        lo, hi = m.tendon_lengthspring[i]
+        L = d.ten_length[i]
+        energy += 0.5 * m.tendon_stiffness[i] * (L - min(max(L, lo), hi)) ** 2
+    return energy
+
+
 @pytest.mark.parametrize("effects", valid_effects(),
                          ids=lambda e: "".join("1" if getattr(e, n) else "0" for n in PHYSICAL))
-def test_the_scene_steps_a_second_of_random_torque_without_warnings(effects):
+def test_the_scene_under_random_torque_is_passive(effects):
+    """A second of random torque (new every ms): the energy stored never exceeds the motor's work.
+
+    Every element other than the motor (viscous and belt damping, LuGre, the
+    backlash contact) dissipates, so at all times ``E(t) <= W(t)`` with
+    ``W = sum tau_k (theta_d(t_k+1) - theta_d(t_k))``, exact for a torque held over
+    each millisecond. Tolerance 1e-6 of the largest work (measured: ``E - W`` at
+    most -2.6e-5 of it over the 48 combinations, i.e. always below). The load also must move:
+    ``|theta_l|`` passes 0.05 rad. With the saturation on, the applied torque stays
+    within the limit.
+    """
     twin = build_twin(plant=PLANT, case=BOX.case("vertex4"), effects=effects, timestep=H)
     m = twin.model
     d = mujoco.MjData(m)
     ctrl = np.random.default_rng(20240).uniform(-0.6, 0.6, size=1000)  # a new torque every 1 ms
     ids = twin_ids(m)
+    work, worst, work_max, load_max, torque_max = 0.0, -np.inf, 0.0, 0.0, 0.0
     for u in ctrl:
         d.ctrl[ids.ctrl_motor] = u
+        before = d.qpos[ids.qpos_drive]
         mujoco.mj_step(m, d, 10)
+        mujoco.mj_forward(m, d)  # tendon lengths and the applied torque at the new state
+        tau = d.actuator_force[ids.force_motor]
+        work += tau * (d.qpos[ids.qpos_drive] - before)
+        worst = max(worst, stored_energy(m, d) - work)
+        work_max = max(work_max, work)
+        load_max = max(load_max, abs(d.qpos[ids.qpos_load]))
+        torque_max = max(torque_max, abs(tau))
     assert d.time == pytest.approx(1.0)
     assert [w.number for w in d.warning] == [0] * len(d.warning)
-    assert np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel)) and np.all(np.isfinite(d.act))
+    assert work_max > 0.0 and worst <= 1e-6 * work_max, (worst, work_max)
+    assert load_max > 0.05
+    if effects.torque_saturation:
+        assert torque_max <= PLANT.torque_limit
+    else:
+        assert torque_max > PLANT.torque_limit  # the random torque reaches 0.6 N m
 
 
 def test_effects_select_the_mechanisms():
