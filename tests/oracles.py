@@ -84,3 +84,18 @@ def linear_bristle_rate(f, z, v, mean_speed: float):
 def linear_friction_torque(f, z, v, mean_speed: float):
     """Linearized friction ``sigma0 z + sigma1 (v - a z)`` (N m), eq. 20 with eq. 22."""
     return f.sigma0 * z + f.sigma1 * linear_bristle_rate(f, z, v, mean_speed)
+
+
+def implicitfast_step_matrices(A, B, h):
+    """One ``implicitfast`` Euler step of ``q'' = A[2:, :2] q + A[2:, 2:] q' + B u``, exactly.
+
+    MuJoCo's documented scheme for velocity-dependent forces: ``v+ = v + h (M + h D)^-1 f``,
+    ``q+ = q + h v+``; written here with ``M^-1 K = -A[2:, :2]``, ``M^-1 D = -A[2:, 2:]``.
+    """
+    n = A.shape[0] // 2
+    Kn, Dn, Bn = -A[n:, :n], -A[n:, n:], B[n:]
+    W = np.linalg.inv(np.eye(n) + h * Dn)  # (M + h D)^-1 M
+    dv_dq, dv_dv, dv_du = -h * W @ Kn, np.eye(n) - h * W @ Dn, h * W @ Bn
+    top = np.hstack([np.eye(n) + h * dv_dq, h * dv_dv])
+    A_d = np.vstack([top, np.hstack([dv_dq, dv_dv])])
+    return A_d, np.vstack([h * dv_du, dv_du])

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from oracles import implicitfast_step_matrices
 from twin.builder import build_twin
 from twin.parameters import InertiaBox, PlantParams
 from twin.physics import twin_ids
@@ -21,21 +22,6 @@ CASES = BOX.cases()
 
 def consistent_twin(case):
     return build_twin(plant=PLANT, case=case, effects=Effects.none(), timestep=H, scene=False).model
-
-
-def implicitfast_step_matrices(A, B, h):
-    """One ``implicitfast`` Euler step of ``q'' = A[2:, :2] q + A[2:, 2:] q' + B u``, exactly.
-
-    MuJoCo's documented scheme for velocity-dependent forces: ``v+ = v + h (M + h D)^-1 f``,
-    ``q+ = q + h v+``; written here with ``M^-1 K = -A[2:, :2]``, ``M^-1 D = -A[2:, 2:]``.
-    """
-    n = A.shape[0] // 2
-    Kn, Dn, Bn = -A[n:, :n], -A[n:, n:], B[n:]
-    W = np.linalg.inv(np.eye(n) + h * Dn)  # (M + h D)^-1 M
-    dv_dq, dv_dv, dv_du = -h * W @ Kn, np.eye(n) - h * W @ Dn, h * W @ Bn
-    top = np.hstack([np.eye(n) + h * dv_dq, h * dv_dv])
-    A_d = np.vstack([top, np.hstack([dv_dq, dv_dv])])
-    return A_d, np.vstack([h * dv_du, dv_du])
 
 
 @pytest.mark.parametrize("case", CASES, ids=lambda c: c.name)
