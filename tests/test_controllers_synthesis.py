@@ -127,10 +127,9 @@ def test_the_pole_region_costs_little_gamma_and_bounds_the_poles():
     for m in VERTICES4:
         ev = np.linalg.eigvals(m.A + m.B2 @ bounded.K)
         assert np.abs(ev).max() <= radius and ev.real.max() <= -spec.region.min_decay_rate
-    try:
-        free = synthesize_hinf(**kw, region=PoleRegion.none())
-    except DesignError:  # the singular high-gain optimum may be refused by the residual check
-        return
+    # without the region the optimum is a high-gain limit; Clarabel solves it on the scaled
+    # LMIs (measured: gamma 6.3741 against 6.3803 with the region, fastest pole 1.1e7 1/s)
+    free = synthesize_hinf(**kw, region=PoleRegion.none())
     assert free.gamma <= bounded.gamma <= free.gamma * 1.01
     fastest = max(np.abs(np.linalg.eigvals(m.A + m.B2 @ free.K)).max() for m in VERTICES4)
     assert fastest > 10 * radius  # without the region the optimum is a high-gain limit

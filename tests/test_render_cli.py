@@ -168,9 +168,35 @@ def test_a_backend_that_cannot_make_a_context_exits_2_and_writes_nothing(run_dir
     assert contents(run_dir) == before
 
 
+def _osmesa_on_this_machine() -> bool:
+    """Whether libOSMesa is installed, asked of the dynamic linker's cache (``ldconfig -p``),
+    independently of :func:`twin.gl_backend.library_missing`."""
+    listing = subprocess.run(["ldconfig", "-p"], capture_output=True, text=True, check=True).stdout
+    return "libOSMesa.so" in listing
+
+
+def test_the_library_probe_agrees_with_the_linker_and_with_a_double_at_the_os_boundary(monkeypatch):
+    """``library_missing`` against ``ldconfig -p`` here, and both answers through a ctypes double."""
+    import ctypes
+    import ctypes.util
+
+    assert (library_missing("osmesa") is None) == _osmesa_on_this_machine()
+
+    def refuse(name, *args, **kwargs):
+        raise OSError(f"{name}: cannot open shared object file")
+
+    monkeypatch.setattr(ctypes, "CDLL", refuse)
+    monkeypatch.setattr(ctypes.util, "find_library", lambda name: None)
+    assert library_missing("osmesa") == "libOSMesa not found"
+    assert library_missing("egl") == "libEGL not found"
+    monkeypatch.setattr(ctypes, "CDLL", lambda name, *a, **k: object())
+    assert library_missing("osmesa") is None and library_missing("egl") is None
+
+
 def test_osmesa_without_its_library_exits_2_naming_the_package(run_dir):
+    """The branch is the machine's, known independently (ldconfig), so neither can pass by mistake."""
     done = belt_twin(run_dir, {"MUJOCO_GL": "osmesa"}, "--size", "96x64", "--fps", "4")
-    if library_missing("osmesa") is not None:
+    if not _osmesa_on_this_machine():
         assert done.returncode == 2 and "Traceback" not in done.stderr
         assert "libOSMesa not found" in done.stderr and "apt-get install libosmesa6" in done.stderr
         assert not (run_dir / "video").exists()

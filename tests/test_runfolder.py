@@ -175,19 +175,35 @@ def test_an_invalid_location_is_a_parameter_error_and_creates_nothing(tmp_path, 
     assert sorted(tmp_path.rglob("*")) == before
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
-def test_a_read_only_parent_is_a_parameter_error(tmp_path):
-    parent = tmp_path / "ro"
-    parent.mkdir()
-    parent.chmod(0o555)
-    try:
-        with pytest.raises(ParameterError) as info:
-            with atomic_run_folder(parent / "run"):
-                pytest.fail("the body must not run")
-        assert info.value.name == "--out"
-        assert list(parent.iterdir()) == []
-    finally:
+@pytest.fixture
+def unwritable_parent(tmp_path):
+    """A folder nobody may create entries in, for root too.
+
+    Not root: a folder of mode 0555. Root ignores mode bits, so for root the parent is
+    ``/sys``, a file system the kernel refuses to create entries in for every user
+    (mkdir and create fail with EPERM).
+    """
+    if os.geteuid() != 0:
+        parent = tmp_path / "ro"
+        parent.mkdir()
+        parent.chmod(0o555)
+        yield parent
         parent.chmod(0o755)
+        return
+    parent = Path("/sys")
+    probe = parent / f"belt-twin-probe-{os.getpid()}"
+    with pytest.raises(OSError):
+        probe.mkdir()
+    yield parent
+
+
+def test_a_read_only_parent_is_a_parameter_error(unwritable_parent):
+    before = sorted(p.name for p in unwritable_parent.iterdir())
+    with pytest.raises(ParameterError) as info:
+        with atomic_run_folder(unwritable_parent / f"belt-twin-run-{os.getpid()}"):
+            pytest.fail("the body must not run")
+    assert info.value.name == "--out"
+    assert sorted(p.name for p in unwritable_parent.iterdir()) == before
 
 
 def test_a_refused_partial_folder_is_a_parameter_error_and_creates_nothing(tmp_path, monkeypatch):

@@ -3,19 +3,24 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import pytest
 
 from twin.designs import design_one
 from twin.scenario import Scenario
 from twin.validation.budget import CONFIGS, ENTRIES, compute_budget
-from twin.validation.settings import Thresholds
 
 # A run where every effect acts: a 6 rad step saturates the 0.5 N m motor, a 2 ms controller
 # period makes the sampling visible; 0.6 s covers the transient through the gap.
 ACTIVE = dataclasses.replace(Scenario(duration=0.6), reference=6.0, control_period=2e-3)
-TOLERANCE = Thresholds().consistency_gap_rad  # "zero": the consistency check's own tolerance
-RESOLVED = 1e-4  # rad: a quarter of an encoder count (3.9e-4 rad); "non-zero" means at least this
+# "Zero" and "non-zero" in encoder counts (16000 per turn, ECP 220), not in the code's settings:
+# with the effect off the twin (MuJoCo's Euler step) and the reduced model (RK4) differ
+# only by their integrators, within two counts on this saturating 6 rad step (measured
+# 5.9e-4 rad); an effect on must move the load by at least a quarter count.
+COUNT = 2 * math.pi / 16000  # rad
+TOLERANCE = 2 * COUNT
+RESOLVED = COUNT / 4
 
 
 @pytest.fixture(scope="module")
