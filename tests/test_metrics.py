@@ -152,3 +152,57 @@ def test_trajectory_metrics_use_the_final_reference():
     tr = Trajectory(t, np.full_like(t, r), zeros, y, zeros, zeros, 0.1 * np.cos(t), zeros, zeros, zeros)
     assert trajectory_metrics(tr) == step_metrics(t=t, reference=r, theta_l=y, tau=0.1 * np.cos(t))
     assert trajectory_metrics(tr).settling_time_s == pytest.approx(T * math.log(50), abs=1e-6)
+
+
+# --- found by mutation testing (README, "Mutation testing") ----------------------------------
+
+
+def test_metrics_do_not_depend_on_when_the_record_starts():
+    """A record starting at t0 = 5 s gives the same numbers (settling time counted from t[0])."""
+    t = np.linspace(0.0, 2.0, 2001)
+    y = 1.0 - np.exp(-5.0 * t)
+    tau = np.exp(-t)
+    at_zero = step_metrics(t=t, reference=1.0, theta_l=y, tau=tau)
+    later = step_metrics(t=t + 5.0, reference=1.0, theta_l=y, tau=tau)
+    assert at_zero.settling_time_s == pytest.approx(np.log(50.0) / 5.0, rel=1e-4)  # |e| = 0.02 at ln(50)/5
+    for name in at_zero.to_dict():
+        assert getattr(later, name) == pytest.approx(getattr(at_zero, name), rel=1e-9, abs=1e-12)
+
+
+def test_a_tail_of_one_sample_takes_the_last_error():
+    """Three samples at 0, 1 and 10 s: the 20 % tail holds only the last one, whose error is 0.25 rad."""
+    m = step_metrics(t=[0.0, 1.0, 10.0], reference=1.0, theta_l=[0.0, 0.5, 0.75], tau=[0.1, -0.3, 0.2])
+    assert m.steady_state_error_rad == 0.25 and m.limit_cycle_pp_rad == 0.0 and m.peak_torque_nm == 0.3
+
+
+def test_the_trajectory_target_is_the_last_reference_sample():
+    from twin.metrics import trajectory_metrics
+
+    class Record:  # a trajectory whose reference moves at its last sample
+        t = np.array([0.0, 1.0, 2.0])
+        ref = np.array([1.0, 1.0, 2.0])
+        theta_l = np.array([0.0, 1.0, 2.0])
+        tau = np.array([0.0, 0.0, 0.0])
+
+    assert trajectory_metrics(Record()).steady_state_error_rad == 0.0
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(t=[0.0, 1.0], theta_l=["a", "b"], tau=[0, 0]), "theta_l = ['a', 'b']: expected a 1-D array of numbers"),
+    (dict(t=[0.0], theta_l=[0.0], tau=[0.0]), "t = 'array of shape (1,)': expected a 1-D array of at least 2 samples"),
+    (dict(t=[0.0, 1.0, 2.0], theta_l=[0.0, 1.0], tau=[0.0, 0.0, 0.0]),
+     "theta_l = '2 samples': expected 3 samples, as many as t"),
+    (dict(t=[1.0, 0.0], theta_l=[0.0, 1.0], tau=[0.0, 0.0]),
+     "t = 'non-increasing samples': expected strictly increasing sample instants"),
+])
+def test_signal_refusals_say_what_was_expected(kwargs, message):
+    with pytest.raises(ParameterError) as info:
+        step_metrics(reference=1.0, **kwargs)
+    assert str(info.value) == message
+
+
+def test_metrics_from_a_dict_with_missing_keys_is_refused_naming_them():
+    with pytest.raises(ParameterError) as info:
+        StepMetrics.from_dict({"iae": 0.1})
+    assert str(info.value) == ("metrics = {'iae': 0.1}: expected an object with the keys settling_time_s, "
+                               "overshoot_pct, steady_state_error_rad, iae, peak_torque_nm, limit_cycle_pp_rad")

@@ -62,8 +62,11 @@ def test_domain_words_read_the_named_fields(name):
     else:
         assert p.idler_angle() == d.qpos[builder.IDLER_JOINT][0]
     s = p.signals()
-    assert (s.theta_l, s.tau, s.belt_torque, s.backlash_angle) == \
-        (p.load_angle(), p.motor_torque(), p.belt_torque(), p.backlash_angle())
+    assert (s.t, s.theta_d, s.theta_l, s.omega_d, s.omega_l) == (
+        p.data.time, d.qpos[builder.DRIVE_JOINT][0], d.qpos[builder.LOAD_JOINT][0],
+        d.qvel[builder.DRIVE_JOINT][0], d.qvel[builder.LOAD_JOINT][0])
+    assert (s.tau, s.belt_torque, s.backlash_angle, s.friction_d, s.friction_l) == \
+        (p.motor_torque(), p.belt_torque(), p.backlash_angle(), p.friction_drive(), p.friction_load())
 
 
 @pytest.mark.parametrize("name", MECHANISMS)
