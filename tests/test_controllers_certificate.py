@@ -152,3 +152,23 @@ def test_norm_never_above_gamma_and_cost_never_above_the_bound(designs):
     costs = [p.lq_cost for p in d.certificate.points]
     assert max(costs) <= d.cost_bound
     assert max(costs) >= 0.5 * d.cost_bound  # the guarantee is not vacuous
+
+
+def test_lq_cost_is_the_integrated_quadratic_cost():
+    """``trace(Sigma0 P)`` against ``integral trace(Q e^{At} Sigma0 e^{A't}) dt`` (Simpson, no Lyapunov solve)."""
+    from scipy.integrate import simpson
+    from scipy.linalg import expm
+
+    rng = np.random.default_rng(8)
+    A = rng.normal(size=(4, 4))
+    A -= (np.linalg.eigvals(A).real.max() + 0.5) * np.eye(4)  # slowest pole at -0.5
+    R = rng.normal(size=(4, 4))
+    Q, S = R @ R.T, np.diag([1.0, 2.0, 0.5, 0.1])
+    dt, n = 4e-3, 20001  # 80 s: e^{-0.5 * 80} is 4e-18
+    Phi = expm(A * dt)
+    values, Sigma = np.empty(n), S.copy()
+    for k in range(n):
+        values[k] = np.trace(Q @ Sigma)
+        Sigma = Phi @ Sigma @ Phi.T
+    assert lq_cost(A, Q, S) == pytest.approx(float(simpson(values, dx=dt)), rel=1e-7)
+    assert lq_cost(A + 0.6 * np.eye(4), Q, S) == math.inf  # no longer Hurwitz
