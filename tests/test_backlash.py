@@ -89,12 +89,12 @@ def test_gap_position_is_minus_the_disturbance(delta, alpha):
 @given(theta_d=angles, theta_l=angles)
 def test_reduced_plant_transmits_K_L_times_the_dead_zone(theta_d, theta_l):
     """The ODE's belt torque is eq. 12, ``T = K_L D_alpha``, and its gap position is ``-d_alpha``."""
-    plant = ReducedPlant(PLANT, InertiaBox().nominal(), ReducedOptions(lugre=LuGreMode.OFF))
+    plant = ReducedPlant(PLANT, InertiaBox().paper_case(), ReducedOptions(lugre=LuGreMode.OFF))
     delta = theta_d / G_DL - theta_l
     assert plant.belt_torque(theta_d, theta_l) == pytest.approx(
         PLANT.K_L * float(dead_zone(delta, PLANT.backlash)), rel=1e-12, abs=1e-12)
     assert plant.gap_position(theta_d, theta_l) == pytest.approx(
         float(gap_position(delta, PLANT.backlash)), rel=1e-12, abs=1e-15)
-    engaged = ReducedPlant(PLANT, InertiaBox().nominal(), ReducedOptions(dead_zone=False))
+    engaged = ReducedPlant(PLANT, InertiaBox().paper_case(), ReducedOptions(dead_zone=False))
     assert engaged.belt_torque(theta_d, theta_l) == pytest.approx(PLANT.K_L * delta, rel=1e-12, abs=1e-12)
     assert engaged.gap_position(theta_d, theta_l) == 0.0

@@ -105,7 +105,7 @@ def test_the_figures_agree_with_each_other(quick):
     assert mc["stepping_floor_s"] == pytest.approx(
         TARGET_SAMPLES * len(DESIGNS) * mc["stepping_s"] / os.cpu_count(), rel=1e-12)
     assert mc["workers"] == os.cpu_count()
-    assert rp["runs"] == 30 and rp["session_bytes"] > 0
+    assert rp["runs"] == 24 and rp["session_bytes"] > 0
     assert 0 < rp["session_share"] < 1
     assert rp["session_share"] == pytest.approx(rp["session_s"] / rp["reproduce_s"], rel=1e-12)
     assert 2 <= data["render"]["frames"] <= sizes["render_frames"]  # the video's frames (render's own count)
@@ -128,7 +128,7 @@ def test_targets_are_listed_and_not_judged_on_quick_sizes(quick):
 
 
 def _figures(*, ratio: float, synthesis: float, projected: float, reproduce: float) -> dict:
-    cl = ClosedLoopBench(controller="hinf", case="nominal", seconds=5.0, physics_steps=50000,
+    cl = ClosedLoopBench(controller="hinf", case="vertex1", seconds=5.0, physics_steps=50000,
                          control_samples=5000, repeats=1, twin_s=ratio, build_s=0.01, raw_step_s=1.0,
                          raw_rest_s=1.0, reduced_s=1.0, twin_over_raw=ratio, twin_over_raw_rest=ratio,
                          reduced_over_twin=1.0, raw_step_us=20.0, replay_exact=True)

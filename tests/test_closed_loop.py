@@ -55,7 +55,7 @@ def analytic_sampled_loop(scenario, design, case):
 def test_linear_reduced_loop_equals_the_matrix_exponential(designs, name):
     scenario = dataclasses.replace(SHORT, reduced=ReducedOptions(dead_zone=False, lugre=LuGreMode.OFF))
     effects = dataclasses.replace(Effects(), torque_saturation=False, encoder_quantization=False)
-    case = scenario.box.nominal()
+    case = scenario.box.paper_case()
     traj = run_closed_loop(scenario=scenario, design=designs[name], plant="reduced", case=case,
                            effects=effects)
     expected = analytic_sampled_loop(scenario, designs[name], case)
@@ -66,7 +66,7 @@ def test_linear_reduced_loop_equals_the_matrix_exponential(designs, name):
 
 def test_trajectory_has_the_contract_columns_at_the_control_instants(designs):
     traj = run_closed_loop(scenario=SHORT, design=designs["robust_lq"], plant="twin",
-                           case=SHORT.box.nominal())
+                           case=SHORT.box.paper_case())
     assert tuple(traj.columns()) == TRAJECTORY_COLUMNS
     np.testing.assert_allclose(np.diff(traj.t), SHORT.control_period, rtol=1e-9)
     assert len(traj.t) == round(SHORT.duration / SHORT.control_period) + 1
@@ -83,7 +83,7 @@ def test_torque_never_exceeds_the_limit_when_saturating(designs):
     hard = dataclasses.replace(SHORT, reference=20.0)  # a step the limit must cut
     for plant in ("twin", "reduced"):
         traj = run_closed_loop(scenario=hard, design=designs["robust_lq"], plant=plant,
-                               case=hard.box.nominal())
+                               case=hard.box.paper_case())
         limit = hard.plant.torque_limit
         assert np.max(np.abs(traj.tau)) <= limit * (1 + 1e-12)
         assert np.max(np.abs(traj.tau)) == pytest.approx(limit)  # it did saturate
@@ -108,11 +108,11 @@ def test_a_runaway_is_stopped_with_when_and_why(designs):
     bad = dataclasses.replace(designs["robust_lq"], K=-np.asarray(designs["robust_lq"].K))
     scenario = dataclasses.replace(SHORT, duration=5.0)
     with pytest.raises(RunDiverged) as info:
-        run_closed_loop(scenario=scenario, design=bad, plant="reduced", case=scenario.box.nominal(),
+        run_closed_loop(scenario=scenario, design=bad, plant="reduced", case=scenario.box.paper_case(),
                         effects=dataclasses.replace(Effects(), torque_saturation=False))
     err = info.value
     assert 0 < err.time < 5.0
-    assert "load angle" in err.cause and "robust_lq/reduced/nominal" in str(err)
+    assert "load angle" in err.cause and "robust_lq/reduced/vertex1" in str(err)
 
 
 def test_unknown_plant_is_refused(designs):
@@ -120,7 +120,7 @@ def test_unknown_plant_is_refused(designs):
 
     with pytest.raises(ParameterError, match="plant = 'bogus': expected one of twin, reduced"):
         run_closed_loop(scenario=SHORT, design=designs["robust_lq"], plant="bogus",
-                        case=SHORT.box.nominal())
+                        case=SHORT.box.paper_case())
 
 
 def test_the_lugre_bristle_observer_settles_hinf_where_the_paper_filter_limit_cycles():
@@ -137,7 +137,7 @@ def test_the_lugre_bristle_observer_settles_hinf_where_the_paper_filter_limit_cy
     for observer in ("lugre", "linear"):
         scenario = Scenario(design=DesignSpec(bristle_observer=observer))
         design = design_one(scenario, "hinf")
-        traj = run_closed_loop(scenario=scenario, design=design, plant="reduced", case=scenario.box.nominal())
+        traj = run_closed_loop(scenario=scenario, design=design, plant="reduced", case=scenario.box.paper_case())
         results[observer] = trajectory_metrics(traj)
     assert results["lugre"].settled and results["lugre"].overshoot_pct < 2.0
     assert not results["linear"].settled and results["linear"].limit_cycle_pp_rad > 1.0

@@ -61,7 +61,8 @@ def test_first_order_step_metrics_are_the_closed_forms():
     assert m.iae == pytest.approx(r * T * (1 - math.exp(-T_END / T)), rel=1e-6)  # trapezoid: O(DT^2/T^2)
     # tail [4, 5]: mean of r e^{-t/T} = r T (e^{-4/T} - e^{-5/T}) / 1
     assert m.steady_state_error_rad == pytest.approx(r * T * (math.exp(-4 / T) - math.exp(-5 / T)), rel=1e-5)
-    assert m.limit_cycle_pp_rad == pytest.approx(r * (math.exp(-4 / T) - math.exp(-5 / T)), rel=1e-9)
+    assert m.limit_cycle_pp_rad == 0.0  # a one-way creep is no oscillation
+    assert m.tail_drift_rad == pytest.approx(r * (math.exp(-4 / T) - math.exp(-5 / T)), rel=1e-9)
     assert m.peak_torque_nm == pytest.approx(0.35, abs=1e-15)
 
 
@@ -76,6 +77,21 @@ def test_limit_cycle_of_known_amplitude_never_settles():
     assert m.limit_cycle_pp_rad == pytest.approx(2 * A, abs=1e-8)
     # two whole periods in the tail: the sine averages out, the offset remains
     assert m.steady_state_error_rad == pytest.approx(bias, abs=1e-8)
+
+
+def test_limit_cycle_tells_an_oscillation_from_a_creep():
+    t = _t()
+    tail = t >= 4.0
+    creep = 0.01 * t  # one way, 0.01 rad over the tail
+    cycle = 0.002 * np.sin(2 * math.pi * 4 * t)  # 0.004 rad peak to peak, four periods in the tail
+    crept = step_metrics(t=t, reference=1.0, theta_l=1 - np.exp(-t / 0.1) + creep, tau=np.zeros_like(t))
+    assert crept.limit_cycle_pp_rad == 0.0
+    assert crept.tail_drift_rad == pytest.approx(0.01, abs=1e-12)
+    both = step_metrics(t=t, reference=1.0, theta_l=1 - np.exp(-t / 0.1) + creep + cycle, tau=np.zeros_like(t))
+    # the oscillation's swing, about its peak-to-peak: the creep adds to one way and takes from the other
+    assert 0.004 - 0.01 / 8 <= both.limit_cycle_pp_rad <= 0.004 + 0.01 / 8
+    assert np.ptp((creep + cycle)[tail]) > 0.01  # what the old max - min measure reported
+    assert both.tail_drift_rad == pytest.approx(0.01, abs=1e-9)
 
 
 def test_small_limit_cycle_inside_the_band_settles():
@@ -116,7 +132,7 @@ def test_settling_time_interpolates_the_last_exit():
 
 
 def test_to_dict_is_valid_json_with_null_for_not_settled():
-    m = StepMetrics(None, 1.5, 0.001, 0.2, 0.5, 0.004)
+    m = StepMetrics(None, 1.5, 0.001, 0.2, 0.5, 0.004, -0.001)
     d = m.to_dict()
     assert tuple(d) == METRIC_KEYS
     text = json.dumps(d, allow_nan=False)

@@ -35,7 +35,7 @@ def test_vertices_are_the_corners_in_the_order_of_eq_31():
                        ("vertex3", dmin, lmax), ("vertex4", dmax, lmax)]
     models = vertex_models(PLANT, BOX)
     assert [(m.J_d_star, m.J_l) for m in models] == [c[1:] for c in corners]
-    assert BOX.nominal().J_d_star == dmin and BOX.nominal().J_l == lmin
+    assert BOX.paper_case().J_d_star == dmin and BOX.paper_case().J_l == lmin
 
 
 @pytest.mark.parametrize("friction_states", (True, False))

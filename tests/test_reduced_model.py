@@ -201,7 +201,7 @@ def test_power_balance_of_the_ode(case, x, tau):
 
 
 def test_friction_reports_the_lugre_torques():
-    case = BOX.nominal()
+    case = BOX.paper_case()
     x = [0.0, 0.0, 0.3, -0.2, 4e-4, -1e-4]
     lin = ReducedPlant(PLANT, case, LINEAR)
     f_d, f_l = lin.friction(x)

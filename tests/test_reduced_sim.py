@@ -27,7 +27,7 @@ FULL = ReducedOptions()
 PROFILE = ((0.2, 0.15), (-0.2, 0.15), (0.03, 0.2))
 
 
-@pytest.mark.parametrize("case", [BOX.nominal(), BOX.vertices()[3]], ids=lambda c: c.name)
+@pytest.mark.parametrize("case", [BOX.paper_case(), BOX.vertices()[3]], ids=lambda c: c.name)
 def test_linear_step_matches_the_matrix_exponential(case):
     """Dead zone and LuGre off: x(t) = [e^{At} x0 + integral e^{As} ds B tau], from the augmented exponential."""
     m = design_model(PLANT, case.J_d_star, case.J_l, friction_states=False)
@@ -51,7 +51,7 @@ def test_linear_step_matches_the_matrix_exponential(case):
 
 def _reference(options, rtol=1e-10, atol=1e-13, method="Radau"):
     """solve_ivp on ReducedPlant.derivatives, restarted at each torque switch."""
-    plant = ReducedPlant(PLANT, BOX.nominal(), options)
+    plant = ReducedPlant(PLANT, BOX.paper_case(), options)
     x, out = np.zeros(6), []
     for tau, duration in PROFILE:
         sol = solve_ivp(lambda t, y: plant.derivatives(y, tau), (0.0, duration), x,
@@ -63,7 +63,7 @@ def _reference(options, rtol=1e-10, atol=1e-13, method="Radau"):
 
 
 def _error(options, h, reference):
-    sim = ReducedSimulator(PLANT, BOX.nominal(), options, timestep=h)
+    sim = ReducedSimulator(PLANT, BOX.paper_case(), options, timestep=h)
     gaps, errs = [], []
     for (tau, duration), ref in zip(PROFILE, reference):
         for _ in range(10):
@@ -108,7 +108,7 @@ def test_steady_sliding_speed_and_friction_are_the_analytic_balance():
         return PLANT.c_d * g * w + stribeck(fd, g * w) + (PLANT.c_l * w + stribeck(fl, w)) / g - tau
 
     w_l = brentq(balance, 1e-3, 100.0, xtol=1e-14)
-    sim = ReducedSimulator(PLANT, BOX.nominal(), FULL, timestep=H)
+    sim = ReducedSimulator(PLANT, BOX.paper_case(), FULL, timestep=H)
     sim.advance(tau, 50000)  # 5 s: the belt mode rattling in the gap has died out (~1e-10 left)
     assert sim.omega_l == pytest.approx(w_l, rel=1e-8)
     assert sim.omega_d == pytest.approx(g * w_l, rel=1e-8)
@@ -122,7 +122,7 @@ def test_bristle_states_stay_within_the_static_friction_bound():
     """|z| <= F_s / sigma0 under random held torques up to the limit (speeds to ~60 rad/s:
     k = sigma0 |v| / g up to 6e4 1/s, h k = 6, where explicit RK4 is unstable)."""
     rng = np.random.default_rng(7)
-    sim = ReducedSimulator(PLANT, BOX.nominal(), FULL, timestep=H)
+    sim = ReducedSimulator(PLANT, BOX.paper_case(), FULL, timestep=H)
     sim.reset([0.0, 0.0, 0.0, 0.0, PLANT.lugre_drive.static / PLANT.lugre_drive.sigma0,
                -PLANT.lugre_load.static / PLANT.lugre_load.sigma0])
     zd_max = PLANT.lugre_drive.static / PLANT.lugre_drive.sigma0
@@ -138,11 +138,11 @@ def test_bristle_states_stay_within_the_static_friction_bound():
 
 
 def test_rest_is_an_exact_equilibrium_and_stepping_is_deterministic():
-    sim = ReducedSimulator(PLANT, BOX.nominal(), FULL, timestep=H)
+    sim = ReducedSimulator(PLANT, BOX.paper_case(), FULL, timestep=H)
     sim.advance(0.0, 1000)
     assert sim.state == [0.0] * 6
-    a = ReducedSimulator(PLANT, BOX.nominal(), FULL, timestep=H)
-    b = ReducedSimulator(PLANT, BOX.nominal(), FULL, timestep=H)
+    a = ReducedSimulator(PLANT, BOX.paper_case(), FULL, timestep=H)
+    b = ReducedSimulator(PLANT, BOX.paper_case(), FULL, timestep=H)
     a.advance(0.1, 200)
     b.advance(0.1, 50)
     b.advance(0.1, 150)
@@ -152,17 +152,17 @@ def test_rest_is_an_exact_equilibrium_and_stepping_is_deterministic():
 
 
 def test_signals_are_the_reduced_plant_functions():
-    sim = ReducedSimulator(PLANT, BOX.nominal(), FULL, timestep=H)
+    sim = ReducedSimulator(PLANT, BOX.paper_case(), FULL, timestep=H)
     sim.advance(0.15, 700)
     x = sim.state
-    plant = ReducedPlant(PLANT, BOX.nominal(), FULL)
+    plant = ReducedPlant(PLANT, BOX.paper_case(), FULL)
     assert (sim.theta_d, sim.theta_l, sim.omega_d, sim.omega_l) == tuple(x[:4])
     assert sim.backlash_angle == plant.gap_position(x[0], x[1])
     assert (sim.friction_d, sim.friction_l) == plant.friction(x)
 
 
 def test_bad_arguments_name_the_parameter():
-    sim = ReducedSimulator(PLANT, BOX.nominal(), FULL, timestep=H)
+    sim = ReducedSimulator(PLANT, BOX.paper_case(), FULL, timestep=H)
     for kwargs, name in ((dict(tau=math.nan, nsteps=1), "tau"), (dict(tau=0.1, nsteps=-1), "nsteps"),
                          (dict(tau=0.1, nsteps=1.5), "nsteps"), (dict(tau="0.1", nsteps=1), "tau")):
         with pytest.raises(ParameterError) as info:
@@ -172,11 +172,11 @@ def test_bad_arguments_name_the_parameter():
         with pytest.raises(ParameterError) as info:
             sim.reset(x0)
         assert info.value.name == "x0"
-    rate = mechanical_rate(PLANT, BOX.nominal(), FULL)
-    assert rate == pytest.approx(math.sqrt(PLANT.lugre_drive.sigma0 / BOX.nominal().J_d_star))
+    rate = mechanical_rate(PLANT, BOX.paper_case(), FULL)
+    assert rate == pytest.approx(math.sqrt(PLANT.lugre_drive.sigma0 / BOX.paper_case().J_d_star))
     with pytest.raises(ParameterError) as info:
-        ReducedSimulator(PLANT, BOX.nominal(), FULL, timestep=1.01 * MAX_STEP_RATE / rate)
+        ReducedSimulator(PLANT, BOX.paper_case(), FULL, timestep=1.01 * MAX_STEP_RATE / rate)
     assert info.value.name == "physics_timestep"
-    ReducedSimulator(PLANT, BOX.nominal(), FULL, timestep=0.99 * MAX_STEP_RATE / rate)
+    ReducedSimulator(PLANT, BOX.paper_case(), FULL, timestep=0.99 * MAX_STEP_RATE / rate)
     with pytest.raises(ParameterError):
-        ReducedSimulator(PLANT, BOX.nominal(), FULL, timestep=0.0)
+        ReducedSimulator(PLANT, BOX.paper_case(), FULL, timestep=0.0)

@@ -108,7 +108,7 @@ def red_near(image: np.ndarray, col: float, row: float, radius: int = 3) -> int:
 
 @pytest.fixture(scope="module")
 def twin():
-    return build_scenario_twin(SCENARIO, "nominal")
+    return build_scenario_twin(SCENARIO, "vertex1")
 
 
 @pytest.fixture(scope="module")
@@ -123,8 +123,8 @@ def run_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("runs") / "run"
     with atomic_run_folder(out) as run:
         run.write_scenario(SCENARIO)
-        run.write_trajectory(sweep(), controller="hinf", plant="twin", case="nominal")
-        run.write_trajectory(sweep(), controller="hinf", plant="reduced", case="nominal")
+        run.write_trajectory(sweep(), controller="hinf", plant="twin", case="vertex1")
+        run.write_trajectory(sweep(), controller="hinf", plant="reduced", case="vertex1")
     return out
 
 
@@ -147,7 +147,7 @@ def decode(path):
 
 def test_video_decodes_with_the_expected_frames_size_and_rate(tmp_path):
     out = tmp_path / "v.mp4"
-    info = render_trajectory_video(scenario=SCENARIO, case="nominal", trajectory=sweep(seconds=1.0),
+    info = render_trajectory_video(scenario=SCENARIO, case="vertex1", trajectory=sweep(seconds=1.0),
                                    out_path=out, size=(160, 120), fps=20, overlay=True,
                                    title="hinf / twin / nominal")
     frames, times, stream = decode(out)
@@ -166,7 +166,7 @@ def test_the_picture_moves_where_the_disc_markers_are(tmp_path, twin):
     traj = sweep(seconds=1.0, theta_l0=0.5, theta_l1=-0.6)
     out = tmp_path / "top.mp4"
     size = (320, 240)
-    render_trajectory_video(scenario=SCENARIO, case="nominal", trajectory=traj, out_path=out,
+    render_trajectory_video(scenario=SCENARIO, case="vertex1", trajectory=traj, out_path=out,
                             camera="top", size=size, fps=10, overlay=False)
     frames, _, _ = decode(out)
     first, last = frames[0].astype(int), frames[-1].astype(int)
@@ -218,7 +218,7 @@ def test_the_slack_pulley_turns_by_the_backlash_angle():
     wide = dataclasses.replace(SCENARIO, plant=dataclasses.replace(SCENARIO.plant, backlash=0.2))
     size = (480, 360)
     theta_d = -2.0  # idler hub at -1 rad: the marker clear of the belts
-    with VideoRenderer.for_scenario(wide, "nominal", camera="top", size=size) as renderer:
+    with VideoRenderer.for_scenario(wide, "vertex1", camera="top", size=size) as renderer:
         m, d = renderer.physics.mj_model, renderer.physics.mj_data
         for gap in (-0.2, 0.2):
             image = renderer.frame(theta_d=theta_d, theta_l=0.0, backlash_angle=gap)
@@ -230,7 +230,7 @@ def test_the_slack_pulley_turns_by_the_backlash_angle():
 
 def test_a_merged_idler_is_turned_for_drawing():
     """Effects off: the idler has no hinge; pose_visuals turns it to theta_d/g_di in the picture."""
-    merged = build_scenario_twin(Scenario(effects=Effects.none()), "nominal")
+    merged = build_scenario_twin(Scenario(effects=Effects.none()), "vertex1")
     assert merged.idler is IdlerModel.MERGED
     size = (480, 360)
     with VideoRenderer(merged, camera="top", size=size) as renderer:
@@ -255,7 +255,7 @@ def test_a_merged_idler_is_turned_for_drawing():
     Effects.none(),  # merged idler, engaged
 ], ids=["compliant", "rigid", "dead_zone", "none"])
 def test_the_replayed_pose_reads_back_through_the_twin(effects):
-    twin = build_scenario_twin(Scenario(effects=effects), "nominal")
+    twin = build_scenario_twin(Scenario(effects=effects), "vertex1")
     poser = TwinPoser(twin)
     physics = poser.physics
     theta_d, theta_l, gap = 1.7, 0.41, -0.6 * ALPHA
@@ -383,14 +383,14 @@ def test_run_videos_land_where_the_review_logs_them(tmp_path):
     with atomic_run_folder(out) as run:
         run.write_scenario(SCENARIO)
         for name, traj in trajectories.items():
-            run.write_trajectory(traj, controller=name, plant="twin", case="nominal")
-        written = list(render_run_videos(run=run, scenario=SCENARIO, case="nominal",
+            run.write_trajectory(traj, controller=name, plant="twin", case="vertex1")
+        written = list(render_run_videos(run=run, scenario=SCENARIO, case="vertex1",
                                          trajectories=trajectories, size=(160, 120), fps=12))
-    assert written == [("hinf", "video/hinf__twin__nominal.mp4"),
-                       ("robust_lq", "video/robust_lq__twin__nominal.mp4")]
-    assert video_relpath(controller="hinf", case="nominal") == written[0][1]
+    assert written == [("hinf", "video/hinf__twin__vertex1.mp4"),
+                       ("robust_lq", "video/robust_lq__twin__vertex1.mp4")]
+    assert video_relpath(controller="hinf", case="vertex1") == written[0][1]
     folder = read_inputs(out)
-    assert set(_camera_entities(folder).values()) == {"/camera/nominal/hinf", "/camera/nominal/robust_lq"}
+    assert set(_camera_entities(folder).values()) == {"/camera/vertex1/hinf", "/camera/vertex1/robust_lq"}
     # The review takes the video's own timestamps as simulated time: k / fps from 0.
     stamps = rr.AssetVideo(path=out / written[0][1]).read_frame_timestamps_nanos()
     np.testing.assert_allclose(np.asarray(stamps) * 1e-9, np.arange(7) / 12, atol=1e-6)

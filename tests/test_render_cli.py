@@ -40,8 +40,8 @@ def run_dir(tmp_path, tmp_home, monkeypatch):
     out = tmp_path / "run"
     with atomic_run_folder(out) as run:
         run.write_scenario(Scenario())
-        run.write_trajectory(short_run(), controller="hinf", plant="twin", case="nominal")
-        run.write_trajectory(short_run(), controller="hinf", plant="reduced", case="nominal")
+        run.write_trajectory(short_run(), controller="hinf", plant="twin", case="vertex1")
+        run.write_trajectory(short_run(), controller="hinf", plant="reduced", case="vertex1")
         run.write_trajectory(short_run(), controller="robust_lq", plant="twin", case="vertex2")
     return out
 
@@ -62,14 +62,39 @@ def test_render_writes_the_default_video_with_progress_on_a_tty(run_dir, monkeyp
     err = FakeTTY()
     monkeypatch.setattr(sys, "stderr", err)
     assert main(["render", str(run_dir), "--size", "160x120", "--fps", "12"]) == 0
-    out = run_dir / "video" / "hinf__twin__nominal.mp4"
+    out = run_dir / "video" / "hinf__twin__vertex1.mp4"
     printed = capsys.readouterr().out
     assert printed.startswith(f"wrote {out}: 7 frames, 160x120, 12 fps") and "MUJOCO_GL=egl" in printed
-    assert err.getvalue().endswith("render hinf__twin__nominal.mp4: 7/7 frames (100 %)\n")
+    assert err.getvalue().endswith("render hinf__twin__vertex1.mp4: 7/7 frames (100 %)\n")
     with av.open(str(out)) as container:
         stream = container.streams.video[0]
         assert stream.frames == 7 and stream.average_rate == 12
         assert (stream.codec_context.width, stream.codec_context.height) == (160, 120)
+
+
+def test_a_folder_with_one_twin_run_renders_that_run(tmp_path, tmp_home, monkeypatch, capsys):
+    monkeypatch.setenv("MUJOCO_GL", "egl")
+    out = tmp_path / "one"
+    with atomic_run_folder(out) as run:  # what `belt-twin simulate --controller robust_lq --case vertex3` writes
+        run.write_scenario(Scenario())
+        run.write_trajectory(short_run(), controller="robust_lq", plant="twin", case="vertex3")
+    assert main(["render", str(out), "--size", "96x64", "--fps", "4", "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert (out / "video" / "robust_lq__twin__vertex3.mp4").is_file()
+    assert f"belt-twin review {out} shows it" in printed
+
+
+def test_the_run_to_render_is_the_only_match_else_hinf_at_the_papers_case():
+    from twin.commands.render import choose_run
+    from twin.runfolder import RunKey
+
+    runs = [RunKey("hinf", "twin", "vertex1"), RunKey("hinf", "twin", "vertex2"),
+            RunKey("robust_lq", "twin", "vertex2")]
+    assert choose_run(runs, controller=None, case=None, paper_case="vertex1") == runs[0]
+    assert choose_run(runs, controller="robust_lq", case=None, paper_case="vertex1") == runs[2]
+    assert choose_run(runs, controller=None, case="vertex2", paper_case="vertex1") == RunKey("hinf", "twin", "vertex2")
+    assert choose_run(runs[2:], controller=None, case=None, paper_case="vertex1") == runs[2]
+    assert choose_run([], controller=None, case=None, paper_case="vertex1") == runs[0]  # then: not found
 
 
 def test_render_options_and_quiet(run_dir, tmp_path, monkeypatch, capsys):
@@ -106,8 +131,8 @@ def test_unset_mujoco_gl_probes_egl_first(run_dir, monkeypatch, capsys):
     (["--size", "640"], "--size = '640': expected WIDTHxHEIGHT"),
     (["--fps", "0"], "--fps = 0.0: expected a frame rate in 1..240"),
     (["--fps", "fast"], "--fps = 'fast': expected a frame rate"),
-    (["--controller", "lq"], "--controller/--case = 'lq/nominal': expected a twin run of the folder: "
-                             "one of hinf/nominal, robust_lq/vertex2"),
+    (["--controller", "lq"], "--controller/--case = 'lq/vertex1': expected a twin run of the folder: "
+                             "one of hinf/vertex1, robust_lq/vertex2"),
     (["--case", "vertex9"], "'hinf/vertex9'"),
     (["--controller", "a__b"], "--controller = 'a__b'"),
     (["--camera", "side"], "--camera = 'side': expected one of the scene's cameras: overview, top"),
@@ -129,9 +154,9 @@ def test_a_missing_or_reduced_only_folder_is_refused(tmp_path, tmp_home, monkeyp
     out = tmp_path / "reduced"
     with atomic_run_folder(out) as run:
         run.write_scenario(Scenario())
-        run.write_trajectory(short_run(), controller="hinf", plant="reduced", case="nominal")
+        run.write_trajectory(short_run(), controller="hinf", plant="reduced", case="vertex1")
     assert main(["render", str(out)]) == 2
-    assert "only reduced-model runs (hinf/nominal); a video needs a twin run" in capsys.readouterr().err
+    assert "only reduced-model runs (hinf/vertex1); a video needs a twin run" in capsys.readouterr().err
 
 
 # --------------------------------------------------------------------------- GL backends
@@ -175,4 +200,4 @@ def test_osmesa_without_its_library_exits_2_naming_the_package(run_dir):
         assert not (run_dir / "video").exists()
     else:  # OSMesa installed here: it renders
         assert done.returncode == 0, done.stderr
-        assert (run_dir / "video" / "hinf__twin__nominal.mp4").is_file()
+        assert (run_dir / "video" / "hinf__twin__vertex1.mp4").is_file()

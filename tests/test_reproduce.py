@@ -33,17 +33,20 @@ def run_dir(tmp_path_factory, home):
     out = tmp_path_factory.mktemp("runs") / "paper"
     result = reproduce(Scenario(duration=DURATION), out)
     assert result.path == out.resolve() or result.path == out
-    return out
+    return out, result
 
 
 def test_the_run_folder_holds_the_whole_contract(run_dir):
-    check = check_run_folder(run_dir, required_figures=FIGURES, min_trajectories=30)
+    run_dir, _ = run_dir
+    check = check_run_folder(run_dir, required_figures=FIGURES, min_trajectories=24)
     assert check.ok, check.problems
     names = sorted(p.name for p in (run_dir / "trajectories").iterdir())
     expected = sorted(f"{c}__{p}__{k}.csv" for c in ("hinf", "hinf_backlash", "robust_lq")
                       for p in ("twin", "reduced")
-                      for k in ("nominal", "vertex1", "vertex2", "vertex3", "vertex4"))
-    assert names == expected
+                      for k in ("vertex1", "vertex2", "vertex3", "vertex4"))
+    assert names == expected  # each case once: the paper's case is vertex1
+    contents = [(run_dir / "trajectories" / n).read_bytes() for n in names]
+    assert len(set(contents)) == len(contents)  # no run written twice
     header = (run_dir / "trajectories" / names[0]).read_text().splitlines()[0]
     assert tuple(header.split(",")) == TRAJECTORY_COLUMNS
     controllers = json.loads((run_dir / "controllers.json").read_text())
@@ -56,27 +59,31 @@ def test_the_run_folder_holds_the_whole_contract(run_dir):
     for fig in FIGURES:
         assert f"figures/{fig}" in report
     verdicts = [line for line in report.splitlines() if line.startswith("- **")
-                and ("): holds." in line or "): does not hold." in line)]
+                and (": holds. Tested: " in line or ": does not hold. Tested: " in line)]
     assert len(verdicts) == 6  # three claims on two plants
+    assert all("`hinf` on the " in line and "at vertex1 (the paper's case)" in line for line in verdicts)
     assert not [p for p in run_dir.parent.iterdir() if p.name.startswith(".")]  # no leftovers
 
 
 def test_rerunning_the_saved_scenario_gives_identical_metrics(run_dir, tmp_path, home):
+    run_dir, _ = run_dir
     scenario = load_scenario(run_dir / "scenario.toml")
     again = reproduce(scenario, tmp_path / "again").path
     assert (again / "metrics.json").read_bytes() == (run_dir / "metrics.json").read_bytes()
     assert read_metrics(again / "metrics.json") == read_metrics(run_dir / "metrics.json")
 
 
-def test_every_controller_settles_at_the_nominal_case_on_both_plants(run_dir):
+def test_every_controller_settles_at_the_papers_case_on_both_plants(run_dir):
+    run_dir, _ = run_dir
     metrics = read_metrics(run_dir / "metrics.json")
     for key, m in metrics.items():
-        if key.case == "nominal":
+        if key.case == "vertex1":
             assert m.settled, key
             assert abs(m.steady_state_error_rad) < 0.02 * Scenario().reference, key
 
 
 def test_torque_within_the_limit_and_backlash_within_the_gap(run_dir):
+    run_dir, _ = run_dir
     plant = Scenario().plant
     alpha, limit = plant.backlash, plant.torque_limit
     tr = plant.transmission
@@ -93,6 +100,27 @@ def test_torque_within_the_limit_and_backlash_within_the_gap(run_dir):
             assert np.max(np.abs(traj.backlash_angle)) <= alpha * (1 + 1e-12), csv.name
 
 
+def test_the_terminal_summary_names_verdicts_metrics_and_files(run_dir):
+    from twin.summary import format_summary
+    from twin.reproduce import reproduce_summary
+
+    run_dir, result = run_dir
+    text = format_summary(reproduce_summary(result))
+    assert "\x1b" not in text
+    lines = text.splitlines()
+    verdicts = [ln for ln in lines if ln.startswith(("  holds ", "  FAILS "))]
+    assert len(verdicts) == len(result.verdicts) == 6
+    for line, v in zip(verdicts, result.verdicts):
+        assert line.split()[0] == ("holds" if v.holds else "FAILS") and line.split()[1] == v.controller
+    table = lines[lines.index("Key metrics at vertex1") + 3:][:6]  # title, header, rule, six rows
+    assert [row.split()[:2] for row in table] == [[c, p] for c in ("hinf", "hinf_backlash", "robust_lq")
+                                                    for p in ("twin", "reduced")]
+    m = result.metrics[next(k for k in result.metrics if k.case == "vertex1" and k.controller == "hinf")]
+    assert f"{m.settling_time_s:.3g}" in table[0]
+    assert any(line.split()[:1] == ["report.md"] for line in lines)
+    assert lines[-1] == f"Next: belt-twin review {result.path}"
+
+
 def test_simulate_writes_one_run(tmp_path, home):
     scenario = tmp_path / "short.toml"
     save_scenario(Scenario(duration=1.0), scenario)
@@ -105,12 +133,12 @@ def test_simulate_writes_one_run(tmp_path, home):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["simulate", "--controller", "pid", "--plant", "twin", "--case", "nominal"],
+    (["simulate", "--controller", "pid", "--plant", "twin", "--case", "vertex1"],
      "--controller = 'pid': expected one of hinf, hinf_backlash, robust_lq"),
-    (["simulate", "--controller", "hinf", "--plant", "real", "--case", "nominal"],
+    (["simulate", "--controller", "hinf", "--plant", "real", "--case", "vertex1"],
      "plant = 'real': expected one of twin, reduced"),
     (["simulate", "--controller", "hinf", "--plant", "twin", "--case", "vertex9"],
-     "--case = 'vertex9': expected one of nominal, vertex1, vertex2, vertex3, vertex4"),
+     "--case = 'vertex9': expected one of vertex1, vertex2, vertex3, vertex4"),
     (["reproduce", "--scenario", "missing.toml"], "scenario = 'missing.toml': expected an existing TOML file"),
 ])
 def test_bad_arguments_exit_2_and_leave_nothing(args, message, tmp_path, capsys, monkeypatch, home):

@@ -103,9 +103,9 @@ def test_mismatch_is_twin_minus_reduced_on_the_twin_grid(run):
     series = read_scalars(rrd)
     trajs = trajectories(run)
     for controller in ("hinf", "robust_lq"):
-        twin, red = trajs[RunKey(controller, "twin", "nominal")], trajs[RunKey(controller, "reduced", "nominal")]
+        twin, red = trajs[RunKey(controller, "twin", "vertex1")], trajs[RunKey(controller, "reduced", "vertex1")]
         for s in SIGNALS:  # same instants: the plain difference
-            t, v = series[mismatch_entity(controller, "nominal", s.column)]
+            t, v = series[mismatch_entity(controller, "vertex1", s.column)]
             np.testing.assert_allclose(t, twin.t, rtol=0, atol=T_TOL)
             np.testing.assert_array_equal(v, getattr(twin, s.column) - getattr(red, s.column))
         twin, red = trajs[RunKey(controller, "twin", "vertex4")], trajs[RunKey(controller, "reduced", "vertex4")]
@@ -129,7 +129,7 @@ def test_recording_holds_application_blueprint_and_rbl(run):
     summary = inspect_session(rrd)
     assert summary.has_blueprint
     views = {v.name: v for v in summary.views}
-    for case in ("nominal", "vertex4"):
+    for case in ("vertex1", "vertex4"):
         load = views[f"load angle: twin, reduced, reference (rad), {case}"]
         assert load.kind == "TimeSeries"
         wanted = {REFERENCE_ENTITY} | {run_entity(RunKey(c, p, case), "theta_l")
@@ -153,7 +153,7 @@ def test_series_are_styled_one_colour_per_controller_solid_twin_points_reduced(r
     rrd = write_session(run)
     colours = {}
     for controller in ("hinf", "robust_lq"):
-        twin = static_components(rrd, run_entity(RunKey(controller, "twin", "nominal"), "theta_l"))
+        twin = static_components(rrd, run_entity(RunKey(controller, "twin", "vertex1"), "theta_l"))
         red = static_components(rrd, run_entity(RunKey(controller, "reduced", "vertex4"), "tau"))
         assert twin["SeriesLines:names"] == [f"{controller} twin"]
         assert red["SeriesPoints:names"] == [f"{controller} reduced"]
@@ -246,7 +246,7 @@ def test_rerun_disabled_is_refused_not_written_empty(run, monkeypatch):
 def test_inspect_counts_samples_and_time_range(run):
     summary = inspect_session(write_session(run))
     assert summary.application_id == APPLICATION_ID
-    twin = summary.entity(run_entity(RunKey("hinf", "twin", "nominal"), "theta_l"))
+    twin = summary.entity(run_entity(RunKey("hinf", "twin", "vertex1"), "theta_l"))
     assert twin.samples == 121 and twin.static
     assert twin.time_range == pytest.approx((0.0, 0.12), abs=T_TOL)
     assert summary.entity(run_entity(RunKey("hinf", "reduced", "vertex4"), "tau")).samples == 241
@@ -255,19 +255,19 @@ def test_inspect_counts_samples_and_time_range(run):
     assert {"scenario", "controller_hinf", "metrics_robust_lq"} <= set(summary.properties)
     text = summary.format()
     assert "application belt_twin" in text and "time range: 0 .. 0.12 s" in text
-    assert "/twin/hinf/nominal/load_angle  samples=121  0 .. 0.12 s" in text
+    assert "/twin/hinf/vertex1/load_angle  samples=121  0 .. 0.12 s" in text
 
 
 @pytest.mark.parametrize("damage, name", [
     (lambda run: (run / "scenario.toml").unlink(), "run_dir"),
     (lambda run: (run / "scenario.toml").write_text("plant = 3\n"), "plant"),
     (lambda run: [f.unlink() for f in (run / "trajectories").iterdir()], "run_dir"),
-    (lambda run: (run / "trajectories" / "hinf__twin__nominal.csv").write_text("t,ref\n0,1\n"),
+    (lambda run: (run / "trajectories" / "hinf__twin__vertex1.csv").write_text("t,ref\n0,1\n"),
      "trajectory"),
-    (lambda run: (run / "trajectories" / "hinf__twin__nominal.csv").write_text(
-        (run / "trajectories" / "hinf__twin__nominal.csv").read_text().replace("0.001,", "x,", 1)),
+    (lambda run: (run / "trajectories" / "hinf__twin__vertex1.csv").write_text(
+        (run / "trajectories" / "hinf__twin__vertex1.csv").read_text().replace("0.001,", "x,", 1)),
      "trajectory"),
-    (lambda run: (run / "trajectories" / "hinf__twin__nominal.csv").rename(
+    (lambda run: (run / "trajectories" / "hinf__twin__vertex1.csv").rename(
         run / "trajectories" / "hinf_twin_nominal.csv"), "trajectory"),
     (lambda run: (run / "metrics.json").write_text("{not json"), "metrics"),
     (lambda run: (run / "controllers.json").write_text("[1, 2]"), "controllers"),
@@ -320,24 +320,24 @@ def _tiny_mp4(n_frames: int, fps: int) -> bytes:
 
 def test_a_video_in_the_run_folder_becomes_camera_frames(run):
     (run / "video").mkdir()
-    (run / "video" / "hinf__twin__nominal.mp4").write_bytes(_tiny_mp4(10, 25))
+    (run / "video" / "hinf__twin__vertex1.mp4").write_bytes(_tiny_mp4(10, 25))
     (run / "overview.mp4").write_bytes(_tiny_mp4(3, 10))
     rrd = write_session(run)
     summary = inspect_session(rrd)
-    cam = summary.entity("/camera/nominal/hinf")
+    cam = summary.entity("/camera/vertex1/hinf")
     assert cam.samples == 10 and cam.static
     assert "AssetVideo:blob" in cam.components and "VideoFrameReference:timestamp" in cam.components
     assert cam.time_range == pytest.approx((0.0, 9 / 25), abs=T_TOL)  # presentation time = sim time
     assert summary.entity("/camera/overview").samples == 3
     views = {(v.kind, v.origin) for v in summary.views}
-    assert ("2D", "/camera/nominal/hinf") in views and ("2D", "/camera/overview") in views
-    names = [v.name for v in summary.views if v.origin == "/camera/nominal/hinf"]
-    assert names == ["camera nominal/hinf"]  # only in the nominal tab
+    assert ("2D", "/camera/vertex1/hinf") in views and ("2D", "/camera/overview") in views
+    names = [v.name for v in summary.views if v.origin == "/camera/vertex1/hinf"]
+    assert names == ["camera vertex1/hinf"]  # only in the vertex1 tab
 
 
 def test_a_corrupt_video_is_refused(run):
     (run / "video").mkdir()
-    (run / "video" / "hinf__twin__nominal.mp4").write_bytes(b"\x00\x00\x00\x18ftypmp42 broken")
+    (run / "video" / "hinf__twin__vertex1.mp4").write_bytes(b"\x00\x00\x00\x18ftypmp42 broken")
     with pytest.raises(ParameterError, match="readable MP4"):
         write_session(run)
     assert not (run / "session.rrd").exists()
@@ -366,8 +366,8 @@ def test_the_mechanism_moves_with_the_twin_trajectory(run):
     trajs = trajectories(run)
     g_di, g_il = 2.0, 2.0  # ECP 220 default tooth counts 24/12 and 72/36
     for controller in ("hinf", "robust_lq"):
-        twin = trajs[RunKey(controller, "twin", "nominal")]
-        root = review.mechanism_entity("nominal", controller)
+        twin = trajs[RunKey(controller, "twin", "vertex1")]
+        root = review.mechanism_entity("vertex1", controller)
         expected = {"drive_disc/drive": twin.theta_d, "idler_hub/idler": twin.theta_d / g_di,
                     "idler_hub/idler/idler_top/slack": -g_il * twin.backlash_angle,
                     "load_disc/load": twin.theta_l}
@@ -378,14 +378,14 @@ def test_the_mechanism_moves_with_the_twin_trajectory(run):
             np.testing.assert_allclose(q[:, :2], 0.0, atol=1e-7)  # about the hinge axis z
             np.testing.assert_allclose(2 * np.arctan2(q[:, 2], q[:, 3]), angle, rtol=0, atol=2e-6)
     # the static geometry is the compiled model's
-    logged = static_components(rrd, f"{review.mechanism_entity('nominal', 'hinf')}/load_disc/load/geoms/cylinders")
+    logged = static_components(rrd, f"{review.mechanism_entity('vertex1', 'hinf')}/load_disc/load/geoms/cylinders")
     for name, radius, length in zip(logged["Cylinders3D:labels"], logged["Cylinders3D:radii"],
                                     logged["Cylinders3D:lengths"]):
         g = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
         assert model.geom_bodyid[g] == mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "load_disc")
         assert radius == pytest.approx(model.geom_size[g][0], rel=1e-6)
         assert length == pytest.approx(2 * model.geom_size[g][1], rel=1e-6)
-    caps = static_components(rrd, f"{review.mechanism_entity('nominal', 'hinf')}/frame/capsules")
+    caps = static_components(rrd, f"{review.mechanism_entity('vertex1', 'hinf')}/frame/capsules")
     for name, start, quat, length in zip(caps["Capsules3D:labels"], caps["Capsules3D:translations"],
                                          caps["Capsules3D:quaternions"], caps["Capsules3D:lengths"]):
         g = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
@@ -396,18 +396,18 @@ def test_the_mechanism_moves_with_the_twin_trajectory(run):
                for c in ("hinf", "robust_lq")]
     assert offsets[1][1] - offsets[0][1] == pytest.approx(model.stat.extent, rel=1e-6)
     views = {(v.kind, v.origin) for v in inspect_session(rrd).views}
-    assert ("3D", "/mechanism/nominal") in views and ("3D", "/mechanism/vertex4") in views
+    assert ("3D", "/mechanism/vertex1") in views and ("3D", "/mechanism/vertex4") in views
 
 
 def test_a_diverged_run_is_still_reviewable_with_its_nans(run):
     from twin.trajectory import Trajectory
 
-    csv = run / "trajectories" / "hinf__twin__nominal.csv"
+    csv = run / "trajectories" / "hinf__twin__vertex1.csv"
     data = read_trajectory(csv).as_array()
     data[60:, 2:] = np.nan  # every state and signal lost after t = 0.06 s
     Trajectory.from_array(data).write_csv(csv)
     series = read_scalars(write_session(run))
-    t, v = series[run_entity(RunKey("hinf", "twin", "nominal"), "theta_l")]
+    t, v = series[run_entity(RunKey("hinf", "twin", "vertex1"), "theta_l")]
     assert v.size == 121 and np.isnan(v[60:]).all() and np.isfinite(v[:60]).all()
-    t, v = series[mismatch_entity("hinf", "nominal", "theta_l")]
+    t, v = series[mismatch_entity("hinf", "vertex1", "theta_l")]
     assert np.isnan(v[60:]).all() and np.isfinite(v[:60]).all()

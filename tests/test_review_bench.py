@@ -22,7 +22,7 @@ from twin.scenario import Scenario
 from twin.trajectory import Trajectory
 
 CONTROLLERS = ("hinf", "hinf_backlash", "robust_lq")
-CASES = ("nominal", "vertex1", "vertex2", "vertex3", "vertex4")
+CASES = ("vertex1", "vertex2", "vertex3", "vertex4")
 
 
 @dataclass(frozen=True)
@@ -78,12 +78,12 @@ def measure_logging(root: Path, *, controllers=CONTROLLERS, cases=CASES, samples
 
 def test_benchmark_measures_a_complete_recording(tmp_path, monkeypatch):
     monkeypatch.setenv("HOME", str(tmp_path))
-    result = measure_logging(tmp_path / "runs", controllers=("hinf",), cases=("nominal", "vertex1"),
+    result = measure_logging(tmp_path / "runs", controllers=("hinf",), cases=("vertex1", "vertex2"),
                              samples=300)
     assert result.trajectories == 4 and result.samples == 300
     assert math.isfinite(result.seconds) and result.seconds > 0 and result.rrd_bytes > 0
     summary = inspect_session(tmp_path / "runs" / "bench" / "session.rrd")
-    for case in ("nominal", "vertex1"):
+    for case in ("vertex1", "vertex2"):
         for plant in ("twin", "reduced"):
             for s in SIGNALS:
                 assert summary.entity(run_entity(RunKey("hinf", plant, case), s.column)).samples == 300

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -14,7 +15,7 @@ from twin.errors import ParameterError
 
 @pytest.fixture
 def run(tmp_path, isolated):
-    return make_run_folder(tmp_path / "runs", cases=("nominal",))
+    return make_run_folder(tmp_path / "runs", cases=("vertex1",))
 
 
 def test_check_writes_the_missing_recording_and_lists_it(run, capsys):
@@ -25,8 +26,8 @@ def test_check_writes_the_missing_recording_and_lists_it(run, capsys):
     assert f"wrote {run / 'session.rrd'}" in out
     assert "application belt_twin" in out
     assert "time range: 0 .. 0.12 s" in out
-    assert "/twin/hinf/nominal/load_angle  samples=121  0 .. 0.12 s" in out
-    assert "/mismatch/robust_lq/nominal/load_angle  samples=121" in out
+    assert "/twin/hinf/vertex1/load_angle  samples=121  0 .. 0.12 s" in out
+    assert "/mismatch/robust_lq/vertex1/load_angle  samples=121" in out
     assert "ok: 32 series match their trajectories" in out  # 4 runs x 8 columns
     home, cwd = run.parents[1] / "home", run.parents[1] / "cwd"
     assert list(home.iterdir()) == [] and list(cwd.iterdir()) == []
@@ -45,20 +46,20 @@ def test_check_reads_an_existing_recording_without_rewriting_it(run, capsys):
 
 def test_check_fails_when_the_recording_no_longer_matches_the_folder(run, capsys):
     main(["review", str(run), "--check"])
-    csv = run / "trajectories" / "hinf__twin__nominal.csv"
+    csv = run / "trajectories" / "hinf__twin__vertex1.csv"
     lines = csv.read_text().splitlines()
     csv.write_text("\n".join(lines[:-20]) + "\n")  # 20 samples fewer than recorded
     capsys.readouterr()
     assert main(["review", str(run), "--check"]) == 1
     out = capsys.readouterr().out
-    assert ("/twin/hinf/nominal/load_angle: 121 samples in the recording, 101 in "
-            "trajectories/hinf__twin__nominal.csv") in out
+    assert ("/twin/hinf/vertex1/load_angle: 121 samples in the recording, 101 in "
+            "trajectories/hinf__twin__vertex1.csv") in out
 
 
 @pytest.mark.parametrize("damage", [
     lambda run: run.rename(run.with_name("elsewhere")),
     lambda run: (run / "scenario.toml").unlink(),
-    lambda run: (run / "trajectories" / "hinf__twin__nominal.csv").write_text("garbage\n"),
+    lambda run: (run / "trajectories" / "hinf__twin__vertex1.csv").write_text("garbage\n"),
     lambda run: (run / "metrics.json").write_text("[]"),
 ])
 def test_a_missing_or_corrupt_run_folder_exits_2_with_a_message(run, capsys, damage):
@@ -111,3 +112,26 @@ def test_no_viewer_or_a_bad_port_is_a_parameter_error():
     with pytest.raises(ParameterError) as err:
         plan_viewer(Path("s.rrd"), environ={}, platform="linux", viewer="rerun", web_port=70000)
     assert err.value.name == "--web-port"
+
+
+def test_a_video_rendered_after_the_recording_makes_it_stale(tmp_path):
+    from twin.commands.review import stale_videos
+
+    recording = tmp_path / "session.rrd"
+    recording.write_bytes(b"RRF2")
+    (tmp_path / "video").mkdir()
+    video = tmp_path / "video" / "hinf__twin__vertex1.mp4"
+    video.write_bytes(b"")
+    os.utime(recording, (1_000_000, 1_000_000))
+    os.utime(video, (1_000_100, 1_000_100))
+    assert stale_videos(tmp_path, recording) == [video]
+    os.utime(recording, (1_000_200, 1_000_200))
+    assert stale_videos(tmp_path, recording) == []
+
+
+def test_the_viewer_writes_no_colour_escapes_to_a_file_or_pipe():
+    from twin.commands.review import viewer_environment
+
+    piped = viewer_environment({"PATH": "/bin"}, terminal=False)
+    assert piped["NO_COLOR"] == "1" and piped["RUST_LOG_STYLE"] == "never" and piped["PATH"] == "/bin"
+    assert "NO_COLOR" not in viewer_environment({"PATH": "/bin"}, terminal=True)

@@ -56,7 +56,7 @@ def controller_record(controller: str) -> dict:
     }
 
 
-def make_run_folder(root: Path, *, cases=("nominal", "vertex4"), controllers=("hinf", "robust_lq"),
+def make_run_folder(root: Path, *, cases=("vertex1", "vertex4"), controllers=("hinf", "robust_lq"),
                     duration: float = 0.12, offset_grid_case: str | None = "vertex4",
                     name: str = "run") -> Path:
     """A run folder ``root/name``: scenario, controllers, metrics, trajectories, a figure, a report.
@@ -105,16 +105,16 @@ def test_fixture_follows_the_run_folder_contract(tmp_path):
     assert check.ok, check.problems
     assert sorted(p.name for p in (run / "trajectories").iterdir()) == sorted(
         f"{c}__{p}__{k}.csv" for c in ("hinf", "robust_lq") for p in ("twin", "reduced")
-        for k in ("nominal", "vertex4"))
+        for k in ("vertex1", "vertex4"))
     for f in (run / "trajectories").iterdir():
         traj = read_trajectory(f)
         assert f.read_text().splitlines()[0] == ",".join(TRAJECTORY_COLUMNS)
         # the backlash angle stays in the gap [-alpha, alpha] (load side)
         assert np.max(np.abs(traj.backlash_angle)) <= 0.021 + 1e-15
-    twin = read_trajectory(run / "trajectories" / "hinf__twin__nominal.csv")
+    twin = read_trajectory(run / "trajectories" / "hinf__twin__vertex1.csv")
     reduced = read_trajectory(run / "trajectories" / "hinf__reduced__vertex4.csv")
     assert len(twin) == round(0.12 / 1e-3) + 1 and len(reduced) == round(0.12 / 5e-4) + 1
-    other = read_trajectory(run / "trajectories" / "hinf__reduced__nominal.csv")
+    other = read_trajectory(run / "trajectories" / "hinf__reduced__vertex1.csv")
     # the two stand-in plants differ (the dead zone), so the mismatch is a real signal
     assert np.max(np.abs(twin.theta_l - other.theta_l)) > 1e-4
     assert math.isclose(twin.ref[0], math.pi / 2)

@@ -21,7 +21,7 @@ from twin.runfolder import (
 from twin.scenario import Scenario
 from twin.trajectory import TRAJECTORY_COLUMNS, Trajectory, read_trajectory
 
-KEYS = (RunKey("hinf", "reduced", "nominal"), RunKey("hinf", "twin", "nominal"))
+KEYS = (RunKey("hinf", "reduced", "vertex1"), RunKey("hinf", "twin", "vertex1"))
 
 
 def _png() -> bytes:
@@ -52,7 +52,7 @@ def _write_complete(run) -> None:
     metrics = {}
     for i, key in enumerate(KEYS):
         run.write_trajectory(_trajectory(i), controller=key.controller, plant=key.plant, case=key.case)
-        metrics[key] = StepMetrics(None if i else 0.8, 1.0, 1e-3, 0.2, 0.5, 1e-4)
+        metrics[key] = StepMetrics(None if i else 0.8, 1.0, 1e-3, 0.2, 0.5, 1e-4, 1e-5)
     run.write_metrics(metrics)
     run.write_figure("fig5_load_angle.png", _png())
     run.write_bytes("session.rrd", b"RRF2" + bytes(16))
@@ -74,17 +74,17 @@ def test_a_complete_run_folder_meets_the_contract(good):
     names = sorted(p.name for p in good.iterdir())
     assert names == sorted([*RUN_FOLDER_FILES, RUN_MARKER, "trajectories", "figures"])
     assert sorted(p.name for p in (good / "trajectories").iterdir()) == [
-        "hinf__reduced__nominal.csv", "hinf__twin__nominal.csv"]
+        "hinf__reduced__vertex1.csv", "hinf__twin__vertex1.csv"]
     assert list(good.parent.iterdir()) == [good]  # no hidden partial sibling
-    assert read_trajectory(good / "trajectories" / "hinf__twin__nominal.csv").equals(_trajectory(1))
+    assert read_trajectory(good / "trajectories" / "hinf__twin__vertex1.csv").equals(_trajectory(1))
 
 
 def test_metrics_json_is_nested_strict_json_and_reads_back(good):
     text = (good / "metrics.json").read_text()
     data = json.loads(text)
     assert list(data) == ["hinf"] and list(data["hinf"]) == ["reduced", "twin"]
-    assert tuple(data["hinf"]["twin"]["nominal"]) == METRIC_KEYS
-    assert data["hinf"]["twin"]["nominal"]["settling_time_s"] is None
+    assert tuple(data["hinf"]["twin"]["vertex1"]) == METRIC_KEYS
+    assert data["hinf"]["twin"]["vertex1"]["settling_time_s"] is None
     back = read_metrics(good / "metrics.json")
     assert back[KEYS[0]].settling_time_s == 0.8 and back[KEYS[1]].settling_time_s is None
 
@@ -214,9 +214,9 @@ def test_paths_outside_the_folder_are_refused(tmp_path):
 
 def test_run_key_names_follow_the_contract():
     assert RunKey.from_stem("robust_lq__twin__vertex3") == RunKey("robust_lq", "twin", "vertex3")
-    assert RunKey("hinf_backlash", "reduced", "nominal").trajectory_path == \
-        "trajectories/hinf_backlash__reduced__nominal.csv"
-    for bad in (("hinf", "mujoco", "nominal"), ("a__b", "twin", "nominal"), ("", "twin", "x"),
+    assert RunKey("hinf_backlash", "reduced", "vertex1").trajectory_path == \
+        "trajectories/hinf_backlash__reduced__vertex1.csv"
+    for bad in (("hinf", "mujoco", "vertex1"), ("a__b", "twin", "vertex1"), ("", "twin", "x"),
                 ("hinf", "twin", "../x"), ("hinf", "twin", ".hidden")):
         with pytest.raises(ParameterError):
             RunKey(*bad)
@@ -231,7 +231,7 @@ def _csv_without_last_column(path: Path) -> None:
 
 def _drop_metric(path: Path) -> None:
     data = json.loads(path.read_text())
-    del data["hinf"]["twin"]["nominal"]["iae"]
+    del data["hinf"]["twin"]["vertex1"]["iae"]
     path.write_text(json.dumps(data))
 
 
@@ -248,14 +248,14 @@ def _drop_controller_key(path: Path) -> None:
 CORRUPTIONS = {
     "missing file": (lambda d: (d / "report.md").unlink(), "report.md: missing"),
     "empty file": (lambda d: (d / "controllers.json").write_text(""), "controllers.json: empty"),
-    "csv column": (lambda d: _csv_without_last_column(d / "trajectories" / "hinf__twin__nominal.csv"),
-                   "trajectories/hinf__twin__nominal.csv: columns"),
-    "extra trajectory": (lambda d: _trajectory(5).write_csv(d / "trajectories" / "hinf__twin__vertex1.csv"),
-                         "no metrics for the trajectory hinf__twin__vertex1"),
+    "csv column": (lambda d: _csv_without_last_column(d / "trajectories" / "hinf__twin__vertex1.csv"),
+                   "trajectories/hinf__twin__vertex1.csv: columns"),
+    "extra trajectory": (lambda d: _trajectory(5).write_csv(d / "trajectories" / "hinf__twin__vertex4.csv"),
+                         "no metrics for the trajectory hinf__twin__vertex4"),
     "bad trajectory name": (lambda d: _trajectory(5).write_csv(d / "trajectories" / "hinf_twin.csv"),
                             "trajectories/hinf_twin.csv"),
-    "lost trajectory": (lambda d: (d / "trajectories" / "hinf__twin__nominal.csv").unlink(),
-                        "metrics for hinf__twin__nominal without its trajectory"),
+    "lost trajectory": (lambda d: (d / "trajectories" / "hinf__twin__vertex1.csv").unlink(),
+                        "metrics for hinf__twin__vertex1 without its trajectory"),
     "metric key": (lambda d: _drop_metric(d / "metrics.json"), "expected exactly the keys"),
     "metric nan": (lambda d: _nan_metric(d / "metrics.json"), "metrics.json: not valid JSON (NaN is not JSON"),
     "controller key": (lambda d: _drop_controller_key(d / "controllers.json"), "missing keys solver_status"),
@@ -283,7 +283,7 @@ def test_the_check_finds_each_breach_of_the_contract(good, name):
 def test_the_check_of_a_partial_contract_and_of_no_folder(tmp_path):
     with atomic_run_folder(tmp_path / "one") as run:
         run.write_scenario(Scenario())
-        run.write_trajectory(_trajectory(0), controller="hinf", plant="twin", case="nominal")
+        run.write_trajectory(_trajectory(0), controller="hinf", plant="twin", case="vertex1")
     check = check_run_folder(tmp_path / "one", required_files=("scenario.toml",), min_figures=0)
     assert check.ok, check.problems
     full = check_run_folder(tmp_path / "one")

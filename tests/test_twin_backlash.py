@@ -31,7 +31,7 @@ class Sweep:
     contact_torque: float  # largest |belt torque| / g_il, N m
 
 
-def sweep(effects: Effects, *, case=BOX.nominal(), speed=0.1, amplitude=0.2) -> Sweep:
+def sweep(effects: Effects, *, case=BOX.paper_case(), speed=0.1, amplitude=0.2) -> Sweep:
     """Drive 0 -> +A -> -A -> +A (rad at the drive) at ``speed`` under a 1 kHz PD on the motor.
 
     Friction off (LuGre on the load would add 2 F_c / K_L = 0.012 rad of belt
@@ -76,8 +76,8 @@ DEAD_ZONE = dataclasses.replace(Effects.none(), physical_backlash=True)
 
 
 @pytest.mark.parametrize("effects, case", [
-    (SLACK, BOX.nominal()), (SLACK, BOX.vertices()[3]), (RIGID_SLACK, BOX.nominal()),
-    (DEAD_ZONE, BOX.nominal()),
+    (SLACK, BOX.paper_case()), (SLACK, BOX.vertices()[3]), (RIGID_SLACK, BOX.paper_case()),
+    (DEAD_ZONE, BOX.paper_case()),
 ], ids=["slack-nominal", "slack-vertex4", "rigid-drive-belt", "dead-zone"])
 def test_slow_sweep_shows_a_lost_motion_of_two_alpha(effects, case):
     s = sweep(effects, case=case)
@@ -94,7 +94,7 @@ def test_the_slack_stays_in_its_gap_within_the_documented_penetration(effects):
 
 def test_impacts_under_random_torque_stay_within_the_documented_penetration():
     """Full twin, a new random torque within the limit every ms for 1 s: many impacts."""
-    twin = build_twin(plant=PLANT, case=BOX.nominal(), effects=Effects(), timestep=H, scene=False)
+    twin = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects(), timestep=H, scene=False)
     assert twin.backlash is BacklashModel.SLACK_HINGE
     physics = TwinPhysics.from_twin(twin)
     m, d, ids = physics.mj_model, physics.mj_data, physics.ids

@@ -14,7 +14,7 @@ from twin.physics import twin_ids
 from twin.scenario import Effects
 
 PLANT = PlantParams()
-CASE = InertiaBox().nominal()
+CASE = InertiaBox().paper_case()
 H = 1e-4
 NONE = Effects.none()
 

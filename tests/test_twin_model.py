@@ -63,7 +63,7 @@ def unnamed(model: mujoco.MjModel) -> list[str]:
 
 @pytest.mark.parametrize("effects", [Effects(), Effects.none()], ids=["all", "none"])
 def test_every_element_is_named(effects):
-    twin = build_twin(plant=PLANT, case=BOX.nominal(), effects=effects, timestep=H)
+    twin = build_twin(plant=PLANT, case=BOX.paper_case(), effects=effects, timestep=H)
     assert unnamed(twin.model) == []
     for path in ("scene.xml", "belt_drive.xml"):
         assert unnamed(mujoco.MjModel.from_xml_path(str(asset_path(path)))) == []
@@ -83,7 +83,7 @@ def test_mechanism_file_follows_the_menagerie_element_order():
 def test_the_xml_alone_carries_the_nominal_values():
     """The files load on their own, with the numbers the builder writes for the nominal case."""
     xml = mujoco.MjModel.from_xml_path(str(asset_path("belt_drive.xml")))
-    built = build_twin(plant=PLANT, case=BOX.nominal(), effects=Effects(), timestep=H,
+    built = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects(), timestep=H,
                        scene=False).model
     for field in ("body_inertia", "body_mass", "tendon_stiffness", "tendon_damping",
                   "tendon_lengthspring", "jnt_range", "jnt_solref", "jnt_solimp", "dof_damping",
@@ -130,11 +130,11 @@ def test_effects_select_the_mechanisms():
 
 
 def test_each_mechanism_is_in_the_compiled_model():
-    m_all = build_twin(plant=PLANT, case=BOX.nominal(), effects=Effects(), timestep=H).model
-    m_none = build_twin(plant=PLANT, case=BOX.nominal(), effects=Effects.none(), timestep=H).model
-    rigid = build_twin(plant=PLANT, case=BOX.nominal(), timestep=H, effects=dataclasses.replace(
+    m_all = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects(), timestep=H).model
+    m_none = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects.none(), timestep=H).model
+    rigid = build_twin(plant=PLANT, case=BOX.paper_case(), timestep=H, effects=dataclasses.replace(
         Effects.none(), idler_inertia=True, physical_backlash=True)).model
-    dead = build_twin(plant=PLANT, case=BOX.nominal(), timestep=H, effects=dataclasses.replace(
+    dead = build_twin(plant=PLANT, case=BOX.paper_case(), timestep=H, effects=dataclasses.replace(
         Effects.none(), physical_backlash=True)).model
     # all on: 4 hinges, 2 bristles, the slack limited to +-alpha g_il, no equality
     assert (m_all.nq, m_all.na, m_all.neq) == (4, 2, 0)
@@ -146,7 +146,7 @@ def test_each_mechanism_is_in_the_compiled_model():
     assert (m_none.nq, m_none.na, m_none.nu, m_none.ntendon) == (2, 0, 1, 1)
     np.testing.assert_allclose(m_none.wrap_prm[m_none.tendon_adr[0]:][:2], [0.25, -1.0])
     assert m_none.actuator_forcelimited[0] == 0
-    np.testing.assert_allclose(m_none.body(builder.DRIVE_BODY).inertia[2], BOX.nominal().J_d_star)
+    np.testing.assert_allclose(m_none.body(builder.DRIVE_BODY).inertia[2], BOX.paper_case().J_d_star)
     # rigid idler with slack: the equality holds the drive belt, which has no stiffness
     assert (rigid.nq, rigid.neq, rigid.eq_active0[0]) == (4, 1, 1)
     assert rigid.tendon_stiffness[tendon(rigid, builder.DRIVE_BELT)] == 0
@@ -183,7 +183,7 @@ def test_parameter_changes_reach_the_compiled_model():
     # tooth counts reach the tendon coefficients
     teeth = dataclasses.replace(PLANT, transmission=dataclasses.replace(
         PLANT.transmission, teeth_load=108))  # g_il = 3
-    mt = build_twin(plant=teeth, case=BOX.nominal(), effects=Effects(), timestep=H).model
+    mt = build_twin(plant=teeth, case=BOX.paper_case(), effects=Effects(), timestep=H).model
     t = tendon(mt, builder.LOAD_BELT)
     adr, num = mt.tendon_adr[t], mt.tendon_num[t]
     np.testing.assert_allclose(mt.wrap_prm[adr:adr + num], [1 / 3, 1 / 3, -1.0])
@@ -193,7 +193,7 @@ def test_parameter_changes_reach_the_compiled_model():
 def test_the_torque_limit_is_enforced_and_switchable():
     for saturation, expected in ((True, PLANT.torque_limit), (False, 5.0)):
         effects = dataclasses.replace(Effects.none(), torque_saturation=saturation)
-        m = build_twin(plant=PLANT, case=BOX.nominal(), effects=effects, timestep=H).model
+        m = build_twin(plant=PLANT, case=BOX.paper_case(), effects=effects, timestep=H).model
         d = mujoco.MjData(m)
         ids = twin_ids(m)
         for command in (5.0, -5.0):
@@ -204,7 +204,7 @@ def test_the_torque_limit_is_enforced_and_switchable():
 
 def test_the_same_seed_gives_the_same_trajectory():
     def run(seed):
-        m = build_twin(plant=PLANT, case=BOX.nominal(), effects=Effects(), timestep=H).model
+        m = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects(), timestep=H).model
         d = mujoco.MjData(m)
         out = []
         for u in np.random.default_rng(seed).uniform(-0.5, 0.5, size=300):
@@ -235,7 +235,7 @@ def test_invalid_parameters_are_refused_before_compiling(monkeypatch, kwargs, na
         raise AssertionError("reached the MJCF before refusing")
 
     monkeypatch.setattr(builder, "asset_path", no_mujoco)
-    args = dict(plant=PLANT, case=BOX.nominal(), effects=Effects(), timestep=H) | kwargs
+    args = dict(plant=PLANT, case=BOX.paper_case(), effects=Effects(), timestep=H) | kwargs
     with pytest.raises(ParameterError) as err:
         build_twin(**args)
     assert err.value.name == name

@@ -55,7 +55,7 @@ def test_transition_matrices_are_the_reduced_model(case):
 TAU, PULSE, SPAN = 0.2, 0.05, 2.0  # N m for 50 ms, then free for the rest of 2 s
 
 
-@pytest.mark.parametrize("case", [BOX.nominal(), BOX.vertices()[3]], ids=lambda c: c.name)
+@pytest.mark.parametrize("case", [BOX.paper_case(), BOX.vertices()[3]], ids=lambda c: c.name)
 def test_torque_pulse_response_matches_the_reduced_ode(case):
     """Both angles within 1e-3 rad of the reduced ODE (dead zone, LuGre off) over 2 s."""
     m = consistent_twin(case)

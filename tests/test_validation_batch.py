@@ -109,7 +109,7 @@ def test_twin_batch_is_run_closed_loop_bit_for_bit(designs, effects):
 def test_a_diverging_simulation_fails_like_the_scalar_loop_and_the_others_go_on(designs):
     stiff = dataclasses.replace(SHORT.plant, K_L=SHORT.plant.K_L * 1e6)  # h sqrt(K_L/J) >> 2
     d = designs["robust_lq"]
-    case = SHORT.box.nominal()
+    case = SHORT.box.paper_case()
     sims = [SimSpec(plant=SHORT.plant, case=case, design=d, label="ok"),
             SimSpec(plant=stiff, case=case, design=d, label="stiff")]
     ok, bad = run_twin_batch(scenario=SHORT, sims=sims)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -30,7 +31,7 @@ seed = 3
 chunk_size = 1
 fault_samples = [5]
 """
-RESULTS = 3 * 5 + len(TASK_GROUPS) + SAMPLES  # consistency pairs, budget groups, samples
+RESULTS = 3 * 4 + len(TASK_GROUPS) + SAMPLES  # consistency pairs, budget groups, samples
 
 
 def _scenario_file(folder: Path, text: str = TINY) -> Path:
@@ -168,13 +169,13 @@ def test_a_killed_sweep_resumes_from_its_finished_samples(runs, home, tmp_path):
     assert not out.exists()  # an interrupted run leaves no run folder
     assert _checkpoint(tmp_path, "resumed")  # but its finished results
 
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    done = subprocess.run(cmd[:-1], capture_output=True, text=True, timeout=300)  # with progress lines
     assert done.returncode == runs["local1"].exit_code, done.stderr
-    summary = done.stdout.split("(", 1)[1]
-    computed = int(summary.split(" results computed")[0].split("; ")[1])
-    resumed = int(summary.split(" resumed")[0].split(", ")[-1])
+    computed, resumed = map(int, re.search(r"(\d+) results computed, (\d+) resumed", done.stdout).groups())
     assert computed + resumed == RESULTS
-    assert resumed >= 3 * 5 + len(TASK_GROUPS) + seen  # consistency and budget done before the sweep
-    assert computed == SAMPLES - (resumed - 3 * 5 - len(TASK_GROUPS)) and computed > 0
+    assert resumed >= 3 * 4 + len(TASK_GROUPS) + seen  # consistency and budget done before the sweep
+    assert computed == SAMPLES - (resumed - 3 * 4 - len(TASK_GROUPS)) and computed > 0
+    counters = re.findall(r"^\[ *(\d+)/(\d+)\]", done.stderr, flags=re.M)
+    assert counters and counters[-1][0] == counters[-1][1]  # the counter ends at [n/n] after a resume
     assert (out / VALIDATION_FILE).read_bytes() == (runs["local1"].path / VALIDATION_FILE).read_bytes()
     assert not _checkpoint(tmp_path, "resumed")  # a complete run removes its checkpoint

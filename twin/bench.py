@@ -223,9 +223,9 @@ def _replay(model: mujoco.MjModel, ids, torques: Sequence[float], substeps: int)
     return data
 
 
-def bench_closed_loop(scenario: Scenario, design, *, repeats: int, case: str = "nominal") -> ClosedLoopBench:
+def bench_closed_loop(scenario: Scenario, design, *, repeats: int, case: str | None = None) -> ClosedLoopBench:
     """Time :func:`~twin.closed_loop.run_closed_loop` of ``design`` at ``case`` (module docstring, 2)."""
-    c = scenario.box.case(case)
+    c = scenario.box.paper_case() if case is None else scenario.box.case(case)
     effects = scenario.effects
     loop = LoopSettings.from_scenario(scenario, effects)
     steps = loop.samples * loop.substeps
@@ -303,7 +303,7 @@ def bench_monte_carlo(scenario: Scenario, designs, *, samples: int, workers: int
 
     t = measure_throughput(samples=samples, duration=scenario.duration, workers=workers, scenario=scenario,
                            designs=dict(designs))
-    nominal = scenario.box.nominal()
+    nominal = scenario.box.paper_case()
     loop = LoopSettings.from_scenario(scenario, scenario.effects)
     torques = run_closed_loop(scenario=scenario, design=designs[HINF], plant="twin",
                               case=nominal).tau[:-1].tolist()

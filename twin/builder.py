@@ -388,13 +388,14 @@ def build_twin(*, plant: PlantParams, case: InertiaCase, effects: Effects, times
                      timestep=float(timestep), idler=edited.idler, backlash=edited.backlash)
 
 
-def build_scenario_twin(scenario, case_name: str = "nominal", *, effects: Effects | None = None,
+def build_scenario_twin(scenario, case_name: str | None = None, *, effects: Effects | None = None,
                         scene: bool = True) -> TwinModel:
     """:func:`build_twin` for ``scenario``'s plant, inertia case ``case_name`` and effects.
 
-    ``effects`` overrides ``scenario.effects`` when given.
+    ``case_name`` ``None`` is the paper's case; ``effects`` overrides ``scenario.effects`` when given.
     """
-    return build_twin(plant=scenario.plant, case=scenario.box.case(case_name),
+    case = scenario.box.paper_case() if case_name is None else scenario.box.case(case_name)
+    return build_twin(plant=scenario.plant, case=case,
                       effects=scenario.effects if effects is None else effects,
                       timestep=scenario.physics_timestep, scene=scene)
 

@@ -12,6 +12,7 @@ import os
 import sys
 
 from twin.errors import ParameterError
+from twin.helptext import PlainArgumentParser
 
 # Subcommand modules, in the order ``belt-twin --help`` lists them. Each has
 # ``register(subparsers)`` which adds its parser and sets ``func(args) -> int``.
@@ -19,13 +20,26 @@ COMMAND_MODULES = ("reproduce", "model", "design", "simulate", "validate", "rend
                    "bench")
 
 
+def version() -> str:
+    """The installed distribution's version (``belt-twin --version``)."""
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as distribution_version
+
+    try:
+        return distribution_version("belt-twin")
+    except PackageNotFoundError:  # run from a source tree that was never installed
+        return "unknown (not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
-    """The top-level parser with every subcommand registered."""
-    parser = argparse.ArgumentParser(
+    """The top-level parser with every subcommand registered; help texts as plain text."""
+    parser = PlainArgumentParser(
         prog="belt-twin",
         description="Digital twin of a belt-drive servo with backlash and friction.",
     )
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    parser.add_argument("--version", action="version", version=f"belt-twin {version()}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                                parser_class=PlainArgumentParser)
     for name in COMMAND_MODULES:
         importlib.import_module(f"twin.commands.{name}").register(sub)
     return parser

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import json
 import math
+import time
+from collections.abc import Callable
 
 from controllers.augmentation import DesignModel
 from controllers.design import DESIGNS, HINF, Design, design
@@ -69,9 +71,25 @@ def design_one(scenario: Scenario, name: str) -> Design:
         raise ParameterError(f"design.{name}.{err.name}", err.value, err.expected) from None
 
 
-def design_all(scenario: Scenario) -> dict[str, Design]:
-    """``hinf``, ``hinf_backlash`` and ``robust_lq`` for ``scenario``, in that order."""
-    return {name: design_one(scenario, name) for name in DESIGNS}
+def design_all(scenario: Scenario, *,
+               on_design: Callable[[str, Design, float], None] | None = None) -> dict[str, Design]:
+    """``hinf``, ``hinf_backlash`` and ``robust_lq`` for ``scenario``, in that order.
+
+    ``on_design(name, design, seconds)`` is called after each design with the
+    time it took (synthesis and certificate), e.g. for a progress line.
+    """
+    designs = {}
+    for name in DESIGNS:
+        start = time.perf_counter()
+        designs[name] = design_one(scenario, name)
+        if on_design is not None:
+            on_design(name, designs[name], time.perf_counter() - start)
+    return designs
+
+
+def design_line(name: str, design: Design) -> str:
+    """``designed hinf: gamma = 6.032``: what a progress line says of a finished design."""
+    return f"designed {name}: {design.bound_name} = {design.bound:.4g}"
 
 
 def _finite_json(value):

@@ -111,7 +111,7 @@ def control_substeps(control_period: float, physics_timestep: float) -> int:
                              f"a whole multiple of physics_timestep = {physics_timestep}") from None
 
 
-def make_environment(*, scenario: Scenario, case: str = "nominal", effects: Effects | None = None,
+def make_environment(*, scenario: Scenario, case: str | None = None, effects: Effects | None = None,
                      control_period: float | None = None, seed=None,
                      scene: bool = True) -> control.Environment:
     """The tracking environment on the twin of ``scenario`` at inertia case ``case``.
@@ -121,7 +121,7 @@ def make_environment(*, scenario: Scenario, case: str = "nominal", effects: Effe
     scenario
         Plant, box, reference, duration (the episode's time limit), timestep.
     case
-        ``nominal`` or ``vertex1`` .. ``vertex4``.
+        ``vertex1`` .. ``vertex4``; ``None``: the paper's case (``vertex1``).
     effects
         Overrides ``scenario.effects``. ``sampling`` off makes the control period
         one physics step; ``encoder_quantization`` quantizes the observations;

@@ -42,72 +42,165 @@ PAPER_FIGURES = (
 )
 
 
+ZOOM_SECONDS = 0.3  # Figure 6's zoomed panel: the start of the step, where the torque peaks
+TORQUE_MEAN_SECONDS = 0.02  # Figure 6's moving mean: the torque's shape under the quantization chatter
+
+
+def _style(controller: str, plant: str, controllers: list[str]) -> dict:
+    """Twin: a thin solid line on top; reduced model: a wide pale band beneath it (both stay visible)."""
+    colour = controller_colour(controller, controllers.index(controller))
+    if plant == "twin":
+        return dict(color=colour, linestyle="-", linewidth=1.0, zorder=3)
+    return dict(color=colour, linestyle=PLANT_LINESTYLES.get(plant, ":"), linewidth=2.4, alpha=0.45, zorder=2)
+
+
+def _moving_mean(t, x, seconds: float):
+    """``x`` averaged over a centred window of ``seconds`` (edges: the window shrinks)."""
+    import numpy as np
+
+    n = max(1, int(round(seconds / float(np.median(np.diff(t))))))
+    kernel = np.ones(n)
+    return np.convolve(x, kernel, "same") / np.convolve(np.ones_like(x), kernel, "same")
+
+
 def paper_figure_png(fig_spec: PaperFigure, trajectories: Mapping[tuple[str, str], object], *,
-                     case: str, reference: float | None = None, alpha: float | None = None) -> bytes:
-    """PNG bytes of one paper figure for ``case``.
+                     case: str, reference: float | None = None, alpha: float | None = None,
+                     torque_limit: float | None = None) -> bytes:
+    """PNG bytes of one paper figure for ``case`` (a label, e.g. ``vertex1 (the paper's case)``).
 
     ``trajectories`` maps ``(controller, plant)`` to an object with the
-    run-folder columns as array attributes (``t``, ``theta_l``, ...).
+    run-folder columns as array attributes (``t``, ``theta_l``, ...). The twin
+    is a thin solid line over the reduced model's wide pale band; the legend
+    sits outside the axes. Figure 5 adds a panel of twin minus reduced model;
+    Figure 6 marks the torque limit, draws the raw (quantized) torque faintly
+    under its moving mean and adds a zoomed panel of the first
+    :data:`ZOOM_SECONDS`; Figure 7 marks the half gap ``alpha``.
     """
-    ncols = len(fig_spec.columns)
-    fig, axes = plt.subplots(ncols, 1, figsize=(8, 3.2 * ncols), sharex=True, squeeze=False)
     controllers = sorted({c for c, _ in trajectories})
-    for ax, column in zip(axes[:, 0], fig_spec.columns):
-        for (controller, plant), traj in sorted(trajectories.items()):
-            ax.plot(traj.t, getattr(traj, column),
-                    color=controller_colour(controller, controllers.index(controller)),
-                    linestyle=PLANT_LINESTYLES.get(plant, ":"), linewidth=1.2,
-                    label=f"{controller} ({plant})")
-        if column == "theta_l" and reference is not None:
-            ax.axhline(reference, color="k", linewidth=0.8, linestyle=":", label="reference")
-        if column == "backlash_angle" and alpha is not None:
-            for s in (-alpha, alpha):
-                ax.axhline(s, color="0.5", linewidth=0.8, linestyle=":")
-        ax.set_ylabel({"friction_d": "drive friction F_d (N m)",
-                       "friction_l": "load friction F_l (N m)"}.get(column, fig_spec.ylabel))
+    runs = sorted(trajectories.items())
+    panels = list(fig_spec.columns)
+    if fig_spec.number == 5:
+        panels.append("gap")
+    if fig_spec.number == 6:
+        panels.append("zoom")
+    heights = [1.0 if p not in ("gap", "zoom") else 0.7 for p in panels]
+    fig, axes = plt.subplots(len(panels), 1, figsize=(9.5, 2.6 + 2.4 * sum(heights)), squeeze=False,
+                             gridspec_kw={"height_ratios": heights}, layout="constrained")
+    axes = axes[:, 0]
+    for ax, panel in zip(axes, panels):
+        if panel == "gap":
+            for controller in controllers:
+                twin, reduced = trajectories.get((controller, "twin")), trajectories.get((controller, "reduced"))
+                if twin is not None and reduced is not None and len(twin.t) == len(reduced.t):
+                    ax.plot(twin.t, twin.theta_l - reduced.theta_l, linewidth=1.0,
+                            color=controller_colour(controller, controllers.index(controller)))
+            ax.axhline(0.0, color="k", linewidth=0.6)
+            ax.set_ylabel("twin - reduced (rad)")
+            ax.set_title("load angle, twin minus reduced model", fontsize=9)
+            ax.sharex(axes[0])
+        elif panel == "zoom":
+            for (controller, plant), traj in runs:
+                keep = traj.t <= traj.t[0] + ZOOM_SECONDS
+                ax.plot(traj.t[keep], traj.tau[keep], **_style(controller, plant, controllers))
+            ax.set_xlim(0.0, ZOOM_SECONDS)
+            ax.set_ylabel(fig_spec.ylabel)
+            ax.set_title(f"first {ZOOM_SECONDS:g} s, every sample", fontsize=9)
+        else:
+            for (controller, plant), traj in runs:
+                y = getattr(traj, panel)
+                style = _style(controller, plant, controllers)
+                if panel == "tau":
+                    ax.plot(traj.t, y, **{**style, "linewidth": 0.5, "alpha": 0.25, "label": None})
+                    y = _moving_mean(traj.t, y, TORQUE_MEAN_SECONDS)
+                ax.plot(traj.t, y, **style, label=f"{controller} ({plant})")
+            if panel == "theta_l" and reference is not None:
+                ax.axhline(reference, color="k", linewidth=0.8, linestyle=":", label="reference")
+            if panel == "backlash_angle" and alpha is not None:
+                for sign in (-1, 1):
+                    ax.axhline(sign * alpha, color="0.4", linewidth=0.8, linestyle=":",
+                               label=f"half gap +-alpha = {alpha:g} rad" if sign > 0 else None)
+            if panel == "tau":
+                ax.set_title(f"thin: every sample (quantization chatter); bold: {TORQUE_MEAN_SECONDS * 1e3:g} ms "
+                             "moving mean", fontsize=9)
+            ax.set_ylabel({"friction_d": "drive friction F_d (N m)",
+                           "friction_l": "load friction F_l (N m)"}.get(panel, fig_spec.ylabel))
+            if ax is not axes[0]:
+                ax.sharex(axes[0])
+        if panel == "tau" and torque_limit is not None:
+            for sign in (-1, 1):
+                ax.axhline(sign * torque_limit, color="k", linewidth=1.0, linestyle="--",
+                           label=f"torque limit +-{torque_limit:g} N m" if sign > 0 else None)
         ax.grid(True, alpha=0.3)
-    axes[0, 0].set_title(f"{fig_spec.title} — case {case}")
-    axes[0, 0].legend(fontsize=7, ncol=2, loc="best")
-    axes[-1, 0].set_xlabel("t (s)")
+        ax.set_xlabel("t (s)")
+    fig.suptitle(f"{fig_spec.title}, case {case}")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside right upper", fontsize=8,
+               title="solid: twin; pale band: reduced", title_fontsize=8)
     return png_bytes(fig)
 
 
 def png_bytes(fig) -> bytes:
     """PNG bytes of a finished matplotlib figure (closed afterwards)."""
     buf = io.BytesIO()
-    fig.tight_layout()
+    if fig.get_layout_engine() is None:
+        fig.tight_layout()
     fig.savefig(buf, format="png", dpi=110)
     plt.close(fig)
     return buf.getvalue()
 
 
-def _case_panels_png(cases: tuple[str, ...], *, title: str, ylabel: str, draw) -> bytes:
-    """One panel per case, stacked on a shared time axis; ``draw(ax, case)`` fills each."""
-    fig, axes = plt.subplots(len(cases), 1, figsize=(8, 2.4 * len(cases)), sharex=True, squeeze=False)
+def _case_panels_png(cases: tuple[str, ...], *, title: str, ylabel: str, draw,
+                     labels: Mapping[str, str] | None = None) -> bytes:
+    """One panel per case, stacked on a shared time axis; ``draw(ax, case)`` fills each; legend outside."""
+    labels = labels or {}
+    fig, axes = plt.subplots(len(cases), 1, figsize=(9.5, 1.0 + 2.3 * len(cases)), sharex=True, squeeze=False,
+                             layout="constrained")
     for ax, case in zip(axes[:, 0], cases):
         draw(ax, case)
-        ax.set_ylabel(f"{case}\n{ylabel}")
+        ax.set_ylabel(f"{labels.get(case, case)}\n{ylabel}".strip(), fontsize=8)
         ax.grid(True, alpha=0.3)
-    axes[0, 0].set_title(title)
-    axes[0, 0].legend(fontsize=7, ncol=3, loc="best")
+    fig.suptitle(title)
+    handles, names = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="outside right upper", fontsize=8,
+               title="solid: twin; pale band: reduced", title_fontsize=8)
     axes[-1, 0].set_xlabel("t (s)")
     return png_bytes(fig)
 
 
 def cases_load_angle_png(trajectories: Mapping[tuple[str, str, str], object], *, cases: tuple[str, ...],
-                         reference: float) -> bytes:
-    """Load angle at every case (one panel each): ``(controller, plant, case)`` -> trajectory."""
+                         reference: float, labels: Mapping[str, str] | None = None) -> bytes:
+    """What the inertia case changes: the load angle at ``cases[0]``, then each other case minus it.
+
+    ``trajectories`` maps ``(controller, plant, case)`` to a trajectory. The
+    first panel is the load angle at the first case (the paper's); each
+    further panel is ``theta_l(case) - theta_l(cases[0])`` for the same
+    controller and plant, so that the effect of the inertias is not lost
+    in five near-identical step responses. ``labels`` names each panel.
+    """
     controllers = sorted({c for c, _, _ in trajectories})
+    base = cases[0]
 
     def draw(ax, case):
         for (controller, plant, c), traj in sorted(trajectories.items()):
-            if c == case:
-                ax.plot(traj.t, traj.theta_l, color=controller_colour(controller, controllers.index(controller)),
-                        linestyle=PLANT_LINESTYLES.get(plant, ":"), linewidth=1.1, label=f"{controller} ({plant})")
-        ax.axhline(reference, color="k", linewidth=0.8, linestyle=":")
+            if c != case:
+                continue
+            style = _style(controller, plant, controllers)
+            if case == base:
+                ax.plot(traj.t, traj.theta_l, **style, label=f"{controller} ({plant})")
+            else:
+                first = trajectories.get((controller, plant, base))
+                if first is not None and len(first.t) == len(traj.t):
+                    ax.plot(traj.t, traj.theta_l - first.theta_l, **style)
+        if case == base:
+            ax.axhline(reference, color="k", linewidth=0.8, linestyle=":", label="reference")
+        else:
+            ax.axhline(0.0, color="k", linewidth=0.6)
 
-    return _case_panels_png(cases, title="Load disc angle at the nominal case and the four polytope vertices",
-                            ylabel="theta_l (rad)", draw=draw)
+    names = {c: (labels or {}).get(c, c) for c in cases}
+    names.update({c: f"{names[c]}\ntheta_l (rad)" if c == base else f"{names[c]}\nminus {base} (rad)"
+                  for c in cases})
+    return _case_panels_png(cases, title=f"Load disc angle at {base}; below, each other case minus {base}",
+                            ylabel="", draw=draw, labels=names)
 
 
 def mismatch_png(trajectories: Mapping[tuple[str, str, str], object], *, cases: tuple[str, ...]) -> bytes:

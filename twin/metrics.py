@@ -25,7 +25,16 @@ is ``s = r - y0`` and the error ``e = r - theta_l``. Definitions:
 ``peak_torque_nm``
     ``max |tau|`` over the record, N m.
 ``limit_cycle_pp_rad``
-    ``max theta_l - min theta_l`` over the tail (last 20 %), rad.
+    The oscillation of ``theta_l`` over the tail (last 20 %), rad: the
+    smaller of its largest rise (``theta_l(t2) - theta_l(t1)``, ``t1 < t2``)
+    and its largest fall (``theta_l(t1) - theta_l(t2)``). An oscillation
+    with at least one whole period in the tail gives its peak-to-peak; a
+    one-way creep gives 0, however far it goes (it shows in
+    ``tail_drift_rad``). A creep with an oscillation on it gives about the
+    oscillation's peak-to-peak.
+``tail_drift_rad``
+    ``theta_l`` at the end minus ``theta_l`` at the start of the tail, rad,
+    signed: the one-way creep over the steady-state window.
 
 The tail is the samples with ``t >= t[-1] - tail (t[-1] - t[0])``.
 """
@@ -52,7 +61,8 @@ class StepMetrics:
     steady_state_error_rad: float  # rad, signed mean of r - theta_l over the tail
     iae: float  # rad s
     peak_torque_nm: float  # N m
-    limit_cycle_pp_rad: float  # rad, peak-to-peak of theta_l over the tail
+    limit_cycle_pp_rad: float  # rad, oscillation of theta_l over the tail (0 for a one-way creep)
+    tail_drift_rad: float  # rad, theta_l(end) - theta_l(start of the tail)
 
     @property
     def settled(self) -> bool:
@@ -105,6 +115,13 @@ def settling_time(t: np.ndarray, error: np.ndarray, bound: float) -> float | Non
     a, b = abs(error[i]) - bound, abs(error[i + 1]) - bound  # a > 0 >= b
     t_cross = t[i] + (t[i + 1] - t[i]) * a / (a - b)
     return float(t_cross - t[0])
+
+
+def oscillation(y: np.ndarray) -> float:
+    """The smaller of the largest rise and the largest fall of ``y`` in time order (0 if monotone)."""
+    rise = float(np.max(y - np.minimum.accumulate(y)))
+    fall = float(np.max(np.maximum.accumulate(y) - y))
+    return min(rise, fall)
 
 
 def step_metrics(*, t, reference: float, theta_l, tau,
@@ -164,7 +181,8 @@ def step_metrics(*, t, reference: float, theta_l, tau,
         steady_state_error_rad=ess,
         iae=float(np.trapezoid(np.abs(e), t)),
         peak_torque_nm=float(np.max(np.abs(u))),
-        limit_cycle_pp_rad=float(np.max(y_tail) - np.min(y_tail)),
+        limit_cycle_pp_rad=oscillation(y_tail),
+        tail_drift_rad=float(y_tail[-1] - y_tail[0]),
     )
 
 

@@ -208,20 +208,26 @@ class InertiaBox:
         corners = ((dmin, lmin), (dmax, lmin), (dmin, lmax), (dmax, lmax))
         return tuple(InertiaCase(f"vertex{i + 1}", d, l) for i, (d, l) in enumerate(corners))
 
-    def nominal(self) -> InertiaCase:
-        """The paper's simulation condition: both inertias at their minimum (section 4)."""
-        return InertiaCase("nominal", self.J_d_star[0], self.J_l[0])
+    def paper_case(self) -> InertiaCase:
+        """The paper's simulation condition (section 4): both inertias at their minimum, ``vertex1``."""
+        return self.vertices()[0]
 
     def cases(self) -> tuple[InertiaCase, ...]:
-        """``nominal`` then ``vertex1`` .. ``vertex4``."""
-        return (self.nominal(), *self.vertices())
+        """The cases every command runs, each once: ``vertex1`` (the paper's case) .. ``vertex4``."""
+        return self.vertices()
+
+    def label(self, name: str) -> str:
+        """``vertex1 (the paper's case)`` for the paper's case, the name itself otherwise."""
+        return f"{name} (the paper's case)" if name == self.paper_case().name else name
 
     def case(self, name: str) -> InertiaCase:
         """The case called ``name``; :class:`ParameterError` for an unknown one."""
         for c in self.cases():
             if c.name == name:
                 return c
-        raise ParameterError("case", name, "one of " + ", ".join(c.name for c in self.cases()))
+        hint = (f" (the paper's case, both inertias at their minimum, is {self.paper_case().name}; "
+                "there is no separate nominal case)") if name == "nominal" else ""
+        raise ParameterError("case", name, "one of " + ", ".join(c.name for c in self.cases()) + hint)
 
     def contains(self, J_d_star: float, J_l: float) -> bool:
         """Whether ``(J_d_star, J_l)`` lies in the closed box."""

@@ -1,4 +1,12 @@
-"""A one-line-per-step progress display on stderr for long commands."""
+"""A one-line-per-item progress display on stderr for long commands.
+
+Each line is ``[k/n] what (seconds)``, where the seconds are the time that
+item took: the caller passes them when it knows them (a task timed where it
+ran, on a worker), otherwise the time since the previous line, which is the
+item's own time when items run one after another. Items a run does not have
+to compute (resumed from a checkpoint) are counted by :meth:`Progress.skip`,
+so that the counter still ends at ``[n/n]``.
+"""
 
 from __future__ import annotations
 
@@ -16,20 +24,33 @@ class Progress:
         self.enabled = enabled
         self._start = self._last = time.perf_counter()
 
-    def step(self, what: str) -> None:
-        """Report one finished step."""
-        self.done += 1
-        now = time.perf_counter()
+    def _line(self, text: str) -> None:
         if self.enabled:
             width = len(str(self.total))
-            print(f"[{self.done:>{width}}/{self.total}] {what} ({now - self._last:.2f} s)",
-                  file=self.stream, flush=True)
+            print(f"[{self.done:>{width}}/{self.total}] {text}", file=self.stream, flush=True)
+
+    def step(self, what: str, *, seconds: float | None = None) -> None:
+        """Report one finished item; ``seconds`` is its own duration (default: since the last line)."""
+        self.done += 1
+        now = time.perf_counter()
+        self._line(f"{what} ({now - self._last if seconds is None else seconds:.2f} s)")
         self._last = now
 
+    def skip(self, count: int, what: str) -> None:
+        """Count ``count`` items that need no work (resumed); one line when there are any."""
+        if count > 0:
+            self.done += count
+            self._line(f"{what}: {count} resumed")
+            self._last = time.perf_counter()
+
     def note(self, text: str) -> None:
-        """A line that is not a step."""
+        """A line that is not an item."""
         if self.enabled:
             print(text, file=self.stream, flush=True)
+
+    def restart_clock(self) -> None:
+        """Measure the next item from now (after work that is not an item)."""
+        self._last = time.perf_counter()
 
     @property
     def elapsed(self) -> float:

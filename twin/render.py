@@ -534,8 +534,8 @@ class VideoRenderer:
         self._draw()
 
     @classmethod
-    def for_scenario(cls, scenario: "Scenario", case: str = "nominal", **kwargs) -> "VideoRenderer":
-        """A renderer of ``scenario``'s twin at inertia case ``case`` with the scenario's effects."""
+    def for_scenario(cls, scenario: "Scenario", case: str | None = None, **kwargs) -> "VideoRenderer":
+        """A renderer of ``scenario``'s twin at inertia case ``case`` (``None``: the paper's) with its effects."""
         from twin.builder import build_scenario_twin
 
         return cls(build_scenario_twin(scenario, case), **kwargs)
@@ -788,7 +788,7 @@ def measure_render_fps(*, frames: int = 60, size: tuple[int, int] = DEFAULT_SIZE
                                 backlash=plant.backlash, torque_limit=plant.torque_limit,
                                 g_dl=plant.transmission.g_dl)
     samples = resample(traj, rate)
-    with VideoRenderer.for_scenario(scenario, "nominal", camera=camera, size=size,
+    with VideoRenderer.for_scenario(scenario, scenario.box.paper_case().name, camera=camera, size=size,
                                     reflections=reflections) as renderer:
         renderer.frame(theta_d=0.0, theta_l=0.0)
         start = time.perf_counter()

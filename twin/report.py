@@ -42,13 +42,14 @@ def controllers_section(controllers: Mapping[str, dict]) -> list[str]:
     return markdown_table(("controller", "objective", "value", "solver", "certified", "fastest pole (rad/s)", "K"), rows)
 
 
-def metrics_section(metrics: Mapping[RunKey, StepMetrics], cases: Iterable[str]) -> list[str]:
+def metrics_section(metrics: Mapping[RunKey, StepMetrics], cases: Iterable[str], *,
+                    label: Callable[[str], str] = str) -> list[str]:
     """One table per case: controller x plant rows, the DESIGN metrics as columns."""
     lines: list[str] = []
     for case in cases:
         rows = [(k.controller, k.plant, *m.to_dict().values())
                 for k, m in metrics.items() if k.case == case]
-        lines += ["", f"### {case}", ""] + markdown_table(("controller", "plant", *METRIC_KEYS), rows)
+        lines += ["", f"### {label(case)}", ""] + markdown_table(("controller", "plant", *METRIC_KEYS), rows)
     return lines
 
 
@@ -61,9 +62,10 @@ def mismatch_section(gaps: Mapping[tuple[str, str], LoadAngleGap]) -> list[str]:
                    "steady-state error diff (rad)", "limit cycle diff (rad)"), rows)
 
 
-def verdicts_section(verdicts: Iterable[Verdict]) -> list[str]:
-    """One line per claim and plant: holds / does not hold, with the numbers."""
-    return [f"- **{v.claim}** ({v.plant}, {v.case}): {'holds' if v.holds else 'does not hold'}. {v.evidence}."
+def verdicts_section(verdicts: Iterable[Verdict], *, label: Callable[[str], str] = str) -> list[str]:
+    """One item per claim and plant: the controller judged, the definition tested, the outcome, the numbers."""
+    return [f"- **{v.claim}**: `{v.controller}` on the {v.plant} at {label(v.case)}: "
+            f"{'holds' if v.holds else 'does not hold'}. Tested: {v.definition}. Measured: {v.evidence}."
             for v in verdicts]
 
 
@@ -78,14 +80,15 @@ def reproduce_report(*, scenario: Scenario, controllers: Mapping[str, dict],
         f"# belt-twin reproduce: scenario `{sc.name}`",
         "",
         f"Every controller on both plants (the MuJoCo twin and the paper's reduced model) at the "
-        f"cases {', '.join(cases)}: a {sc.reference:.4g} rad step of the load-disc reference, "
+        f"cases {', '.join(cases)} ({sc.box.label(sc.box.paper_case().name)}: both inertias at their "
+        f"minimum, the condition of the paper's figures): a {sc.reference:.4g} rad step of the load-disc reference, "
         f"{sc.duration:g} s, controller sampled every {sc.control_period * 1e3:g} ms "
         f"(physics step {sc.physics_timestep * 1e3:g} ms). Twin effects on: {effects_label(sc.effects)}. "
         f"Reduced model: dead zone {'on' if sc.reduced.dead_zone else 'off'}, LuGre {sc.reduced.lugre.value}.",
         "",
         "## The paper's claims, measured",
         "",
-        *verdicts_section(verdicts),
+        *verdicts_section(verdicts, label=sc.box.label),
         "",
         "## Controllers",
         "",
@@ -99,6 +102,8 @@ def reproduce_report(*, scenario: Scenario, controllers: Mapping[str, dict],
     if videos:
         lines += ["## Videos", ""] + [f"- [{v}]({v})" for v in videos] + [""]
     lines += ["## Step metrics", "", "Settling in the 2 % band; `—`: did not settle within the run.",
-              *metrics_section(metrics, cases), "",
+              "`limit_cycle_pp_rad` is the tail's oscillation (a one-way creep counts 0; it shows in "
+              "`tail_drift_rad`).",
+              *metrics_section(metrics, cases, label=sc.box.label), "",
               "## Model mismatch (twin minus reduced model)", "", *mismatch_section(gaps), ""]
     return "\n".join(lines)

@@ -10,18 +10,21 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Mapping
 
-from twin.claims import backlash_suppressed, converges_earlier, friction_at_start
+from twin.claims import Verdict, backlash_suppressed, converges_earlier, friction_at_start
 from twin.closed_loop import run_closed_loop
-from twin.designs import controllers_json, design_all
+from twin.designs import controllers_json, design_all, design_line
 from twin.figures import PAPER_FIGURES, cases_load_angle_png, mismatch_png, paper_figure_png
-from twin.metrics import trajectory_metrics
+from twin.metrics import StepMetrics, trajectory_metrics
 from twin.mismatch import load_angle_gap
 from twin.progress import Progress
 from twin.report import reproduce_report
 from twin.review import write_session
-from twin.runfolder import CONTROLLERS_FILE, FIGURE_DIR, PLANTS, REPORT_FILE, RunKey, atomic_run_folder
+from twin.runfolder import (CONTROLLERS_FILE, FIGURE_DIR, METRICS_FILE, PLANTS, REPORT_FILE, SCENARIO_FILE,
+                            SESSION_FILE, TRAJECTORY_DIR, VIDEO_DIR, RunKey, atomic_run_folder)
 from twin.scenario import Scenario
+from twin.summary import FileEntry, MetricTable, Summary, VerdictLine, cell
 
 CASES_FIGURE = "cases_load_angle.png"
 MISMATCH_FIGURE = "mismatch_load_angle.png"
@@ -29,11 +32,14 @@ MISMATCH_FIGURE = "mismatch_load_angle.png"
 
 @dataclass(frozen=True)
 class ReproduceResult:
-    """Where the run folder went and what it holds."""
+    """Where the run folder went, what it holds, and what the terminal summary shows."""
 
     path: Path
     runs: int
     seconds: float
+    paper_case: str  # the case the paper's figures and verdicts are at
+    verdicts: tuple[Verdict, ...]
+    metrics: Mapping[RunKey, StepMetrics]
 
 
 def run_all(scenario: Scenario, designs, *, progress: Progress) -> dict:
@@ -42,6 +48,7 @@ def run_all(scenario: Scenario, designs, *, progress: Progress) -> dict:
     for name, design in designs.items():
         for case in scenario.box.cases():
             for plant in PLANTS:
+                progress.restart_clock()
                 trajectories[RunKey(name, plant, case.name)] = run_closed_loop(
                     scenario=scenario, design=design, plant=plant, case=case)
                 progress.step(f"{name} on the {plant} at {case.name}")
@@ -59,7 +66,7 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
     out
         The run folder to write (replaced if it is an earlier run folder).
     video
-        Also render the nominal twin run of each controller to MP4 (``video/``).
+        Also render each controller's twin run at the paper's case to MP4 (``video/``).
     progress
         Progress display; a silent one by default.
     """
@@ -69,9 +76,8 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
     progress.total = 3 + n_runs + (3 if video else 0)
     with atomic_run_folder(out) as run:
         run.write_scenario(scenario)
-        designs = design_all(scenario)
-        for name, d in designs.items():
-            progress.step(f"designed {name}: {d.bound_name} = {d.bound:.4g}")
+        designs = design_all(scenario, on_design=lambda name, d, seconds: progress.step(
+            design_line(name, d), seconds=seconds))
         run.write_bytes(CONTROLLERS_FILE, controllers_json(designs))
         controllers = {name: d.to_dict() for name, d in designs.items()}
 
@@ -90,39 +96,83 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
         run.write_json("mismatch.json", {f"{c}__{case}": g.to_dict() for (c, case), g in gaps.items()})
 
         figures = {}
-        nominal = scenario.box.nominal().name
-        by_plant = {(k.controller, k.plant): t for k, t in trajectories.items() if k.case == nominal}
+        paper = scenario.box.paper_case().name
+        label = scenario.box.label(paper)
+        by_plant = {(k.controller, k.plant): t for k, t in trajectories.items() if k.case == paper}
         for spec in PAPER_FIGURES:
             run.write_figure(spec.filename, paper_figure_png(
-                spec, by_plant, case=nominal, reference=scenario.reference, alpha=scenario.plant.backlash))
-            figures[f"{spec.title} ({nominal})"] = f"{FIGURE_DIR}/{spec.filename}"
+                spec, by_plant, case=label, reference=scenario.reference, alpha=scenario.plant.backlash,
+                torque_limit=scenario.plant.torque_limit))
+            figures[f"{spec.title} ({label})"] = f"{FIGURE_DIR}/{spec.filename}"
         keyed = {(k.controller, k.plant, k.case): t for k, t in trajectories.items()}
-        run.write_figure(CASES_FIGURE, cases_load_angle_png(keyed, cases=cases, reference=scenario.reference))
+        labels = {c.name: f"{scenario.box.label(c.name)}\nJ_d* {c.J_d_star:.3g}, J_l {c.J_l:.3g} kg m^2"
+                  for c in scenario.box.cases()}
+        run.write_figure(CASES_FIGURE, cases_load_angle_png(keyed, cases=cases, reference=scenario.reference,
+                                                            labels=labels))
         figures["Load angle at every case"] = f"{FIGURE_DIR}/{CASES_FIGURE}"
         run.write_figure(MISMATCH_FIGURE, mismatch_png(keyed, cases=cases))
         figures["Model mismatch"] = f"{FIGURE_DIR}/{MISMATCH_FIGURE}"
 
         verdicts = []
         for plant in PLANTS:
-            at = {name: metrics[RunKey(name, plant, nominal)] for name in designs}
-            verdicts.append(converges_earlier(at, plant=plant, case=nominal))
-            verdicts.append(backlash_suppressed(at, plant=plant, case=nominal, alpha=scenario.plant.backlash))
-            verdicts.append(friction_at_start(trajectories[RunKey("hinf", plant, nominal)],
-                                              plant=plant, case=nominal))
+            at = {name: metrics[RunKey(name, plant, paper)] for name in designs}
+            verdicts.append(converges_earlier(at, plant=plant, case=paper))
+            verdicts.append(backlash_suppressed(at, plant=plant, case=paper, alpha=scenario.plant.backlash))
+            verdicts.append(friction_at_start({name: trajectories[RunKey(name, plant, paper)] for name in designs},
+                                              plant=plant, case=paper))
 
         videos = []
         if video:
             from twin.render import render_run_videos  # imported only when asked: GL and PyAV
 
-            for name, path in render_run_videos(run=run, scenario=scenario, case=nominal,
-                                                trajectories={n: trajectories[RunKey(n, "twin", nominal)]
+            for name, path in render_run_videos(run=run, scenario=scenario, case=paper,
+                                                trajectories={n: trajectories[RunKey(n, "twin", paper)]
                                                               for n in designs}):
                 videos.append(path)
-                progress.step(f"rendered {name} at {nominal}")
+                progress.step(f"rendered {name} at {paper}")
 
         run.write_text(REPORT_FILE, reproduce_report(
             scenario=scenario, controllers=controllers, metrics=metrics, gaps=gaps, verdicts=verdicts,
             figures=figures, videos=videos, cases=cases))
         write_session(run.partial, title=run.final.name)
         final = run.final
-    return ReproduceResult(path=final, runs=n_runs, seconds=progress.elapsed)
+    return ReproduceResult(path=final, runs=n_runs, seconds=progress.elapsed, paper_case=paper,
+                           verdicts=tuple(verdicts), metrics=metrics)
+
+
+#: The run folder's files as the terminal summary lists them.
+SUMMARY_FILES = (
+    FileEntry(REPORT_FILE, "the verdicts, the tables and the figures"),
+    FileEntry(FIGURE_DIR, "the paper's Figures 5-8, every case, the mismatch"),
+    FileEntry(TRAJECTORY_DIR, "every run at the control rate (columns in the README)"),
+    FileEntry(METRICS_FILE, "step metrics of every run"),
+    FileEntry(CONTROLLERS_FILE, "gains, objectives and certificates"),
+    FileEntry(SCENARIO_FILE, "every parameter: --scenario gives the same numbers"),
+    FileEntry(VIDEO_DIR, "MP4 of the twin runs"),
+    FileEntry(SESSION_FILE, "the Rerun recording"),
+)
+
+
+def key_metrics_table(metrics: Mapping[RunKey, StepMetrics], *, case: str, title: str) -> MetricTable:
+    """Every controller on both plants at ``case``: the step metrics that decide the verdicts."""
+    rows = tuple((k.controller, k.plant, cell(m.settling_time_s), cell(m.overshoot_pct),
+                  cell(m.steady_state_error_rad), cell(m.limit_cycle_pp_rad), cell(m.peak_torque_nm))
+                 for k, m in metrics.items() if k.case == case)
+    return MetricTable(title=title, header=("controller", "plant", "settling (s)", "overshoot (%)",
+                                            "steady-state error (rad)", "oscillation p-p (rad)",
+                                            "peak torque (N m)"), rows=rows)
+
+
+def verdict_line(v: Verdict) -> VerdictLine:
+    """A claim's verdict as one terminal line: the controller judged, the claim, plant, the numbers."""
+    return VerdictLine(holds=v.holds, subject=v.controller, text=f"{v.claim} ({v.plant}): {v.measured}")
+
+
+def reproduce_summary(result: ReproduceResult, *, label: str | None = None) -> Summary:
+    """The terminal summary of a finished :func:`reproduce` (:mod:`twin.summary`)."""
+    label = label or result.paper_case
+    return Summary(
+        command="reproduce", headline=f"{result.runs} runs in {result.seconds:.1f} s",
+        folder=result.path, verdicts=tuple(verdict_line(v) for v in result.verdicts),
+        table=key_metrics_table(result.metrics, case=result.paper_case, title=f"Key metrics at {label}"),
+        files=SUMMARY_FILES, next_steps=(f"belt-twin review {result.path}",))

@@ -16,8 +16,7 @@ from pathlib import Path
 
 from twin.errors import ParameterError
 
-DEFAULT_CONTROLLER = "hinf"
-DEFAULT_CASE = "nominal"
+DEFAULT_CONTROLLER = "hinf"  # when the folder holds several twin runs (the case: the paper's)
 
 
 def register(sub) -> None:
@@ -26,10 +25,12 @@ def register(sub) -> None:
     p = sub.add_parser("render", help="render a twin run of a run folder to an MP4 video (headless)",
                        description=__doc__)
     p.add_argument("run_dir", metavar="RUN_DIR", help="a run folder (scenario.toml, trajectories/)")
-    p.add_argument("--controller", default=DEFAULT_CONTROLLER,
-                   help=f"controller of the run (default {DEFAULT_CONTROLLER})")
-    p.add_argument("--case", default=DEFAULT_CASE,
-                   help=f"inertia case of the run (default {DEFAULT_CASE})")
+    p.add_argument("--controller", default=None,
+                   help="controller of the run (default: the folder's only twin run, else "
+                        f"{DEFAULT_CONTROLLER})")
+    p.add_argument("--case", default=None,
+                   help="inertia case of the run (default: the folder's only twin run, else the paper's "
+                        "case, vertex1)")
     p.add_argument("--camera", default=None, metavar="NAME",
                    help="scene camera (default: the first, overview; also: top)")
     p.add_argument("--size", default=f"{DEFAULT_SIZE[0]}x{DEFAULT_SIZE[1]}", metavar="WxH",
@@ -67,7 +68,11 @@ def run(args) -> int:
         raise ParameterError("RUN_DIR", str(run_dir), f"a run folder with {SCENARIO_FILE}")
     size = parse_size(args.size)
     fps = check_fps(args.fps, name="--fps")
-    key = _run_key(args.controller, args.case)
+    from twin.scenario import load_scenario
+
+    scenario = load_scenario(run_dir / SCENARIO_FILE)
+    key = choose_run(_twin_runs(run_dir / TRAJECTORY_DIR), controller=args.controller, case=args.case,
+                     paper_case=scenario.box.paper_case().name)
     trajectory_file = run_dir / key.trajectory_path
     if not trajectory_file.is_file():
         raise ParameterError("--controller/--case", f"{key.controller}/{key.case}",
@@ -81,10 +86,8 @@ def run(args) -> int:
 
     backend = ensure_backend()  # MUJOCO_GL, else EGL then OSMesa; none: what to install
     from twin.render import StderrProgress, VideoRenderer
-    from twin.scenario import load_scenario
     from twin.trajectory import read_trajectory
 
-    scenario = load_scenario(run_dir / SCENARIO_FILE)
     trajectory = read_trajectory(trajectory_file)
     progress = None
     if not args.quiet and sys.stderr.isatty():
@@ -113,7 +116,42 @@ def run(args) -> int:
     print(f"wrote {info.path}: {info.frames} frames, {info.width}x{info.height}, "
           f"{info.fps:g} fps, {info.seconds:.3f} s, camera {info.camera} "
           f"(MUJOCO_GL={backend.name}{', ' + renderer.gl_renderer if renderer.gl_renderer else ''})")
+    if args.out is None:
+        print(f"belt-twin review {run_dir} shows it beside the plots (the recording is rebuilt with it)")
+    else:
+        print(f"belt-twin review shows videos of {run_dir / VIDEO_DIR} only: to see this one there, "
+              "render without --out")
     return 0
+
+
+def choose_run(runs, *, controller: str | None, case: str | None, paper_case: str):
+    """The twin run to render: the only one matching the given ``--controller``/``--case``, else the default.
+
+    With both given, that run. Otherwise the runs that match what was given: the
+    only one if there is one, else the default controller ``hinf`` at the paper's
+    case for what was not given.
+    """
+    matching = [k for k in runs if (controller is None or k.controller == controller)
+                and (case is None or k.case == case)]
+    if len(matching) == 1:
+        return matching[0]
+    return _run_key(DEFAULT_CONTROLLER if controller is None else controller,
+                    paper_case if case is None else case)
+
+
+def _twin_runs(folder: Path) -> list:
+    """The twin runs whose trajectories ``folder`` holds."""
+    from twin.runfolder import RunKey
+
+    runs = []
+    for f in sorted(folder.glob("*.csv")) if folder.is_dir() else []:
+        try:
+            key = RunKey.from_stem(f.stem)
+        except ParameterError:
+            continue
+        if key.plant == "twin":
+            runs.append(key)
+    return runs
 
 
 def _run_key(controller: str, case: str):

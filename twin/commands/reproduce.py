@@ -1,8 +1,9 @@
 """``belt-twin reproduce``: the main job on the embedded defaults (the paper's scenario).
 
 Designs ``hinf``, ``hinf_backlash`` and ``robust_lq``, runs each on the twin and
-on the reduced model at the nominal case and the four polytope vertices, and
-writes the run folder: scenario, controllers, metrics, trajectories, the
+on the reduced model at the four vertices of the inertia polytope (``vertex1``,
+both inertias at their minimum, is the paper's case), prints the verdicts, the
+key metrics and where the files went, and writes the run folder: scenario, controllers, metrics, trajectories, the
 paper's Figures 5-8, the mismatch figures, ``report.md`` and ``session.rrd``.
 """
 
@@ -12,21 +13,21 @@ from twin.commands import add_scenario_argument, scenario_from_args
 
 
 def register(sub) -> None:
-    p = sub.add_parser("reproduce", help="the main job: three controllers x two plants x five cases",
+    p = sub.add_parser("reproduce", help="the main job: three controllers x two plants x four cases",
                        description=__doc__)
     add_scenario_argument(p)
     p.add_argument("--out", metavar="DIR", default="runs/paper", help="run folder (default: runs/paper)")
-    p.add_argument("--video", action="store_true", help="also render the nominal twin runs to MP4")
+    p.add_argument("--video", action="store_true", help="also render the twin runs at the paper's case to MP4")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     from twin.progress import Progress
-    from twin.reproduce import reproduce  # the physics and synthesis stack: imported when used
+    from twin.reproduce import reproduce, reproduce_summary  # the physics and synthesis stack: when used
+    from twin.summary import print_summary
 
     scenario = scenario_from_args(args)
     result = reproduce(scenario, args.out, video=args.video, progress=Progress(0, enabled=not args.quiet))
-    print(f"wrote {result.path} ({result.runs} runs, {result.seconds:.1f} s); "
-          f"see {result.path / 'report.md'}")
+    print_summary(reproduce_summary(result, label=scenario.box.label(result.paper_case)))
     return 0

@@ -5,7 +5,8 @@ viewer. Without a display (a server, CI, SSH), the viewer is served to a
 browser on 127.0.0.1 and the address is printed; the command then waits
 until interrupted. ``--check`` reads the recording back and prints what it
 holds, with no viewer at all. ``session.rrd`` is written from the run
-folder first when it is missing (or with ``--rebuild``).
+folder first when it is missing, older than a video in the folder's ``video/``
+(rendered after the run), or with ``--rebuild``.
 """
 
 from __future__ import annotations
@@ -80,6 +81,24 @@ def plan_viewer(recording: Path, *, environ: Mapping[str, str], platform: str,
     return ViewerPlan(ViewerMode.WEB, command, address)
 
 
+def viewer_environment(environ: Mapping[str, str], *, terminal: bool) -> dict[str, str]:
+    """The viewer's environment: without colour escapes when its output goes to a file or a pipe."""
+    env = dict(environ)
+    if not terminal:
+        env.update(NO_COLOR="1", RUST_LOG_STYLE="never")
+    return env
+
+
+def stale_videos(run_dir: Path, recording: Path) -> list[Path]:
+    """Videos of the run folder written after its recording (``belt-twin render`` after the run)."""
+    from twin.runfolder import VIDEO_DIR
+
+    if not recording.is_file():
+        return []
+    made = recording.stat().st_mtime
+    return sorted(v for v in (run_dir / VIDEO_DIR).glob("*.mp4") if v.stat().st_mtime > made)
+
+
 def register(sub) -> None:
     p = sub.add_parser("review", help="open, serve or check a run's Rerun recording",
                        description=__doc__)
@@ -104,9 +123,11 @@ def run(args) -> int:
     if not run_dir.is_dir():
         raise ParameterError("RUN_DIR", str(run_dir), "an existing run folder")
     recording = run_dir / SESSION_FILE
-    if args.rebuild or not recording.is_file():
+    newer = stale_videos(run_dir, recording)
+    if args.rebuild or not recording.is_file() or newer:
         write_session(run_dir)
-        print(f"wrote {recording}")
+        why = f" (with {len(newer)} video(s) rendered after it)" if newer and not args.rebuild else ""
+        print(f"wrote {recording}{why}")
     summary = inspect_session(recording)
     if args.check:
         print(summary.format())
@@ -118,8 +139,11 @@ def run(args) -> int:
         subprocess.Popen(plan.command, start_new_session=True)
         print(f"opened {recording} in the Rerun viewer")
         return 0
-    process = subprocess.Popen(plan.command)
-    print(f"serving {recording} at {plan.address} (Ctrl-C to stop)", flush=True)
+    process = subprocess.Popen(plan.command, env=viewer_environment(os.environ, terminal=sys.stderr.isatty()))
+    print(f"serving {recording} to a web browser on this machine: open {plan.address}\n"
+          f"(from another machine: ssh -L {args.web_port}:127.0.0.1:{args.web_port} "
+          f"-L {args.grpc_port}:127.0.0.1:{args.grpc_port} HOST, then the same address); "
+          "waiting until Ctrl-C", flush=True)
     try:
         return process.wait()
     except KeyboardInterrupt:

@@ -15,7 +15,7 @@ def register(sub) -> None:
     add_scenario_argument(p)
     p.add_argument("--controller", required=True, help="hinf, hinf_backlash or robust_lq")
     p.add_argument("--plant", required=True, help="twin or reduced")
-    p.add_argument("--case", required=True, help="nominal or vertex1..vertex4")
+    p.add_argument("--case", required=True, help="vertex1..vertex4 (vertex1: the paper's case)")
     p.add_argument("--out", metavar="DIR", default=None,
                    help="run folder (default: runs/<controller>__<plant>__<case>)")
     p.set_defaults(func=run)

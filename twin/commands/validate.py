@@ -57,14 +57,15 @@ def _terminate_as_interrupt():
 
 def run(args) -> int:
     from twin.progress import Progress
+    from twin.summary import print_summary
     from twin.validation.run import validate, with_overrides  # the physics stack: imported when used
+    from twin.validation.summary import validation_summary
 
     scenario = with_overrides(scenario_from_args(args), samples=args.samples, seed=args.seed)
     progress = Progress(0, enabled=not args.quiet)
     with _terminate_as_interrupt():
         result = validate(scenario, args.out, executor=args.executor, workers=args.workers,
                           scheduler=args.scheduler, progress=progress)
-    verdict = "all thresholds hold" if result.passed else "a threshold is exceeded"
-    print(f"wrote {result.path} ({result.seconds:.1f} s; {result.computed} results computed, "
-          f"{result.resumed} resumed): {verdict}; see {result.path / 'report.md'}")
+    print_summary(validation_summary(path=result.path, seconds=result.seconds, computed=result.computed,
+                                     resumed=result.resumed, document=result.document))
     return result.exit_code

@@ -12,6 +12,7 @@ import rerun as rr
 
 from twin.errors import ParameterError
 from twin.metrics import StepMetrics
+from twin.parameters import InertiaBox
 from twin.runfolder import (CONTROLLERS_FILE, FIGURE_DIR, METRICS_FILE, PLANTS, REPORT_FILE,
                             SCENARIO_FILE, TRAJECTORY_DIR, VIDEO_DIR, RunKey, read_metrics)
 from twin.scenario import Scenario, load_scenario
@@ -23,7 +24,7 @@ REFERENCE_ENTITY = "/reference"
 SUMMARY_ENTITY = "/documents/summary"
 REPORT_ENTITY = "/documents/report"
 _NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
-_CASE_ORDER = ("nominal", "vertex1", "vertex2", "vertex3", "vertex4")
+_CASE_ORDER = tuple(c.name for c in InertiaBox().cases())
 
 
 @dataclass(frozen=True)
@@ -93,7 +94,7 @@ class ReviewInputs:
 
     @property
     def cases(self) -> tuple[str, ...]:
-        """Cases with a trajectory: ``nominal``, ``vertex1..4``, then any samples sorted."""
+        """Cases with a trajectory: ``vertex1..4``, then any others (samples) sorted."""
         names = {k.case for k in self.trajectories}
         return tuple(c for c in _CASE_ORDER if c in names) + tuple(sorted(names - set(_CASE_ORDER)))
 

@@ -33,10 +33,11 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, replace
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
-from twin.designs import controllers_json, design_all
+from twin.designs import controllers_json, design_all, design_line
 from twin.errors import ParameterError
 from twin.metrics import trajectory_metrics
 from twin.progress import Progress
@@ -72,6 +73,7 @@ class ValidationResult:
     computed: int  # task results computed by this run
     resumed: int  # task results read back from the checkpoint
     seconds: float
+    document: Mapping = field(repr=False, default_factory=dict)  # validation.json, as written
 
 
 def with_overrides(scenario: Scenario, *, samples: int | None = None, seed: int | None = None) -> Scenario:
@@ -114,7 +116,10 @@ def _budget(scenario, designs, executor, *, checkpoint, stored, progress, counts
     kinds = budget_mod.needed_references([c for g in groups for c in g])
     ref_tasks = [Task(work.reference_task, t, t.keys, f"reference: {t.kind} for {len(t.sims)} runs")
                  for t in budget_mod.reference_tasks(scenario, designs, kinds)]
+    planned = budget_mod.reference_tasks(scenario, designs, budget_mod.needed_references(budget_mod.CONFIGS))
+    progress.skip(len(planned) - len(ref_tasks), "reference")  # not needed by the resumed configurations
     refs = run_tasks(executor, ref_tasks, progress=progress, json_results=False)
+    progress.skip(len(budget_mod.TASK_GROUPS) - len(groups), "budget")
     tasks = [Task(work.budget_task, t, (t.key,), f"budget: {', '.join(t.configs)}")
              for t in budget_mod.budget_tasks(scenario, designs, refs, groups)]
     found = run_tasks(executor, tasks, checkpoint=checkpoint, progress=progress, counts=counts)
@@ -190,7 +195,10 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
     counts = SweepCounts()
     with atomic_run_folder(out) as run:
         run.write_scenario(scenario)
-        designs = design_all(scenario) if designs is None else dict(designs)
+        if designs is None:  # before the count of the tasks is known: plain lines
+            designs = design_all(scenario, on_design=lambda name, d, seconds: progress.note(
+                f"{design_line(name, d)} ({seconds:.2f} s)"))
+        designs = dict(designs)
         names = list(designs)
         payload = controllers_json(designs)
         run.write_bytes(CONTROLLERS_FILE, payload)
@@ -216,6 +224,9 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
                 tasks = [Task(work.chunk_task, t, tuple(sample_key(i) for i in t.indices),
                               f"Monte Carlo: samples {t.indices[0]}..{t.indices[-1]}")
                          for t in chunk_tasks(scenario, designs, missing)]
+                planned = len(chunk_tasks(scenario, designs, range(mc.samples)))
+                progress.total += max(0, len(tasks) - planned)  # resumed samples may chunk differently
+                progress.skip(planned - len(tasks), "Monte Carlo chunks")
                 found = run_tasks(ex, tasks, checkpoint=checkpoint, progress=progress, counts=counts)
                 counts.resumed += mc.samples - len(missing)
                 records = [found[k] if k in found else stored[k] for k in map(sample_key, range(mc.samples))]
@@ -251,4 +262,4 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
         final = run.final
     checkpoint.remove()
     return ValidationResult(path=final, exit_code=code, passed=code == 0, computed=counts.computed,
-                            resumed=counts.resumed, seconds=time.perf_counter() - start)
+                            resumed=counts.resumed, seconds=time.perf_counter() - start, document=document)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import json
+import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -43,6 +44,13 @@ class SweepCounts:
     keys_resumed: list[str] = field(default_factory=list)
 
 
+def timed_call(fn: Callable[[Any], Mapping[str, Any]], payload: Any) -> tuple[Mapping[str, Any], float]:
+    """``(fn(payload), seconds)``, the seconds measured where the task runs (a worker's own time)."""
+    start = time.perf_counter()
+    out = fn(payload)
+    return out, time.perf_counter() - start
+
+
 def _normalized(result):
     return json.loads(json.dumps(result, allow_nan=False))
 
@@ -63,7 +71,8 @@ def run_tasks(executor: cf.Executor, tasks: Sequence[Task], *, checkpoint: Check
     stored
         Results already known (read from the checkpoint): their tasks are skipped.
     progress
-        One step per finished task.
+        One line per finished task, with the time the task took on its worker;
+        the tasks skipped (resumed) are counted in one line.
     counts
         Updated with the computed and resumed results.
     json_results
@@ -88,11 +97,13 @@ def run_tasks(executor: cf.Executor, tasks: Sequence[Task], *, checkpoint: Check
             counts.keys_resumed.extend(task.keys)
         else:
             pending.append(task)
-    futures = {executor.submit(task.fn, task.payload): task for task in pending}
+    if progress is not None and len(pending) < len(tasks):
+        progress.skip(len(tasks) - len(pending), tasks[0].what.split(":")[0])
+    futures = {executor.submit(timed_call, task.fn, task.payload): task for task in pending}
     try:
         for future in cf.as_completed(futures):
             task = futures[future]
-            out = future.result()
+            out, seconds = future.result()
             for k in task.keys:
                 value = _normalized(out[k]) if json_results else out[k]
                 results[k] = value
@@ -100,7 +111,7 @@ def run_tasks(executor: cf.Executor, tasks: Sequence[Task], *, checkpoint: Check
                     checkpoint.append(k, value)
             counts.computed += len(task.keys)
             if progress is not None:
-                progress.step(task.what)
+                progress.step(task.what, seconds=seconds)
     except BaseException:
         for f in futures:
             f.cancel()

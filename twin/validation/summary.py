@@ -1,0 +1,63 @@
+"""The terminal summary of ``belt-twin validate`` (:mod:`twin.summary`): verdicts, key numbers, files."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+from twin.runfolder import (CONTROLLERS_FILE, FIGURE_DIR, METRICS_FILE, REPORT_FILE, SCENARIO_FILE,
+                            SESSION_FILE, TRAJECTORY_DIR)
+from twin.summary import FileEntry, MetricTable, Summary, VerdictLine, cell
+
+#: The validation folder's files as the terminal summary lists them.
+SUMMARY_FILES = (
+    FileEntry(REPORT_FILE, "the verdicts, the budget, the Monte Carlo tables and figures"),
+    FileEntry("validation.json", "the whole result (same seed, same file)"),
+    FileEntry(FIGURE_DIR, "budget, Monte Carlo mismatch and samples"),
+    FileEntry(TRAJECTORY_DIR, "the twin and the reduced prediction at every case"),
+    FileEntry(METRICS_FILE, "step metrics of those runs"),
+    FileEntry(CONTROLLERS_FILE, "the three designs"),
+    FileEntry(SCENARIO_FILE, "every parameter, the thresholds included"),
+    FileEntry(SESSION_FILE, "the Rerun recording"),
+)
+
+
+def verdict_line(v: Mapping) -> VerdictLine:
+    """One threshold verdict of ``validation.json`` as a terminal line."""
+    value = "unbounded" if v["unbounded"] else cell(v["value"])
+    relation = "<=" if v["holds"] else ">"
+    return VerdictLine(holds=v["holds"], subject=v["subject"],
+                       text=f"{v['check']}: {value} {relation} {v['limit']:g} ({v['detail']})")
+
+
+def _median_max(dist: Mapping) -> str:
+    return "-" if not dist or not dist.get("count") else f"{cell(dist['q50'])} / {cell(dist['max'])}"
+
+
+def key_table(document: Mapping) -> MetricTable | None:
+    """Per controller: the dominant effect and its mean RMS gap, the Monte Carlo outcome and mismatch."""
+    budget, mc = document.get("budget"), document.get("monte_carlo")
+    if budget is None or mc is None:
+        return None
+    rows = []
+    for name in document["controllers"]:
+        dominant = budget["dominant"].get(name)
+        rms = budget["mean_rms_rad"].get(dominant, {}).get(name) if dominant else None
+        s = mc["summary"]["controllers"][name]
+        rows.append((name, dominant or "-", cell(rms if rms is None or math.isfinite(rms) else None),
+                     f"{s['statuses']['ok']}/{s['samples']}",
+                     _median_max(s["mismatch"].get("max_rad"))))
+    return MetricTable(title="Key numbers", header=(
+        "controller", "dominant effect", "its mean RMS gap (rad)", "samples ok",
+        "mismatch max: median / worst (rad)"), rows=tuple(rows))
+
+
+def validation_summary(*, path, seconds: float, computed: int, resumed: int, document: Mapping) -> Summary:
+    """The summary of a finished validation whose ``validation.json`` is ``document``."""
+    verdict = "every threshold holds" if document["passed"] else "a threshold is exceeded"
+    return Summary(
+        command="validate",
+        headline=f"{verdict} (exit code {document['exit_code']}); {seconds:.1f} s, "
+                 f"{computed} results computed, {resumed} resumed",
+        folder=path, verdicts=tuple(verdict_line(v) for v in document["verdicts"]),
+        table=key_table(document), files=SUMMARY_FILES, next_steps=(f"belt-twin review {path}",))
