@@ -98,6 +98,7 @@ def test_the_figures_count_what_the_quick_sizes_ask(quick):
     assert cl["physics_steps"] == 2000 and cl["control_samples"] == 200
     assert cl["build_s"] < cl["twin_s"]  # building the twin is a part of the twin's run
     assert mc["samples"] == os.cpu_count() == mc["workers"] and mc["controllers"] == len(DESIGNS)
+    assert rp["runs"] == len(DESIGNS) * 2 * 4  # every controller on both plants at the 4 vertices
     assert 0 < rp["session_s"] < rp["reproduce_s"] and rp["session_bytes"] > 0
     assert 2 <= render["frames"] <= 8 and [render["width"], render["height"]] == [160, 120]
     for name in DESIGNS:
@@ -123,7 +124,7 @@ def test_raw_stepping_replays_the_closed_loop_bit_for_bit():
 
     scenario = dataclasses.replace(Scenario(), duration=0.1)
     design = design_one(scenario, "hinf")
-    case = scenario.box.nominal()
+    case = scenario.box.paper_case()
     trajectory = run_closed_loop(scenario=scenario, design=design, plant="twin", case=case)
     twin = build_twin(plant=scenario.plant, case=case, effects=scenario.effects,
                       timestep=scenario.physics_timestep, scene=False)
@@ -151,7 +152,7 @@ def test_targets_are_listed_and_not_judged_on_quick_sizes(quick):
 
 
 def _figures(*, ratio: float, synthesis: float, projected: float, reproduce: float) -> dict:
-    cl = ClosedLoopBench(controller="hinf", case="nominal", seconds=5.0, physics_steps=50000,
+    cl = ClosedLoopBench(controller="hinf", case="vertex1", seconds=5.0, physics_steps=50000,
                          control_samples=5000, repeats=1, twin_s=ratio, build_s=0.01, raw_step_s=1.0,
                          raw_rest_s=1.0, reduced_s=1.0, twin_over_raw=ratio, twin_over_raw_rest=ratio,
                          reduced_over_twin=1.0, raw_step_us=20.0, replay_exact=True)

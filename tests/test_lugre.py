@@ -199,7 +199,7 @@ states = st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), velocities, veloc
 @given(x=states, mode=st.sampled_from(list(LuGreMode)))
 def test_reduced_plant_friction_is_eq_17_18_or_eq_22(x, mode):
     """The ODE's bristle rates and friction torques against the oracles, both discs, each mode."""
-    case = InertiaBox().nominal()
+    case = InertiaBox().paper_case()
     plant = ReducedPlant(PLANT, case, ReducedOptions(dead_zone=False, lugre=mode))
     fd, fl = PLANT.lugre_drive, PLANT.lugre_load
     x = list(x)

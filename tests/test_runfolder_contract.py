@@ -28,9 +28,9 @@ from twin.runfolder import (
 
 NAME_RULE = "a name of letters, digits, '_', '.', '-' without '__' or a leading '.'"
 METRICS = ("settling_time_s, overshoot_pct, steady_state_error_rad, iae, peak_torque_nm, "
-           "limit_cycle_pp_rad")
+           "limit_cycle_pp_rad, tail_drift_rad")
 GOOD_METRICS = dict(settling_time_s=0.5, overshoot_pct=1.0, steady_state_error_rad=0.0, iae=0.1,
-                    peak_torque_nm=0.3, limit_cycle_pp_rad=0.0)
+                    peak_torque_nm=0.3, limit_cycle_pp_rad=0.0, tail_drift_rad=0.0)
 
 
 @pytest.mark.parametrize("make, message", [

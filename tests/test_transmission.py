@@ -26,7 +26,7 @@ TEETH = dict(teeth_drive_pinion=12, teeth_idler_bottom=36, teeth_idler_top=24, t
 G_DI, G_IL = 36 / 12, 36 / 24  # drive per idler angle, idler per load angle
 G_DL = G_DI * G_IL  # 4.5
 PLANT = PlantParams(transmission=Transmission(**TEETH))
-CASE = InertiaBox().nominal()
+CASE = InertiaBox().paper_case()
 H = 1e-4
 ALPHA = PLANT.backlash
 
