@@ -191,3 +191,56 @@ def test_checking_a_file_that_is_not_a_folder(tmp_path):
     f.write_text("x")
     check = check_run_folder(f)
     assert (check.path, check.runs, check.problems, check.ok) == (str(f), (), (f"{f}: not a folder",), False)
+
+
+def _writes(run):
+    """Every write path of the writer, each one call."""
+    from twin.scenario import Scenario
+    from twin.trajectory import TRAJECTORY_COLUMNS, Trajectory
+
+    data = [[k * 1e-3] + [0.0] * (len(TRAJECTORY_COLUMNS) - 1) for k in range(3)]
+    png = b"\x89PNG\r\n\x1a\n" + b"\0" * 8
+    return {
+        "write_bytes": lambda: run.write_bytes("session.rrd", b"RRF2"),
+        "write_text": lambda: run.write_text("report.md", "# report\n"),
+        "write_json": lambda: run.write_json("controllers.json", {"hinf": {}}),
+        "write_scenario": lambda: run.write_scenario(Scenario()),
+        "write_trajectory": lambda: run.write_trajectory(Trajectory.from_array(data), controller="hinf",
+                                                         plant="twin", case="vertex1"),
+        "write_metrics": lambda: run.write_metrics({RunKey("hinf", "twin", "vertex1"): StepMetrics(**GOOD_METRICS)}),
+        "write_figure": lambda: run.write_figure("fig.png", png),
+    }
+
+
+def _tree(root):
+    return {str(p.relative_to(root)): (p.read_bytes() if p.is_file() else None) for p in sorted(root.rglob("*"))}
+
+
+@pytest.mark.parametrize("method", list(_writes(None)))
+def test_a_write_that_fails_at_the_os_leaves_the_earlier_run_and_nothing_else(tmp_path, monkeypatch, method):
+    """Each write path, failing in ``os.replace`` (a full disk): the error propagates, the earlier run
+    folder is left as it was, and no partial or temporary file remains beside it or inside it."""
+    import errno
+    import os
+
+    out = tmp_path / "runs" / "paper"
+    with atomic_run_folder(out) as run:
+        run.write_text("report.md", "earlier\n")
+    before = _tree(tmp_path)
+    real_replace = os.replace
+
+    def full_disk(src, dst, *args, **kwargs):
+        if ".partial" in str(dst):  # a file landing in the run being built
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real_replace(src, dst, *args, **kwargs)
+
+    with pytest.raises(OSError, match="No space left on device"):
+        with atomic_run_folder(out) as run:
+            writes = _writes(run)
+            for other, write in writes.items():  # the other paths work before the fault
+                if other != method:
+                    write()
+            monkeypatch.setattr(os, "replace", full_disk)
+            writes[method]()
+    monkeypatch.undo()
+    assert _tree(tmp_path) == before
