@@ -19,7 +19,7 @@ from twin.scenario import Scenario, load_scenario, save_scenario
 def test_design_writes_controllers_and_scenario(tmp_path, capsys):
     out = tmp_path / "run" / "nested"
     assert main(["design", "--out", str(out)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["controllers.json", "scenario.toml"]
+    assert sorted(p.name for p in out.iterdir()) == [".belt-twin-run", "controllers.json", "scenario.toml"]
     assert load_scenario(out / "scenario.toml") == Scenario()
     data = json.loads((out / "controllers.json").read_text())
     assert list(data) == ["hinf", "hinf_backlash", "robust_lq"]

@@ -120,7 +120,9 @@ def test_an_earlier_run_is_replaced_and_survives_a_failed_run(good):
     with atomic_run_folder(good) as run:
         _write_complete(run)
         run.write_text("report.md", "# second\n")
-    assert not (good / "stale.txt").exists() and (good / "report.md").read_text() == "# second\n"
+    # the replacement keeps what the run did not write (stale.txt) and replaces what it did
+    assert (good / "stale.txt").read_text() == "from the earlier run"
+    assert (good / "report.md").read_text() == "# second\n"
     assert list(good.parent.iterdir()) == [good]
     assert check_run_folder(good).ok
 

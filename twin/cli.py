@@ -11,7 +11,7 @@ import importlib
 import os
 import sys
 
-from twin.errors import ParameterError
+from twin.errors import DIVERGED_EXIT_CODE, ParameterError, RunDiverged
 
 # Subcommand modules, in the order ``belt-twin --help`` lists them. Each has
 # ``register(subparsers)`` which adds its parser and sets ``func(args) -> int``.
@@ -32,9 +32,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run ``belt-twin``; returns the exit code (0 ok, 1 a threshold failed, 2 bad input)."""
-    from twin.gl_backend import check_environment
+    """Run ``belt-twin``; returns the exit code (README, "Faults and exit codes").
 
+    0 ok, 1 a threshold failed, 2 bad input, 3 a run diverged, 130 interrupted
+    (SIGINT or SIGTERM). Every failure is one line on stderr; library warnings
+    are held back until the command has succeeded (:mod:`twin.library_output`).
+    """
+    from twin.gl_backend import check_environment, drop_empty_setting
+    from twin.interrupts import signal_name, signals_as_interrupt
+    from twin.library_output import held_library_messages
+
+    drop_empty_setting(os.environ)  # MUJOCO_GL="" means unset (EGL, then OSMesa), not GLFW
     try:  # `import mujoco` fails with a traceback on a bad MUJOCO_GL; command modules import it
         check_environment()
     except ParameterError as err:
@@ -43,15 +51,19 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        with signals_as_interrupt(), held_library_messages():
+            return int(args.func(args) or 0)
     except ParameterError as err:
         print(f"belt-twin {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except RunDiverged as err:
+        print(f"belt-twin {args.command}: error: {err}; nothing written", file=sys.stderr)
+        return DIVERGED_EXIT_CODE
     except BrokenPipeError:  # `belt-twin model | head`: the reader left; not an error
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
-    except KeyboardInterrupt:
-        print(f"belt-twin {args.command}: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as err:
+        print(f"belt-twin {args.command}: interrupted ({signal_name(err)})", file=sys.stderr)
         return 130
 
 

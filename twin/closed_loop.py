@@ -34,7 +34,7 @@ from controllers.design import Design
 from controllers.runtime import BristleCurve, RuntimeController, VelocitySource
 from twin.builder import BacklashModel, build_twin
 from twin.encoders import quantize_angle
-from twin.errors import ParameterError
+from twin.errors import ParameterError, RunDiverged  # noqa: F401 (RunDiverged: raised here, imported from here)
 from twin.parameters import InertiaCase, PlantParams
 from twin.physics import TwinPhysics
 from twin.reduced_sim import ReducedSimulator
@@ -61,14 +61,6 @@ def plant_kind(name: str) -> PlantKind:
         return PlantKind(name)
     except ValueError:
         raise ParameterError("plant", name, "one of " + ", ".join(p.value for p in PlantKind)) from None
-
-
-class RunDiverged(RuntimeError):
-    """A closed-loop run left the physical range; ``time`` and ``cause`` say when and why."""
-
-    def __init__(self, *, label: str, time: float, cause: str):
-        self.label, self.time, self.cause = label, time, cause
-        super().__init__(f"run {label} diverged at t = {time:.4f} s: {cause}")
 
 
 @dataclass(frozen=True)
@@ -159,13 +151,51 @@ class _TwinPlant:
             mujoco.mj_step(self.model, self.data, nstep=nsteps - 1)
         return out
 
+    def hold_watched(self, tau: float, nsteps: int) -> tuple[tuple[float, ...], int | None]:
+        """:meth:`hold`, one physics step at a time: also the index of the first step that
+        raised a MuJoCo warning (``None``: none did). Bit-identical to :meth:`hold`."""
+        p = self.physics
+        gap = None if self._gap_after_forward else p.backlash_angle()
+        self._ctrl_buf[self._ctrl] = tau
+        mujoco.mj_step(self.model, self.data)
+        if gap is None:
+            gap = p.backlash_angle()
+        out = (p.motor_torque(), gap, p.friction_drive(), p.friction_load())
+        for i in range(nsteps):
+            if i > 0:
+                mujoco.mj_step(self.model, self.data)
+            if self.data.warning.number.any():
+                return out, i
+        return out, None
+
     def fault(self) -> str | None:
-        warning = self.data.warning
-        hits = np.flatnonzero(warning.number)
-        if hits.size:
-            i = int(hits[0])
-            return f"MuJoCo warning {mujoco.mjtWarning(i).name} (step {int(warning.lastinfo[i])})"
-        return None
+        hits = np.flatnonzero(self.data.warning.number)
+        return describe_warning(self.model, self.data, int(hits[0])) if hits.size else None
+
+
+def describe_warning(model: mujoco.MjModel, data: mujoco.MjData, index: int) -> str:
+    """MuJoCo warning ``index`` in words, with the element it names (joint, actuator) by name.
+
+    ``warning.lastinfo`` is a DOF index for ``mjWARN_BADQACC``/``BADQVEL``, a
+    ``qpos`` address for ``BADQPOS`` and an actuator index for ``BADCTRL``.
+    """
+    kind = mujoco.mjtWarning(index)
+    info = int(data.warning.lastinfo[index])
+    W = mujoco.mjtWarning
+    element = None
+    if kind in (W.mjWARN_BADQACC, W.mjWARN_BADQVEL) and 0 <= info < model.nv:
+        element = ("joint", int(model.dof_jntid[info]), mujoco.mjtObj.mjOBJ_JOINT)
+    elif kind is W.mjWARN_BADQPOS and 0 <= info < model.nq:
+        joint = int(np.flatnonzero(model.jnt_qposadr <= info)[-1])
+        element = ("joint", joint, mujoco.mjtObj.mjOBJ_JOINT)
+    elif kind is W.mjWARN_BADCTRL and 0 <= info < model.nu:
+        element = ("actuator", info, mujoco.mjtObj.mjOBJ_ACTUATOR)
+    text = f"MuJoCo warning {kind.name}"
+    if element is not None:
+        word, i, obj = element
+        name = mujoco.mj_id2name(model, obj, i) or f"#{i}"
+        text += f" at the {word} {name!r}"
+    return text
 
 
 class _ReducedPlant:
@@ -226,11 +256,29 @@ def run_closed_loop(*, scenario: Scenario, design: Design, plant: str | PlantKin
     kind = plant_kind(plant) if not isinstance(plant, PlantKind) else plant
     effects = scenario.effects if effects is None else effects
     label = label or f"{design.name}/{kind.value}/{case.name}"
+    try:
+        return _run(scenario=scenario, design=design, kind=kind, case=case, effects=effects, label=label,
+                    watched=False)
+    except _WarningSeen:
+        # MuJoCo's warnings are read every WARNING_CHECK_SAMPLES samples; the run is replayed
+        # (deterministic) reading them after every physics step, to say when and where
+        # the first one was raised
+        return _run(scenario=scenario, design=design, kind=kind, case=case, effects=effects, label=label,
+                    watched=True)
+
+
+class _WarningSeen(Exception):
+    """A MuJoCo warning was found at a check point (the watched replay locates it)."""
+
+
+def _run(*, scenario: Scenario, design: Design, kind: PlantKind, case: InertiaCase, effects: Effects,
+         label: str, watched: bool) -> Trajectory:
     loop = LoopSettings.from_scenario(scenario, effects)
     ctrl = loop.controller(design)
     body = _TwinPlant(scenario, case, effects) if kind is PlantKind.TWIN else _ReducedPlant(scenario, case)
     r, res, T, n = scenario.reference, loop.encoder_resolution, loop.sample_time, loop.samples
     substeps = loop.substeps
+    dt = T / substeps
     rows = []
     for k in range(n + 1):
         theta_d, theta_l, omega_d, omega_l = body.state()
@@ -240,18 +288,24 @@ def run_closed_loop(*, scenario: Scenario, design: Design, plant: str | PlantKin
         if abs(theta_l - r) > RUNAWAY_ANGLE:
             raise RunDiverged(label=label, time=k * T,
                               cause=f"load angle {theta_l:.4g} rad, more than {RUNAWAY_ANGLE} rad off")
-        if k % WARNING_CHECK_SAMPLES == 0 or k == n:
-            fault = body.fault()
-            if fault:
-                since = max(0, k - WARNING_CHECK_SAMPLES) * T
-                raise RunDiverged(label=label, time=k * T,
-                                  cause=f"{fault}, raised after t = {since:.4f} s")
+        if not watched and (k % WARNING_CHECK_SAMPLES == 0 or k == n) and body.fault():
+            raise _WarningSeen
         if res is None:
             tau = ctrl.step(theta_d, theta_l, r, omega_d, omega_l)
         else:
             tau = ctrl.step(quantize_angle(theta_d, res), quantize_angle(theta_l, res), r)
-        applied, gap, f_d, f_l = body.hold(tau, substeps) if k < n else body.record(tau)
+        if k == n:
+            applied, gap, f_d, f_l = body.record(tau)
+        elif watched and kind is PlantKind.TWIN:
+            (applied, gap, f_d, f_l), step = body.hold_watched(tau, substeps)
+            if step is not None:  # the state at this instant made MuJoCo warn (and reset)
+                raise RunDiverged(label=label, time=k * T + step * dt,
+                                  cause=f"{body.fault()}, first raised by the physics step at that time")
+        else:
+            applied, gap, f_d, f_l = body.hold(tau, substeps)
         rows.append((k * T, r, theta_d, theta_l, omega_d, omega_l, applied, gap, f_d, f_l))
+    if watched and body.fault():  # raised by the last record()'s forward pass
+        raise RunDiverged(label=label, time=n * T, cause=f"{body.fault()}, raised at the last sample")
     return Trajectory.from_array(np.array(rows, dtype=float).reshape(n + 1, len(TRAJECTORY_COLUMNS)))
 
 

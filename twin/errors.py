@@ -59,3 +59,19 @@ def require_range(name: str, value: tuple[float, float]) -> None:
     require_positive(f"{name}[1]", value[1])
     if value[0] > value[1]:
         raise ParameterError(name, tuple(value), "low <= high")
+
+
+class RunDiverged(RuntimeError):
+    """A closed-loop run left the physical range; ``time`` and ``cause`` say when and why.
+
+    The command line answers it with one line and exit code 3
+    (:data:`DIVERGED_EXIT_CODE`); the run folder is not written.
+    """
+
+    def __init__(self, *, label: str, time: float, cause: str):
+        self.label, self.time, self.cause = label, time, cause
+        super().__init__(f"run {label} diverged at t = {time:.4f} s: {cause}")
+
+
+#: Exit code of a command whose simulation diverged (0 ok, 1 a threshold failed, 2 bad input).
+DIVERGED_EXIT_CODE = 3

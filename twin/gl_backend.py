@@ -47,7 +47,8 @@ ENV_VAR = "MUJOCO_GL"
 #: Backends tried, in order, when ``MUJOCO_GL`` is unset.
 PROBE_ORDER = ("egl", "osmesa")
 #: Values that mean "the platform's default window-system backend" (GLFW) to MuJoCo.
-DEFAULT_WORDS = ("", "on", "enable", "enabled", "true", "1")
+#: An empty ``MUJOCO_GL`` is not one of them here: it counts as unset (:func:`drop_empty_setting`).
+DEFAULT_WORDS = ("on", "enable", "enabled", "true", "1")
 #: Values that switch rendering off in MuJoCo and dm_control.
 OFF_WORDS = ("off", "disable", "disabled", "false", "0")
 #: What to install for each backend (Debian/Ubuntu package names).
@@ -132,6 +133,13 @@ def library_missing(name: str) -> str | None:
     return f"lib{short} not found"
 
 
+def drop_empty_setting(environ) -> None:
+    """Remove an empty ``MUJOCO_GL`` from ``environ``: empty means unset (EGL, then OSMesa), as a
+    user who cleared the variable with ``MUJOCO_GL=`` expects (MuJoCo itself would pick GLFW)."""
+    if environ.get(ENV_VAR) == "":
+        del environ[ENV_VAR]
+
+
 def check_environment(environ: Mapping[str, str] | None = None) -> None:
     """Refuse a ``MUJOCO_GL`` that would make ``import mujoco`` fail (cheap: no GL, no child).
 
@@ -142,7 +150,7 @@ def check_environment(environ: Mapping[str, str] | None = None) -> None:
         names a headless backend whose library is not installed.
     """
     environ = os.environ if environ is None else environ
-    raw = environ.get(ENV_VAR)
+    raw = environ.get(ENV_VAR) or None  # empty: unset
     if raw is None:
         return
     names = render_backends()
@@ -206,7 +214,7 @@ def ensure_backend(*, environ: Mapping[str, str] | None = None,
     """
     environ = os.environ if environ is None else environ
     check_environment(environ)
-    raw = environ.get(ENV_VAR)
+    raw = environ.get(ENV_VAR) or None  # empty: unset
     if raw is not None:
         if raw in OFF_WORDS:
             raise ParameterError(ENV_VAR, raw, "a rendering backend (this value switches MuJoCo's "

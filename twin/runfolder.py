@@ -3,13 +3,25 @@
 :func:`atomic_run_folder` builds the folder in a hidden sibling
 ``.<name>.<random>.partial`` (same parent, so the final rename is atomic) and
 renames it to ``<name>`` only when the ``with`` block ends normally. On any
-exception, ``KeyboardInterrupt`` included, the partial folder (and any parent
-folder it had to create) is removed and the exception propagates: a failed
-or interrupted run leaves nothing behind. An existing folder of the same name
-is replaced only if it is empty or is a run folder (it holds the marker file
-:data:`RUN_MARKER`); it is renamed aside, the new folder renamed in, then the
-old one deleted. (Between those two renames the name is briefly absent;
-POSIX has no portable atomic exchange of two directories.)
+exception, ``KeyboardInterrupt`` included (SIGTERM too, under
+:func:`twin.interrupts.signals_as_interrupt`), the partial folder (and any
+parent folder it had to create) is removed and the exception propagates: a
+failed or interrupted run leaves nothing behind. A run killed outright
+(SIGKILL) cannot clean up; its partial folder is named
+``.<name>.<pid>-<random>.partial`` and the next run into the same target
+removes it once that process has ended (:func:`twin.tomlio.stale_siblings`).
+
+An existing folder of the same name is replaced only if it is empty or is a
+run folder (it holds the marker file :data:`RUN_MARKER`). The marker lists
+the top-level entries the run wrote; replacing the folder replaces those and
+keeps every other entry (a user's ``notes.txt``, a ``video/`` that
+``belt-twin render`` added later), moved into the new folder. A marker of
+an earlier version is empty: then the entries of :data:`RUN_OWNED` count as
+written by the run. The old folder is renamed aside, the new one renamed
+in, the kept entries moved over, the rest deleted, with SIGINT and SIGTERM
+held back meanwhile (:func:`twin.interrupts.deferred_signals`). (Between the
+two renames the name is briefly absent; POSIX has no portable atomic
+exchange of two directories.)
 
 :func:`check_run_folder` checks a folder against the contract (files present,
 trajectory columns, JSON keys, PNG figures, no leftovers) and returns every
@@ -42,8 +54,9 @@ import numpy as np
 
 from twin.errors import ParameterError
 from twin.metrics import METRIC_KEYS, StepMetrics
+from twin.interrupts import deferred_signals
 from twin.scenario import Scenario, load_scenario, save_scenario
-from twin.tomlio import write_bytes_atomic
+from twin.tomlio import stale_siblings, temp_prefix, write_bytes_atomic
 from twin.trajectory import TRAJECTORY_COLUMNS, Trajectory, read_trajectory
 
 PLANTS = ("twin", "reduced")
@@ -64,6 +77,9 @@ CONTROLLER_KEYS = ("state_names", "K", "sample_time", "objective", "solver_statu
                    "vertices")
 #: Keys every design-model vertex of a controller record has.
 VERTEX_KEYS = ("A", "B1", "B2", "C2", "D2")
+VALIDATION_FILE = "validation.json"  # belt-twin validate's whole result (twin.validation.run)
+#: Top-level entries a run folder of an earlier version (empty marker) counts as its own.
+RUN_OWNED = (RUN_MARKER, *RUN_FOLDER_FILES, "session.rbl", VALIDATION_FILE, TRAJECTORY_DIR, FIGURE_DIR)
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 RRD_SIGNATURE = b"RRF2"  # Rerun's .rrd stream header (0.41)
 _NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
@@ -319,24 +335,52 @@ def _remove_empty(folders: list[Path]) -> None:
             p.rmdir()
 
 
+def written_entries(folder: Path) -> set[str]:
+    """Top-level entries of the run folder ``folder`` that a run wrote (its marker's list)."""
+    try:
+        listed = (folder / RUN_MARKER).read_text(encoding="utf-8").split("\n")
+    except (OSError, UnicodeDecodeError):
+        listed = []
+    listed = {n for n in listed if n}
+    return (listed | {RUN_MARKER}) if listed else set(RUN_OWNED)
+
+
 def _commit(partial: Path, final: Path, out) -> None:
-    """Rename ``partial`` to ``final``, replacing an existing run folder there."""
+    """Rename ``partial`` to ``final``, replacing an existing run folder there but keeping
+    the entries that run did not write (module docstring)."""
     _check_target(final, out)
-    if not final.exists():
-        os.rename(partial, final)
-        return
-    aside = Path(tempfile.mkdtemp(dir=final.parent, prefix=f".{final.name}.", suffix=".old"))
-    try:
-        os.replace(final, aside)  # onto an empty folder: allowed by rename(2)
-    except BaseException:
-        aside.rmdir()
-        raise
-    try:
-        os.rename(partial, final)
-    except BaseException:
-        os.replace(aside, final)  # put the old run back
-        raise
-    shutil.rmtree(aside, ignore_errors=True)
+    entries = sorted(p.name for p in partial.iterdir() if p.name != RUN_MARKER)
+    write_bytes_atomic(("\n".join(entries) + "\n").encode() if entries else b"", partial / RUN_MARKER)
+    with deferred_signals():
+        if not final.exists():
+            os.rename(partial, final)
+            return
+        aside = Path(tempfile.mkdtemp(dir=final.parent, prefix=temp_prefix(final.name), suffix=".old"))
+        try:
+            os.replace(final, aside)  # onto an empty folder: allowed by rename(2)
+        except BaseException:
+            aside.rmdir()
+            raise
+        try:
+            os.rename(partial, final)
+        except BaseException:
+            os.replace(aside, final)  # put the old run back
+            raise
+        new = set(entries) | {RUN_MARKER}
+        for name in sorted(set(os.listdir(aside)) - written_entries(aside) - new):
+            os.rename(aside / name, final / name)  # not the run's: kept
+        shutil.rmtree(aside, ignore_errors=True)
+
+
+def remove_stale_partials(final: Path) -> None:
+    """Delete the partial folders of ``final`` left by runs that were killed (module docstring).
+
+    Only folders that hold :data:`RUN_MARKER` (written by belt-twin) and whose
+    process has ended are removed.
+    """
+    for p in stale_siblings(final, ".partial"):
+        if p.is_dir() and not p.is_symlink() and (p / RUN_MARKER).is_file():
+            shutil.rmtree(p, ignore_errors=True)
 
 
 @contextlib.contextmanager
@@ -365,8 +409,9 @@ def atomic_run_folder(out: str | os.PathLike) -> Iterator[RunFolderWriter]:
     final = Path(os.path.abspath(os.fspath(out)))
     _check_target(final, out)
     created = _make_parents(final.parent, out)
+    remove_stale_partials(final)
     try:
-        partial = Path(tempfile.mkdtemp(dir=final.parent, prefix=f".{final.name}.", suffix=".partial"))
+        partial = Path(tempfile.mkdtemp(dir=final.parent, prefix=temp_prefix(final.name), suffix=".partial"))
         partial.chmod(FOLDER_MODE)  # mkdtemp makes it 0700; a run folder is for others to read
     except OSError as err:
         _remove_empty(created)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import os
+import re
 import tempfile
 import tomllib
 import typing
@@ -122,10 +123,66 @@ def write_toml_atomic(data: dict, path: str | Path) -> None:
 FILE_MODE = 0o644  # run-folder files are readable by others, as a plain open() would leave them
 
 
-def temp_path_beside(path: str | Path) -> Path:
-    """A new empty hidden file next to ``path`` (same folder, so a rename onto it is atomic)."""
+def temp_prefix(name: str) -> str:
+    """``.<name>.<pid>-``: the start of a hidden temporary sibling of ``name`` owned by this process."""
+    return f".{name}.{os.getpid()}-"
+
+
+def _owner_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's live process
+        return True
+    return True
+
+
+def stale_siblings(path: str | Path, suffix: str) -> list[Path]:
+    """Hidden siblings ``.<name>.<pid>-<random><suffix>`` of ``path`` left by a process that has ended.
+
+    These are the temporaries of :func:`temp_path_beside`, :func:`write_bytes_atomic`
+    and :func:`twin.runfolder.atomic_run_folder` for the same target, left
+    behind by a run killed with SIGKILL (or a crash of the interpreter). A
+    sibling whose process still runs is not listed; one of the earlier form
+    ``.<name>.<random><suffix>`` (no process id) is.
+    """
     path = Path(path)
-    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    head = f".{path.name}."
+    out = []
+    try:
+        entries = list(path.parent.iterdir())
+    except OSError:
+        return []
+    for p in entries:
+        n = p.name
+        if not (n.startswith(head) and n.endswith(suffix)):
+            continue
+        middle = n[len(head):len(n) - len(suffix)]
+        owned = re.fullmatch(r"(\d+)-[a-z0-9_]+", middle)
+        if owned is not None:
+            if not _owner_alive(int(owned.group(1))):
+                out.append(p)
+        elif re.fullmatch(r"[a-z0-9_]{8}", middle):  # the earlier form, before the process id
+            out.append(p)
+    return sorted(out)
+
+
+def remove_stale_temporaries(path: str | Path) -> None:
+    """Delete the stale ``.tmp`` files (:func:`stale_siblings`) of the file ``path``."""
+    for p in stale_siblings(path, ".tmp"):
+        if p.is_file() and not p.is_symlink():
+            p.unlink(missing_ok=True)
+
+
+def temp_path_beside(path: str | Path) -> Path:
+    """A new empty hidden file next to ``path`` (same folder, so a rename onto it is atomic).
+
+    Stale temporaries of the same target (:func:`stale_siblings`) are removed first.
+    """
+    path = Path(path)
+    remove_stale_temporaries(path)
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=temp_prefix(path.name), suffix=".tmp")
     os.fchmod(fd, FILE_MODE)
     os.close(fd)
     return Path(name)
@@ -134,7 +191,7 @@ def temp_path_beside(path: str | Path) -> Path:
 def write_bytes_atomic(payload: bytes, path: str | Path) -> None:
     """Write ``payload`` to ``path`` so that a crash leaves either the old file or the new one."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=temp_prefix(path.name), suffix=".tmp")
     os.fchmod(fd, FILE_MODE)
     try:
         with os.fdopen(fd, "wb") as fh:

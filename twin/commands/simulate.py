@@ -31,14 +31,17 @@ def run(args) -> int:
 
     if args.controller not in DESIGNS:
         raise ParameterError("--controller", args.controller, "one of " + ", ".join(DESIGNS))
-    plant = plant_kind(args.plant)
+    try:
+        plant = plant_kind(args.plant)
+    except ParameterError as err:
+        raise ParameterError("--plant", err.value, err.expected) from None
     scenario = scenario_from_args(args)
     try:
         case = scenario.box.case(args.case)
     except ParameterError as err:
         raise ParameterError("--case", err.value, err.expected) from None
     key = RunKey(args.controller, plant.value, case.name)
-    out = args.out or f"runs/{key.stem}"
+    out = f"runs/{key.stem}" if args.out is None else args.out  # --out "": refused, not the default
     with atomic_run_folder(out) as run:
         run.write_scenario(scenario)
         design = design_one(scenario, args.controller)

@@ -36,8 +36,8 @@ import numpy as np
 from controllers.design import Design
 from controllers.runtime_batch import BatchController
 from twin.builder import twin_spec
-from twin.closed_loop import RUNAWAY_ANGLE, WARNING_CHECK_SAMPLES, LoopSettings
-from twin.errors import ParameterError
+from twin.closed_loop import RUNAWAY_ANGLE, WARNING_CHECK_SAMPLES, LoopSettings, run_closed_loop
+from twin.errors import ParameterError, RunDiverged
 from twin.parameters import InertiaCase, PlantParams
 from twin.physics import twin_ids
 from twin.scenario import Effects, Scenario
@@ -116,6 +116,19 @@ def _warning_cause(warning: np.ndarray) -> str | None:
     return None
 
 
+def _located_failure(scenario: Scenario, sim: "SimSpec", effects: Effects) -> Failure | None:
+    """When and where the first MuJoCo warning of ``sim`` was raised: the scalar loop's report
+    (:func:`twin.closed_loop.run_closed_loop` replays the run step by step to find it)."""
+    from dataclasses import replace
+
+    try:
+        run_closed_loop(scenario=replace(scenario, plant=sim.plant), design=sim.design, plant="twin",
+                        case=sim.case, effects=effects, label=sim.label)
+    except RunDiverged as err:
+        return Failure(err.time, err.cause)
+    return None
+
+
 def run_twin_batch(*, scenario: Scenario, sims: Sequence[SimSpec], effects: Effects | None = None,
                    nthread: int = 1) -> list[BatchRun]:
     """Run every simulation of ``sims`` in closed loop on the twin, together.
@@ -182,6 +195,7 @@ def run_twin_batch(*, scenario: Scenario, sims: Sequence[SimSpec], effects: Effe
                 warned = active & warning_numbers.any(axis=1)
                 for i in (np.flatnonzero(warned) if warned.any() else ()):
                     fail(i, k, f"{_warning_cause(batch.warning[i])}, raised after t = {since:.4f} s")
+                    failures[i] = _located_failure(scenario, sims[i], effects) or failures[i]
             if res is None:
                 tau = ctrl_law.step(theta_d, theta_l, reference, omega_d, omega_l)
             else:

@@ -41,7 +41,7 @@ from twin.errors import ParameterError
 from twin.metrics import trajectory_metrics
 from twin.progress import Progress
 from twin.review import write_session
-from twin.runfolder import CONTROLLERS_FILE, FIGURE_DIR, REPORT_FILE, RunKey, atomic_run_folder
+from twin.runfolder import CONTROLLERS_FILE, FIGURE_DIR, REPORT_FILE, VALIDATION_FILE, RunKey, atomic_run_folder
 from twin.scenario import Scenario
 from twin.trajectory import Trajectory
 from twin.validation import budget as budget_mod
@@ -59,7 +59,6 @@ from twin.validation.sweep import SweepCounts, Task, run_tasks
 from twin.validation.thresholds import consistency_verdicts, exit_code, failure_verdicts, mismatch_verdicts
 
 FORMAT = "belt-twin validation 1"
-VALIDATION_FILE = "validation.json"
 
 
 @dataclass(frozen=True)
