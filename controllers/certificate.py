@@ -127,18 +127,29 @@ class StepResponse:
     horizon: float  # s simulated
 
 
+#: Most samples :func:`step_response` simulates (about 0.1 s of work); a loop that needs more
+#: (a pole far faster than the slowest one) is not simulated: see :func:`step_response`.
+MAX_STEP_SAMPLES = 2_000_000
+
+
 def step_response(m: ServoModel, K: np.ndarray, *, reference: float, dt: float) -> StepResponse:
     """The loop ``x_e' = (A_e + B2e K) x_e + B1e [0, r]`` from rest, ``u = K x_e``.
 
     Simulated exactly (matrix exponential, step ``dt``) until ``8 / decay``
-    (``decay`` the slowest pole's rate), at most 120 s.
+    (``decay`` the slowest pole's rate), at most 120 s. Stability is checked
+    first: an unstable loop is not simulated (``inf`` peak, horizon 0). Nor is
+    one that needs more than :data:`MAX_STEP_SAMPLES` samples (a coarser step
+    would miss the fast poles' torque peak): ``inf`` peak, horizon 0, and
+    :func:`certify` names the limit. The work is bounded by that limit.
     """
     A = m.A + m.B2 @ K
     ev = np.linalg.eigvals(A)
     decay = -float(ev.real.max())
-    if decay <= 0:
+    if not decay > 0:
         return StepResponse(math.inf, math.inf, math.inf, 0.0)
     horizon = min(max(8.0 / decay, 1.0), 120.0)
+    if not horizon / dt < MAX_STEP_SAMPLES:
+        return StepResponse(math.inf, math.inf, math.inf, 0.0)
     n = A.shape[0]
     M = np.zeros((n + 1, n + 1))
     M[:n, :n] = A
@@ -337,12 +348,15 @@ def certify(*, K: np.ndarray, state_names: Sequence[str], vertices: Sequence[Ser
                 c[1] = 1.0
                 qb = float(l1_norms(M, N, c).sum() * encoder_resolution)
         dt = min(sample_time, 0.1 / max(float(mags.max()), 1e-9))
+        sampled_stable = all(r < 1 for r in radii.values())  # else the step is not simulated
+        step = (step_response(m, K, reference=reference, dt=dt) if sampled_stable
+                else StepResponse(math.inf, math.inf, math.inf, 0.0))
         return PointCertificate(
             name=name, max_real_part=float(ev.real.max()), max_pole_magnitude=float(mags.max()),
             min_damping=damping, hinf_norm=norm, lq_cost=cost,
             sampled_spectral_radius=radii[VelocitySource.EXACT],
             sampled_spectral_radius_estimated=radii[VelocitySource.ESTIMATED],
-            step=step_response(m, K, reference=reference, dt=dt), quantization_bound=qb)
+            step=step, quantization_bound=qb)
 
     pv = tuple(point(n, m) for n, m in zip(vertex_names, vertices))
     if friction_free is not None:
@@ -374,7 +388,12 @@ def certify(*, K: np.ndarray, state_names: Sequence[str], vertices: Sequence[Ser
             if not rho < 1:
                 failures.append(f"{p.name}: sampled loop with {label} velocities unstable at "
                                 f"T = {sample_time:g} s (spectral radius {rho:.6g})")
-        if not p.step.peak_torque <= torque_limit:
+        if p.step.horizon == 0.0:
+            if p.sampled_spectral_radius < 1 and p.sampled_spectral_radius_estimated < 1:
+                failures.append(f"{p.name}: unsaturated step not simulated: its fastest pole "
+                                f"{p.max_pole_magnitude:.4g} rad/s needs more than {MAX_STEP_SAMPLES} "
+                                "samples (bound the poles: the region's max_pole_magnitude_per_sample)")
+        elif not p.step.peak_torque <= torque_limit:
             failures.append(f"{p.name}: unsaturated step of {reference:.4g} rad needs "
                             f"{p.step.peak_torque:.4g} N m > torque limit {torque_limit:.4g} N m")
     return Certificate(bound_name=bound_name, bound=float(bound), torque_limit=float(torque_limit),

@@ -65,6 +65,9 @@ def _weights(name: str, value) -> tuple[float, ...]:
     return tuple(float(w) for w in value)
 
 
+#: Largest ``DesignSpec.grid_points``: the certificate's work grows with its square.
+MAX_GRID_POINTS = 30
+
 @dataclass(frozen=True)
 class PoleRegion:
     """An LMI region for the closed-loop poles, shared by every vertex.
@@ -183,7 +186,8 @@ class DesignSpec:
         Clarabel's feasibility and relative/absolute gap tolerances.
     grid_points
         Interior grid of the inertia box for the certificate: ``grid_points``
-        per axis at ``(k + 1) / (grid_points + 1)`` of each range (>= 1).
+        per axis at ``(k + 1) / (grid_points + 1)`` of each range (1 to
+        :data:`MAX_GRID_POINTS`: ``grid_points**2`` certified points per design).
     velocity_filter_time_constant
         First-order low-pass on the backward-difference velocity estimate of
         the runtime controller, s (``0``: the raw backward difference).
@@ -235,8 +239,9 @@ class DesignSpec:
         if tol >= 1e-3:
             raise SpecError("solver_tolerance", self.solver_tolerance, "a tolerance in (0, 1e-3)")
         g = self.grid_points
-        if isinstance(g, bool) or not isinstance(g, int) or g < 1:
-            raise SpecError("grid_points", g, "a whole number >= 1")
+        if isinstance(g, bool) or not isinstance(g, int) or not 1 <= g <= MAX_GRID_POINTS:
+            raise SpecError("grid_points", g, f"a whole number in 1..{MAX_GRID_POINTS} (per axis: the "
+                                              "certificate checks grid_points**2 points per design)")
         m = _finite("torque_margin", self.torque_margin)
         if not 0 <= m <= 1:
             raise SpecError("torque_margin", self.torque_margin, "a fraction in [0, 1] (0: off)")

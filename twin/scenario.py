@@ -74,6 +74,12 @@ class ReducedOptions:
             ) from None
 
 
+#: Most physics steps one run may take (100 s at the default 1e-4 s step): the work of a run and
+#: its trajectory's memory (at most one row of about 400 bytes per step while it is recorded,
+#: 0.4 GB) are bounded by it.
+MAX_RUN_STEPS = 1_000_000
+
+
 def _is_multiple(period: float, step: float) -> bool:
     n = round(period / step)
     return n >= 1 and math.isclose(n * step, period, rel_tol=1e-9, abs_tol=0.0)
@@ -111,6 +117,10 @@ class Scenario:
             )
         if self.duration < self.control_period:
             raise ParameterError("duration", self.duration, f">= control_period = {self.control_period}")
+        if not self.duration / self.physics_timestep <= MAX_RUN_STEPS:
+            raise ParameterError("duration", self.duration,
+                                 f"at most {MAX_RUN_STEPS} physics steps of {self.physics_timestep} s per run "
+                                 f"(duration <= {MAX_RUN_STEPS * self.physics_timestep:g} s)")
         reflected = self.plant.J_idler_reflected
         if not self.box.J_d_star[0] > reflected:  # J_d* = J_d + J_p/g_di^2 with J_d > 0 (eq. 6)
             raise ParameterError("box.J_d_star", self.box.J_d_star,

@@ -92,6 +92,11 @@ class Thresholds:
         _require_fraction("failed_fraction", self.failed_fraction)
 
 
+#: Most Monte Carlo samples one validation runs: its records (a few kB per sample) are held
+#: in memory and written to validation.json, so 1e5 samples stay well under 1 GB.
+MAX_SAMPLES = 100_000
+
+
 @dataclass(frozen=True)
 class MonteCarloSettings:
     """How the Monte Carlo samples are drawn and run (:mod:`twin.validation.sampling`)."""
@@ -107,6 +112,9 @@ class MonteCarloSettings:
 
     def __post_init__(self):
         _require_count("samples", self.samples, 0)
+        if self.samples > MAX_SAMPLES:
+            raise ParameterError("samples", self.samples, f"a whole number in 0..{MAX_SAMPLES} (the records "
+                                                          "of every sample are held in memory)")
         _require_count("seed", self.seed, 0)
         for name in ("backlash_pct", "friction_pct", "stiffness_pct"):
             _require_percent(name, getattr(self, name))
