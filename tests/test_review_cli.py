@@ -19,7 +19,7 @@ def run(tmp_path, isolated):
 
 def test_check_writes_the_missing_recording_and_lists_it(run, capsys):
     assert not (run / "session.rrd").exists()
-    assert main(["review", str(run), "--check"]) == 0
+    assert main(["review", str(run), "--check", "--verbose"]) == 0
     out = capsys.readouterr().out
     assert (run / "session.rrd").is_file() and (run / "session.rbl").is_file()
     assert f"wrote {run / 'session.rrd'}" in out
@@ -27,7 +27,7 @@ def test_check_writes_the_missing_recording_and_lists_it(run, capsys):
     assert "time range: 0 .. 0.12 s" in out
     assert "/twin/hinf/nominal/load_angle  samples=121  0 .. 0.12 s" in out
     assert "/mismatch/robust_lq/nominal/load_angle  samples=121" in out
-    assert "ok: 32 series match their trajectories" in out  # 4 runs x 8 columns
+    assert "ok: 32 series match their CSV columns" in out  # 4 runs x 8 columns, value by value
     home, cwd = run.parents[1] / "home", run.parents[1] / "cwd"
     assert list(home.iterdir()) == [] and list(cwd.iterdir()) == []
 
@@ -51,8 +51,9 @@ def test_check_fails_when_the_recording_no_longer_matches_the_folder(run, capsys
     capsys.readouterr()
     assert main(["review", str(run), "--check"]) == 1
     out = capsys.readouterr().out
-    assert ("/twin/hinf/nominal/load_angle: 121 samples in the recording, 101 in "
-            "trajectories/hinf__twin__nominal.csv") in out
+    assert ("/twin/hinf/nominal/load_angle against trajectories/hinf__twin__nominal.csv:theta_l: "
+            "121 samples in the recording, 101 in the CSV") in out
+    assert len(out.splitlines()) == 1
 
 
 @pytest.mark.parametrize("damage", [

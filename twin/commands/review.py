@@ -86,6 +86,8 @@ def register(sub) -> None:
     p.add_argument("run_dir", metavar="RUN_DIR", help="a run folder (with or without session.rrd)")
     p.add_argument("--check", action="store_true",
                    help="read the recording back and print what it holds; no viewer")
+    p.add_argument("--verbose", action="store_true",
+                   help="with --check: also list what the recording holds (entities, views, counts)")
     p.add_argument("--rebuild", action="store_true",
                    help="write session.rrd from the run folder even if it exists")
     p.add_argument("--web", action="store_true", help="serve to a browser even with a display")
@@ -109,7 +111,8 @@ def run(args) -> int:
         print(f"wrote {recording}")
     summary = inspect_session(recording)
     if args.check:
-        print(summary.format())
+        if args.verbose:
+            print(summary.format())
         return check_against_folder(summary, run_dir)
     plan = plan_viewer(recording, environ=os.environ, platform=sys.platform,
                        viewer=shutil.which("rerun"), web=args.web, web_port=args.web_port,
@@ -129,30 +132,14 @@ def run(args) -> int:
 
 
 def check_against_folder(summary, run_dir: Path) -> int:
-    """Print how the recording and the run folder agree; 1 if they do not, else 0.
+    """Print one line saying whether the recording holds the folder's numbers; 1 if not, else 0.
 
-    Every trajectory column must be in the recording with as many samples as
-    the CSV has rows, and the folder must pass :func:`twin.runfolder.check_run_folder`
-    for the files it holds (only ``scenario.toml`` and one trajectory are required).
+    Every logged series is compared value by value with its CSV column and
+    ``metrics.json`` with the metrics of the trajectories
+    (:func:`twin.review.check.check_session`, which states the tolerances).
     """
-    from twin.review import SIGNALS, read_inputs, run_entity
-    from twin.runfolder import SCENARIO_FILE, check_run_folder
+    from twin.review.check import check_session
 
-    folder = read_inputs(run_dir)
-    problems = list(check_run_folder(run_dir, required_files=(SCENARIO_FILE,),
-                                     min_figures=0).problems)
-    for key, traj in folder.trajectories.items():
-        for s in SIGNALS:
-            entity = run_entity(key, s.column)
-            try:
-                n = summary.entity(entity).samples
-            except KeyError:
-                n = 0
-            if n != len(traj):
-                problems.append(f"{entity}: {n} samples in the recording, {len(traj)} in "
-                                f"{key.trajectory_path}")
-    if problems:
-        print("problems:\n  " + "\n  ".join(problems))
-        return 1
-    print(f"ok: {len(folder.trajectories) * len(SIGNALS)} series match their trajectories")
-    return 0
+    result = check_session(run_dir)
+    print(result.summary_line())
+    return 0 if result.ok else 1

@@ -51,7 +51,7 @@ from twin.review.documents import summary_markdown
 from twin.review.inputs import (APPLICATION_ID, REFERENCE_ENTITY, REPORT_ENTITY, SIGNALS, SUMMARY_ENTITY,
                                 TIMELINE, ReviewInputs, Signal, mechanism_entity, mismatch_entity,
                                 read_inputs, run_entity)
-from twin.review.inspect import EntitySummary, SessionSummary, ViewSummary, inspect_session
+from twin.review.inspect import EntitySummary, SessionSummary, ViewSummary, inspect_session, read_scalar_series
 from twin.review.mechanism import (Link, Mechanism, Shape, _rotate, joint_angles, load_mechanism,
                                    mechanism_from_model)
 from twin.review.mismatch import Mismatch, mismatch, mismatches

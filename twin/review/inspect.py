@@ -155,3 +155,45 @@ def _views(reader: RrdReader) -> tuple[ViewSummary, ...]:
                                first("ViewBlueprint:space_origin"),
                                tuple(record.get("ViewContents:query") or ())))
     return tuple(sorted(out, key=lambda v: (v.kind, v.name, v.origin)))
+
+
+def read_scalar_series(path: str | Path, entities) -> dict[str, tuple]:
+    """The ``Scalars`` logged on the time timeline for each of ``entities``, read back.
+
+    Returns ``{entity: (t_ns, values)}`` (int64 nanoseconds and float64, in
+    time order) for the entities the recording holds; a row that is not one
+    scalar becomes NaN. Raises :class:`ParameterError` like :func:`inspect_session`.
+    """
+    import numpy as np
+
+    wanted = set(entities)
+    parts: dict[str, list] = {}
+    try:
+        reader = RrdReader(Path(path))
+        for ch in reader.store(store=reader.recordings()[0]).stream():
+            p = ch.entity_path
+            if p not in wanted or ch.is_static or TIMELINE not in ch.timeline_names:
+                continue
+            batch = ch.to_record_batch()
+            if SCALARS_COLUMN not in batch.schema.names:
+                continue
+            column = batch.column(SCALARS_COLUMN)
+            lengths = column.value_lengths().to_numpy(zero_copy_only=False)
+            flat = column.flatten().to_numpy(zero_copy_only=False).astype(float)
+            values = np.full(len(lengths), np.nan)
+            single = lengths == 1
+            starts = np.concatenate(([0], np.cumsum(np.nan_to_num(lengths, nan=0))[:-1])).astype(int)
+            values[single] = flat[starts[single]]
+            parts.setdefault(p, []).append((batch.column(TIMELINE).cast("int64").to_numpy(), values))
+    except (RuntimeError, ValueError, OSError, IndexError) as err:
+        raise ParameterError("session", str(path), f"a readable .rrd ({err})") from None
+    out = {}
+    for p, chunks in parts.items():
+        t = np.concatenate([c[0] for c in chunks])
+        v = np.concatenate([c[1] for c in chunks])
+        order = np.argsort(t, kind="stable")
+        out[p] = (t[order], v[order])
+    return out
+
+
+SCALARS_COLUMN = "Scalars:scalars"  # rr.Scalars' component in an .rrd (Rerun 0.41)
