@@ -23,6 +23,7 @@ from twin.errors import ParameterError
 
 DEFAULT_WEB_PORT = 9090
 DEFAULT_GRPC_PORT = 9876
+SERVE_TIMEOUT = 30.0  # s the web viewer may take to listen on its ports
 
 
 class ViewerMode(enum.StrEnum):
@@ -115,20 +116,49 @@ def run(args) -> int:
             print(summary.format())
         return check_against_folder(summary, run_dir)
     plan = plan_viewer(recording, environ=os.environ, platform=sys.platform,
-                       viewer=shutil.which("rerun"), web=args.web, web_port=args.web_port,
+                       viewer=find_viewer(), web=args.web, web_port=args.web_port,
                        grpc_port=args.grpc_port)
     if plan.mode is ViewerMode.NATIVE:
-        subprocess.Popen(plan.command, start_new_session=True)
+        subprocess.Popen(plan.command, start_new_session=True)  # a desktop window: outlives us
         print(f"opened {recording} in the Rerun viewer")
         return 0
-    process = subprocess.Popen(plan.command)
-    print(f"serving {recording} at {plan.address} (Ctrl-C to stop)", flush=True)
-    try:
-        return process.wait()
-    except KeyboardInterrupt:
-        process.terminate()
-        process.wait()
-        return 0
+    return serve(plan, recording, ports=(args.web_port, args.grpc_port))
+
+
+def find_viewer() -> str | None:
+    """The ``rerun`` executable installed beside this interpreter, else the one on PATH."""
+    beside = Path(sys.executable).parent / "rerun"
+    if beside.is_file() and os.access(beside, os.X_OK):
+        return str(beside)
+    return shutil.which("rerun")
+
+
+def serve(plan: ViewerPlan, recording: Path, *, ports: tuple[int, int]) -> int:
+    """Run the web viewer until interrupted; it ends with this process (:class:`twin.children.ChildGroup`).
+
+    A busy port is refused before anything starts; "serving" is printed only
+    once both ports accept connections.
+    """
+    from twin.children import ChildGroup, port_in_use, wait_for_ports
+
+    for name, port in zip(("--web-port", "--grpc-port"), ports):
+        if port_in_use(port):
+            raise ParameterError(name, port, "a free port on 127.0.0.1 (another program listens on it; "
+                                             "an earlier review still running?)")
+    # the viewer's own chatter (welcome text, INFO logs) is not ours to print; its failure is one line
+    with ChildGroup(plan.command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) as child:
+        try:
+            if not wait_for_ports(ports, process=child.process, timeout=SERVE_TIMEOUT):
+                code = child.process.poll()
+                raise ParameterError("rerun", plan.command[0],
+                                     f"a viewer that serves on ports {ports[0]} and {ports[1]} ("
+                                     + (f"it ended with exit code {code}" if code is not None
+                                        else f"nothing listened after {SERVE_TIMEOUT:g} s") + ")")
+            print(f"serving {recording} at {plan.address} (Ctrl-C to stop)", flush=True)
+            return child.process.wait()
+        except KeyboardInterrupt:
+            child.stop()
+            return 0
 
 
 def check_against_folder(summary, run_dir: Path) -> int:
