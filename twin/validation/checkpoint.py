@@ -7,7 +7,9 @@ run removes). Its first line holds the fingerprint; every further line is
 ``{"key": ..., "result": ...}`` for one finished task result (a consistency
 pair, a budget configuration, a Monte Carlo sample), appended, flushed and
 synced as soon as it is known. A run killed at any moment leaves at most one
-incomplete last line, which is ignored.
+incomplete last line, which is ignored. A line that is JSON but not a usable
+record (the caller's ``check``) is dropped, listed in :attr:`Checkpoint.dropped`,
+and its result computed again.
 
 The fingerprint is a hash of everything a result depends on: the scenario
 (every parameter, the seed included; not the number of samples nor the chunk
@@ -56,6 +58,9 @@ class Checkpoint:
     def __init__(self, path: str | Path, fingerprint: str):
         self.path = Path(path)
         self.fingerprint = fingerprint
+        self.dropped: list[tuple[str, str]] = []  # (key, why) of the records load() refused
+        self.appended = 0  # results appended by this run
+        self.loaded = 0  # results load() kept
 
     @classmethod
     def beside(cls, run_folder: str | Path, fingerprint: str) -> "Checkpoint":
@@ -63,8 +68,13 @@ class Checkpoint:
         folder = Path(os.path.abspath(os.fspath(run_folder)))
         return cls(folder.parent / f".{folder.name}.validate-{fingerprint[:16]}.resume", fingerprint)
 
-    def load(self) -> dict[str, object]:
-        """The stored results by key; ``{}`` for a missing file or another fingerprint."""
+    def load(self, check=None) -> dict[str, object]:
+        """The stored results by key; ``{}`` for a missing file or another fingerprint.
+
+        ``check(key, result)`` returns why a record cannot be used (``None``: it
+        can); such records are left out and listed in :attr:`dropped`.
+        """
+        self.dropped = []
         try:
             lines = self.path.read_text(encoding="utf-8").splitlines()
         except (OSError, UnicodeDecodeError):
@@ -83,8 +93,16 @@ class Checkpoint:
                 record = json.loads(line)
             except ValueError:  # the incomplete line of a killed run
                 continue
-            if isinstance(record, dict) and isinstance(record.get("key"), str) and "result" in record:
+            if not (isinstance(record, dict) and isinstance(record.get("key"), str) and "result" in record):
+                self.dropped.append((str(record)[:60], "not a {key, result} record"))
+                continue
+            problem = None if check is None else check(record["key"], record["result"])
+            if problem is None:
                 out[record["key"]] = record["result"]
+            else:
+                out.pop(record["key"], None)
+                self.dropped.append((record["key"], problem))
+        self.loaded = len(out)
         return out
 
     def start(self, stored: dict[str, object]) -> None:
@@ -102,6 +120,7 @@ class Checkpoint:
             fh.write(line)
             fh.flush()
             os.fsync(fh.fileno())
+        self.appended += 1
 
     def remove(self) -> None:
         """Delete the checkpoint (the run it served is complete)."""

@@ -5,7 +5,9 @@
   processes are started by multiprocessing's ``forkserver`` (never a fork of
   the calling process, which may hold MuJoCo, Rerun or BLAS threads), whose
   server imports the task modules once (:data:`PRELOAD`), so that a pool
-  starts in milliseconds after the first.
+  starts in milliseconds after the first; the workers do not re-import
+  ``__main__`` (a plain script works) and end with their parent
+  (:mod:`twin.workers`).
 - ``dask``: a Dask distributed cluster through ``Client.get_executor()``:
   the scheduler at ``scheduler`` (``tcp://host:8786``), or, without one, a
   :class:`distributed.LocalCluster` of ``workers`` single-threaded worker
@@ -23,13 +25,13 @@ import concurrent.futures as cf
 import contextlib
 import enum
 import logging
-import multiprocessing
 import os
 import signal
 import tempfile
 from typing import Iterator
 
 from twin.errors import ParameterError
+from twin.workers import watch_parent, worker_context
 
 DASK_CONNECT_TIMEOUT = "10s"
 #: Modules the forkserver imports once, before it forks any worker.
@@ -112,7 +114,7 @@ def open_executor(kind: ExecutorKind | str = ExecutorKind.LOCAL, *, workers: int
     kind = check_executor(kind, workers=workers, scheduler=scheduler)
     n = _check_workers(workers)
     if kind is ExecutorKind.LOCAL:
-        context = multiprocessing.get_context("forkserver")
+        context = worker_context()
         context.set_forkserver_preload(PRELOAD)  # the same list every time: idempotent
         pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=context, initializer=_worker_init)
         try:
@@ -131,8 +133,10 @@ def open_executor(kind: ExecutorKind | str = ExecutorKind.LOCAL, *, workers: int
 
 
 def _worker_init() -> None:
-    """A worker leaves Ctrl-C to the parent, which stops the pool (no traceback per worker)."""
+    """A worker leaves Ctrl-C to the parent, which stops the pool (no traceback per worker),
+    and ends when its parent has ended (SIGKILL included)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    watch_parent()
 
 
 def _stop_now(pool: cf.ProcessPoolExecutor) -> None:

@@ -31,7 +31,10 @@ again with the same scenario, computes only what is missing.
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import math
+import sys
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -150,6 +153,19 @@ def _folder_runs(scenario, designs, executor, progress) -> dict[RunKey, Trajecto
     return out
 
 
+@contextlib.contextmanager
+def _no_empty_checkpoint(opened: list[Checkpoint]):
+    """On failure, remove a checkpoint that holds no finished result: a refused scheduler or an
+    interrupt before the first result leaves nothing to resume, so no ``.resume`` file either."""
+    try:
+        yield
+    except BaseException:
+        for checkpoint in opened:
+            if checkpoint.appended == 0 and not checkpoint.loaded:
+                checkpoint.remove()
+        raise
+
+
 def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | str = ExecutorKind.LOCAL,
              workers: int | None = None, scheduler: str | None = None,
              progress: Progress | None = None, designs: dict | None = None) -> ValidationResult:
@@ -187,14 +203,20 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
     cases = scenario.box.cases()
     mc = scenario.validation.monte_carlo
     counts = SweepCounts()
-    with atomic_run_folder(out) as run:
+    opened: list[Checkpoint] = []  # the run's checkpoint, once made
+    with atomic_run_folder(out) as run, _no_empty_checkpoint(opened):
         run.write_scenario(scenario)
         designs = design_all(scenario) if designs is None else dict(designs)
         names = list(designs)
         payload = controllers_json(designs)
         run.write_bytes(CONTROLLERS_FILE, payload)
         checkpoint = Checkpoint.beside(run.final, fingerprint(scenario, payload))
-        stored = checkpoint.load()
+        opened.append(checkpoint)
+        stored = checkpoint.load(check=functools.partial(work.result_problem, controllers=names))
+        if checkpoint.dropped:
+            key, why = checkpoint.dropped[0]
+            print(f"warning: {checkpoint.path}: {len(checkpoint.dropped)} unusable record(s) dropped and "
+                  f"computed again (first: {key}: {why})", file=sys.stderr, flush=True)
         checkpoint.start(stored)
         if stored:
             progress.note(f"resuming from {checkpoint.path} ({len(stored)} results finished)")

@@ -51,3 +51,74 @@ def budget_task(task: budget_mod.BudgetTask) -> dict:
 def chunk_task(task) -> dict:
     """A chunk of Monte Carlo samples (:func:`twin.validation.montecarlo.run_chunk`)."""
     return run_chunk(task)
+
+
+def _outcome_problem(d) -> str | None:
+    from twin.metrics import StepMetrics
+    from twin.validation.outcome import RunStatus
+
+    if not isinstance(d, dict) or set(d) != {"status", "cause", "metrics"}:
+        return "a run outcome is not {status, cause, metrics}"
+    if d["status"] not in {s.value for s in RunStatus}:
+        return f"unknown run status {d['status']!r}"
+    if not (d["cause"] is None or isinstance(d["cause"], str)):
+        return "a run outcome's cause is not text"
+    if d["metrics"] is not None:
+        try:
+            StepMetrics.from_dict(d["metrics"])
+        except Exception as err:  # noqa: BLE001 (any failure to read it back means: unusable)
+            return f"a run outcome's metrics do not read back ({type(err).__name__})"
+    return None
+
+
+def result_problem(key: str, value, *, controllers) -> str | None:
+    """Why the checkpointed ``value`` of ``key`` cannot be used; ``None`` when it can.
+
+    The record must have the shape this module's tasks return for that key
+    (a consistency pair of that controller and case; the budget cells of
+    that group's configurations; the Monte Carlo sample of that index with
+    every controller of ``controllers``), so that a damaged or foreign line
+    is dropped and computed again instead of failing the run.
+    """
+    from twin.validation.consistency import PairResidual
+
+    kind, _, rest = key.partition("/")
+    names = set(controllers)
+    if kind == "consistency":
+        try:
+            pair = PairResidual.from_dict(value)
+        except Exception as err:  # noqa: BLE001
+            return f"not a consistency pair ({type(err).__name__})"
+        if f"{pair.controller}/{pair.case}" != rest:
+            return "the pair of another controller or case"
+        return None
+    if kind == "budget":
+        if not isinstance(value, dict) or set(value) != set(rest.split("+")):
+            return "not the budget cells of its configurations"
+        for config in value.values():
+            if not (isinstance(config, dict) and set(config) == names
+                    and all(isinstance(cases, dict) and cases for cases in config.values())):
+                return "not {controller: {case: cell}} for every controller"
+            for cases in config.values():
+                for cell in cases.values():
+                    if not isinstance(cell, dict) or "twin" not in cell:
+                        return "a budget cell without its twin outcome"
+                    problem = _outcome_problem(cell["twin"])
+                    if problem:
+                        return problem
+        return None
+    if kind == "mc":
+        if not (isinstance(value, dict) and rest.isdigit() and value.get("index") == int(rest)
+                and isinstance(value.get("controllers"), dict) and set(value["controllers"]) == names
+                and isinstance(value.get("parameters"), dict)):
+            return "not the Monte Carlo sample of that index for every controller"
+        for per in value["controllers"].values():
+            if not (isinstance(per, dict) and {"twin", "reference", "mismatch"} <= set(per)):
+                return "a sample without its twin, reference and mismatch"
+            problem = _outcome_problem(per["twin"]) or _outcome_problem(per["reference"])
+            if problem:
+                return problem
+            if not (per["mismatch"] is None or isinstance(per["mismatch"], dict)):
+                return "a sample's mismatch is not an object"
+        return None
+    return "a key no task writes"
