@@ -5,7 +5,8 @@ viewer. Without a display (a server, CI, SSH), the viewer is served to a
 browser on 127.0.0.1 and the address is printed; the command then waits
 until interrupted. ``--check`` reads the recording back and prints what it
 holds, with no viewer at all. ``session.rrd`` is written from the run
-folder first when it is missing (or with ``--rebuild``).
+folder first when it is missing, older than a video in the folder's ``video/``
+(rendered after the run), or with ``--rebuild``.
 """
 
 from __future__ import annotations
@@ -81,6 +82,24 @@ def plan_viewer(recording: Path, *, environ: Mapping[str, str], platform: str,
     return ViewerPlan(ViewerMode.WEB, command, address)
 
 
+def viewer_environment(environ: Mapping[str, str], *, terminal: bool) -> dict[str, str]:
+    """The viewer's environment: without colour escapes when its output goes to a file or a pipe."""
+    env = dict(environ)
+    if not terminal:
+        env.update(NO_COLOR="1", RUST_LOG_STYLE="never")
+    return env
+
+
+def stale_videos(run_dir: Path, recording: Path) -> list[Path]:
+    """Videos of the run folder written after its recording (``belt-twin render`` after the run)."""
+    from twin.runfolder import VIDEO_DIR
+
+    if not recording.is_file():
+        return []
+    made = recording.stat().st_mtime
+    return sorted(v for v in (run_dir / VIDEO_DIR).glob("*.mp4") if v.stat().st_mtime > made)
+
+
 def register(sub) -> None:
     p = sub.add_parser("review", help="open, serve or check a run's Rerun recording",
                        description=__doc__)
@@ -107,9 +126,11 @@ def run(args) -> int:
     if not run_dir.is_dir():
         raise ParameterError("RUN_DIR", str(run_dir), "an existing run folder")
     recording = run_dir / SESSION_FILE
-    if args.rebuild or not recording.is_file():
+    newer = stale_videos(run_dir, recording)
+    if args.rebuild or not recording.is_file() or newer:
         write_session(run_dir)
-        print(f"wrote {recording}")
+        why = f" (with {len(newer)} video(s) rendered after it)" if newer and not args.rebuild else ""
+        print(f"wrote {recording}{why}")
     summary = inspect_session(recording)
     if args.check:
         if args.verbose:
@@ -122,7 +143,8 @@ def run(args) -> int:
         subprocess.Popen(plan.command, start_new_session=True)  # a desktop window: outlives us
         print(f"opened {recording} in the Rerun viewer")
         return 0
-    return serve(plan, recording, ports=(args.web_port, args.grpc_port))
+    return serve(plan, recording, ports=(args.web_port, args.grpc_port),
+                 env=viewer_environment(os.environ, terminal=sys.stderr.isatty()))
 
 
 def find_viewer() -> str | None:
@@ -133,7 +155,7 @@ def find_viewer() -> str | None:
     return shutil.which("rerun")
 
 
-def serve(plan: ViewerPlan, recording: Path, *, ports: tuple[int, int]) -> int:
+def serve(plan: ViewerPlan, recording: Path, *, ports: tuple[int, int], env: Mapping[str, str]) -> int:
     """Run the web viewer until interrupted; it ends with this process (:class:`twin.children.ChildGroup`).
 
     A busy port is refused before anything starts; "serving" is printed only
@@ -146,7 +168,7 @@ def serve(plan: ViewerPlan, recording: Path, *, ports: tuple[int, int]) -> int:
             raise ParameterError(name, port, "a free port on 127.0.0.1 (another program listens on it; "
                                              "an earlier review still running?)")
     # the viewer's own chatter (welcome text, INFO logs) is not ours to print; its failure is one line
-    with ChildGroup(plan.command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) as child:
+    with ChildGroup(plan.command, env=dict(env), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) as child:
         try:
             if not wait_for_ports(ports, process=child.process, timeout=SERVE_TIMEOUT):
                 code = child.process.poll()
@@ -154,7 +176,11 @@ def serve(plan: ViewerPlan, recording: Path, *, ports: tuple[int, int]) -> int:
                                      f"a viewer that serves on ports {ports[0]} and {ports[1]} ("
                                      + (f"it ended with exit code {code}" if code is not None
                                         else f"nothing listened after {SERVE_TIMEOUT:g} s") + ")")
-            print(f"serving {recording} at {plan.address} (Ctrl-C to stop)", flush=True)
+            web, grpc = ports
+            print(f"serving {recording} to a web browser on this machine: open {plan.address}\n"
+                  f"(from another machine: ssh -L {web}:127.0.0.1:{web} "
+                  f"-L {grpc}:127.0.0.1:{grpc} HOST, then the same address); "
+                  "waiting until Ctrl-C", flush=True)
             return child.process.wait()
         except KeyboardInterrupt:
             child.stop()
