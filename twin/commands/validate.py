@@ -11,9 +11,6 @@ again with the same scenario.
 
 from __future__ import annotations
 
-import contextlib
-import signal
-
 from twin.commands import add_scenario_argument, scenario_from_args
 from twin.validation.executors import ExecutorKind  # light: concurrent.futures and multiprocessing only
 
@@ -38,23 +35,6 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-@contextlib.contextmanager
-def _terminate_as_interrupt():
-    """SIGTERM raises KeyboardInterrupt, so that a killed run cleans up like Ctrl-C (and can resume)."""
-    def handler(signum, frame):
-        raise KeyboardInterrupt
-
-    try:
-        previous = signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not the main thread: leave the signal alone
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
 def run(args) -> int:
     from twin.progress import Progress
     from twin.summary import print_summary
@@ -63,9 +43,9 @@ def run(args) -> int:
 
     scenario = with_overrides(scenario_from_args(args), samples=args.samples, seed=args.seed)
     progress = Progress(0, enabled=not args.quiet)
-    with _terminate_as_interrupt():
-        result = validate(scenario, args.out, executor=args.executor, workers=args.workers,
-                          scheduler=args.scheduler, progress=progress)
+    # SIGTERM is answered like Ctrl-C by twin.cli for every command (twin.interrupts)
+    result = validate(scenario, args.out, executor=args.executor, workers=args.workers,
+                      scheduler=args.scheduler, progress=progress)
     print_summary(validation_summary(path=result.path, seconds=result.seconds, computed=result.computed,
                                      resumed=result.resumed, document=result.document))
     return result.exit_code
