@@ -24,6 +24,7 @@ from twin.errors import ParameterError
 
 DEFAULT_WEB_PORT = 9090
 DEFAULT_GRPC_PORT = 9876
+SERVE_TIMEOUT = 30.0  # s the web viewer may take to listen on its ports
 
 
 class ViewerMode(enum.StrEnum):
@@ -105,6 +106,8 @@ def register(sub) -> None:
     p.add_argument("run_dir", metavar="RUN_DIR", help="a run folder (with or without session.rrd)")
     p.add_argument("--check", action="store_true",
                    help="read the recording back and print what it holds; no viewer")
+    p.add_argument("--verbose", action="store_true",
+                   help="with --check: also list what the recording holds (entities, views, counts)")
     p.add_argument("--rebuild", action="store_true",
                    help="write session.rrd from the run folder even if it exists")
     p.add_argument("--web", action="store_true", help="serve to a browser even with a display")
@@ -130,53 +133,69 @@ def run(args) -> int:
         print(f"wrote {recording}{why}")
     summary = inspect_session(recording)
     if args.check:
-        print(summary.format())
+        if args.verbose:
+            print(summary.format())
         return check_against_folder(summary, run_dir)
     plan = plan_viewer(recording, environ=os.environ, platform=sys.platform,
-                       viewer=shutil.which("rerun"), web=args.web, web_port=args.web_port,
+                       viewer=find_viewer(), web=args.web, web_port=args.web_port,
                        grpc_port=args.grpc_port)
     if plan.mode is ViewerMode.NATIVE:
-        subprocess.Popen(plan.command, start_new_session=True)
+        subprocess.Popen(plan.command, start_new_session=True)  # a desktop window: outlives us
         print(f"opened {recording} in the Rerun viewer")
         return 0
-    process = subprocess.Popen(plan.command, env=viewer_environment(os.environ, terminal=sys.stderr.isatty()))
-    print(f"serving {recording} to a web browser on this machine: open {plan.address}\n"
-          f"(from another machine: ssh -L {args.web_port}:127.0.0.1:{args.web_port} "
-          f"-L {args.grpc_port}:127.0.0.1:{args.grpc_port} HOST, then the same address); "
-          "waiting until Ctrl-C", flush=True)
-    try:
-        return process.wait()
-    except KeyboardInterrupt:
-        process.terminate()
-        process.wait()
-        return 0
+    return serve(plan, recording, ports=(args.web_port, args.grpc_port),
+                 env=viewer_environment(os.environ, terminal=sys.stderr.isatty()))
+
+
+def find_viewer() -> str | None:
+    """The ``rerun`` executable installed beside this interpreter, else the one on PATH."""
+    beside = Path(sys.executable).parent / "rerun"
+    if beside.is_file() and os.access(beside, os.X_OK):
+        return str(beside)
+    return shutil.which("rerun")
+
+
+def serve(plan: ViewerPlan, recording: Path, *, ports: tuple[int, int], env: Mapping[str, str]) -> int:
+    """Run the web viewer until interrupted; it ends with this process (:class:`twin.children.ChildGroup`).
+
+    A busy port is refused before anything starts; "serving" is printed only
+    once both ports accept connections.
+    """
+    from twin.children import ChildGroup, port_in_use, wait_for_ports
+
+    for name, port in zip(("--web-port", "--grpc-port"), ports):
+        if port_in_use(port):
+            raise ParameterError(name, port, "a free port on 127.0.0.1 (another program listens on it; "
+                                             "an earlier review still running?)")
+    # the viewer's own chatter (welcome text, INFO logs) is not ours to print; its failure is one line
+    with ChildGroup(plan.command, env=dict(env), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) as child:
+        try:
+            if not wait_for_ports(ports, process=child.process, timeout=SERVE_TIMEOUT):
+                code = child.process.poll()
+                raise ParameterError("rerun", plan.command[0],
+                                     f"a viewer that serves on ports {ports[0]} and {ports[1]} ("
+                                     + (f"it ended with exit code {code}" if code is not None
+                                        else f"nothing listened after {SERVE_TIMEOUT:g} s") + ")")
+            web, grpc = ports
+            print(f"serving {recording} to a web browser on this machine: open {plan.address}\n"
+                  f"(from another machine: ssh -L {web}:127.0.0.1:{web} "
+                  f"-L {grpc}:127.0.0.1:{grpc} HOST, then the same address); "
+                  "waiting until Ctrl-C", flush=True)
+            return child.process.wait()
+        except KeyboardInterrupt:
+            child.stop()
+            return 0
 
 
 def check_against_folder(summary, run_dir: Path) -> int:
-    """Print how the recording and the run folder agree; 1 if they do not, else 0.
+    """Print one line saying whether the recording holds the folder's numbers; 1 if not, else 0.
 
-    Every trajectory column must be in the recording with as many samples as
-    the CSV has rows, and the folder must pass :func:`twin.runfolder.check_run_folder`
-    for the files it holds (only ``scenario.toml`` and one trajectory are required).
+    Every logged series is compared value by value with its CSV column and
+    ``metrics.json`` with the metrics of the trajectories
+    (:func:`twin.review.check.check_session`, which states the tolerances).
     """
-    from twin.review import SIGNALS, read_inputs, run_entity
-    from twin.runfolder import SCENARIO_FILE, check_run_folder
+    from twin.review.check import check_session
 
-    folder = read_inputs(run_dir)
-    problems = list(check_run_folder(run_dir, required_files=(SCENARIO_FILE,),
-                                     min_figures=0).problems)
-    for key, traj in folder.trajectories.items():
-        for s in SIGNALS:
-            entity = run_entity(key, s.column)
-            try:
-                n = summary.entity(entity).samples
-            except KeyError:
-                n = 0
-            if n != len(traj):
-                problems.append(f"{entity}: {n} samples in the recording, {len(traj)} in "
-                                f"{key.trajectory_path}")
-    if problems:
-        print("problems:\n  " + "\n  ".join(problems))
-        return 1
-    print(f"ok: {len(folder.trajectories) * len(SIGNALS)} series match their trajectories")
-    return 0
+    result = check_session(run_dir)
+    print(result.summary_line())
+    return 0 if result.ok else 1

@@ -31,7 +31,10 @@ again with the same scenario, computes only what is missing.
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import math
+import sys
 import time
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, replace
@@ -42,7 +45,7 @@ from twin.errors import ParameterError
 from twin.metrics import trajectory_metrics
 from twin.progress import Progress
 from twin.review import write_session
-from twin.runfolder import CONTROLLERS_FILE, FIGURE_DIR, REPORT_FILE, RunKey, atomic_run_folder
+from twin.runfolder import CONTROLLERS_FILE, FIGURE_DIR, REPORT_FILE, VALIDATION_FILE, RunKey, atomic_run_folder
 from twin.scenario import Scenario
 from twin.trajectory import Trajectory
 from twin.validation import budget as budget_mod
@@ -60,7 +63,6 @@ from twin.validation.sweep import SweepCounts, Task, run_tasks
 from twin.validation.thresholds import consistency_verdicts, exit_code, failure_verdicts, mismatch_verdicts
 
 FORMAT = "belt-twin validation 1"
-VALIDATION_FILE = "validation.json"
 
 
 @dataclass(frozen=True)
@@ -156,6 +158,19 @@ def _folder_runs(scenario, designs, executor, progress) -> dict[RunKey, Trajecto
     return out
 
 
+@contextlib.contextmanager
+def _no_empty_checkpoint(opened: list[Checkpoint]):
+    """On failure, remove a checkpoint that holds no finished result: a refused scheduler or an
+    interrupt before the first result leaves nothing to resume, so no ``.resume`` file either."""
+    try:
+        yield
+    except BaseException:
+        for checkpoint in opened:
+            if checkpoint.appended == 0 and not checkpoint.loaded:
+                checkpoint.remove()
+        raise
+
+
 def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | str = ExecutorKind.LOCAL,
              workers: int | None = None, scheduler: str | None = None,
              progress: Progress | None = None, designs: dict | None = None) -> ValidationResult:
@@ -193,7 +208,8 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
     cases = scenario.box.cases()
     mc = scenario.validation.monte_carlo
     counts = SweepCounts()
-    with atomic_run_folder(out) as run:
+    opened: list[Checkpoint] = []  # the run's checkpoint, once made
+    with atomic_run_folder(out) as run, _no_empty_checkpoint(opened):
         run.write_scenario(scenario)
         if designs is None:  # before the count of the tasks is known: plain lines
             designs = design_all(scenario, on_design=lambda name, d, seconds: progress.note(
@@ -203,7 +219,12 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
         payload = controllers_json(designs)
         run.write_bytes(CONTROLLERS_FILE, payload)
         checkpoint = Checkpoint.beside(run.final, fingerprint(scenario, payload))
-        stored = checkpoint.load()
+        opened.append(checkpoint)
+        stored = checkpoint.load(check=functools.partial(work.result_problem, controllers=names))
+        if checkpoint.dropped:
+            key, why = checkpoint.dropped[0]
+            print(f"warning: {checkpoint.path}: {len(checkpoint.dropped)} unusable record(s) dropped and "
+                  f"computed again (first: {key}: {why})", file=sys.stderr, flush=True)
         checkpoint.start(stored)
         if stored:
             progress.note(f"resuming from {checkpoint.path} ({len(stored)} results finished)")
