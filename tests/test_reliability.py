@@ -388,6 +388,9 @@ def test_8_out_empty_plant_flag_and_design_into_a_folder_of_user_files(isolated,
     assert "--out = ''" in capsys.readouterr().err and list(cwd.iterdir()) == []
     assert main(["simulate", "--controller", "hinf", "--plant", "bogus", "--case", "vertex1"]) == 2
     assert "error: --plant = 'bogus'" in capsys.readouterr().err
+    assert main(["simulate", "--scenario", "nofile.toml", "--controller", "hinf", "--plant", "twin",
+                 "--case", "vertex1"]) == 2
+    assert "error: --scenario = 'nofile.toml'" in capsys.readouterr().err
     mine = cwd / "mine"
     mine.mkdir()
     (mine / "thesis.tex").write_text("precious")

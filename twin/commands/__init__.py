@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from twin.errors import ParameterError
 from twin.scenario import Scenario, load_scenario
 
 
@@ -14,5 +15,16 @@ def add_scenario_argument(parser: argparse.ArgumentParser) -> None:
 
 
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
-    """The scenario named by ``--scenario``, or the embedded defaults."""
-    return Scenario() if args.scenario is None else load_scenario(args.scenario)
+    """The scenario named by ``--scenario``, or the embedded defaults.
+
+    An unreadable file is reported under the flag the user typed (``--scenario``);
+    a bad value inside it under its key (``design.grid_points``).
+    """
+    if args.scenario is None:
+        return Scenario()
+    try:
+        return load_scenario(args.scenario)
+    except ParameterError as err:
+        if err.name != "scenario":
+            raise
+        raise ParameterError("--scenario", err.value, err.expected) from None
