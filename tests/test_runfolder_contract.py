@@ -244,3 +244,54 @@ def test_a_write_that_fails_at_the_os_leaves_the_earlier_run_and_nothing_else(tm
             writes[method]()
     monkeypatch.undo()
     assert _tree(tmp_path) == before
+
+
+def test_json_uses_to_dict_before_the_dataclass_fields():
+    """``LinearModel.to_dict`` names ``J_d`` (the ``model --json`` layout), not the field ``J_d_star``."""
+    from twin.parameters import PlantParams
+    from twin.reduced_model import design_model
+
+    model = design_model(PlantParams(), 4.0e-4, 6.5e-3, friction_states=False)
+    ready = json_ready(model)
+    assert sorted(ready) == ["A", "B1", "B2", "C", "J_d", "J_l"] and ready["J_d"] == 4.0e-4
+
+
+def test_the_root_is_no_folder_name(tmp_path):
+    with pytest.raises(ParameterError) as info:
+        with atomic_run_folder("/"):
+            pytest.fail("the body must not run")
+    assert str(info.value) == "--out = '/': expected a writable folder (a folder name is needed)"
+
+
+def test_the_metrics_check_goes_on_after_a_bad_case():
+    found: list[str] = []
+    _check_metrics({"hinf": {"twin": {"nominal": {"iae": 0.1}, "vertex1": {**GOOD_METRICS, "iae": None}}}}, found)
+    assert found == [f"metrics.json: hinf/twin/nominal: expected exactly the keys {METRICS}",
+                     "metrics.json: hinf/twin/vertex1: iae = None is not a finite number"]
+
+
+def test_the_folder_check_lists_every_bad_trajectory_and_a_broken_json_once(tmp_path):
+    """Three bad trajectories (a non-UTF-8 header, wrong columns, a NaN), an unreadable metrics.json:
+    each trajectory reported, in file order, and the metrics once (not also as a bad layout)."""
+    from twin.trajectory import TRAJECTORY_COLUMNS
+
+    root = tmp_path / "run"
+    (root / "trajectories").mkdir(parents=True)
+    (root / ".belt-twin-run").write_bytes(b"")
+    header = ",".join(TRAJECTORY_COLUMNS)
+    row = ",".join(["0.0"] * len(TRAJECTORY_COLUMNS))
+    nan_row = ",".join(["0.001"] + ["nan"] * (len(TRAJECTORY_COLUMNS) - 1))
+    (root / "trajectories" / "a__twin__vertex1.csv").write_bytes(b"t,\xff\xfe\n" + row.encode() + b"\n")
+    (root / "trajectories" / "b__twin__vertex1.csv").write_text("t,theta\n0,0\n")
+    (root / "trajectories" / "c__twin__vertex1.csv").write_text(f"{header}\n{row}\n{nan_row}\n")
+    (root / "metrics.json").write_text("{not json")
+    check = check_run_folder(root, required_files=())
+    assert check.path == str(root)
+    assert [k.controller for k in check.runs] == ["a", "b", "c"]
+    assert [p for p in check.problems if p.startswith("trajectories/")] == [
+        "trajectories/a__twin__vertex1.csv: columns 't,\ufffd\ufffd', expected " + header,
+        "trajectories/b__twin__vertex1.csv: columns 't,theta', expected " + header,
+        "trajectories/c__twin__vertex1.csv: non-finite values"]
+    metric_problems = [p for p in check.problems if p.startswith("metrics.json")]
+    assert metric_problems[0].startswith("metrics.json: not valid JSON (")
+    assert metric_problems[1:] == [f"metrics.json: no metrics for the trajectory {c}__twin__vertex1" for c in "abc"]
