@@ -205,3 +205,23 @@ def test_reset_starts_from_rest():
         ctl.step(0.3 + k, 0.1 - k, 1.0)
     ctl.reset()
     assert ctl.step(0.3, 0.1, 1.0) == first == pytest.approx(1.0 * 0.3 + 2.0 * 0.1)
+
+
+# --- found by mutation testing (README, "Mutation testing") ----------------------------------
+
+
+def test_refusals_name_the_gains_and_the_curves():
+    from controllers.runtime import BristleCurve
+
+    with pytest.raises(SpecError) as info:
+        RuntimeController(K=[0.0] * 4, state_names=NAMES4, sample_time=T)
+    assert info.value.name == "K" and "5 gains, one per state of" in str(info.value)
+    curve = BristleCurve(sigma0=10.0, coulomb=0.01, static=0.015, stribeck_velocity=0.02, stribeck_exponent=2.0)
+    for curves in ((curve,), (curve, curve, curve), (curve, "load")):
+        with pytest.raises(SpecError) as info:
+            RuntimeController(K=[0.0] * 7, state_names=NAMES6, sample_time=T, bristle_poles=POLES,
+                              bristle_friction=curves)
+        assert info.value.name == "bristle_friction"
+    with pytest.raises(SpecError) as info:  # no friction states: no curves
+        RuntimeController(K=[0.0] * 5, state_names=NAMES4, sample_time=T, bristle_friction=(curve, curve))
+    assert info.value.name == "bristle_friction"

@@ -223,3 +223,9 @@ def test_metrics_from_a_dict_with_missing_keys_is_refused_naming_them():
     assert str(info.value) == ("metrics = {'iae': 0.1}: expected an object with the keys settling_time_s, "
                                "overshoot_pct, steady_state_error_rad, iae, peak_torque_nm, limit_cycle_pp_rad, "
                                "tail_drift_rad")
+
+
+def test_a_torque_of_another_length_is_refused_by_name():
+    with pytest.raises(ParameterError) as info:
+        step_metrics(t=[0.0, 1.0], reference=1.0, theta_l=[0.0, 1.0], tau=[0.0, 0.0, 0.0])
+    assert str(info.value) == "tau = '3 samples': expected 2 samples, as many as t"

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 
 import pytest
 
@@ -281,6 +282,8 @@ def test_the_folder_check_lists_every_bad_trajectory_and_a_broken_json_once(tmp_
     header = ",".join(TRAJECTORY_COLUMNS)
     row = ",".join(["0.0"] * len(TRAJECTORY_COLUMNS))
     nan_row = ",".join(["0.001"] + ["nan"] * (len(TRAJECTORY_COLUMNS) - 1))
+    (root / "trajectories" / "0_notes.txt").write_text("mine")
+    (root / "trajectories" / "1bad.csv").write_text("t\n")
     (root / "trajectories" / "a__twin__vertex1.csv").write_bytes(b"t,\xff\xfe\n" + row.encode() + b"\n")
     (root / "trajectories" / "b__twin__vertex1.csv").write_text("t,theta\n0,0\n")
     (root / "trajectories" / "c__twin__vertex1.csv").write_text(f"{header}\n{row}\n{nan_row}\n")
@@ -289,9 +292,22 @@ def test_the_folder_check_lists_every_bad_trajectory_and_a_broken_json_once(tmp_
     assert check.path == str(root)
     assert [k.controller for k in check.runs] == ["a", "b", "c"]
     assert [p for p in check.problems if p.startswith("trajectories/")] == [
+        "trajectories/0_notes.txt: not a trajectory CSV",
+        "trajectories/1bad.csv: trajectory = '1bad': expected a name <controller>__<plant>__<case>",
         "trajectories/a__twin__vertex1.csv: columns 't,\ufffd\ufffd', expected " + header,
         "trajectories/b__twin__vertex1.csv: columns 't,theta', expected " + header,
         "trajectories/c__twin__vertex1.csv: non-finite values"]
     metric_problems = [p for p in check.problems if p.startswith("metrics.json")]
     assert metric_problems[0].startswith("metrics.json: not valid JSON (")
     assert metric_problems[1:] == [f"metrics.json: no metrics for the trajectory {c}__twin__vertex1" for c in "abc"]
+
+
+def test_a_parent_that_cannot_be_created_is_named_with_the_reason():
+    """``/sys`` refuses new entries for every user: the missing parent cannot be made."""
+    out = f"/sys/belt-twin-{os.getpid()}/run"
+    with pytest.raises(ParameterError) as info:
+        with atomic_run_folder(out):
+            pytest.fail("the body must not run")
+    assert info.value.name == "--out" and info.value.value == out
+    assert info.value.expected in ("a writable folder (Operation not permitted)",
+                                   "a writable folder (Permission denied)")

@@ -317,3 +317,26 @@ def test_a_batch_with_the_parameter_fields_expanded_steps_each_twin_exactly():
     for i, d in enumerate(datas):
         np.testing.assert_array_equal(qpos[i], d.qpos)
     assert len({float(q[3]) for q in qpos}) == len(models)  # the parameters made a difference
+
+
+# --- found by mutation testing (README, "Mutation testing") ----------------------------------
+
+
+def test_builder_refusals_say_what_was_expected():
+    with pytest.raises(ParameterError) as info:
+        mechanism(dataclasses.replace(Effects(), idler_inertia=False))
+    assert info.value.name == "effects.drive_belt_compliance" and info.value.value is True
+    with pytest.raises(ParameterError) as info:
+        build_twin(plant="nominal", case=BOX.paper_case(), effects=Effects(), timestep=H)
+    assert str(info.value) == "plant = 'str': expected a PlantParams"
+    tiny = InertiaCase("tiny", 1e-6, 6.5e-3)
+    with pytest.raises(ParameterError) as info:
+        build_twin(plant=PLANT, case=tiny, effects=Effects(), timestep=H)
+    assert info.value.name == "case.J_d_star" and info.value.value == 1e-6
+    assert "the idler reflected" in info.value.expected
+
+
+def test_the_twin_model_carries_what_it_was_built_from():
+    case = BOX.vertices()[2]
+    twin = build_twin(plant=PLANT, case=case, effects=Effects(), timestep=H, scene=False)
+    assert (twin.plant, twin.case, twin.effects, twin.timestep) == (PLANT, case, Effects(), H)
