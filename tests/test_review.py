@@ -371,10 +371,14 @@ def test_the_mechanism_moves_with_the_twin_trajectory(run):
         expected = {"drive_disc/drive": twin.theta_d, "idler_hub/idler": twin.theta_d / g_di,
                     "idler_hub/idler/idler_top/slack": -g_il * twin.backlash_angle,
                     "load_disc/load": twin.theta_l}
+        dt = float(np.median(np.diff(twin.t)))
+        every = max(1, round(1 / (review.POSE_RATE_HZ * dt)))  # the viewer's pose rate, not the CSV's
+        keep = sorted(set(range(0, len(twin), every)) | {len(twin) - 1})
         for path, angle in expected.items():
             t, q = _quaternion_rows(rrd, f"{root}/{path}")
-            assert q.shape == (len(twin), 4)
-            np.testing.assert_allclose(t, twin.t, rtol=0, atol=T_TOL)
+            assert q.shape == (len(keep), 4) and len(keep) < len(twin)
+            np.testing.assert_allclose(t, twin.t[keep], rtol=0, atol=T_TOL)
+            angle = angle[keep]
             np.testing.assert_allclose(q[:, :2], 0.0, atol=1e-7)  # about the hinge axis z
             np.testing.assert_allclose(2 * np.arctan2(q[:, 2], q[:, 3]), angle, rtol=0, atol=2e-6)
     # the static geometry is the compiled model's
@@ -411,3 +415,13 @@ def test_a_diverged_run_is_still_reviewable_with_its_nans(run):
     assert v.size == 121 and np.isnan(v[60:]).all() and np.isfinite(v[:60]).all()
     t, v = series[mismatch_entity("hinf", "vertex1", "theta_l")]
     assert np.isnan(v[60:]).all() and np.isfinite(v[:60]).all()
+
+
+def test_poses_are_logged_at_the_viewers_rate_with_both_ends():
+    t = np.arange(0.0, 5.0005, 1e-3)  # a 5 s run at the 1 kHz control rate
+    keep = review.pose_samples(t)
+    assert len(keep) == 251 and keep[0] == 0 and keep[-1] == len(t) - 1
+    np.testing.assert_allclose(np.diff(t[keep]), 1 / review.POSE_RATE_HZ, atol=1e-9)
+    assert len(review.pose_samples(t[::50])) == len(t[::50])  # sparser than the rate: every sample
+    with pytest.raises(ParameterError, match="pose_rate"):
+        review.pose_samples(t, 0.0)

@@ -25,7 +25,8 @@ that a plot can pick any set of series):
     The twin's mechanism in 3D from the compiled ``scene.xml``: the frame and
     the drawn belt path under ``frame/``, each body's discs, pulleys and
     markers under its hinge, whose rotation follows the twin's trajectory
-    (:func:`joint_angles`); geometry logged once, static. One mechanism per
+    (:func:`joint_angles`) at ``POSE_RATE_HZ`` (50) poses per second of
+    simulated time; geometry logged once, static. One mechanism per
     controller, side by side.
 ``/camera/<case>/<controller>`` or ``/camera/<name>``
     Rendered frames: each MP4 in the run folder's ``video/`` (or its top
@@ -55,4 +56,4 @@ from twin.review.inspect import EntitySummary, SessionSummary, ViewSummary, insp
 from twin.review.mechanism import (Link, Mechanism, Shape, _rotate, joint_angles, load_mechanism,
                                    mechanism_from_model)
 from twin.review.mismatch import Mismatch, mismatch, mismatches
-from twin.review.session import _camera_entities, controller_colour, write_session
+from twin.review.session import POSE_RATE_HZ, _camera_entities, controller_colour, pose_samples, write_session

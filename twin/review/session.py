@@ -37,8 +37,26 @@ controller_colour = controller_rgb  # RGB, as Rerun takes it
 # --------------------------------------------------------------------------- writing
 
 
+#: Poses of the 3D mechanism per second of simulated time: smooth motion in the viewer (a video
+#: plays at 30 frames/s) at a twentieth of the samples of the 1 kHz trajectories. The plotted
+#: signals are logged at their full rate, as in the CSVs.
+POSE_RATE_HZ = 50.0
+
+
+def pose_samples(t: np.ndarray, rate: float = POSE_RATE_HZ) -> np.ndarray:
+    """Indices of the samples of ``t`` that the mechanism's poses are logged at: every
+    ``1/rate`` s or, where the samples are sparser, every sample; the first and the last always."""
+    if not (isinstance(rate, (int, float)) and math.isfinite(rate) and rate > 0):
+        raise ParameterError("pose_rate", rate, "a rate in 1/s > 0")
+    if len(t) < 2:
+        return np.arange(len(t))
+    stride = max(1, int(round(1.0 / (rate * float(np.median(np.diff(t)))))))
+    index = np.arange(0, len(t), stride)
+    return index if index[-1] == len(t) - 1 else np.append(index, len(t) - 1)
+
+
 def write_session(run_dir: str | Path, *, out: str | Path | None = None,
-                  title: str | None = None) -> Path:
+                  title: str | None = None, pose_rate: float = POSE_RATE_HZ) -> Path:
     """Write the Rerun recording of a run folder and its blueprint.
 
     Parameters
@@ -53,6 +71,9 @@ def write_session(run_dir: str | Path, *, out: str | Path | None = None,
     title
         The run's name in the viewer and the summary; the folder's name by
         default (pass the final name when writing into a partial folder).
+    pose_rate
+        Poses of the 3D mechanism per second of simulated time
+        (:data:`POSE_RATE_HZ`); the signals are logged at every sample.
 
     Returns
     -------
@@ -66,6 +87,7 @@ def write_session(run_dir: str | Path, *, out: str | Path | None = None,
         A missing or corrupt run folder (names the file and what was
         expected); Rerun logging disabled by the ``RERUN`` environment variable.
     """
+    pose_samples(np.array([0.0, 1.0]), pose_rate)  # refuse a bad rate before any work
     folder = read_inputs(run_dir)
     out = Path(out) if out is not None else folder.path / SESSION_FILE
     if not out.parent.is_dir():
@@ -86,7 +108,7 @@ def write_session(run_dir: str | Path, *, out: str | Path | None = None,
         rec.save(tmp_rrd, default_blueprint=blueprint)
         try:
             _log_folder(rec, folder, title=title, deltas=deltas, mechanism=mechanism,
-                        cameras=cameras)
+                        cameras=cameras, pose_rate=pose_rate)
         finally:
             rec.flush()
             rec.disconnect()
@@ -101,13 +123,13 @@ def write_session(run_dir: str | Path, *, out: str | Path | None = None,
 
 def _log_folder(rec: rr.RecordingStream, folder: ReviewInputs, *, title: str,
                 deltas: tuple[Mismatch, ...],
-                mechanism: Mechanism | None, cameras: Mapping[Path, str]) -> None:
+                mechanism: Mechanism | None, cameras: Mapping[Path, str], pose_rate: float) -> None:
     rec.send_recording_name(f"belt-twin {title} (scenario {folder.scenario.name})")
     _log_properties(rec, folder)
     _log_documents(rec, folder, deltas, title=title)
     _log_series(rec, folder, deltas)
     if mechanism is not None:
-        _log_mechanism(rec, folder, mechanism)
+        _log_mechanism(rec, folder, mechanism, pose_rate=pose_rate)
     for video, entity in cameras.items():
         _log_video(rec, video, entity)
     for png in folder.figures:
@@ -156,9 +178,11 @@ def _log_series(rec: rr.RecordingStream, folder: ReviewInputs, deltas: tuple[Mis
                              strict=True)
 
 
-def _log_mechanism(rec: rr.RecordingStream, folder: ReviewInputs, mech: Mechanism) -> None:
-    """Per case, the twin run of each controller moves one copy of the mechanism; the copies
-    stand side by side along y, ``extent`` apart, labelled with the controller."""
+def _log_mechanism(rec: rr.RecordingStream, folder: ReviewInputs, mech: Mechanism, *,
+                   pose_rate: float) -> None:
+    """Per case, the twin run of each controller moves one copy of the mechanism (posed at
+    ``pose_rate`` per second, :func:`pose_samples`); the copies stand side by side along y,
+    ``extent`` apart, labelled with the controller."""
     tr = folder.scenario.plant.transmission
     rec.log("/mechanism", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True, strict=True)
     for case in folder.cases:
@@ -172,8 +196,9 @@ def _log_mechanism(rec: rr.RecordingStream, folder: ReviewInputs, mech: Mechanis
                     static=True, strict=True)
             _log_shapes(rec, f"{root}/frame", mech.fixed)
             traj = folder.trajectories[RunKey(controller, "twin", case)]
-            angles = joint_angles(traj, g_di=tr.g_di, g_il=tr.g_il)
-            index = _columns(traj.t)
+            keep = pose_samples(traj.t, pose_rate)
+            angles = {joint: a[keep] for joint, a in joint_angles(traj, g_di=tr.g_di, g_il=tr.g_il).items()}
+            index = _columns(traj.t[keep])
             frames: dict[str | None, str] = {None: root}  # body -> entity its children hang from
             for link in mech.links:
                 body = f"{frames[link.parent]}/{link.name}"

@@ -216,7 +216,9 @@ class BudgetTask:
     """One executor task: a group of twin configurations for every controller and case.
 
     ``references`` holds, per reference kind the group needs, the reference
-    runs in the order of :func:`budget_sims`.
+    runs in the order of :func:`budget_sims`; every task of one budget shares
+    the same list object per kind (:func:`budget_tasks`), so that an executor
+    can send each list once (:meth:`split`).
     """
 
     scenario: Scenario
@@ -227,6 +229,14 @@ class BudgetTask:
     @property
     def key(self) -> str:
         return "budget/" + "+".join(self.configs)
+
+    def split(self) -> tuple["BudgetTask", tuple[Sequence[BatchRun], ...]]:
+        """The task without its reference runs (their kinds kept), and the runs: sent apart."""
+        return replace(self, references=dict.fromkeys(self.references)), tuple(self.references.values())
+
+    def joined(self, runs: Sequence[Sequence[BatchRun]]) -> "BudgetTask":
+        """Inverse of :meth:`split`."""
+        return replace(self, references=dict(zip(self.references, runs)))
 
 
 def _stride(scenario: Scenario, effects: Effects, kind: str) -> int:
@@ -303,9 +313,10 @@ def budget_tasks(scenario: Scenario, designs: Mapping[str, Design],
     ``references`` maps the keys of :func:`reference_tasks` to their runs.
     """
     labels = [s.label for s in budget_sims(scenario, designs)]
+    kinds = sorted(set().union(*(needed_references(g) for g in groups))) if groups else []
+    by_kind = {kind: [references[f"reference/{kind}/{label}"] for label in labels] for kind in kinds}
     return [BudgetTask(scenario=scenario, designs=designs, configs=group,
-                       references={kind: [references[f"reference/{kind}/{label}"] for label in labels]
-                                   for kind in needed_references(group)})
+                       references={kind: by_kind[kind] for kind in sorted(needed_references(group))})
             for group in groups]
 
 

@@ -15,6 +15,11 @@
 
 Results do not depend on the executor: every task is a pure function of its
 payload, and the caller orders the results by key (:mod:`twin.validation.sweep`).
+
+Large inputs that many tasks share (the budget's reference runs) are passed
+wrapped in :class:`Shared`: on Dask they are scattered to the cluster once
+and every task gets a reference to them (no "Sending large graph" per task);
+the process pool pickles them with each task, as it must.
 """
 
 from __future__ import annotations
@@ -27,7 +32,8 @@ import multiprocessing
 import os
 import signal
 import tempfile
-from typing import Iterator
+from dataclasses import dataclass
+from typing import Any, Iterator
 
 from twin.errors import ParameterError
 
@@ -41,6 +47,47 @@ class ExecutorKind(enum.StrEnum):
 
     LOCAL = "local"
     DASK = "dask"
+
+
+@dataclass(frozen=True, eq=False)
+class Shared:
+    """An argument of a task that other tasks share: sent once where the executor can keep it."""
+
+    value: Any
+
+
+def unshared(arg):
+    """The value of a :class:`Shared` argument (as the task receives it), any other argument as it is."""
+    return arg.value if isinstance(arg, Shared) else arg
+
+
+class DaskExecutor(cf.Executor):
+    """A Dask client's executor whose :class:`Shared` arguments are scattered to the cluster once.
+
+    Each shared value (by identity) becomes one future on the cluster; the
+    tasks are submitted with that future, which Dask resolves to the value
+    on the worker.
+    """
+
+    def __init__(self, client):
+        self._client = client
+        self._executor = client.get_executor(pure=False)
+        self._scattered: dict[int, tuple[Any, Any]] = {}  # id -> (the value, kept alive; its future)
+
+    def submit(self, fn, /, *args, **kwargs) -> cf.Future:
+        return self._executor.submit(fn, *(self._share(a) if isinstance(a, Shared) else a for a in args),
+                                     **kwargs)
+
+    def _share(self, arg: Shared):
+        key = id(arg.value)
+        if key not in self._scattered:
+            [future] = self._client.scatter([arg.value], hash=False)
+            self._scattered[key] = (arg.value, future)
+        return self._scattered[key][1]
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        self._executor.shutdown(wait=wait)
+        self._scattered.clear()
 
 
 class InlineExecutor(cf.Executor):
@@ -123,7 +170,7 @@ def open_executor(kind: ExecutorKind | str = ExecutorKind.LOCAL, *, workers: int
         pool.shutdown(wait=True)
         return
     with _dask_client(scheduler, n) as client:
-        executor = client.get_executor(pure=False)
+        executor = DaskExecutor(client)
         try:
             yield executor
         finally:

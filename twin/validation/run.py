@@ -120,8 +120,8 @@ def _budget(scenario, designs, executor, *, checkpoint, stored, progress, counts
     progress.skip(len(planned) - len(ref_tasks), "reference")  # not needed by the resumed configurations
     refs = run_tasks(executor, ref_tasks, progress=progress, json_results=False)
     progress.skip(len(budget_mod.TASK_GROUPS) - len(groups), "budget")
-    tasks = [Task(work.budget_task, t, (t.key,), f"budget: {', '.join(t.configs)}")
-             for t in budget_mod.budget_tasks(scenario, designs, refs, groups)]
+    tasks = [Task(work.budget_task, light, (t.key,), f"budget: {', '.join(t.configs)}", shared=runs)
+             for t in budget_mod.budget_tasks(scenario, designs, refs, groups) for light, runs in [t.split()]]
     found = run_tasks(executor, tasks, checkpoint=checkpoint, progress=progress, counts=counts)
     merged = {}
     for g in budget_mod.TASK_GROUPS:

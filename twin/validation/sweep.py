@@ -23,16 +23,23 @@ from typing import Any
 
 from twin.progress import Progress
 from twin.validation.checkpoint import Checkpoint
+from twin.validation.executors import Shared, unshared
 
 
 @dataclass(frozen=True, eq=False)
 class Task:
-    """``fn(payload) -> {key: result}`` for the ``keys`` it produces; ``what`` for the progress line."""
+    """``fn(payload, *shared) -> {key: result}`` for the ``keys`` it produces; ``what`` for the progress line.
 
-    fn: Callable[[Any], Mapping[str, Any]]
+    ``shared`` holds large inputs that several tasks use (the same objects):
+    an executor that can keep data on its workers sends each of them once
+    (:class:`twin.validation.executors.Shared`).
+    """
+
+    fn: Callable[..., Mapping[str, Any]]
     payload: Any
     keys: tuple[str, ...]
     what: str
+    shared: tuple = ()
 
 
 @dataclass
@@ -44,10 +51,10 @@ class SweepCounts:
     keys_resumed: list[str] = field(default_factory=list)
 
 
-def timed_call(fn: Callable[[Any], Mapping[str, Any]], payload: Any) -> tuple[Mapping[str, Any], float]:
-    """``(fn(payload), seconds)``, the seconds measured where the task runs (a worker's own time)."""
+def timed_call(fn: Callable[..., Mapping[str, Any]], payload: Any, *shared) -> tuple[Mapping[str, Any], float]:
+    """``(fn(payload, *shared), seconds)``, the seconds measured where the task runs (a worker's own time)."""
     start = time.perf_counter()
-    out = fn(payload)
+    out = fn(payload, *map(unshared, shared))
     return out, time.perf_counter() - start
 
 
@@ -99,7 +106,8 @@ def run_tasks(executor: cf.Executor, tasks: Sequence[Task], *, checkpoint: Check
             pending.append(task)
     if progress is not None and len(pending) < len(tasks):
         progress.skip(len(tasks) - len(pending), tasks[0].what.split(":")[0])
-    futures = {executor.submit(timed_call, task.fn, task.payload): task for task in pending}
+    futures = {executor.submit(timed_call, task.fn, task.payload, *map(Shared, task.shared)): task
+               for task in pending}
     try:
         for future in cf.as_completed(futures):
             task = futures[future]

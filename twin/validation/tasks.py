@@ -43,9 +43,12 @@ def reference_task(task: budget_mod.ReferenceTask) -> dict:
     return budget_mod.reference_task(task)
 
 
-def budget_task(task: budget_mod.BudgetTask) -> dict:
-    """A group of budget configurations (:func:`twin.validation.budget.budget_task`), under its key."""
-    return {task.key: budget_mod.budget_task(task)}
+def budget_task(task: budget_mod.BudgetTask, *references) -> dict:
+    """A group of budget configurations (:func:`twin.validation.budget.budget_task`), under its key.
+
+    ``references``: the reference runs sent apart (:meth:`~twin.validation.budget.BudgetTask.split`).
+    """
+    return {task.key: budget_mod.budget_task(task.joined(references) if references else task)}
 
 
 def chunk_task(task) -> dict:
