@@ -117,7 +117,10 @@ def test_a_wrong_reduced_model_fails_the_consistency_with_exit_1(home, tmp_path,
     lin = {v["check"]: v for v in doc["verdicts"]}["consistency.linearization"]
     assert not lin["holds"] and lin["value"] > 0.02  # a 5 % stiffer belt: A off by ~5 %
     assert "Not run: the consistency check failed." in (out / "report.md").read_text()
-    assert "a threshold is exceeded" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert printed.startswith("belt-twin validate: a threshold is exceeded (exit code 1)")
+    assert "  FAILS  all  consistency.linearization: " in printed  # one line per verdict
+    assert f"Files in {out}" in printed and "  validation.json  " in printed
 
 
 @pytest.mark.parametrize("args, message", [

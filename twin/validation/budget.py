@@ -5,7 +5,7 @@ effect of :class:`~twin.scenario.Effects` is switched on alone on the twin,
 then all together; each entry is the load-angle gap
 (:class:`~twin.mismatch.LoadAngleGap`: RMS, maximum, settling-time,
 steady-state-error and limit-cycle differences) between that twin and a
-reference prediction, for every controller at the nominal case and the four
+reference prediction, for every controller at the four
 vertices. Every entry also carries its *residual*: the same gap with its
 effect off, the level below which a contribution to the gap is not
 measurable; and its *shift*: the twin with the effect on against the twin

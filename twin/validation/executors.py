@@ -5,7 +5,10 @@
   processes are started by multiprocessing's ``forkserver`` (never a fork of
   the calling process, which may hold MuJoCo, Rerun or BLAS threads), whose
   server imports the task modules once (:data:`PRELOAD`), so that a pool
-  starts in milliseconds after the first.
+  starts in milliseconds after the first. The workers do not import the
+  caller's ``__main__`` (multiprocessing's default): a plain script that calls
+  ``validate`` without an ``if __name__ == "__main__"`` guard, or code piped
+  into ``python -``, works (:class:`_WorkerPopen`).
 - ``dask``: a Dask distributed cluster through ``Client.get_executor()``:
   the scheduler at ``scheduler`` (``tcp://host:8786``), or, without one, a
   :class:`distributed.LocalCluster` of ``workers`` single-threaded worker
@@ -28,10 +31,13 @@ import concurrent.futures as cf
 import contextlib
 import enum
 import logging
-import multiprocessing
+import multiprocessing.context as mp_context
+import multiprocessing.popen_forkserver as popen_forkserver
 import os
 import signal
+import sys
 import tempfile
+import types
 from dataclasses import dataclass
 from typing import Any, Iterator
 
@@ -136,6 +142,38 @@ def check_executor(kind: ExecutorKind | str, *, workers: int | None, scheduler: 
     return kind
 
 
+class _WorkerPopen(popen_forkserver.Popen):
+    """A forkserver worker launched without the caller's ``__main__`` in its preparation data.
+
+    multiprocessing makes each new process import the parent's main module
+    (``__main__.__file__``), so that functions defined there can be unpickled.
+    The validation's tasks live in :mod:`twin.validation.tasks`; re-running a
+    user's script in every worker would start the whole validation again
+    there (and ``python -`` has no file to import). The main module is hidden
+    only while the worker's preparation data is written.
+    """
+
+    def _launch(self, process_obj):
+        main = sys.modules["__main__"]
+        sys.modules["__main__"] = types.ModuleType("__main__")
+        try:
+            super()._launch(process_obj)
+        finally:
+            sys.modules["__main__"] = main
+
+
+class _WorkerProcess(mp_context.ForkServerProcess):
+    @staticmethod
+    def _Popen(process_obj):
+        return _WorkerPopen(process_obj)
+
+
+class _WorkerContext(mp_context.ForkServerContext):
+    """The forkserver context whose processes are :class:`_WorkerPopen` workers."""
+
+    Process = _WorkerProcess
+
+
 @contextlib.contextmanager
 def open_executor(kind: ExecutorKind | str = ExecutorKind.LOCAL, *, workers: int | None = None,
                   scheduler: str | None = None) -> Iterator[cf.Executor]:
@@ -159,7 +197,7 @@ def open_executor(kind: ExecutorKind | str = ExecutorKind.LOCAL, *, workers: int
     kind = check_executor(kind, workers=workers, scheduler=scheduler)
     n = _check_workers(workers)
     if kind is ExecutorKind.LOCAL:
-        context = multiprocessing.get_context("forkserver")
+        context = _WorkerContext()
         context.set_forkserver_preload(PRELOAD)  # the same list every time: idempotent
         pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=context, initializer=_worker_init)
         try:

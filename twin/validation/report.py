@@ -75,7 +75,8 @@ def budget_section(b: Mapping, controllers: Sequence[str], figure: str | None) -
             shift = _mean([x["shift"]["rms_rad"] if x["shift"] else None for x in cells])
             row.append("n/a" if on is None else f"{on:.3g} ({_fmt(off)}) [{_fmt(shift)}]")
         rows.append(row)
-    lines += ["Mean RMS load-angle gap over the five cases (rad):", "", *_table(head, rows), ""]
+    n_cases = len(next(iter(b["entries"][0]["results"].values()), {})) if b["entries"] else 0
+    lines += [f"Mean RMS load-angle gap over the {n_cases} cases (rad):", "", *_table(head, rows), ""]
     lines += ["**Dominant effect**: " + "; ".join(f"{c}: `{b['dominant'][c] or 'n/a'}`" for c in controllers), ""]
     if figure:
         lines += [f"![Mismatch budget]({figure})", ""]

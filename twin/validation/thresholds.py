@@ -13,7 +13,7 @@ documented defaults there). One verdict per check:
 ``mismatch.max`` (per controller)
     Largest ``max |theta_l twin - reduced|`` with every effect on, the reduced
     linear model driven by the same controller under the same loop: the
-    budget's ``all_same_loop`` entry at the five cases and every Monte Carlo
+    budget's ``all_same_loop`` entry at every case and every Monte Carlo
     sample, against ``mismatch_max_rad``. A completed twin run whose prediction does
     not converge counts as an unbounded mismatch (``inf``).
 ``monte_carlo.failed`` (per controller)
