@@ -63,10 +63,15 @@ def _moving_mean(t, x, seconds: float):
     return np.convolve(x, kernel, "same") / np.convolve(np.ones_like(x), kernel, "same")
 
 
-def paper_figure_png(fig_spec: PaperFigure, trajectories: Mapping[tuple[str, str], object], *,
-                     case: str, reference: float | None = None, alpha: float | None = None,
-                     torque_limit: float | None = None) -> bytes:
-    """PNG bytes of one paper figure for ``case`` (a label, e.g. ``vertex1 (the paper's case)``).
+def paper_figure_png(fig_spec: PaperFigure, trajectories: Mapping[tuple[str, str], object], **kwargs) -> bytes:
+    """PNG bytes of :func:`paper_figure`."""
+    return png_bytes(paper_figure(fig_spec, trajectories, **kwargs))
+
+
+def paper_figure(fig_spec: PaperFigure, trajectories: Mapping[tuple[str, str], object], *,
+                 case: str, reference: float | None = None, alpha: float | None = None,
+                 torque_limit: float | None = None):
+    """One paper figure for ``case`` (a label, e.g. ``vertex1 (the paper's case)``), a matplotlib figure.
 
     ``trajectories`` maps ``(controller, plant)`` to an object with the
     run-folder columns as array attributes (``t``, ``theta_l``, ...). The twin
@@ -132,11 +137,11 @@ def paper_figure_png(fig_spec: PaperFigure, trajectories: Mapping[tuple[str, str
                            label=f"torque limit +-{torque_limit:g} N m" if sign > 0 else None)
         ax.grid(True, alpha=0.3)
         ax.set_xlabel("t (s)")
-    fig.suptitle(f"{fig_spec.title}, case {case}")
+    fig.suptitle(f"{fig_spec.title}, case {case}", x=0.01, ha="left")
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside right upper", fontsize=8,
                title="solid: twin; pale band: reduced", title_fontsize=8)
-    return png_bytes(fig)
+    return fig
 
 
 def png_bytes(fig) -> bytes:
@@ -149,8 +154,8 @@ def png_bytes(fig) -> bytes:
     return buf.getvalue()
 
 
-def _case_panels_png(cases: tuple[str, ...], *, title: str, ylabel: str, draw,
-                     labels: Mapping[str, str] | None = None) -> bytes:
+def _case_panels(cases: tuple[str, ...], *, title: str, ylabel: str, draw,
+                 labels: Mapping[str, str] | None = None, legend_title: str | None = None):
     """One panel per case, stacked on a shared time axis; ``draw(ax, case)`` fills each; legend outside."""
     labels = labels or {}
     fig, axes = plt.subplots(len(cases), 1, figsize=(9.5, 1.0 + 2.3 * len(cases)), sharex=True, squeeze=False,
@@ -159,16 +164,20 @@ def _case_panels_png(cases: tuple[str, ...], *, title: str, ylabel: str, draw,
         draw(ax, case)
         ax.set_ylabel(f"{labels.get(case, case)}\n{ylabel}".strip(), fontsize=8)
         ax.grid(True, alpha=0.3)
-    fig.suptitle(title)
+    fig.suptitle(title, x=0.01, ha="left")
     handles, names = axes[0, 0].get_legend_handles_labels()
-    fig.legend(handles, names, loc="outside right upper", fontsize=8,
-               title="solid: twin; pale band: reduced", title_fontsize=8)
+    fig.legend(handles, names, loc="outside right upper", fontsize=8, title=legend_title, title_fontsize=8)
     axes[-1, 0].set_xlabel("t (s)")
-    return png_bytes(fig)
+    return fig
 
 
-def cases_load_angle_png(trajectories: Mapping[tuple[str, str, str], object], *, cases: tuple[str, ...],
-                         reference: float, labels: Mapping[str, str] | None = None) -> bytes:
+def cases_load_angle_png(trajectories: Mapping[tuple[str, str, str], object], **kwargs) -> bytes:
+    """PNG bytes of :func:`cases_load_angle`."""
+    return png_bytes(cases_load_angle(trajectories, **kwargs))
+
+
+def cases_load_angle(trajectories: Mapping[tuple[str, str, str], object], *, cases: tuple[str, ...],
+                     reference: float, labels: Mapping[str, str] | None = None):
     """What the inertia case changes: the load angle at ``cases[0]``, then each other case minus it.
 
     ``trajectories`` maps ``(controller, plant, case)`` to a trajectory. The
@@ -199,8 +208,8 @@ def cases_load_angle_png(trajectories: Mapping[tuple[str, str, str], object], *,
     names = {c: (labels or {}).get(c, c) for c in cases}
     names.update({c: f"{names[c]}\ntheta_l (rad)" if c == base else f"{names[c]}\nminus {base} (rad)"
                   for c in cases})
-    return _case_panels_png(cases, title=f"Load disc angle at {base}; below, each other case minus {base}",
-                            ylabel="", draw=draw, labels=names)
+    return _case_panels(cases, title=f"Load disc angle at {base}; below, each other case minus {base}",
+                            ylabel="", draw=draw, labels=names, legend_title="solid: twin; pale band: reduced")
 
 
 def mismatch_png(trajectories: Mapping[tuple[str, str, str], object], *, cases: tuple[str, ...]) -> bytes:
@@ -215,5 +224,5 @@ def mismatch_png(trajectories: Mapping[tuple[str, str, str], object], *, cases: 
                 ax.plot(twin.t, twin.theta_l - reduced.theta_l, color=controller_colour(controller, i),
                         linewidth=1.1, label=controller)
 
-    return _case_panels_png(cases, title="Model mismatch: theta_l(twin) - theta_l(reduced)",
-                            ylabel="gap (rad)", draw=draw)
+    return png_bytes(_case_panels(cases, title="Model mismatch: theta_l(twin) - theta_l(reduced)",
+                                  ylabel="gap (rad)", draw=draw))

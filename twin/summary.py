@@ -15,7 +15,7 @@ Build a :class:`Summary` and print :func:`format_summary` of it::
     from twin.summary import FileEntry, MetricTable, Summary, VerdictLine, format_summary
 
     text = format_summary(Summary(
-        command="reproduce", headline="30 runs in 14.2 s", folder="runs/paper",
+        command="reproduce", headline="24 runs in 8.8 s", folder="runs/paper",
         verdicts=(VerdictLine(holds=True, subject="hinf", text="settles within 5 s"),),
         table=MetricTable(title="Key metrics", header=("controller", "settling (s)"),
                           rows=(("hinf", "3.71"),)),
@@ -69,7 +69,7 @@ class Summary:
     """Everything the terminal summary of one command shows."""
 
     command: str  # "reproduce", "validate", ...
-    headline: str  # what ran, e.g. "30 runs in 14.2 s"
+    headline: str  # what ran, e.g. "24 runs in 8.8 s"
     folder: str | Path  # the run folder written
     verdicts: tuple[VerdictLine, ...] = ()
     table: MetricTable | None = None
