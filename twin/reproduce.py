@@ -27,6 +27,7 @@ from twin.scenario import Scenario
 from twin.summary import FileEntry, MetricTable, Summary, VerdictLine, cell
 
 CASES_FIGURE = "cases_load_angle.png"
+MISMATCH_FILE = "mismatch.json"
 MISMATCH_FIGURE = "mismatch_load_angle.png"
 
 
@@ -93,7 +94,7 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
                     twin_metrics=metrics[RunKey(name, "twin", case)],
                     reduced_metrics=metrics[RunKey(name, "reduced", case)])
                 for name in designs for case in cases}
-        run.write_json("mismatch.json", {f"{c}__{case}": g.to_dict() for (c, case), g in gaps.items()})
+        run.write_json(MISMATCH_FILE, {f"{c}__{case}": g.to_dict() for (c, case), g in gaps.items()})
 
         figures = {}
         paper = scenario.box.paper_case().name
@@ -146,6 +147,7 @@ SUMMARY_FILES = (
     FileEntry(FIGURE_DIR, "the paper's Figures 5-8, every case, the mismatch"),
     FileEntry(TRAJECTORY_DIR, "every run at the control rate (columns in the README)"),
     FileEntry(METRICS_FILE, "step metrics of every run"),
+    FileEntry(MISMATCH_FILE, "twin minus reduced model per controller and case"),
     FileEntry(CONTROLLERS_FILE, "gains, objectives and certificates"),
     FileEntry(SCENARIO_FILE, "every parameter: --scenario gives the same numbers"),
     FileEntry(VIDEO_DIR, "MP4 of the twin runs"),
