@@ -133,9 +133,11 @@ def open_executor(kind: ExecutorKind | str = ExecutorKind.LOCAL, *, workers: int
 
 
 def _worker_init() -> None:
-    """A worker leaves Ctrl-C to the parent, which stops the pool (no traceback per worker),
-    and ends when its parent has ended (SIGKILL included)."""
+    """A worker leaves Ctrl-C and SIGTERM (to the whole process group, as a service manager
+    sends it) to the parent, which stops the pool (no traceback per worker, no broken pool
+    racing the parent's own interrupt), and ends when its parent has ended (SIGKILL included)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     watch_parent()
 
 
@@ -149,7 +151,7 @@ def _stop_now(pool: cf.ProcessPoolExecutor) -> None:
     pool.shutdown(wait=False, cancel_futures=True)
     for p in processes:
         if p.is_alive():
-            p.terminate()
+            p.kill()  # the workers ignore SIGTERM (_worker_init) and hold no file of ours
     for p in processes:
         p.join(timeout=10)
 
