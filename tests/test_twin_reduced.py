@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from oracles import implicitfast_step_matrices
 from twin.builder import build_twin
 from twin.parameters import InertiaBox, PlantParams
 from twin.physics import twin_ids
@@ -25,7 +26,13 @@ def consistent_twin(case):
 
 @pytest.mark.parametrize("case", CASES, ids=lambda c: c.name)
 def test_transition_matrices_are_the_reduced_model(case):
-    """mjd_transitionFD: (A_d - I)/h and B_d/h equal A and B2 within 1 % of each norm."""
+    """mjd_transitionFD equals one implicitfast step of the design model, entry by entry.
+
+    The reference is computed from ``design_model`` alone (no MuJoCo): each entry of
+    ``A_d`` and ``B_d`` within 1e-7 absolute (the finite-difference step is 1e-6 on a
+    linear model). The damping entries ``-c_d/J_d`` and ``-c_l/J_l`` move ``A_d`` by
+    ``h c / J`` = 1e-3 and 7.7e-4: ten thousand times the tolerance.
+    """
     m = consistent_twin(case)
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
@@ -38,9 +45,11 @@ def test_transition_matrices_are_the_reduced_model(case):
     assert nx == 4
     A_d, B_d = A_d[np.ix_(order, order)], B_d[order][:, [ids.ctrl_motor]]
     ref = design_model(PLANT, case.J_d_star, case.J_l, friction_states=False)
-    A, B = (A_d - np.eye(4)) / H, B_d / H
-    assert np.linalg.norm(A - ref.A) <= 0.01 * np.linalg.norm(ref.A)
-    assert np.linalg.norm(B - ref.B2) <= 0.01 * np.linalg.norm(ref.B2)
+    A_ref, B_ref = implicitfast_step_matrices(np.asarray(ref.A), np.asarray(ref.B2), H)
+    np.testing.assert_allclose(A_d, A_ref, rtol=0, atol=1e-7)
+    np.testing.assert_allclose(B_d, B_ref, rtol=1e-6, atol=0)
+    # the damping entries are resolved: a twin without c_d would be off by h c_d / J_d
+    assert abs(A_d[2, 2] - A_ref[2, 2]) < 1e-4 * H * PLANT.c_d / case.J_d_star
 
     # the belt mode: the twin's discrete pole pair mapped back to continuous time
     s = np.log(np.linalg.eigvals(A_d).astype(complex)) / H
