@@ -23,8 +23,27 @@ SCENARIO = Scenario()
 
 
 @pytest.fixture(scope="module")
-def designs():
-    return design_all(SCENARIO)
+def timed():
+    """The designs, and what ``on_design`` was told: each design's own time (the progress lines)."""
+    import time
+
+    calls = []
+    start = time.perf_counter()
+    designs = design_all(SCENARIO, on_design=lambda name, d, seconds: calls.append((name, d, seconds)))
+    return designs, calls, time.perf_counter() - start
+
+
+@pytest.fixture(scope="module")
+def designs(timed):
+    return timed[0]
+
+
+def test_each_design_is_reported_with_its_own_time(timed):
+    designs, calls, total = timed
+    assert [(name, d) for name, d, _ in calls] == list(designs.items())
+    seconds = [s for _, _, s in calls]
+    assert all(s > 0 for s in seconds) and sum(seconds) <= total  # each its own, not the sum so far
+    assert max(seconds) < sum(seconds)  # no one design is charged with all three
 
 
 def test_all_three_are_certified_with_an_optimal_solve(designs):
