@@ -79,7 +79,7 @@ BAD_SCENARIOS = {
     "negative_backlash.toml": ("[plant]\nbacklash = -0.021\n", "plant.backlash", ">= 0"),
     "gear.toml": ("[plant.transmission]\nteeth_idler_top = -36\n", "plant.transmission.teeth_idler_top",
                   "teeth > 0"),
-    "malformed.toml": ("[plant\n", "scenario", "valid TOML"),
+    "malformed.toml": ("[plant\n", "--scenario", "valid TOML"),
 }
 
 
