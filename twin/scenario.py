@@ -75,8 +75,8 @@ class ReducedOptions:
 
 
 #: Most physics steps one run may take (100 s at the default 1e-4 s step): the work of a run and
-#: its trajectory's memory (at most one row of about 400 bytes per step while it is recorded,
-#: 0.4 GB) are bounded by it.
+#: its trajectory's memory (at most one row per step while it is recorded, a tuple of ten floats:
+#: 368 bytes measured with tracemalloc, 0.37 GB) are bounded by it.
 MAX_RUN_STEPS = 1_000_000
 
 

@@ -92,8 +92,8 @@ class Thresholds:
         _require_fraction("failed_fraction", self.failed_fraction)
 
 
-#: Most Monte Carlo samples one validation runs: its records (a few kB per sample) are held
-#: in memory and written to validation.json, so 1e5 samples stay well under 1 GB.
+#: Most Monte Carlo samples one validation runs: every sample's record is held in memory (about
+#: 6.5 kB each, 3 kB of validation.json; measured on a 40-sample run), so at most about 0.65 GB.
 MAX_SAMPLES = 100_000
 
 
