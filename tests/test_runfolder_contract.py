@@ -311,3 +311,32 @@ def test_a_parent_that_cannot_be_created_is_named_with_the_reason():
     assert info.value.name == "--out" and info.value.value == out
     assert info.value.expected in ("a writable folder (Operation not permitted)",
                                    "a writable folder (Permission denied)")
+
+
+def test_the_marker_lists_the_entries_the_run_wrote(tmp_path):
+    """``.belt-twin-run`` names the run's own entries, one a line; empty when it wrote nothing."""
+    empty = tmp_path / "empty"
+    with atomic_run_folder(empty):
+        pass
+    assert (empty / ".belt-twin-run").read_bytes() == b""
+    full = tmp_path / "full"
+    with atomic_run_folder(full) as run:
+        run.write_text("report.md", "x")
+        run.write_figure("f.png", b"\x89PNG\r\n\x1a\n" + b"\0" * 8)
+    assert (full / ".belt-twin-run").read_bytes() == b"figures\nreport.md\n"
+
+
+def test_the_replaced_run_is_moved_aside_under_a_name_this_process_owns(tmp_path, monkeypatch):
+    """If the clean-up of the replaced run never happens, what is left is ``.<name>.<pid>-*.old``."""
+    import shutil
+
+    out = tmp_path / "run"
+    for _ in range(2):
+        with atomic_run_folder(out) as run:
+            if _ == 1:
+                monkeypatch.setattr(shutil, "rmtree", lambda *a, **k: None)
+            run.write_text("report.md", "x")
+    monkeypatch.undo()
+    left = [p.name for p in tmp_path.iterdir() if p.name != "run"]
+    assert len(left) == 1
+    assert left[0].startswith(f".run.{os.getpid()}-") and left[0].endswith(".old")
