@@ -225,3 +225,26 @@ def test_refusals_name_the_gains_and_the_curves():
     with pytest.raises(SpecError) as info:  # no friction states: no curves
         RuntimeController(K=[0.0] * 5, state_names=NAMES4, sample_time=T, bristle_friction=(curve, curve))
     assert info.value.name == "bristle_friction"
+
+
+def test_the_lugre_observer_with_exact_speeds_follows_eq_18():
+    """Exact velocities, held constant: the bristle estimates are eq. 18's exact solution from z = 0.
+
+    ``z(t) = (g(v)/sigma0) (1 - exp(-sigma0 |v| t / g(v)))`` (tests/oracles.py for g), one sample
+    period per step (the first starts the memory at z = 0, then advances it by one period).
+    """
+    from oracles import stribeck
+
+    from twin.closed_loop import bristle_curves
+
+    plant = SCENARIO.plant
+    ctl = RuntimeController(K=[0.0] * 7, state_names=NAMES6, sample_time=T, bristle_poles=POLES,
+                            bristle_friction=bristle_curves(plant), velocity="exact")
+    speeds = (0.3, -0.05)  # rad/s at the drive and the load
+    for n in range(1, 41):
+        ctl.step(0.0, 0.0, 0.0, omega_d=speeds[0], omega_l=speeds[1])
+        for z, f, v in zip(ctl.bristle_estimates, (plant.lugre_drive, plant.lugre_load), speeds):
+            g = float(stribeck(f, v))
+            expected = math.copysign(g / f.sigma0, v) * (1.0 - math.exp(-f.sigma0 * abs(v) * n * T / g))
+            assert z == pytest.approx(expected, rel=1e-9, abs=1e-15), n
+    assert abs(ctl.bristle_estimates[0]) > 0.5 * plant.lugre_drive.coulomb / plant.lugre_drive.sigma0
