@@ -234,8 +234,8 @@ def bench_closed_loop(scenario: Scenario, design, *, repeats: int, case: str = "
         return run_closed_loop(scenario=scenario, design=design, plant="twin", case=c)
 
     def build():
-        twin = build_twin(plant=scenario.plant, case=c, effects=effects,
-                          timestep=scenario.physics_timestep, scene=False)
+        twin = build_twin(plant=scenario.plant, case=c, effects=effects, timestep=scenario.physics_timestep,
+                          integrator=scenario.physics_integrator, scene=False)
         return twin, TwinPhysics.from_twin(twin)
 
     twin, physics = build()
@@ -308,7 +308,7 @@ def bench_monte_carlo(scenario: Scenario, designs, *, samples: int, workers: int
     torques = run_closed_loop(scenario=scenario, design=designs[HINF], plant="twin",
                               case=nominal).tau[:-1].tolist()
     model = stripped_twin_model(plant=scenario.plant, case=nominal, effects=scenario.effects,
-                                timestep=scenario.physics_timestep)
+                                timestep=scenario.physics_timestep, integrator=scenario.physics_integrator)
     ids = twin_ids(model)
     stepping_s = best_time(lambda: _replay(model, ids, torques, loop.substeps), repeats=3)
     rate = t.samples_per_second(t.sweep_all_cores_s)

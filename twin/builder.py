@@ -16,7 +16,9 @@ How each effect is realized (assets/README.md has the table with units):
 - ``physical_backlash`` on: the ``slack`` hinge between the 24- and 36-tooth idler
   pulleys, limited to ``+-alpha g_il`` (alpha mapped to the idler), a unilateral
   contact with ``solreflimit``/``solimplimit`` from ``backlash_timeconst``,
-  ``backlash_dampratio`` and ``backlash_impedance``. Off: the transmission is
+  ``backlash_restitution`` (the damping ratio that gives it, :mod:`twin.contact`)
+  and ``backlash_impedance``; a step that cannot resolve the stop is refused
+  (:mod:`twin.integration`), never softened (MuJoCo's ``refsafe`` clamp is off). Off: the transmission is
   engaged without slack (the 36-tooth pulley welded to the hub).
 - ``idler_inertia`` on: the idler hub (24T + backlash mechanism) and the 36T pulley
   carry their own inertias; the drive disc body carries ``J_d* - J_p/g_di^2``.
@@ -26,7 +28,10 @@ How each effect is realized (assets/README.md has the table with units):
   ``load_belt`` tendon with the dead band ``springlength = [-alpha, alpha]``,
   which is the exact massless limit of a gap in series with the belt. A compliant
   drive belt with a massless idler is refused (two springs in series around a
-  massless node cannot be stepped by MuJoCo).
+  massless node cannot be stepped by MuJoCo). So is ``belt_damping`` with the dead zone: a
+  belt damper in series with the gap acts only while the gap is closed, and MuJoCo's tendon
+  damper acts on the stretch rate everywhere, inside the dead band too (where the belt must
+  transmit nothing); the slack hinge carries the damping exactly.
 - A rigid idler without slack (``drive_belt_compliance`` and ``physical_backlash``
   off) is merged into the drive whatever ``idler_inertia`` says: rigidly geared,
   its inertia ``J_p/g_di^2`` rides on the drive exactly, and the ``load_belt``
@@ -53,8 +58,10 @@ from dataclasses import dataclass
 
 import mujoco
 
+from twin import contact
 from twin.assets import asset_path
 from twin.errors import ParameterError, require_positive
+from twin.integration import Integrator, check_step, drive_belt_mode, integrator as integrator_of, mujoco_integrator
 from twin.parameters import InertiaCase, LuGre, PlantParams
 from twin.scenario import Effects
 
@@ -75,7 +82,6 @@ BELT_CLASS = "belt_drive"
 _RIGID_TIMESTEPS = 2.0
 _RIGID_IMPEDANCE = 0.9999
 _SOLIMP_WIDTH = 0.001  # rad; unused with a constant impedance d0 = d_width
-_MIN_TIMECONST_STEPS = 2.0  # MuJoCo: solref timeconst >= 2 timesteps (else refsafe clamps it)
 
 
 # Every MjModel field a plant parameter or inertia case is written into. Twins built
@@ -140,6 +146,7 @@ class TwinModel:
     timestep: float
     idler: IdlerModel
     backlash: BacklashModel
+    integrator: Integrator = Integrator.IMPLICITFAST
 
     @property
     def slack_gap(self) -> float:
@@ -155,7 +162,8 @@ def mechanism(effects: Effects) -> TwinMechanism:
     Raises
     ------
     ParameterError
-        For ``drive_belt_compliance`` on with ``idler_inertia`` off.
+        For ``drive_belt_compliance`` on with ``idler_inertia`` off, and for
+        ``belt_damping`` on with the dead-zone backlash.
     """
     if effects.drive_belt_compliance and not effects.idler_inertia:
         raise ParameterError(
@@ -175,6 +183,12 @@ def mechanism(effects: Effects) -> TwinMechanism:
         backlash = BacklashModel.DEAD_ZONE
     else:
         backlash = BacklashModel.SLACK_HINGE
+    if backlash is BacklashModel.DEAD_ZONE and effects.belt_damping:
+        raise ParameterError(
+            "effects.belt_damping", True,
+            "false when the backlash is the dead zone (effects.idler_inertia false, physical_backlash "
+            "true): inside the gap the belt transmits nothing, and MuJoCo's tendon damper would act "
+            "there too; turn idler_inertia on for the slack hinge, which carries the belt damping")
     return TwinMechanism(idler, backlash)
 
 
@@ -189,13 +203,22 @@ def drive_body_inertia(plant: PlantParams, case: InertiaCase, idler: IdlerModel)
     return case.J_d_star - plant.J_idler_reflected
 
 
-def _check(plant, case, effects, timestep) -> TwinMechanism:
+def drive_belt_frequency(plant: PlantParams, case: InertiaCase, idler: IdlerModel) -> float | None:
+    """The drive-belt mode's frequency (rad/s) with the gap open, ``None`` without a compliant drive belt."""
+    if idler is not IdlerModel.COMPLIANT:
+        return None
+    return drive_belt_mode(K_drive_belt=plant.K_drive_belt, J_hub=plant.J_idler_bottom + plant.J_idler_backlash,
+                           J_drive=drive_body_inertia(plant, case, idler), g_di=plant.transmission.g_di)
+
+
+def _check(plant, case, effects, timestep, integrator) -> TwinMechanism:
     """Every input check, before any MuJoCo call; returns the mechanisms."""
     for name, value, cls in (("plant", plant, PlantParams), ("case", case, InertiaCase),
                              ("effects", effects, Effects)):
         if not isinstance(value, cls):
             raise ParameterError(name, type(value).__name__, f"a {cls.__name__}")
     require_positive("physics_timestep", timestep)
+    integrator = integrator_of(integrator)
     require_positive("case.J_d_star", case.J_d_star)
     require_positive("case.J_l", case.J_l)
     chosen = mechanism(effects)
@@ -210,11 +233,11 @@ def _check(plant, case, effects, timestep) -> TwinMechanism:
                                      "2 (MuJoCo's native LuGre has a Stribeck exponent of 2)")
     if effects.physical_backlash and not plant.backlash > 0:
         raise ParameterError("plant.backlash", plant.backlash, "> 0 when effects.physical_backlash is on")
-    if backlash is BacklashModel.SLACK_HINGE:
-        floor = _MIN_TIMECONST_STEPS * timestep
-        if plant.backlash_timeconst < floor:
-            raise ParameterError("plant.backlash_timeconst", plant.backlash_timeconst,
-                                 f">= 2 physics timesteps = {floor:.6g} s (MuJoCo solref)")
+    stop = plant.backlash_timeconst if backlash is BacklashModel.SLACK_HINGE else None
+    check_step(timestep=timestep, integrator=integrator, stop_timeconst=stop,
+               mode_frequency=drive_belt_frequency(plant, case, idler))
+    if stop is not None:
+        contact.dampratio(plant.backlash_restitution)  # refuses a restitution no damping ratio gives
     return chosen
 
 
@@ -265,7 +288,7 @@ def _set_lugre(actuator, f: LuGre) -> None:
 
 
 def twin_spec(*, plant: PlantParams, case: InertiaCase, effects: Effects, timestep: float,
-              scene: bool = True) -> TwinSpec:
+              integrator: Integrator | str = Integrator.IMPLICITFAST, scene: bool = True) -> TwinSpec:
     """The edited, uncompiled spec of the twin (see :func:`build_twin`).
 
     Returns
@@ -275,12 +298,16 @@ def twin_spec(*, plant: PlantParams, case: InertiaCase, effects: Effects, timest
         switched (add to it, e.g. a test rig, then ``spec.compile()``), and the
         idler and backlash mechanisms it carries.
     """
-    chosen = _check(plant, case, effects, timestep)
+    chosen = _check(plant, case, effects, timestep, integrator)
     idler, backlash = chosen.idler, chosen.backlash
     tr = plant.transmission
     spec = mujoco.MjSpec.from_file(str(asset_path("scene.xml" if scene else "belt_drive.xml")))
     spec.compiler.degree = False
     spec.option.timestep = timestep
+    spec.option.integrator = mujoco_integrator(integrator_of(integrator))
+    # the stop's time constant is the scenario's (checked against the step above): MuJoCo must not
+    # clamp it to 2 steps behind our back (refsafe); with implicitfast the check is that very rule
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_REFSAFE
 
     # Inertias and viscous friction.
     _set_inertia(spec.body(DRIVE_BODY), drive_body_inertia(plant, case, idler))
@@ -327,7 +354,7 @@ def twin_spec(*, plant: PlantParams, case: InertiaCase, effects: Effects, timest
         slack = spec.joint(SLACK_JOINT)
         gap = plant.backlash * tr.g_il
         slack.range = [-gap, gap]
-        slack.solref_limit = [plant.backlash_timeconst, plant.backlash_dampratio]
+        slack.solref_limit = [plant.backlash_timeconst, contact.dampratio(plant.backlash_restitution)]
         d = plant.backlash_impedance
         slack.solimp_limit = [d, d, _SOLIMP_WIDTH, 0.5, 2.0]
     else:
@@ -356,7 +383,7 @@ def twin_spec(*, plant: PlantParams, case: InertiaCase, effects: Effects, timest
 
 
 def build_twin(*, plant: PlantParams, case: InertiaCase, effects: Effects, timestep: float,
-               scene: bool = True) -> TwinModel:
+               integrator: Integrator | str = Integrator.IMPLICITFAST, scene: bool = True) -> TwinModel:
     """Compile the twin with ``plant``'s values at inertia ``case`` and ``effects`` switched.
 
     Parameters
@@ -370,6 +397,8 @@ def build_twin(*, plant: PlantParams, case: InertiaCase, effects: Effects, times
         ``encoder_quantization`` and ``sampling`` are the runner's).
     timestep
         MuJoCo timestep (s), normally ``Scenario.physics_timestep``.
+    integrator
+        MuJoCo's integrator, normally ``Scenario.physics_integrator``.
     scene
         ``True``: build from ``scene.xml`` (light, floor, cameras; same dynamics);
         ``False``: the mechanism only.
@@ -383,9 +412,11 @@ def build_twin(*, plant: PlantParams, case: InertiaCase, effects: Effects, times
     ParameterError
         Before compiling, for any input the model cannot carry, naming the parameter.
     """
-    edited = twin_spec(plant=plant, case=case, effects=effects, timestep=timestep, scene=scene)
+    edited = twin_spec(plant=plant, case=case, effects=effects, timestep=timestep, integrator=integrator,
+                       scene=scene)
     return TwinModel(model=edited.spec.compile(), plant=plant, case=case, effects=effects,
-                     timestep=float(timestep), idler=edited.idler, backlash=edited.backlash)
+                     timestep=float(timestep), idler=edited.idler, backlash=edited.backlash,
+                     integrator=integrator_of(integrator))
 
 
 def build_scenario_twin(scenario, case_name: str = "nominal", *, effects: Effects | None = None,
@@ -396,7 +427,7 @@ def build_scenario_twin(scenario, case_name: str = "nominal", *, effects: Effect
     """
     return build_twin(plant=scenario.plant, case=scenario.box.case(case_name),
                       effects=scenario.effects if effects is None else effects,
-                      timestep=scenario.physics_timestep, scene=scene)
+                      timestep=scenario.physics_timestep, integrator=scenario.physics_integrator, scene=scene)
 
 
 def gap_penetration_bound(*, plant: PlantParams, impact_speed: float, contact_torque: float) -> float:
@@ -431,7 +462,8 @@ def gap_penetration_bound(*, plant: PlantParams, impact_speed: float, contact_to
     """
     require_positive("impact_speed", impact_speed)
     require_positive("contact_torque", contact_torque)
-    tc, zeta, d = plant.backlash_timeconst, plant.backlash_dampratio, plant.backlash_impedance
+    tc, d = plant.backlash_timeconst, plant.backlash_impedance
+    zeta = contact.dampratio(plant.backlash_restitution)
     impact = impact_speed * tc / math.e if zeta == 1.0 else impact_speed * tc
     inverse_inertia = 1.0 / plant.J_idler_top + 1.0 / (plant.J_idler_bottom + plant.J_idler_backlash)
     resting = (1.0 - d) * contact_torque * inverse_inertia * (tc * zeta) ** 2

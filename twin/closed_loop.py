@@ -123,8 +123,8 @@ class _TwinPlant:
     """
 
     def __init__(self, scenario: Scenario, case: InertiaCase, effects: Effects):
-        twin = build_twin(plant=scenario.plant, case=case, effects=effects,
-                          timestep=scenario.physics_timestep, scene=False)
+        twin = build_twin(plant=scenario.plant, case=case, effects=effects, timestep=scenario.physics_timestep,
+                          integrator=scenario.physics_integrator, scene=False)
         self.physics = TwinPhysics.from_twin(twin)
         self.model, self.data = self.physics.mj_model, self.physics.mj_data
         ids = self.physics.ids

@@ -45,7 +45,8 @@ class TrackingTask(control.Task):
         Encoder count (rad) the observations are quantized to; ``None``: exact angles.
     random
         ``numpy.random.RandomState`` or seed; it draws where in the backlash gap
-        each episode starts (the slack hinge uniformly within its gap).
+        each episode starts (the slack hinge uniformly within its gap, the load
+        turned with it so that the belt is relaxed: the episode starts at rest).
     """
 
     def __init__(self, *, reference: float, torque_limit: float | None,
@@ -64,10 +65,19 @@ class TrackingTask(control.Task):
             else np.random.RandomState(random)
 
     def initialize_episode(self, physics: TwinPhysics) -> None:
-        """At rest; the slack hinge (if any) at a random place inside its gap."""
+        """At rest; the slack hinge (if any) at a random place inside its gap, the load with it.
+
+        The load belt's stretch is ``(theta_i + slack) / g_il - theta_l``: turning
+        the 36-tooth pulley by ``slack`` and the load by ``slack / g_il`` keeps the
+        belt relaxed, so no belt torque acts at the start (a slack moved alone
+        would start the belt stretched by up to ``K_L alpha``, a torque impulse
+        beyond the load's breakaway friction).
+        """
         if physics.twin.backlash is BacklashModel.SLACK_HINGE:
             gap = physics.twin.slack_gap
-            physics.data.qpos[physics.ids.qpos_slack] = self.random.uniform(-gap, gap)
+            slack = self.random.uniform(-gap, gap)
+            physics.data.qpos[physics.ids.qpos_slack] = slack
+            physics.data.qpos[physics.ids.qpos_load] = slack / physics.twin.plant.transmission.g_il
         physics.pose_visuals()
 
     def before_step(self, action, physics: TwinPhysics) -> None:

@@ -113,12 +113,16 @@ class PlantParams:
     c_l: float = _p(0.05, "N m s/rad", "ECP 220", "viscous friction of the load disc")
     backlash: float = _p(0.021, "rad", "paper (1.2 deg, measured)", "half gap alpha, load side (eq. 11)")
     backlash_timeconst: float = _p(
-        5e-4, "s", "assumed (MuJoCo solreflimit; >= 2 physics timesteps)",
-        "time constant of the backlash contact at the twin's slack hinge",
+        5e-4, "s", "assumed (no published value; the stop's contact time constant, MuJoCo solreflimit)",
+        "time constant of the backlash stop at the twin's slack hinge: a property of the stop, "
+        "independent of the physics step (a step that cannot resolve it is refused, twin.integration)",
     )
-    backlash_dampratio: float = _p(
-        1.0, "1", "assumed (critically damped: a plastic impact, no rebound)",
-        "damping ratio of the backlash contact (MuJoCo solreflimit)",
+    backlash_restitution: float = _p(
+        math.exp(-2.0), "1",
+        "assumed (critically damped stop, e = e^-2 = 0.135: nearly plastic; a steel tooth stop would "
+        "have 0.5-0.9, assets/README.md)",
+        "coefficient of restitution of a free impact at the stop (twin.contact: sets solreflimit's "
+        "damping ratio)",
     )
     backlash_impedance: float = _p(
         0.99, "1", "assumed (MuJoCo solimplimit, constant d)",
@@ -138,7 +142,9 @@ class PlantParams:
         for name in ("c_belt", "c_drive_belt", "c_d", "c_l", "backlash"):
             require_nonnegative(name, getattr(self, name))
         require_positive("backlash_timeconst", self.backlash_timeconst)
-        require_positive("backlash_dampratio", self.backlash_dampratio)
+        require_finite("backlash_restitution", self.backlash_restitution)
+        if not 0.0 < self.backlash_restitution < 1.0:
+            raise ParameterError("backlash_restitution", self.backlash_restitution, "a number in (0, 1)")
         require_finite("backlash_impedance", self.backlash_impedance)
         if not 1e-4 <= self.backlash_impedance <= 0.9999:  # MuJoCo's [mjMINIMP, mjMAXIMP]
             raise ParameterError("backlash_impedance", self.backlash_impedance, "a number in [1e-4, 0.9999]")

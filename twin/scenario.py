@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from controllers.spec import DesignSpec
 from twin.errors import ParameterError, require_finite, require_positive
+from twin.integration import Integrator, integrator
 from twin.parameters import InertiaBox, PlantParams
 from twin.tomlio import dataclass_from_dict, dataclass_to_dict, read_toml, write_toml_atomic
 from twin.validation.settings import ValidationSettings
@@ -89,7 +90,10 @@ class Scenario:
     reference: float = math.pi / 2  # rad, step of the load-disc angle (paper section 4)
     duration: float = 5.0  # s
     control_period: float = 1e-3  # s, sample period of the controller (assumed)
-    physics_timestep: float = 1e-4  # s, MuJoCo timestep and reduced-model step (assumed)
+    # s, MuJoCo timestep and reduced-model step of the reference runs (reproduce, simulate, design
+    # checks, validate's consistency and budget); chosen by `belt-twin convergence` (README)
+    physics_timestep: float = 1e-4
+    physics_integrator: Integrator = Integrator.IMPLICITFAST  # MuJoCo's integrator of those runs
     effects: Effects = field(default_factory=Effects)
     reduced: ReducedOptions = field(default_factory=ReducedOptions)
     design: DesignSpec = field(default_factory=DesignSpec)  # controller weights and bounds
@@ -104,10 +108,17 @@ class Scenario:
         require_positive("duration", self.duration)
         require_positive("control_period", self.control_period)
         require_positive("physics_timestep", self.physics_timestep)
+        object.__setattr__(self, "physics_integrator", integrator(self.physics_integrator))
         if not _is_multiple(self.control_period, self.physics_timestep):
             raise ParameterError(
                 "control_period", self.control_period,
                 f"a whole multiple of physics_timestep = {self.physics_timestep}",
+            )
+        mc_step = self.validation.monte_carlo.physics_timestep
+        if not _is_multiple(self.control_period, mc_step):
+            raise ParameterError(
+                "validation.monte_carlo.physics_timestep", mc_step,
+                f"a step that divides control_period = {self.control_period}",
             )
         if self.duration < self.control_period:
             raise ParameterError("duration", self.duration, f">= control_period = {self.control_period}")
@@ -115,6 +126,11 @@ class Scenario:
         if not self.box.J_d_star[0] > reflected:  # J_d* = J_d + J_p/g_di^2 with J_d > 0 (eq. 6)
             raise ParameterError("box.J_d_star", self.box.J_d_star,
                                  f"low > J_p/g_di^2 = {reflected:.6g} (the idler reflected, eq. 6)")
+
+    def monte_carlo_scenario(self) -> "Scenario":
+        """This scenario at the Monte Carlo's physics step and integrator (``[validation.monte_carlo]``)."""
+        mc = self.validation.monte_carlo
+        return replace(self, physics_timestep=mc.physics_timestep, physics_integrator=mc.physics_integrator)
 
     @property
     def control_substeps(self) -> int:

@@ -38,6 +38,7 @@ from controllers.runtime_batch import BatchController
 from twin.builder import twin_spec
 from twin.closed_loop import RUNAWAY_ANGLE, WARNING_CHECK_SAMPLES, LoopSettings
 from twin.errors import ParameterError
+from twin.integration import Integrator
 from twin.parameters import InertiaCase, PlantParams
 from twin.physics import twin_ids
 from twin.scenario import Effects, Scenario
@@ -88,14 +89,15 @@ class BatchRun:
         return self.failure is None
 
 
-def stripped_twin_model(*, plant: PlantParams, case: InertiaCase, effects: Effects,
-                        timestep: float) -> mujoco.MjModel:
+def stripped_twin_model(*, plant: PlantParams, case: InertiaCase, effects: Effects, timestep: float,
+                        integrator: Integrator | str = Integrator.IMPLICITFAST) -> mujoco.MjModel:
     """The twin of :func:`twin.builder.build_twin` without geoms and with collisions disabled.
 
     The dynamics are the builder's to the bit: inertias are explicit
     (``inertiafromgeom = false``) and no geom collides (``contype = 0``).
     """
-    spec = twin_spec(plant=plant, case=case, effects=effects, timestep=timestep, scene=False).spec
+    spec = twin_spec(plant=plant, case=case, effects=effects, timestep=timestep, integrator=integrator,
+                     scene=False).spec
     for geom in list(spec.geoms):
         spec.delete(geom)
     spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
@@ -142,7 +144,8 @@ def run_twin_batch(*, scenario: Scenario, sims: Sequence[SimSpec], effects: Effe
     effects = scenario.effects if effects is None else effects
     loop = LoopSettings.from_scenario(scenario, effects)
     h = scenario.physics_timestep
-    models = [stripped_twin_model(plant=s.plant, case=s.case, effects=effects, timestep=h) for s in sims]
+    models = [stripped_twin_model(plant=s.plant, case=s.case, effects=effects, timestep=h,
+                                  integrator=scenario.physics_integrator) for s in sims]
     ids = twin_ids(models[0])
     M = len(sims)
     batch = mujoco.batch.Batch(models[0], nsim=M, nthread=nthread)

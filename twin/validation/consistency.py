@@ -71,8 +71,8 @@ class LinearizationResidual:
 
 def twin_transition(scenario: Scenario, case: InertiaCase) -> tuple[np.ndarray, np.ndarray]:
     """``(A_d, B_d)`` of the consistent twin at rest, in the order ``[theta_d, theta_l, omega_d, omega_l]``."""
-    m = build_twin(plant=scenario.plant, case=case, effects=Effects.none(),
-                   timestep=scenario.physics_timestep, scene=False).model
+    m = build_twin(plant=scenario.plant, case=case, effects=Effects.none(), timestep=scenario.physics_timestep,
+                   integrator=scenario.physics_integrator, scene=False).model
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
     nx = 2 * m.nv + m.na

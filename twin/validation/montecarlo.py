@@ -3,7 +3,10 @@
 For each sample (:mod:`twin.validation.sampling`) and controller:
 
 - the twin with the scenario's effects, in closed loop
-  (:func:`~twin.validation.batch.run_twin_batch`), judged ok / not settled /
+  (:func:`~twin.validation.batch.run_twin_batch`) at the Monte Carlo's physics
+  step and integrator (``[validation.monte_carlo]``, chosen by
+  ``belt-twin convergence``; :meth:`Scenario.monte_carlo_scenario
+  <twin.scenario.Scenario.monte_carlo_scenario>`), judged ok / not settled /
   unstable / diverged (:mod:`twin.validation.outcome`) with its step metrics;
 - the reduced model's prediction at the same parameters: the linear model
   (:func:`~twin.validation.reference.predict_batch`, its ``K_L`` scaled by
@@ -63,7 +66,7 @@ def sample_key(index: int) -> str:
 
 def run_chunk(task: ChunkTask) -> dict[str, dict]:
     """The records of ``task``'s samples, keyed by :func:`sample_key` (JSON-ready)."""
-    sc = task.scenario
+    sc = task.scenario.monte_carlo_scenario()  # the Monte Carlo's own physics step and integrator
     r = sc.reference
     samples = [draw_sample(sc, i) for i in task.indices]
     sims = [SimSpec(plant=s.plant, case=s.case, design=design, label=f"{name}/{s.name}")

@@ -21,6 +21,8 @@ module), saved with every scenario and read back from TOML::
     chunk_size = 16
     fault_samples = []
     fault_K_L_scale = 1000000.0
+    physics_timestep = 0.0005
+    physics_integrator = "rk4"
 
 Why the defaults are what they are:
 
@@ -44,6 +46,12 @@ Why the defaults are what they are:
     Half-widths of the uniform perturbations, in percent of the nominal value:
     backlash and friction are the least known numbers (paper: one measured
     backlash; LuGre levels assumed), belt stiffness is an ECP catalogue value.
+``physics_timestep = 5e-4``, ``physics_integrator = "rk4"``
+    The Monte Carlo's own physics step, coarser than the reference runs'
+    (``Scenario.physics_timestep``): chosen by ``belt-twin convergence``,
+    where its largest load-angle error against the fine reference stays
+    below 1 % of ``mismatch_max_rad`` and it flips no sample's verdict on a
+    subset run at the fine step (README, "The physics step").
 ``fault_K_L_scale = 1e6``
     The fault injected into the samples listed in ``fault_samples``: their
     load belt is made a million times stiffer, far beyond what the 1e-4 s
@@ -57,6 +65,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from twin.errors import ParameterError, require_finite, require_positive
+from twin.integration import Integrator, integrator
 
 
 def _require_fraction(name: str, value: float) -> None:
@@ -104,6 +113,8 @@ class MonteCarloSettings:
     chunk_size: int = 16  # samples per executor task (the results do not depend on it)
     fault_samples: tuple[int, ...] = ()  # sample indices run with the injected fault
     fault_K_L_scale: float = 1e6  # the fault: K_L times this (the twin's integration diverges)
+    physics_timestep: float = 5e-4  # s, the Monte Carlo's MuJoCo step (belt-twin convergence)
+    physics_integrator: Integrator = Integrator.RK4  # MuJoCo's integrator of the Monte Carlo runs
 
     def __post_init__(self):
         _require_count("samples", self.samples, 0)
@@ -117,6 +128,8 @@ class MonteCarloSettings:
             _require_count(f"fault_samples[{i}]", index, 0)
         object.__setattr__(self, "fault_samples", tuple(sorted(set(self.fault_samples))))
         require_positive("fault_K_L_scale", self.fault_K_L_scale)
+        require_positive("physics_timestep", self.physics_timestep)
+        object.__setattr__(self, "physics_integrator", integrator(self.physics_integrator, "physics_integrator"))
 
 
 @dataclass(frozen=True)
