@@ -1,0 +1,117 @@
+"""``belt-twin convergence``: the physics-step study (integrators x steps against a fine reference).
+
+Writes ``convergence.json`` (every entry: errors in rad and encoder counts,
+metric changes, the quantized runs' sensitivity, the cost; the reference and
+its halving record; the step chosen per purpose), ``figures/convergence.png``
+(error against cost, one curve per integrator), ``scenario.toml`` and
+``report.md``, atomically. The full study (every controller, five cases,
+eleven steps, an extrapolated RK4 reference from 2.5e-5 s) takes about 15 minutes on 2 cores;
+``--controllers``, ``--cases`` and ``--reference-step`` make smaller ones.
+"""
+
+from __future__ import annotations
+
+from twin.commands import add_scenario_argument, scenario_from_args
+from twin.errors import ParameterError
+
+
+def register(sub) -> None:
+    p = sub.add_parser("convergence", help="physics-step study: integrators x steps against a fine reference",
+                       description=__doc__)
+    add_scenario_argument(p)
+    p.add_argument("--out", metavar="DIR", default="runs/convergence", help="run folder (default: runs/convergence)")
+    p.add_argument("--controllers", metavar="NAMES", default=None,
+                   help="comma-separated controllers (default: every design)")
+    p.add_argument("--cases", metavar="NAMES", default=None,
+                   help="comma-separated cases (default: nominal and vertex1..vertex4)")
+    p.add_argument("--reference-step", metavar="S", type=float, default=None,
+                   help="step h of the extrapolated RK4 reference 2 y(h/2) - y(h), halved until halving "
+                        "changes it by < 1e-6 rad (default 2.5e-5)")
+    p.add_argument("--max-halvings", metavar="N", type=int, default=None, help="at most N halvings (default 2)")
+    p.add_argument("--subset-samples", metavar="N", type=int, default=None,
+                   help="Monte Carlo samples of the verdict check (default 6)")
+    p.add_argument("--threads", metavar="N", type=int, default=None, help="mujoco.batch threads (default 1)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(func=run)
+
+
+def _names(text, name):
+    if text is None:
+        return None
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    if not names:
+        raise ParameterError(name, text, "a comma-separated list of names")
+    return names
+
+
+def run(args) -> int:
+    import json
+    import sys
+
+    from twin.convergence import StudySettings, run_study
+    from twin.convergence_figure import CONVERGENCE_FIGURE, convergence_png
+    from twin.designs import DESIGNS, design_all
+    from twin.progress import Progress
+    from twin.runfolder import REPORT_FILE, atomic_run_folder
+
+    scenario = scenario_from_args(args)
+    controllers = _names(args.controllers, "--controllers")
+    for c in controllers or ():
+        if c not in DESIGNS:
+            raise ParameterError("--controllers", c, "names among " + ", ".join(DESIGNS))
+    cases = _names(args.cases, "--cases")
+    for c in cases or ():
+        try:
+            scenario.box.case(c)
+        except ParameterError as err:
+            raise ParameterError("--cases", err.value, err.expected) from None
+    overrides = {k: v for k, v in (("reference_step", args.reference_step), ("max_halvings", args.max_halvings),
+                                   ("subset_samples", args.subset_samples), ("threads", args.threads)) if v is not None}
+    try:
+        settings = StudySettings(controllers=controllers, cases=cases, **overrides)
+    except ParameterError as err:
+        raise ParameterError(f"--{err.name.replace('_', '-')}", err.value, err.expected) from None
+    progress = Progress(0, stream=sys.stderr, enabled=not args.quiet)
+    with atomic_run_folder(args.out) as run:
+        run.write_scenario(scenario)
+        designs = design_all(scenario)
+        study = run_study(scenario, designs, settings, progress=progress)
+        doc = study.document
+        run.write_json("convergence.json", doc)
+        run.write_figure(CONVERGENCE_FIGURE, convergence_png(doc))
+        run.write_text(REPORT_FILE, study_report(doc))
+        final = run.final
+    print(json.dumps(doc["choices"], indent=1))
+    print(f"wrote {final}")
+    return 0
+
+
+def study_report(doc) -> str:
+    """``report.md``: the reference, one table row per entry, the choices."""
+    ref = doc["reference"]
+    lines = [f"# belt-twin convergence: {doc['scenario']}", "",
+             f"Reference: {ref['integrator']} at {ref['step']:.4g} s; halving record "
+             + "; ".join(f"{h['step']:.4g} s -> {h['halved']:.4g} s changes {h['change_rad']:.3g} rad"
+                         for h in ref["halving"])
+             + f" (criterion < {ref['halving_tolerance_rad']:g} rad: {'met' if ref['criterion_met'] else 'NOT met'}).",
+             "", f"Runs: {', '.join(doc['runs'])}; {doc['duration_s']:g} s each. {doc['note']}", "",
+             "| integrator | step (s) | exact max (rad) | exact max (counts) | exact RMS (rad) | max at | "
+             "quantized: parted runs, earliest (s), largest (counts) | quantized metrics within tolerances | "
+             "cost (CPU ms per simulated s) |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for e in doc["entries"]:
+        if e["refused"]:
+            lines.append(f"| {e['integrator']} | {e['step']:g} | refused: {e['refused']} | | | | | | |")
+            continue
+        x, q, m = e["exact"], e["quantized_sensitivity"], e["quantized_metrics"]
+        if x["diverged"]:
+            lines.append(f"| {e['integrator']} | {e['step']:g} | diverged | | | | | | |")
+            continue
+        early = "-" if q["earliest_parting_s"] is None else f"{q['earliest_parting_s']:.3f}"
+        lines.append(f"| {e['integrator']} | {e['step']:g} | {x['max_rad']:.3g} | {x['max_counts']:.3g} | "
+                     f"{x['rms_rad']:.3g} | {x['max_at']['run']} t = {x['max_at']['t']:.3f} | "
+                     f"{q['runs_parted']}/{q['runs']}, {early}, {q['largest_counts']:.3g} | "
+                     f"{'yes' if not m['diverged'] and m['within_tolerances'] else 'no'} | "
+                     f"{e['cost_s_per_s'] * 1e3:.3g} |")
+    lines += ["", "Choices:", "", "```json", __import__("json").dumps(doc["choices"], indent=1), "```", ""]
+    return "\n".join(lines)
