@@ -19,13 +19,14 @@ from controllers.design import DESIGNS
 from twin.bench import TARGET_SAMPLES, ClosedLoopBench, MonteCarloBench, ReproduceBench, SynthesisBench, \
     check_targets
 from twin.cli import main
+from twin.scenario import Scenario
 
 CLOSED_LOOP = ("twin_s", "build_s", "raw_step_s", "raw_rest_s", "reduced_s", "twin_over_raw",
                "twin_over_raw_rest", "reduced_over_twin", "raw_step_us")
 SYNTHESIS = ("first_s", "repeated_s", "synthesis_s")
 MONTE_CARLO = ("one_by_one_s", "one_by_one_per_s", "batched_s", "batched_per_s", "sweep_serial_s",
                "sweep_serial_per_s", "sweep_all_cores_s", "sweep_all_cores_per_s", "projected_s", "stepping_s",
-               "stepping_floor_s")
+               "stepping_floor_s", "physics_step", "command_s", "command_projected_s")
 REPRODUCE = ("reproduce_s", "session_s", "session_share")
 RENDER = ("render_fps", "video_fps")
 
@@ -58,7 +59,8 @@ def test_quick_bench_exits_0_writes_the_json_and_prints_the_table(quick):
     assert sorted(p.name for p in root.iterdir()) == ["bench.json", "home"]  # nothing else left behind
     for line in ("twin / raw stepping", "raw mj_step, the run's torques replayed", "reduced closed loop",
                  "Monte Carlo one by one", "Monte Carlo batched", "Monte Carlo sweep, one process",
-                 "Monte Carlo sweep, all cores",
+                 "Monte Carlo sweep, all cores", f"belt-twin validate --samples {TARGET_SAMPLES}, projected",
+                 "its C stepping alone at", "share of the one-process sweep outside C",
                  "of which Rerun logging", "rendering"):
         assert line in proc.stdout
     for name in DESIGNS:
@@ -104,6 +106,15 @@ def test_the_figures_agree_with_each_other(quick):
     assert mc["projected_s"] == pytest.approx(TARGET_SAMPLES / mc["sweep_all_cores_per_s"], rel=1e-12)
     assert mc["stepping_floor_s"] == pytest.approx(
         TARGET_SAMPLES * len(DESIGNS) * mc["stepping_s"] / os.cpu_count(), rel=1e-12)
+    # the Monte Carlo's own step; the whole command projected from its measured run plus the sweep rate
+    mc_settings = Scenario().validation.monte_carlo
+    assert (mc["physics_step"], mc["integrator"]) == (mc_settings.physics_timestep,
+                                                      mc_settings.physics_integrator.value)
+    assert mc["outside_c_share"] == pytest.approx(
+        max(0.0, 1 - mc["samples"] * mc["controllers"] * mc["stepping_s"] / mc["sweep_serial_s"]), rel=1e-12)
+    assert mc["command_samples"] == sizes["samples"]
+    assert mc["command_projected_s"] == pytest.approx(
+        mc["command_s"] + (TARGET_SAMPLES - mc["samples"]) / mc["sweep_all_cores_per_s"], rel=1e-12)
     assert mc["workers"] == os.cpu_count()
     assert rp["runs"] == 30 and rp["session_bytes"] > 0
     assert 0 < rp["session_share"] < 1
@@ -137,7 +148,9 @@ def _figures(*, ratio: float, synthesis: float, projected: float, reproduce: flo
     mc = MonteCarloBench(samples=2, controllers=3, seconds=5.0, workers=2, one_by_one_s=1.0,
                          one_by_one_per_s=2.0, batched_s=1.0, batched_per_s=2.0, sweep_serial_s=1.0,
                          sweep_serial_per_s=2.0, sweep_all_cores_s=1.0, sweep_all_cores_per_s=2.0,
-                         projected_s=projected, stepping_s=0.1, stepping_floor_s=50.0)
+                         projected_s=1.0, physics_step=5e-4, integrator="rk4", stepping_s=0.1,
+                         stepping_floor_s=50.0, outside_c_share=0.5, command_samples=2, command_s=1.0,
+                         command_projected_s=projected)
     rp = ReproduceBench(seconds=5.0, runs=30, reproduce_s=reproduce, session_s=1.0,
                         session_share=1.0 / reproduce, session_bytes=1)
     return dict(synthesis=syn, closed_loop=cl, monte_carlo=mc, reproduce=rp)

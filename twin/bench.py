@@ -292,8 +292,14 @@ class MonteCarloBench:
     sweep_all_cores_s: float  # the same chunks over `workers` processes (pool started before the clock)
     sweep_all_cores_per_s: float
     projected_s: float  # TARGET_SAMPLES samples at sweep_all_cores_per_s
-    stepping_s: float  # mj_step alone for one run (the nominal run's torques replayed, the batch's model)
+    physics_step: float  # s, the Monte Carlo's physics step (validation.monte_carlo.physics_timestep)
+    integrator: str  # and its integrator
+    stepping_s: float  # mj_step alone for one run at that step (the nominal run's torques replayed)
     stepping_floor_s: float  # TARGET_SAMPLES samples' stepping spread perfectly over the cores: the C floor
+    outside_c_share: float  # of the one-process sweep, the share not spent in mj_step (1 - runs x stepping_s / it)
+    command_samples: int  # samples of the whole `belt-twin validate` timed here
+    command_s: float  # that whole command (design, consistency, budget, Monte Carlo, report, session)
+    command_projected_s: float  # the whole command at TARGET_SAMPLES: command_s + the extra samples at the sweep rate
 
 
 def bench_monte_carlo(scenario: Scenario, designs, *, samples: int, workers: int) -> MonteCarloBench:
@@ -304,22 +310,37 @@ def bench_monte_carlo(scenario: Scenario, designs, *, samples: int, workers: int
     t = measure_throughput(samples=samples, duration=scenario.duration, workers=workers, scenario=scenario,
                            designs=dict(designs))
     nominal = scenario.box.nominal()
-    loop = LoopSettings.from_scenario(scenario, scenario.effects)
-    torques = run_closed_loop(scenario=scenario, design=designs[HINF], plant="twin",
-                              case=nominal).tau[:-1].tolist()
-    model = stripped_twin_model(plant=scenario.plant, case=nominal, effects=scenario.effects,
-                                timestep=scenario.physics_timestep, integrator=scenario.physics_integrator)
+    mc = scenario.monte_carlo_scenario()  # the Monte Carlo's own step and integrator
+    loop = LoopSettings.from_scenario(mc, mc.effects)
+    torques = run_closed_loop(scenario=mc, design=designs[HINF], plant="twin", case=nominal).tau[:-1].tolist()
+    model = stripped_twin_model(plant=mc.plant, case=nominal, effects=mc.effects, timestep=mc.physics_timestep,
+                                integrator=mc.physics_integrator)
     ids = twin_ids(model)
     stepping_s = best_time(lambda: _replay(model, ids, torques, loop.substeps), repeats=3)
     rate = t.samples_per_second(t.sweep_all_cores_s)
+    command_s = _time_validate(scenario, designs, samples=samples, workers=workers)
     return MonteCarloBench(
         samples=t.samples, controllers=t.controllers, seconds=t.duration, workers=t.workers,
         one_by_one_s=t.one_by_one_s, one_by_one_per_s=t.samples_per_second(t.one_by_one_s),
         batched_s=t.batched_s, batched_per_s=t.samples_per_second(t.batched_s),
         sweep_serial_s=t.sweep_serial_s, sweep_serial_per_s=t.samples_per_second(t.sweep_serial_s),
         sweep_all_cores_s=t.sweep_all_cores_s, sweep_all_cores_per_s=rate,
-        projected_s=TARGET_SAMPLES / rate, stepping_s=stepping_s,
-        stepping_floor_s=TARGET_SAMPLES * t.controllers * stepping_s / min(workers, os.cpu_count() or 1))
+        projected_s=TARGET_SAMPLES / rate, physics_step=mc.physics_timestep, integrator=mc.physics_integrator.value,
+        stepping_s=stepping_s,
+        stepping_floor_s=TARGET_SAMPLES * t.controllers * stepping_s / min(workers, os.cpu_count() or 1),
+        outside_c_share=max(0.0, 1.0 - t.runs * stepping_s / t.sweep_serial_s),
+        command_samples=samples, command_s=command_s,
+        command_projected_s=command_s + (TARGET_SAMPLES - samples) / rate)
+
+
+def _time_validate(scenario: Scenario, designs, *, samples: int, workers: int) -> float:
+    """Wall time of the whole :func:`twin.validation.run.validate` of ``samples`` samples (a temporary folder)."""
+    from twin.validation.run import validate, with_overrides
+
+    with tempfile.TemporaryDirectory(prefix="belt-twin-bench-") as tmp:
+        seconds, _ = timed(lambda: validate(with_overrides(scenario, samples=samples), Path(tmp) / "validation",
+                                            executor="local", workers=workers, designs=dict(designs)))
+    return seconds
 
 
 # ----------------------------------------------------------------------------- reproduce
@@ -455,7 +476,7 @@ def check_targets(*, quick: bool, synthesis, closed_loop: ClosedLoopBench, monte
 
     checks = [check("twin_over_raw", closed_loop.twin_over_raw, 1.5, "x")]
     checks += [check(f"synthesis_{s.controller}", s.repeated_s, 0.3, "s") for s in synthesis]
-    checks.append(check(f"monte_carlo_{TARGET_SAMPLES}", monte_carlo.projected_s, 60.0, "s"))
+    checks.append(check(f"monte_carlo_{TARGET_SAMPLES}", monte_carlo.command_projected_s, 60.0, "s"))
     checks.append(check("reproduce", reproduce.reproduce_s, 60.0, "s"))
     return tuple(checks)
 
@@ -541,10 +562,16 @@ def bench_table(report: BenchReport) -> str:
         ("Monte Carlo sweep, one process", f"{mc.sweep_serial_per_s:.2f} samples/s", "with the predictions"),
         (f"Monte Carlo sweep, all cores ({mc.workers} processes)", f"{mc.sweep_all_cores_per_s:.2f} samples/s",
          "with the predictions"),
-        (f"Monte Carlo {TARGET_SAMPLES} samples, projected", f"{mc.projected_s:.1f} s",
+        (f"Monte Carlo sweep of {TARGET_SAMPLES} samples, projected", f"{mc.projected_s:.1f} s",
+         f"at {mc.integrator} {mc.physics_step:g} s"),
+        (f"  its C stepping alone at {mc.integrator} {mc.physics_step:g} s, perfectly parallel",
+         f"{mc.stepping_floor_s:.1f} s ({mc.stepping_s:.3f} s per run)", "the floor"),
+        ("  share of the one-process sweep outside C (mj_step)", f"{100 * mc.outside_c_share:.0f} %",
+         "controllers, predictions, metrics"),
+        (f"belt-twin validate --samples {mc.command_samples}, whole command", f"{mc.command_s:.1f} s",
+         "design, consistency, budget at the reference step, Monte Carlo, report"),
+        (f"belt-twin validate --samples {TARGET_SAMPLES}, projected", f"{mc.command_projected_s:.1f} s",
          targets[f"monte_carlo_{TARGET_SAMPLES}"]),
-        ("  its C stepping alone, perfectly parallel", f"{mc.stepping_floor_s:.1f} s "
-                                                       f"({mc.stepping_s:.3f} s per run)", ""),
         (f"reproduce ({rp.runs} runs of {rp.seconds:g} s)", f"{rp.reproduce_s:.2f} s", targets["reproduce"]),
         ("  of which Rerun logging", f"{rp.session_s:.2f} s ({100 * rp.session_share:.1f} %)", ""),
         (f"rendering {rd.width}x{rd.height} ({rd.backend})",

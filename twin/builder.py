@@ -234,10 +234,9 @@ def _check(plant, case, effects, timestep, integrator) -> TwinMechanism:
     if effects.physical_backlash and not plant.backlash > 0:
         raise ParameterError("plant.backlash", plant.backlash, "> 0 when effects.physical_backlash is on")
     stop = plant.backlash_timeconst if backlash is BacklashModel.SLACK_HINGE else None
-    check_step(timestep=timestep, integrator=integrator, stop_timeconst=stop,
+    zeta = contact.dampratio(plant.backlash_restitution) if stop is not None else 1.0  # refuses a bad one
+    check_step(timestep=timestep, integrator=integrator, stop_timeconst=stop, stop_dampratio=zeta,
                mode_frequency=drive_belt_frequency(plant, case, idler))
-    if stop is not None:
-        contact.dampratio(plant.backlash_restitution)  # refuses a restitution no damping ratio gives
     return chosen
 
 

@@ -5,13 +5,17 @@ Two dynamics of the twin set how coarse a step may be:
 - **The backlash stop** (the slack hinge's limit): MuJoCo's soft constraint
   with ``solreflimit = (tc, zeta)`` and impedance ``d`` moves the slack, while
   in contact, as ``r'' + (2/tc) r' + r/(tc zeta)^2 = (1 - d) a_u`` (MuJoCo's
-  "Computation: soft constraints"): a critically damped stop has a double pole
-  at ``-1/tc``. Its position and velocity enter the constraint's reference
-  acceleration explicitly, so the stop is resolved when
-  ``h <= tc / STOP_STEPS[integrator]``: ``tc / 2`` with ``implicitfast``
-  (MuJoCo's own rule, ``refsafe``; at ``h = tc`` the semi-implicit update of
-  the critically damped stop is unstable) and ``tc`` with ``rk4`` (``h/tc = 1``
-  on the stop's pole: a third of RK4's real-axis stability bound 2.785).
+  "Computation: soft constraints"), whose fastest pole has
+  ``|lambda| = 1/(tc zeta)`` for ``zeta <= 1`` and ``(1 + sqrt(1 - 1/zeta^2))/tc``
+  above. Its position and velocity enter the constraint's reference
+  acceleration explicitly in both integrators, so the stop is resolved when
+  ``h |lambda| <= STOP_H_LAMBDA = 0.5``: for the critically damped stop that is
+  ``h <= tc / 2``, MuJoCo's own rule (``refsafe``). Measured on a free impact
+  (``tests/test_twin_backlash.py``): the restitution of the default stop
+  (0.135) comes out 0.148 at ``h = tc/5`` with ``implicitfast`` and 0.144 with
+  ``rk4``, but 0.243 with ``rk4`` at ``h = tc`` (and a bouncier stop of
+  restitution 0.5 gains energy there: 2.2), so RK4's larger
+  stability region does not buy a coarser step on the stop.
 - **The drive-belt mode**: the stiff 12T-24T belt between the drive disc and
   the idler hub, ``omega^2 = K_db (1/J_hub + 1/(g_di^2 J_drive))`` with the
   36-tooth pulley free inside the gap (its highest value: 2.3e3 rad/s at the
@@ -44,8 +48,8 @@ class Integrator(enum.StrEnum):
     RK4 = "rk4"  # fourth-order Runge-Kutta (first order across the stop's impacts)
 
 
-#: Steps per stop time constant each integrator needs (module docstring).
-STOP_STEPS = {Integrator.IMPLICITFAST: 2.0, Integrator.RK4: 1.0}
+#: Largest ``h |lambda|`` on the stop's fastest pole, both integrators (module docstring).
+STOP_H_LAMBDA = 0.5
 #: Largest ``omega h`` of the drive-belt mode each integrator resolves: half its stability bound.
 MODE_OMEGA_H = {Integrator.IMPLICITFAST: 1.0, Integrator.RK4: 2.0 * math.sqrt(2.0) / 2.0}
 
@@ -75,19 +79,25 @@ def drive_belt_mode(*, K_drive_belt: float, J_hub: float, J_drive: float, g_di: 
     return math.sqrt(K_drive_belt * (1.0 / J_hub + 1.0 / (g_di**2 * J_drive)))
 
 
-def largest_step(*, integrator: Integrator, stop_timeconst: float | None,
-                 mode_frequency: float | None) -> float:
-    """The coarsest step that resolves the stop and the drive-belt mode (``None``: absent)."""
+def stop_pole(*, timeconst: float, dampratio: float) -> float:
+    """``|lambda|`` (1/s) of the fastest pole of the stop's contact dynamics (module docstring)."""
+    if dampratio <= 1.0:
+        return 1.0 / (timeconst * dampratio)
+    return (1.0 + math.sqrt(1.0 - 1.0 / dampratio**2)) / timeconst
+
+
+def largest_step(*, integrator: Integrator, stop_pole: float | None, mode_frequency: float | None) -> float:
+    """The coarsest step that resolves the stop (pole ``stop_pole``) and the drive-belt mode (``None``: absent)."""
     steps = [math.inf]
-    if stop_timeconst is not None:
-        steps.append(stop_timeconst / STOP_STEPS[integrator])
+    if stop_pole is not None:
+        steps.append(STOP_H_LAMBDA / stop_pole)
     if mode_frequency is not None:
-        steps.append(MODE_OMEGA_H[integrator] / mode_frequency)
+        steps.append(MODE_OMEGA_H[Integrator(integrator)] / mode_frequency)
     return min(steps)
 
 
 def check_step(*, timestep: float, integrator: Integrator, stop_timeconst: float | None,
-               mode_frequency: float | None, name: str = "physics_timestep") -> None:
+               stop_dampratio: float = 1.0, mode_frequency: float | None, name: str = "physics_timestep") -> None:
     """Refuse a ``timestep`` that does not resolve the stop or the drive-belt mode (module docstring).
 
     Raises
@@ -98,13 +108,15 @@ def check_step(*, timestep: float, integrator: Integrator, stop_timeconst: float
     integrator = Integrator(integrator)
     rel = 1e-9  # a step equal to the bound (2.5e-4 for tc = 5e-4) is accepted despite round-off
     if stop_timeconst is not None:
-        bound = stop_timeconst / STOP_STEPS[integrator]
+        pole = stop_pole(timeconst=stop_timeconst, dampratio=stop_dampratio)
+        bound = STOP_H_LAMBDA / pole
         if timestep > bound * (1 + rel):
             raise ParameterError(
                 name, timestep,
                 f"<= {bound:.6g} s with {integrator.value}: the backlash stop's time constant "
-                f"plant.backlash_timeconst = {stop_timeconst:.6g} s needs {STOP_STEPS[integrator]:g} "
-                "step(s) per time constant (a finer step, another integrator, or a slower stop)")
+                f"plant.backlash_timeconst = {stop_timeconst:.6g} s (damping ratio {stop_dampratio:.3g}, "
+                f"fastest pole {pole:.4g} 1/s) needs h |lambda| <= {STOP_H_LAMBDA:g} "
+                "(a finer step, or a slower stop)")
     if mode_frequency is not None:
         bound = MODE_OMEGA_H[integrator] / mode_frequency
         if timestep > bound * (1 + rel):

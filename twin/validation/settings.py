@@ -21,8 +21,8 @@ module), saved with every scenario and read back from TOML::
     chunk_size = 16
     fault_samples = []
     fault_K_L_scale = 1000000.0
-    physics_timestep = 0.0005
-    physics_integrator = "rk4"
+    physics_timestep = 0.0002
+    physics_integrator = "implicitfast"
 
 Why the defaults are what they are:
 
@@ -46,7 +46,7 @@ Why the defaults are what they are:
     Half-widths of the uniform perturbations, in percent of the nominal value:
     backlash and friction are the least known numbers (paper: one measured
     backlash; LuGre levels assumed), belt stiffness is an ECP catalogue value.
-``physics_timestep = 5e-4``, ``physics_integrator = "rk4"``
+``physics_timestep = 2e-4``, ``physics_integrator = "implicitfast"``
     The Monte Carlo's own physics step, coarser than the reference runs'
     (``Scenario.physics_timestep``): chosen by ``belt-twin convergence``,
     where its largest load-angle error against the fine reference stays
@@ -113,8 +113,8 @@ class MonteCarloSettings:
     chunk_size: int = 16  # samples per executor task (the results do not depend on it)
     fault_samples: tuple[int, ...] = ()  # sample indices run with the injected fault
     fault_K_L_scale: float = 1e6  # the fault: K_L times this (the twin's integration diverges)
-    physics_timestep: float = 5e-4  # s, the Monte Carlo's MuJoCo step (belt-twin convergence)
-    physics_integrator: Integrator = Integrator.RK4  # MuJoCo's integrator of the Monte Carlo runs
+    physics_timestep: float = 2e-4  # s, the Monte Carlo's MuJoCo step (belt-twin convergence)
+    physics_integrator: Integrator = Integrator.IMPLICITFAST  # MuJoCo's integrator of the Monte Carlo runs
 
     def __post_init__(self):
         _require_count("samples", self.samples, 0)

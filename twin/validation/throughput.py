@@ -1,7 +1,8 @@
 """How fast the Monte Carlo sweep runs: one at a time, batched, on every core.
 
 :func:`measure_throughput` times the same ``samples`` perturbed plants (each
-run by every controller for ``duration`` seconds of simulated time) three ways:
+run by every controller for ``duration`` seconds of simulated time, at the
+Monte Carlo's physics step and integrator, ``[validation.monte_carlo]``) three ways:
 
 ``one_by_one``
     :func:`twin.closed_loop.run_closed_loop` on the twin, one run after the
@@ -105,16 +106,18 @@ def measure_throughput(*, samples: int = 8, duration: float = 5.0, workers: int 
     sims = [SimSpec(plant=s.plant, case=s.case, design=d, label=f"{n}/{s.name}") for s in drawn
             for n, d in designs.items()]
 
+    at_step = sc.monte_carlo_scenario()  # the twin runs at the Monte Carlo's step, as run_chunk runs them
     t0 = time.perf_counter()
     for sim in sims:
         try:
-            run_closed_loop(scenario=replace(sc, plant=sim.plant), design=sim.design, plant="twin", case=sim.case)
+            run_closed_loop(scenario=replace(at_step, plant=sim.plant), design=sim.design, plant="twin",
+                            case=sim.case)
         except RunDiverged:
             pass
     one_by_one = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    run_twin_batch(scenario=sc, sims=sims)
+    run_twin_batch(scenario=at_step, sims=sims)
     batched = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -131,7 +134,7 @@ def measure_throughput(*, samples: int = 8, duration: float = 5.0, workers: int 
         run_tasks(ex, tasks)
         all_cores = time.perf_counter() - t0
     return Throughput(samples=samples, controllers=len(designs), duration=duration,
-                      physics_steps=round(duration / sc.physics_timestep), workers=n,
+                      physics_steps=round(duration / at_step.physics_timestep), workers=n,
                       one_by_one_s=one_by_one, batched_s=batched, sweep_serial_s=serial,
                       sweep_all_cores_s=all_cores)
 
