@@ -251,7 +251,7 @@ def test_a_merged_idler_is_turned_for_drawing():
 @pytest.mark.parametrize("effects", [
     Effects(),  # compliant drive belt, slack hinge
     Effects(drive_belt_compliance=False),  # rigid drive belt (equality), slack hinge
-    Effects(idler_inertia=False, drive_belt_compliance=False),  # merged idler, dead zone
+    Effects(idler_inertia=False, drive_belt_compliance=False, belt_damping=False),  # merged idler, dead zone
     Effects.none(),  # merged idler, engaged
 ], ids=["compliant", "rigid", "dead_zone", "none"])
 def test_the_replayed_pose_reads_back_through_the_twin(effects):

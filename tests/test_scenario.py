@@ -191,7 +191,7 @@ scenarios = st.builds(
         plant=PlantParams(K_L=K_L, backlash=alpha, transmission=Transmission(teeth_load=teeth),
                           lugre_drive=LuGre(sigma0=sigma0, stribeck_exponent=n)),
         box=InertiaBox(J_d_star=(j_lo, j_lo + j_span), J_l=(6.5e-3, 8.5e-3)),
-        reference=ref, duration=dur, control_period=k * 1e-4, physics_timestep=1e-4,
+        reference=ref, duration=dur, control_period=2 * k * 1e-4, physics_timestep=1e-4,  # the 2e-4 MC step too
         effects=Effects(**dict(zip(Effects.__dataclass_fields__, effects))),
         reduced=ReducedOptions(dead_zone=dz, lugre=mode)),
     name=st.text("abcxyzABC019-_. é\"'\\ü€", min_size=1, max_size=12),

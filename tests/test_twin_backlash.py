@@ -12,6 +12,7 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 from twin.builder import BacklashModel, build_twin, gap_penetration_bound  # noqa: E402
+from twin.errors import ParameterError  # noqa: E402
 from twin.parameters import InertiaBox, PlantParams  # noqa: E402
 from twin.physics import TwinPhysics  # noqa: E402
 from twin.scenario import Effects  # noqa: E402
@@ -116,3 +117,75 @@ def test_impacts_under_random_torque_stay_within_the_documented_penetration():
     assert engaged_changes >= 4  # the gap was crossed back and forth: real impacts
     bound = gap_penetration_bound(plant=PLANT, impact_speed=speed, contact_torque=contact)
     assert overshoot / PLANT.transmission.g_il <= bound
+
+
+def _free_impact(restitution: float, h: float, integrator: str = "implicitfast", v0: float = 1.0,
+                 phase: float = 0.5) -> float:
+    """The restitution measured on the twin's slack hinge: belts, viscous friction and LuGre removed.
+
+    The 36-tooth pulley starts ``phase`` of a step's travel before its stop at
+    ``v0`` relative to the hub; nothing else acts, so after the contact the
+    relative speed is constant: ``e = -v_after / v0``.
+    """
+    plant = dataclasses.replace(PLANT, backlash_restitution=restitution)
+    twin = build_twin(plant=plant, case=BOX.nominal(), effects=Effects(lugre=False), timestep=h,
+                      integrator=integrator, scene=False)
+    m = twin.model
+    m.tendon_stiffness[:] = 0.0
+    m.tendon_damping[:] = 0.0
+    m.dof_damping[:] = 0.0
+    d = mujoco.MjData(m)
+    ids = TwinPhysics.from_twin(twin).ids
+    d.qpos[ids.qpos_slack] = twin.slack_gap - phase * v0 * h
+    d.qvel[ids.qvel_slack] = v0
+    mujoco.mj_step(m, d, nstep=round(0.01 / h))  # the contact lasts about 2 tc = 1 ms
+    return -float(d.qvel[ids.qvel_slack]) / v0
+
+
+@pytest.mark.parametrize("e", [PLANT.backlash_restitution, 0.5, 0.05])
+def test_the_stop_has_the_restitution_of_its_parameter(e):
+    """At h = tc/500 the measured restitution is the parameter's (twin.contact's closed form) to 0.002."""
+    assert _free_impact(e, 1e-6) == pytest.approx(e, abs=2e-3)
+
+
+def test_the_default_stop_is_nearly_plastic_and_its_restitution_depends_on_where_the_impact_falls():
+    """At 1e-4 s (h = tc/5) the measured restitution of the 0.135 stop depends on the impact's phase in its
+    step: 0.091 to 0.145 over ten phases (mean 0.117), against 0.131 to 0.140 at 1e-5 s (assets/README.md)."""
+    e = PLANT.backlash_restitution
+    assert e == pytest.approx(np.exp(-2.0), rel=1e-12)
+    fine = [_free_impact(e, 1e-5, phase=p) for p in np.linspace(0.05, 0.95, 4)]
+    coarse = [_free_impact(e, H, phase=p) for p in np.linspace(0.05, 0.95, 10)]
+    assert max(abs(x - e) for x in fine) < 0.04 * e
+    assert 0.6 * e < min(coarse) and max(coarse) < 1.2 * e
+    assert np.mean(coarse) == pytest.approx(e, rel=0.15)
+    assert np.ptp(coarse) > 5 * np.ptp(fine)  # first order in the step: the spread shrinks with h
+
+
+@pytest.mark.parametrize("effects", [Effects(), DEAD_ZONE], ids=["slack-hinge", "dead-zone"])
+def test_no_torque_is_transmitted_inside_the_gap(effects):
+    """Random torque, every step: inside the gap the stop (slack hinge) and the belt (dead zone) carry nothing."""
+    twin = build_twin(plant=PLANT, case=BOX.nominal(), effects=effects, timestep=H, scene=False)
+    physics = TwinPhysics.from_twin(twin)
+    m, d, ids = physics.mj_model, physics.mj_data, physics.ids
+    inside = 0
+    for u in np.random.default_rng(5).uniform(-PLANT.torque_limit, PLANT.torque_limit, size=300):
+        d.ctrl[ids.ctrl_motor] = u
+        for _ in range(10):
+            mujoco.mj_step(m, d)
+            mujoco.mj_forward(m, d)  # forces of the state just reached
+            if twin.backlash is BacklashModel.SLACK_HINGE:
+                if abs(d.qpos[ids.qpos_slack]) < twin.slack_gap:
+                    inside += 1
+                    limit = d.efc_type == mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT
+                    assert not np.any(d.efc_force[:d.nefc][limit[:d.nefc]])
+            elif abs(d.ten_length[ids.load_belt]) < ALPHA:
+                inside += 1
+                assert physics.belt_torque() == 0.0
+    assert inside > 300  # the gap was crossed
+
+
+def test_the_dead_zone_refuses_a_belt_damper():
+    """Inside the gap the belt transmits nothing; MuJoCo's tendon damper would act there (up to 0.06 N m)."""
+    with pytest.raises(ParameterError, match="effects.belt_damping"):
+        build_twin(plant=PLANT, case=BOX.nominal(), effects=dataclasses.replace(DEAD_ZONE, belt_damping=True),
+                   timestep=H, scene=False)

@@ -92,3 +92,15 @@ def test_loop_effects_shape_the_environment():
     assert env.physics.motor_torque() == 2.0
     exact = np.array([env.physics.drive_angle(), env.physics.load_angle()])
     np.testing.assert_array_equal(ts.observation["encoders"], exact)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_a_reset_is_at_rest_with_the_load_turned_with_the_slack(seed):
+    """Wherever the slack starts in its gap, the belt is relaxed: no belt torque, no motion."""
+    env = make_environment(scenario=SCENARIO, seed=seed, scene=False)
+    env.reset()
+    p = env.physics
+    assert abs(p.belt_torque()) < 1e-9
+    assert abs(p.load_angle() + p.backlash_angle()) < 1e-15  # the load moved with the slack (load side)
+    assert np.all(p.data.qvel == 0.0)
+    assert abs(p.backlash_angle()) <= SCENARIO.plant.backlash

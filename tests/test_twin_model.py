@@ -13,6 +13,7 @@ import pytest
 from twin import builder
 from twin.assets import asset_path
 from twin.builder import BacklashModel, IdlerModel, build_twin, mechanism
+from twin.contact import restitution
 from twin.errors import ParameterError
 from twin.parameters import InertiaBox, InertiaCase, LuGre, PlantParams
 from twin.physics import twin_ids
@@ -41,7 +42,9 @@ def valid_effects():
     out = []
     for bits in itertools.product((False, True), repeat=len(PHYSICAL)):
         e = dataclasses.replace(Effects.none(), **dict(zip(PHYSICAL, bits)))
-        if not (e.drive_belt_compliance and not e.idler_inertia):
+        refused = ((e.drive_belt_compliance and not e.idler_inertia)  # a massless idler between two belts
+                   or (e.physical_backlash and not e.idler_inertia and e.belt_damping))  # a damper in the dead zone
+        if not refused:
             out.append(e)
     return out
 
@@ -159,7 +162,7 @@ def test_each_mechanism_is_in_the_compiled_model():
 def test_parameter_changes_reach_the_compiled_model():
     plant = dataclasses.replace(
         PLANT, K_L=5.5, c_belt=0.03, K_drive_belt=150.0, c_d=0.007, c_l=0.02, backlash=0.01,
-        backlash_timeconst=8e-4, backlash_dampratio=0.7, backlash_impedance=0.95, torque_limit=0.3,
+        backlash_timeconst=8e-4, backlash_restitution=0.2, backlash_impedance=0.95, torque_limit=0.3,
         lugre_drive=LuGre(sigma0=12.0, sigma1=0.02, coulomb=0.011, static=0.02, stribeck_velocity=0.03),
     )
     case = InertiaCase("probe", 7e-4, 8e-3)
@@ -171,7 +174,8 @@ def test_parameter_changes_reach_the_compiled_model():
     np.testing.assert_allclose(m.joint(builder.DRIVE_JOINT).damping, [0.007])
     np.testing.assert_allclose(m.joint(builder.LOAD_JOINT).damping, [0.02])
     np.testing.assert_allclose(m.joint(builder.SLACK_JOINT).range, [-0.02, 0.02])
-    np.testing.assert_allclose(m.joint(builder.SLACK_JOINT).solref, [8e-4, 0.7])
+    tc, zeta = m.joint(builder.SLACK_JOINT).solref
+    assert tc == 8e-4 and restitution(zeta) == pytest.approx(0.2, rel=1e-9)  # measured in MuJoCo: test_twin_backlash
     np.testing.assert_allclose(m.joint(builder.SLACK_JOINT).solimp[:2], [0.95, 0.95])
     np.testing.assert_allclose(m.actuator(builder.MOTOR).forcerange, [-0.3, 0.3])
     np.testing.assert_allclose(m.body(builder.LOAD_BODY).inertia[2], 8e-3)
@@ -225,7 +229,7 @@ def test_the_same_seed_gives_the_same_trajectory():
     (dict(plant=dataclasses.replace(PLANT, lugre_load=LuGre(stribeck_exponent=1.0))),
      "plant.lugre_load.stribeck_exponent"),
     (dict(plant=dataclasses.replace(PLANT, backlash=0.0)), "plant.backlash"),
-    (dict(plant=dataclasses.replace(PLANT, backlash_timeconst=1e-4)), "plant.backlash_timeconst"),
+    (dict(plant=dataclasses.replace(PLANT, backlash_timeconst=1e-4)), "physics_timestep"),  # the step is refused
     (dict(effects=Effects(idler_inertia=False)), "effects.drive_belt_compliance"),
     (dict(plant="K_L=8.45"), "plant"),
     (dict(effects=None), "effects"),
@@ -241,8 +245,8 @@ def test_invalid_parameters_are_refused_before_compiling(monkeypatch, kwargs, na
     assert err.value.name == name
 
 
-@pytest.mark.parametrize("field, value", [("backlash_timeconst", 0.0), ("backlash_dampratio", -1.0),
-                                          ("backlash_impedance", 1.0)])
+@pytest.mark.parametrize("field, value", [("backlash_timeconst", 0.0), ("backlash_restitution", 0.0),
+                                          ("backlash_restitution", 1.0), ("backlash_impedance", 1.0)])
 def test_contact_parameters_are_validated(field, value):
     with pytest.raises(ParameterError) as err:
         dataclasses.replace(PLANT, **{field: value})

@@ -153,3 +153,28 @@ def test_prediction_under_the_twins_loop_is_the_reduced_model_run(designs, loop)
         np.testing.assert_allclose(run.theta_l, traj.theta_l, rtol=0, atol=1e-10)
         saturated |= bool(np.max(np.abs(traj.tau)) == scenario.plant.torque_limit)
     assert saturated == effects.torque_saturation
+
+
+def test_twin_batch_at_the_monte_carlo_step_is_run_closed_loop_bit_for_bit(designs):
+    """The Monte Carlo's own step and integrator (validation.monte_carlo): batched equals one by one."""
+    mc = SHORT.monte_carlo_scenario()
+    assert mc.physics_timestep == SHORT.validation.monte_carlo.physics_timestep
+    sims = _sims(designs, mc)[:4]
+    for sim, run in zip(sims, run_twin_batch(scenario=mc, sims=sims)):
+        traj = run_closed_loop(scenario=dataclasses.replace(mc, plant=sim.plant), design=sim.design,
+                               plant="twin", case=sim.case)
+        np.testing.assert_array_equal(run.theta_l, traj.theta_l)
+        np.testing.assert_array_equal(run.tau, traj.tau)
+
+
+@pytest.mark.parametrize("effects", [None, Effects()], ids=["ideal loop", "the twin's loop"])
+def test_vectorized_predictions_equal_one_by_one_predictions(designs, effects):
+    """Every sample and controller in one array equals each predicted alone, to 1e-12 rad."""
+    scenario = dataclasses.replace(SHORT, duration=0.5)
+    sims = _sims(designs, scenario)
+    together = predict_batch(scenario=scenario, sims=sims, effects=effects)
+    for sim, run in zip(sims, together):
+        alone = predict_batch(scenario=scenario, sims=[sim], effects=effects)[0]
+        np.testing.assert_allclose(run.theta_l, alone.theta_l, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(run.tau, alone.tau, rtol=0, atol=1e-12)
+    assert len(together) >= 6
