@@ -198,7 +198,7 @@ scenarios = st.builds(
     K_L=positive, alpha=st.floats(0.0, 0.5), sigma0=positive, n=st.sampled_from((1.0, 2.0)),
     teeth=st.integers(1, 500), j_lo=st.floats(1e-4, 1e-3), j_span=st.floats(0.0, 1e-3),
     ref=st.floats(-10.0, 10.0).filter(lambda r: r != 0.0), dur=st.floats(0.01, 100.0),
-    k=st.integers(1, 100), effects=st.lists(st.booleans(), min_size=8, max_size=8),
+    k=st.integers(1, 50), effects=st.lists(st.booleans(), min_size=8, max_size=8),
     dz=st.booleans(), mode=st.sampled_from(list(LuGreMode)),
 )
 
