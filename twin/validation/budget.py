@@ -317,7 +317,8 @@ def compute_budget(scenario: Scenario, designs: Mapping[str, Design]) -> dict:
     merged = {}
     for task in budget_tasks(scenario, designs, refs):
         merged.update(budget_task(task))
-    return assemble(merged, controllers=list(designs), cases=[c.name for c in scenario.box.cases()])
+    return assemble(merged, controllers=list(designs), cases=[c.name for c in scenario.box.cases()],
+                    integration_floor_rms_rad=scenario.validation.integration_floor_rms_rad)
 
 
 # --------------------------------------------------------------------------- assembly
@@ -341,7 +342,8 @@ def entry_value(results: Mapping[str, dict], config: str | None, controller: str
     return {"gap": None, "why": f"reference {ref['reference']['status']}: {ref['reference']['cause']}"}
 
 
-def assemble(results: Mapping[str, dict], *, controllers: Sequence[str], cases: Sequence[str]) -> dict:
+def assemble(results: Mapping[str, dict], *, controllers: Sequence[str], cases: Sequence[str],
+             integration_floor_rms_rad: float | None = None) -> dict:
     """The ``budget`` section of ``validation.json`` from the merged task results.
 
     ``entries``: one object per :data:`ENTRIES` row with, per controller and
@@ -350,7 +352,12 @@ def assemble(results: Mapping[str, dict], *, controllers: Sequence[str], cases: 
     minus twin off, free of the consistency residual) and the twin's status
     with the effect on; ``mean_rms_rad``: per entry and
     controller, the RMS gap averaged over the cases that have one;
-    ``dominant``: per controller, the single effect with the largest mean RMS.
+    ``dominant``: per controller, the single effect with the largest mean RMS;
+    ``above_integration_floor`` (per entry and controller): whether the
+    effect's own change (its mean RMS ``shift``, else its mean RMS gap) is above
+    ``integration_floor_rms_rad``, the RMS load-angle error of the physics step
+    itself against a fine reference (``belt-twin convergence``): an entry at
+    or below it is not resolved by the step (``None``: no floor given).
     """
     entries, mean_rms = [], {}
     for e in ENTRIES:
@@ -365,12 +372,18 @@ def assemble(results: Mapping[str, dict], *, controllers: Sequence[str], cases: 
                                 "shift": shift, "twin_status": _cell(results, e.on, c, case)["twin"]["status"]}
             rms = [v["on"]["rms_rad"] for v in per[c].values() if v["on"] is not None]
             mean_rms.setdefault(e.name, {})[c] = sum(rms) / len(rms) if rms else None
+        above = {}
+        for c in controllers:
+            shifts = [v["shift"]["rms_rad"] for v in per[c].values() if v["shift"] is not None]
+            own = sum(shifts) / len(shifts) if shifts else mean_rms[e.name][c]
+            above[c] = None if integration_floor_rms_rad is None or own is None else own > integration_floor_rms_rad
         entries.append({"name": e.name, "label": e.label, "twin_effects": e.on, "residual_effects": e.off,
                         "reference": e.reference, "reference_label": REFERENCES[e.reference],
-                        "results": per})
+                        "results": per, "above_integration_floor": above})
     dominant = {}
     for c in controllers:
         ranked = [(mean_rms[e.name][c], e.name) for e in ENTRIES if e.single and mean_rms[e.name][c] is not None]
         dominant[c] = max(ranked)[1] if ranked else None
     return {"entries": entries, "mean_rms_rad": mean_rms, "dominant": dominant,
+            "integration_floor_rms_rad": integration_floor_rms_rad,
             "configs": {name: {k: v for k, v in vars(eff).items()} for name, eff in CONFIGS.items()}}

@@ -64,7 +64,12 @@ def budget_section(b: Mapping, controllers: Sequence[str], figure: str | None) -
              "model with its dead zone, `drive_belt_compliance` with the idler as a body of its own "
              "(see `twin/validation/budget.py`). *Residual*: the same gap with the effect off (the "
              "consistency floor); *shift*: the twin with the effect on minus the twin with it off.", ""]
-    head = ["effect"] + [f"{c}: RMS gap (residual) [shift]" for c in controllers]
+    floor = b.get("integration_floor_rms_rad")
+    if floor is not None:
+        lines += [f"*Above the floor*: whether the entry's own change (its shift, else its gap) is above the "
+                  f"integration floor, the physics step's own RMS load-angle error ({floor:.3g} rad, "
+                  "`belt-twin convergence`); an entry at or below it is not resolved by the step.", ""]
+    head = ["effect"] + [f"{c}: RMS gap (residual) [shift]" for c in controllers] + ["above the floor"]
     rows = []
     for e in b["entries"]:
         row = [e["name"]]
@@ -74,6 +79,9 @@ def budget_section(b: Mapping, controllers: Sequence[str], figure: str | None) -
             off = _mean([x["residual"]["rms_rad"] if x["residual"] else None for x in cells])
             shift = _mean([x["shift"]["rms_rad"] if x["shift"] else None for x in cells])
             row.append("n/a" if on is None else f"{on:.3g} ({_fmt(off)}) [{_fmt(shift)}]")
+        above = e.get("above_integration_floor", {})
+        row.append(", ".join(f"{c}: " + ("n/a" if above.get(c) is None else ("yes" if above[c] else "NO"))
+                             for c in controllers))
         rows.append(row)
     lines += ["Mean RMS load-angle gap over the five cases (rad):", "", *_table(head, rows), ""]
     lines += ["**Dominant effect**: " + "; ".join(f"{c}: `{b['dominant'][c] or 'n/a'}`" for c in controllers), ""]

@@ -123,7 +123,8 @@ def _budget(scenario, designs, executor, *, checkpoint, stored, progress, counts
         key = "budget/" + "+".join(g)
         merged.update(found[key] if key in found else stored[key])
     counts.resumed += len(budget_mod.TASK_GROUPS) - len(groups)
-    return budget_mod.assemble(merged, controllers=list(designs), cases=[c.name for c in scenario.box.cases()])
+    return budget_mod.assemble(merged, controllers=list(designs), cases=[c.name for c in scenario.box.cases()],
+                               integration_floor_rms_rad=scenario.validation.integration_floor_rms_rad)
 
 
 def _folder_runs(scenario, designs, executor, progress) -> dict[RunKey, Trajectory]:

@@ -5,6 +5,7 @@ module), saved with every scenario and read back from TOML::
 
     [validation]
     reduced_K_L_scale = 1.0
+    integration_floor_rms_rad = 2.2e-05
 
     [validation.thresholds]
     linearization_rel_error = 0.01
@@ -144,11 +145,16 @@ class ValidationSettings:
     """
 
     reduced_K_L_scale: float = 1.0
+    # rad: RMS load-angle error of the reference-run step (implicitfast, 1e-4 s) against the fine reference,
+    # every controller at the five cases, exact angles (belt-twin convergence; README "The physics step");
+    # each budget entry says whether it is above it. Re-measure it when changing physics_timestep.
+    integration_floor_rms_rad: float = 2.2e-5
     thresholds: Thresholds = field(default_factory=Thresholds)
     monte_carlo: MonteCarloSettings = field(default_factory=MonteCarloSettings)
 
     def __post_init__(self):
         require_positive("reduced_K_L_scale", self.reduced_K_L_scale)
+        require_positive("integration_floor_rms_rad", self.integration_floor_rms_rad)
         for name, cls in (("thresholds", Thresholds), ("monte_carlo", MonteCarloSettings)):
             if not isinstance(getattr(self, name), cls):
                 raise ParameterError(name, getattr(self, name), f"a {cls.__name__}")
