@@ -49,7 +49,7 @@
       </default>
       <!-- The backlash gap: unilateral limit of the slack hinge, +-alpha g_il at the idler
            (alpha = 0.021 rad load side, paper 2.2). Contact softness: assumed, see
-           twin/parameters.py PlantParams.backlash_timeconst / backlash_dampratio /
+           twin/parameters.py PlantParams.backlash_timeconst / backlash_restitution /
            backlash_impedance; penetration bound in assets/README.md. -->
       <default class="slack">
         <joint limited="true" range="-0.042 0.042" solreflimit="0.0005 1"
