@@ -81,7 +81,7 @@ def test_the_monte_carlo_step_flips_no_verdict_of_samples_run_at_the_fine_step()
 
 
 def _build(plant=PlantParams(), **kw):
-    return build_twin(plant=plant, case=SCENARIO.box.nominal(), effects=Effects(), scene=False, **kw)
+    return build_twin(plant=plant, case=SCENARIO.box.paper_case(), effects=Effects(), scene=False, **kw)
 
 
 @pytest.mark.parametrize("integrator, step, bound", [("implicitfast", 5e-4, 2.5e-4), ("rk4", 5e-4, 2.5e-4)])
@@ -107,7 +107,7 @@ def test_a_bouncier_stop_needs_a_finer_step():
 def test_a_step_that_cannot_resolve_the_drive_belt_mode_is_refused():
     """A slow stop (5 ms) leaves the drive belt as the limit: omega h <= 1 with implicitfast."""
     plant = dataclasses.replace(PlantParams(), backlash_timeconst=5e-3)
-    case = SCENARIO.box.nominal()
+    case = SCENARIO.box.paper_case()
     omega = drive_belt_mode(K_drive_belt=plant.K_drive_belt, J_hub=plant.J_idler_bottom + plant.J_idler_backlash,
                             J_drive=case.J_d_star - plant.J_idler_reflected, g_di=2.0)
     assert omega == pytest.approx(np.sqrt(200.0 * (1 / 3.9e-5 + 1 / (4 * 3.8075e-4))), rel=1e-12)  # 2293 rad/s

@@ -32,7 +32,7 @@ class Sweep:
     contact_torque: float  # largest |belt torque| / g_il, N m
 
 
-def sweep(effects: Effects, *, case=BOX.nominal(), speed=0.1, amplitude=0.2) -> Sweep:
+def sweep(effects: Effects, *, case=BOX.paper_case(), speed=0.1, amplitude=0.2) -> Sweep:
     """Drive 0 -> +A -> -A -> +A (rad at the drive) at ``speed`` under a 1 kHz PD on the motor.
 
     Friction off (LuGre on the load would add 2 F_c / K_L = 0.012 rad of belt
@@ -77,8 +77,8 @@ DEAD_ZONE = dataclasses.replace(Effects.none(), physical_backlash=True)
 
 
 @pytest.mark.parametrize("effects, case", [
-    (SLACK, BOX.nominal()), (SLACK, BOX.vertices()[3]), (RIGID_SLACK, BOX.nominal()),
-    (DEAD_ZONE, BOX.nominal()),
+    (SLACK, BOX.paper_case()), (SLACK, BOX.vertices()[3]), (RIGID_SLACK, BOX.paper_case()),
+    (DEAD_ZONE, BOX.paper_case()),
 ], ids=["slack-nominal", "slack-vertex4", "rigid-drive-belt", "dead-zone"])
 def test_slow_sweep_shows_a_lost_motion_of_two_alpha(effects, case):
     s = sweep(effects, case=case)
@@ -95,7 +95,7 @@ def test_the_slack_stays_in_its_gap_within_the_documented_penetration(effects):
 
 def test_impacts_under_random_torque_stay_within_the_documented_penetration():
     """Full twin, a new random torque within the limit every ms for 1 s: many impacts."""
-    twin = build_twin(plant=PLANT, case=BOX.nominal(), effects=Effects(), timestep=H, scene=False)
+    twin = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects(), timestep=H, scene=False)
     assert twin.backlash is BacklashModel.SLACK_HINGE
     physics = TwinPhysics.from_twin(twin)
     m, d, ids = physics.mj_model, physics.mj_data, physics.ids
@@ -128,7 +128,7 @@ def _free_impact(restitution: float, h: float, integrator: str = "implicitfast",
     relative speed is constant: ``e = -v_after / v0``.
     """
     plant = dataclasses.replace(PLANT, backlash_restitution=restitution)
-    twin = build_twin(plant=plant, case=BOX.nominal(), effects=Effects(lugre=False), timestep=h,
+    twin = build_twin(plant=plant, case=BOX.paper_case(), effects=Effects(lugre=False), timestep=h,
                       integrator=integrator, scene=False)
     m = twin.model
     m.tendon_stiffness[:] = 0.0
@@ -164,7 +164,7 @@ def test_the_default_stop_is_nearly_plastic_and_its_restitution_depends_on_where
 @pytest.mark.parametrize("effects", [Effects(), DEAD_ZONE], ids=["slack-hinge", "dead-zone"])
 def test_no_torque_is_transmitted_inside_the_gap(effects):
     """Random torque, every step: inside the gap the stop (slack hinge) and the belt (dead zone) carry nothing."""
-    twin = build_twin(plant=PLANT, case=BOX.nominal(), effects=effects, timestep=H, scene=False)
+    twin = build_twin(plant=PLANT, case=BOX.paper_case(), effects=effects, timestep=H, scene=False)
     physics = TwinPhysics.from_twin(twin)
     m, d, ids = physics.mj_model, physics.mj_data, physics.ids
     inside = 0
@@ -187,5 +187,5 @@ def test_no_torque_is_transmitted_inside_the_gap(effects):
 def test_the_dead_zone_refuses_a_belt_damper():
     """Inside the gap the belt transmits nothing; MuJoCo's tendon damper would act there (up to 0.06 N m)."""
     with pytest.raises(ParameterError, match="effects.belt_damping"):
-        build_twin(plant=PLANT, case=BOX.nominal(), effects=dataclasses.replace(DEAD_ZONE, belt_damping=True),
+        build_twin(plant=PLANT, case=BOX.paper_case(), effects=dataclasses.replace(DEAD_ZONE, belt_damping=True),
                    timestep=H, scene=False)

@@ -66,7 +66,7 @@ def unnamed(model: mujoco.MjModel) -> list[str]:
 
 @pytest.mark.parametrize("effects", [Effects(), Effects.none()], ids=["all", "none"])
 def test_every_element_is_named(effects):
-    twin = build_twin(plant=PLANT, case=BOX.nominal(), effects=effects, timestep=H)
+    twin = build_twin(plant=PLANT, case=BOX.paper_case(), effects=effects, timestep=H)
     assert unnamed(twin.model) == []
     for path in ("scene.xml", "belt_drive.xml"):
         assert unnamed(mujoco.MjModel.from_xml_path(str(asset_path(path)))) == []
@@ -86,7 +86,7 @@ def test_mechanism_file_follows_the_menagerie_element_order():
 def test_the_xml_alone_carries_the_nominal_values():
     """The files load on their own, with the numbers the builder writes for the nominal case."""
     xml = mujoco.MjModel.from_xml_path(str(asset_path("belt_drive.xml")))
-    built = build_twin(plant=PLANT, case=BOX.nominal(), effects=Effects(), timestep=H,
+    built = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects(), timestep=H,
                        scene=False).model
     for field in ("body_inertia", "body_mass", "tendon_stiffness", "tendon_damping",
                   "tendon_lengthspring", "jnt_range", "jnt_solref", "jnt_solimp", "dof_damping",
@@ -98,20 +98,62 @@ def test_the_xml_alone_carries_the_nominal_values():
     assert (xml.nq, xml.na, xml.nu) == (built.nq, built.na, built.nu) == (4, 2, 1)
 
 
+def stored_energy(m: mujoco.MjModel, d: mujoco.MjData) -> float:
+    """Kinetic ``v' M v / 2`` plus the belts' spring energy ``K (L - clip(L, dead band))^2 / 2`` (J).
+
+    Written from the model's mass matrix and tendon fields, not from MuJoCo's
+    energy routines. The LuGre bristles' ``sigma0 z^2 / 2`` and the contact's
+    penetration energy are left out: both are >= 0, so leaving them out only
+    makes the passivity bound below stricter for the rest.
+    """
+    M = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, M)
+    energy = 0.5 * float(d.qvel @ M @ d.qvel)
+    for i in range(m.ntendon):
+        lo, hi = m.tendon_lengthspring[i]
+        L = d.ten_length[i]
+        energy += 0.5 * m.tendon_stiffness[i] * (L - min(max(L, lo), hi)) ** 2
+    return energy
+
+
 @pytest.mark.parametrize("effects", valid_effects(),
                          ids=lambda e: "".join("1" if getattr(e, n) else "0" for n in PHYSICAL))
-def test_the_scene_steps_a_second_of_random_torque_without_warnings(effects):
+def test_the_scene_under_random_torque_is_passive(effects):
+    """A second of random torque (new every ms): the energy stored never exceeds the motor's work.
+
+    Every element other than the motor (viscous and belt damping, LuGre, the
+    backlash contact) dissipates, so at all times ``E(t) <= W(t)`` with
+    ``W = sum tau_k (theta_d(t_k+1) - theta_d(t_k))``, exact for a torque held over
+    each millisecond. Tolerance 1e-6 of the largest work (measured: ``E - W`` at
+    most -2.6e-5 of it over the 48 combinations, i.e. always below). The load also must move:
+    ``|theta_l|`` passes 0.05 rad. With the saturation on, the applied torque stays
+    within the limit.
+    """
     twin = build_twin(plant=PLANT, case=BOX.case("vertex4"), effects=effects, timestep=H)
     m = twin.model
     d = mujoco.MjData(m)
     ctrl = np.random.default_rng(20240).uniform(-0.6, 0.6, size=1000)  # a new torque every 1 ms
     ids = twin_ids(m)
+    work, worst, work_max, load_max, torque_max = 0.0, -np.inf, 0.0, 0.0, 0.0
     for u in ctrl:
         d.ctrl[ids.ctrl_motor] = u
+        before = d.qpos[ids.qpos_drive]
         mujoco.mj_step(m, d, 10)
+        mujoco.mj_forward(m, d)  # tendon lengths and the applied torque at the new state
+        tau = d.actuator_force[ids.force_motor]
+        work += tau * (d.qpos[ids.qpos_drive] - before)
+        worst = max(worst, stored_energy(m, d) - work)
+        work_max = max(work_max, work)
+        load_max = max(load_max, abs(d.qpos[ids.qpos_load]))
+        torque_max = max(torque_max, abs(tau))
     assert d.time == pytest.approx(1.0)
     assert [w.number for w in d.warning] == [0] * len(d.warning)
-    assert np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel)) and np.all(np.isfinite(d.act))
+    assert work_max > 0.0 and worst <= 1e-6 * work_max, (worst, work_max)
+    assert load_max > 0.05
+    if effects.torque_saturation:
+        assert torque_max <= PLANT.torque_limit
+    else:
+        assert torque_max > PLANT.torque_limit  # the random torque reaches 0.6 N m
 
 
 def test_effects_select_the_mechanisms():
@@ -133,11 +175,11 @@ def test_effects_select_the_mechanisms():
 
 
 def test_each_mechanism_is_in_the_compiled_model():
-    m_all = build_twin(plant=PLANT, case=BOX.nominal(), effects=Effects(), timestep=H).model
-    m_none = build_twin(plant=PLANT, case=BOX.nominal(), effects=Effects.none(), timestep=H).model
-    rigid = build_twin(plant=PLANT, case=BOX.nominal(), timestep=H, effects=dataclasses.replace(
+    m_all = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects(), timestep=H).model
+    m_none = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects.none(), timestep=H).model
+    rigid = build_twin(plant=PLANT, case=BOX.paper_case(), timestep=H, effects=dataclasses.replace(
         Effects.none(), idler_inertia=True, physical_backlash=True)).model
-    dead = build_twin(plant=PLANT, case=BOX.nominal(), timestep=H, effects=dataclasses.replace(
+    dead = build_twin(plant=PLANT, case=BOX.paper_case(), timestep=H, effects=dataclasses.replace(
         Effects.none(), physical_backlash=True)).model
     # all on: 4 hinges, 2 bristles, the slack limited to +-alpha g_il, no equality
     assert (m_all.nq, m_all.na, m_all.neq) == (4, 2, 0)
@@ -149,7 +191,7 @@ def test_each_mechanism_is_in_the_compiled_model():
     assert (m_none.nq, m_none.na, m_none.nu, m_none.ntendon) == (2, 0, 1, 1)
     np.testing.assert_allclose(m_none.wrap_prm[m_none.tendon_adr[0]:][:2], [0.25, -1.0])
     assert m_none.actuator_forcelimited[0] == 0
-    np.testing.assert_allclose(m_none.body(builder.DRIVE_BODY).inertia[2], BOX.nominal().J_d_star)
+    np.testing.assert_allclose(m_none.body(builder.DRIVE_BODY).inertia[2], BOX.paper_case().J_d_star)
     # rigid idler with slack: the equality holds the drive belt, which has no stiffness
     assert (rigid.nq, rigid.neq, rigid.eq_active0[0]) == (4, 1, 1)
     assert rigid.tendon_stiffness[tendon(rigid, builder.DRIVE_BELT)] == 0
@@ -187,7 +229,7 @@ def test_parameter_changes_reach_the_compiled_model():
     # tooth counts reach the tendon coefficients
     teeth = dataclasses.replace(PLANT, transmission=dataclasses.replace(
         PLANT.transmission, teeth_load=108))  # g_il = 3
-    mt = build_twin(plant=teeth, case=BOX.nominal(), effects=Effects(), timestep=H).model
+    mt = build_twin(plant=teeth, case=BOX.paper_case(), effects=Effects(), timestep=H).model
     t = tendon(mt, builder.LOAD_BELT)
     adr, num = mt.tendon_adr[t], mt.tendon_num[t]
     np.testing.assert_allclose(mt.wrap_prm[adr:adr + num], [1 / 3, 1 / 3, -1.0])
@@ -197,7 +239,7 @@ def test_parameter_changes_reach_the_compiled_model():
 def test_the_torque_limit_is_enforced_and_switchable():
     for saturation, expected in ((True, PLANT.torque_limit), (False, 5.0)):
         effects = dataclasses.replace(Effects.none(), torque_saturation=saturation)
-        m = build_twin(plant=PLANT, case=BOX.nominal(), effects=effects, timestep=H).model
+        m = build_twin(plant=PLANT, case=BOX.paper_case(), effects=effects, timestep=H).model
         d = mujoco.MjData(m)
         ids = twin_ids(m)
         for command in (5.0, -5.0):
@@ -208,7 +250,7 @@ def test_the_torque_limit_is_enforced_and_switchable():
 
 def test_the_same_seed_gives_the_same_trajectory():
     def run(seed):
-        m = build_twin(plant=PLANT, case=BOX.nominal(), effects=Effects(), timestep=H).model
+        m = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects(), timestep=H).model
         d = mujoco.MjData(m)
         out = []
         for u in np.random.default_rng(seed).uniform(-0.5, 0.5, size=300):
@@ -239,7 +281,7 @@ def test_invalid_parameters_are_refused_before_compiling(monkeypatch, kwargs, na
         raise AssertionError("reached the MJCF before refusing")
 
     monkeypatch.setattr(builder, "asset_path", no_mujoco)
-    args = dict(plant=PLANT, case=BOX.nominal(), effects=Effects(), timestep=H) | kwargs
+    args = dict(plant=PLANT, case=BOX.paper_case(), effects=Effects(), timestep=H) | kwargs
     with pytest.raises(ParameterError) as err:
         build_twin(**args)
     assert err.value.name == name

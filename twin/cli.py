@@ -11,7 +11,8 @@ import importlib
 import os
 import sys
 
-from twin.errors import ParameterError
+from twin.errors import DIVERGED_EXIT_CODE, ParameterError, RunDiverged
+from twin.helptext import PlainArgumentParser
 
 # Subcommand modules, in the order ``belt-twin --help`` lists them. Each has
 # ``register(subparsers)`` which adds its parser and sets ``func(args) -> int``.
@@ -19,22 +20,43 @@ COMMAND_MODULES = ("reproduce", "model", "design", "simulate", "validate", "rend
                    "bench", "convergence")
 
 
+def version() -> str:
+    """The installed distribution's version (``belt-twin --version``)."""
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as distribution_version
+
+    try:
+        return distribution_version("belt-twin")
+    except PackageNotFoundError:  # run from a source tree that was never installed
+        return "unknown (not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
-    """The top-level parser with every subcommand registered."""
-    parser = argparse.ArgumentParser(
+    """The top-level parser with every subcommand registered; help texts as plain text."""
+    parser = PlainArgumentParser(
         prog="belt-twin",
         description="Digital twin of a belt-drive servo with backlash and friction.",
     )
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    parser.add_argument("--version", action="version", version=f"belt-twin {version()}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                                parser_class=PlainArgumentParser)
     for name in COMMAND_MODULES:
         importlib.import_module(f"twin.commands.{name}").register(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run ``belt-twin``; returns the exit code (0 ok, 1 a threshold failed, 2 bad input)."""
-    from twin.gl_backend import check_environment
+    """Run ``belt-twin``; returns the exit code (README, "Faults and exit codes").
 
+    0 ok, 1 a threshold failed, 2 bad input, 3 a run diverged, 130 interrupted
+    (SIGINT or SIGTERM). Every failure is one line on stderr; library warnings
+    are held back until the command has succeeded (:mod:`twin.library_output`).
+    """
+    from twin.gl_backend import check_environment, drop_empty_setting
+    from twin.interrupts import signal_name, signals_as_interrupt
+    from twin.library_output import held_library_messages
+
+    drop_empty_setting(os.environ)  # MUJOCO_GL="" means unset (EGL, then OSMesa), not GLFW
     try:  # `import mujoco` fails with a traceback on a bad MUJOCO_GL; command modules import it
         check_environment()
     except ParameterError as err:
@@ -43,15 +65,19 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        with signals_as_interrupt(), held_library_messages():
+            return int(args.func(args) or 0)
     except ParameterError as err:
         print(f"belt-twin {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except RunDiverged as err:
+        print(f"belt-twin {args.command}: error: {err}; nothing written", file=sys.stderr)
+        return DIVERGED_EXIT_CODE
     except BrokenPipeError:  # `belt-twin model | head`: the reader left; not an error
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
-    except KeyboardInterrupt:
-        print(f"belt-twin {args.command}: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as err:
+        print(f"belt-twin {args.command}: interrupted ({signal_name(err)})", file=sys.stderr)
         return 130
 
 

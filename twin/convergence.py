@@ -1,7 +1,7 @@
 """The physics-step study: integrators x steps against a fine reference, error in encoder counts, cost.
 
 :func:`run_study` (``belt-twin convergence``) runs the paper's closed loops
-(every controller, the paper's case and the four vertices, every effect on)
+(every controller at the four vertices, vertex1 the paper's case, every effect on)
 on the twin for every ``(integrator, step)`` of a ladder, twice: with exact
 angles (``encoder_quantization`` off: the loop is then a smooth function of
 the plant, and the runs converge pointwise) and as the scenario runs them
@@ -86,7 +86,7 @@ class StudySettings:
     halving_tolerance: float = 1e-6  # rad, max change of the exact-angle load angle when halving
     max_halvings: int = 2
     controllers: tuple[str, ...] | None = None  # None: every design
-    cases: tuple[str, ...] | None = None  # None: nominal and the four vertices
+    cases: tuple[str, ...] | None = None  # None: the four vertices (vertex1 is the paper's case)
     subset_samples: int = 6  # Monte Carlo samples of the verdict check
     threads: int = 1  # mujoco.batch threads (the cost is reported per thread)
 

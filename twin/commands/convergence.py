@@ -23,7 +23,7 @@ def register(sub) -> None:
     p.add_argument("--controllers", metavar="NAMES", default=None,
                    help="comma-separated controllers (default: every design)")
     p.add_argument("--cases", metavar="NAMES", default=None,
-                   help="comma-separated cases (default: nominal and vertex1..vertex4)")
+                   help="comma-separated cases (default: vertex1..vertex4, vertex1 the paper's case)")
     p.add_argument("--reference-step", metavar="S", type=float, default=None,
                    help="step h of the extrapolated RK4 reference 2 y(h/2) - y(h), halved until halving "
                         "changes it by < 1e-6 rad (default 2.5e-5)")
