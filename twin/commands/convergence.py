@@ -4,7 +4,7 @@ Writes ``convergence.json`` (every entry: errors in rad and encoder counts,
 metric changes, the quantized runs' sensitivity, the cost; the reference and
 its halving record; the step chosen per purpose), ``figures/convergence.png``
 (error against cost, one curve per integrator), ``scenario.toml`` and
-``report.md``, atomically. The full study (every controller, five cases,
+``report.md``, atomically. The full study (every controller, four cases,
 eleven steps, an extrapolated RK4 reference from 2.5e-5 s) takes about 15 minutes on 2 cores;
 ``--controllers``, ``--cases`` and ``--reference-step`` make smaller ones.
 """

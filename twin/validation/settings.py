@@ -154,7 +154,7 @@ class ValidationSettings:
 
     reduced_K_L_scale: float = 1.0
     # rad: RMS load-angle error of the reference-run step (implicitfast, 1e-4 s) against the fine reference,
-    # every controller at the five cases, exact angles (belt-twin convergence; README "The physics step");
+    # every controller at the four vertices, exact angles (belt-twin convergence; README "The physics step");
     # each budget entry says whether it is above it. Re-measure it when changing physics_timestep.
     integration_floor_rms_rad: float = 2.2e-5
     thresholds: Thresholds = field(default_factory=Thresholds)
