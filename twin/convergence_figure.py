@@ -33,7 +33,6 @@ def convergence_png(document: Mapping) -> bytes:
     ax.axhline(res, color="grey", lw=0.8, ls="--")
     ax.annotate("one encoder count", (ax.get_xlim()[0], res), xytext=(4, 3), textcoords="offset points",
                 fontsize=7, color="grey")
-    mc = document["choices"].get("monte_carlo")
     limit = document.get("monte_carlo_error_limit_rad")
     if limit:
         ax.axhline(limit, color="black", lw=0.8, ls="-.")
@@ -44,10 +43,9 @@ def convergence_png(document: Mapping) -> bytes:
         if choice:
             ax.loglog([choice["cost_s_per_s"]], [choice["error"]["max_rad"]], marker, ms=14, mfc="none",
                       color="black", label=f"chosen for {purpose.replace('_', ' ')}")
-    del mc
     ref = document["reference"]
-    ax.set_title(f"Load-angle error against a {ref['integrator']} reference at {ref['step']:.3g} s "
-                 f"({len(document['runs'])} closed loops, exact angles)", fontsize=9)
+    ax.set_title(f"Load-angle error against the extrapolated {ref['integrator']} reference 2 y(h/2) - y(h), "
+                 f"h = {ref['step']:.3g} s ({len(document['runs'])} closed loops, exact angles)", fontsize=9)
     ax.set_xlabel("cost: CPU s per simulated s of one run (batched, controllers included)")
     ax.set_ylabel("load-angle error (rad)")
     ax.grid(True, which="both", alpha=0.3)

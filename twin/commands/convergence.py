@@ -90,7 +90,7 @@ def study_report(doc) -> str:
     """``report.md``: the reference, one table row per entry, the choices."""
     ref = doc["reference"]
     lines = [f"# belt-twin convergence: {doc['scenario']}", "",
-             f"Reference: {ref['integrator']} at {ref['step']:.4g} s; halving record "
+             f"Reference: {ref['method']} (h = {ref['step']:.4g} s); halving record "
              + "; ".join(f"{h['step']:.4g} s -> {h['halved']:.4g} s changes {h['change_rad']:.3g} rad"
                          for h in ref["halving"])
              + f" (criterion < {ref['halving_tolerance_rad']:g} rad: {'met' if ref['criterion_met'] else 'NOT met'}).",
