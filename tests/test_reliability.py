@@ -80,8 +80,12 @@ def _children(pid: int) -> list[int]:
 # ------------------------------------------------------------------ 1 divergence
 
 
-def test_1_a_diverging_run_is_one_line_exit_3_naming_the_first_warning_and_its_joint(isolated, capsys):
+def test_1_a_diverging_run_is_one_line_exit_3_naming_the_first_warning_and_its_joint(isolated, capsys,
+                                                                                      monkeypatch):
     _, cwd = isolated
+    # The builder refuses a step that cannot resolve the drive-belt mode (twin.integration, issue 13):
+    # with that check bypassed the stiff belt reaches MuJoCo, whose divergence is what is reported here.
+    monkeypatch.setattr("twin.builder.check_step", lambda **kw: None)
     (cwd / "s.toml").write_text("[plant]\nK_drive_belt = 1e9\n")  # h sqrt(K/J_idler) >> 2
     code = main(["simulate", "--scenario", "s.toml", "--controller", "robust_lq", "--plant", "twin",
                  "--case", "vertex1", "--out", "D"])
