@@ -27,7 +27,8 @@ MECHANISMS = {
     "none": Effects.none(),
     "rigid-slack": dataclasses.replace(Effects.none(), idler_inertia=True, physical_backlash=True,
                                        lugre=True, belt_damping=True),
-    "dead-zone": dataclasses.replace(Effects.none(), physical_backlash=True, lugre=True, belt_damping=True),
+    # no belt damper with the dead zone: inside the gap the belt transmits nothing (the builder refuses it)
+    "dead-zone": dataclasses.replace(Effects.none(), physical_backlash=True, lugre=True),
 }
 
 
