@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 
 import pytest
 
@@ -244,3 +245,98 @@ def test_a_write_that_fails_at_the_os_leaves_the_earlier_run_and_nothing_else(tm
             writes[method]()
     monkeypatch.undo()
     assert _tree(tmp_path) == before
+
+
+def test_json_uses_to_dict_before_the_dataclass_fields():
+    """``LinearModel.to_dict`` names ``J_d`` (the ``model --json`` layout), not the field ``J_d_star``."""
+    from twin.parameters import PlantParams
+    from twin.reduced_model import design_model
+
+    model = design_model(PlantParams(), 4.0e-4, 6.5e-3, friction_states=False)
+    ready = json_ready(model)
+    assert sorted(ready) == ["A", "B1", "B2", "C", "J_d", "J_l"] and ready["J_d"] == 4.0e-4
+
+
+def test_the_root_is_no_folder_name(tmp_path):
+    with pytest.raises(ParameterError) as info:
+        with atomic_run_folder("/"):
+            pytest.fail("the body must not run")
+    assert str(info.value) == "--out = '/': expected a writable folder (a folder name is needed)"
+
+
+def test_the_metrics_check_goes_on_after_a_bad_case():
+    found: list[str] = []
+    _check_metrics({"hinf": {"twin": {"nominal": {"iae": 0.1}, "vertex1": {**GOOD_METRICS, "iae": None}}}}, found)
+    assert found == [f"metrics.json: hinf/twin/nominal: expected exactly the keys {METRICS}",
+                     "metrics.json: hinf/twin/vertex1: iae = None is not a finite number"]
+
+
+def test_the_folder_check_lists_every_bad_trajectory_and_a_broken_json_once(tmp_path):
+    """Three bad trajectories (a non-UTF-8 header, wrong columns, a NaN), an unreadable metrics.json:
+    each trajectory reported, in file order, and the metrics once (not also as a bad layout)."""
+    from twin.trajectory import TRAJECTORY_COLUMNS
+
+    root = tmp_path / "run"
+    (root / "trajectories").mkdir(parents=True)
+    (root / ".belt-twin-run").write_bytes(b"")
+    header = ",".join(TRAJECTORY_COLUMNS)
+    row = ",".join(["0.0"] * len(TRAJECTORY_COLUMNS))
+    nan_row = ",".join(["0.001"] + ["nan"] * (len(TRAJECTORY_COLUMNS) - 1))
+    (root / "trajectories" / "0_notes.txt").write_text("mine")
+    (root / "trajectories" / "1bad.csv").write_text("t\n")
+    (root / "trajectories" / "a__twin__vertex1.csv").write_bytes(b"t,\xff\xfe\n" + row.encode() + b"\n")
+    (root / "trajectories" / "b__twin__vertex1.csv").write_text("t,theta\n0,0\n")
+    (root / "trajectories" / "c__twin__vertex1.csv").write_text(f"{header}\n{row}\n{nan_row}\n")
+    (root / "metrics.json").write_text("{not json")
+    check = check_run_folder(root, required_files=())
+    assert check.path == str(root)
+    assert [k.controller for k in check.runs] == ["a", "b", "c"]
+    assert [p for p in check.problems if p.startswith("trajectories/")] == [
+        "trajectories/0_notes.txt: not a trajectory CSV",
+        "trajectories/1bad.csv: trajectory = '1bad': expected a name <controller>__<plant>__<case>",
+        "trajectories/a__twin__vertex1.csv: columns 't,\ufffd\ufffd', expected " + header,
+        "trajectories/b__twin__vertex1.csv: columns 't,theta', expected " + header,
+        "trajectories/c__twin__vertex1.csv: non-finite values"]
+    metric_problems = [p for p in check.problems if p.startswith("metrics.json")]
+    assert metric_problems[0].startswith("metrics.json: not valid JSON (")
+    assert metric_problems[1:] == [f"metrics.json: no metrics for the trajectory {c}__twin__vertex1" for c in "abc"]
+
+
+def test_a_parent_that_cannot_be_created_is_named_with_the_reason():
+    """``/sys`` refuses new entries for every user: the missing parent cannot be made."""
+    out = f"/sys/belt-twin-{os.getpid()}/run"
+    with pytest.raises(ParameterError) as info:
+        with atomic_run_folder(out):
+            pytest.fail("the body must not run")
+    assert info.value.name == "--out" and info.value.value == out
+    assert info.value.expected in ("a writable folder (Operation not permitted)",
+                                   "a writable folder (Permission denied)")
+
+
+def test_the_marker_lists_the_entries_the_run_wrote(tmp_path):
+    """``.belt-twin-run`` names the run's own entries, one a line; empty when it wrote nothing."""
+    empty = tmp_path / "empty"
+    with atomic_run_folder(empty):
+        pass
+    assert (empty / ".belt-twin-run").read_bytes() == b""
+    full = tmp_path / "full"
+    with atomic_run_folder(full) as run:
+        run.write_text("report.md", "x")
+        run.write_figure("f.png", b"\x89PNG\r\n\x1a\n" + b"\0" * 8)
+    assert (full / ".belt-twin-run").read_bytes() == b"figures\nreport.md\n"
+
+
+def test_the_replaced_run_is_moved_aside_under_a_name_this_process_owns(tmp_path, monkeypatch):
+    """If the clean-up of the replaced run never happens, what is left is ``.<name>.<pid>-*.old``."""
+    import shutil
+
+    out = tmp_path / "run"
+    for _ in range(2):
+        with atomic_run_folder(out) as run:
+            if _ == 1:
+                monkeypatch.setattr(shutil, "rmtree", lambda *a, **k: None)
+            run.write_text("report.md", "x")
+    monkeypatch.undo()
+    left = [p.name for p in tmp_path.iterdir() if p.name != "run"]
+    assert len(left) == 1
+    assert left[0].startswith(f".run.{os.getpid()}-") and left[0].endswith(".old")
