@@ -5,6 +5,7 @@ module), saved with every scenario and read back from TOML::
 
     [validation]
     reduced_K_L_scale = 1.0
+    integration_floor_rms_rad = 2.2e-05
 
     [validation.thresholds]
     linearization_rel_error = 0.01
@@ -21,6 +22,8 @@ module), saved with every scenario and read back from TOML::
     chunk_size = 16
     fault_samples = []
     fault_K_L_scale = 1000000.0
+    physics_timestep = 0.0002
+    physics_integrator = "implicitfast"
 
 Why the defaults are what they are:
 
@@ -44,6 +47,12 @@ Why the defaults are what they are:
     Half-widths of the uniform perturbations, in percent of the nominal value:
     backlash and friction are the least known numbers (paper: one measured
     backlash; LuGre levels assumed), belt stiffness is an ECP catalogue value.
+``physics_timestep = 2e-4``, ``physics_integrator = "implicitfast"``
+    The Monte Carlo's own physics step, coarser than the reference runs'
+    (``Scenario.physics_timestep``): chosen by ``belt-twin convergence``,
+    where its largest load-angle error against the fine reference stays
+    below 1 % of ``mismatch_max_rad`` and it flips no sample's verdict on a
+    subset run at the fine step (README, "The physics step").
 ``fault_K_L_scale = 1e6``
     The fault injected into the samples listed in ``fault_samples``: their
     load belt is made a million times stiffer, far beyond what the 1e-4 s
@@ -57,6 +66,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from twin.errors import ParameterError, require_finite, require_positive
+from twin.integration import Integrator, integrator
 
 
 def _require_fraction(name: str, value: float) -> None:
@@ -109,6 +119,8 @@ class MonteCarloSettings:
     chunk_size: int = 16  # samples per executor task (the results do not depend on it)
     fault_samples: tuple[int, ...] = ()  # sample indices run with the injected fault
     fault_K_L_scale: float = 1e6  # the fault: K_L times this (the twin's integration diverges)
+    physics_timestep: float = 2e-4  # s, the Monte Carlo's MuJoCo step (belt-twin convergence)
+    physics_integrator: Integrator = Integrator.IMPLICITFAST  # MuJoCo's integrator of the Monte Carlo runs
 
     def __post_init__(self):
         _require_count("samples", self.samples, 0)
@@ -125,6 +137,8 @@ class MonteCarloSettings:
             _require_count(f"fault_samples[{i}]", index, 0)
         object.__setattr__(self, "fault_samples", tuple(sorted(set(self.fault_samples))))
         require_positive("fault_K_L_scale", self.fault_K_L_scale)
+        require_positive("physics_timestep", self.physics_timestep)
+        object.__setattr__(self, "physics_integrator", integrator(self.physics_integrator, "physics_integrator"))
 
 
 @dataclass(frozen=True)
@@ -139,11 +153,16 @@ class ValidationSettings:
     """
 
     reduced_K_L_scale: float = 1.0
+    # rad: RMS load-angle error of the reference-run step (implicitfast, 1e-4 s) against the fine reference,
+    # every controller at the four vertices, exact angles (belt-twin convergence; README "The physics step");
+    # each budget entry says whether it is above it. Re-measure it when changing physics_timestep.
+    integration_floor_rms_rad: float = 2.2e-5
     thresholds: Thresholds = field(default_factory=Thresholds)
     monte_carlo: MonteCarloSettings = field(default_factory=MonteCarloSettings)
 
     def __post_init__(self):
         require_positive("reduced_K_L_scale", self.reduced_K_L_scale)
+        require_positive("integration_floor_rms_rad", self.integration_floor_rms_rad)
         for name, cls in (("thresholds", Thresholds), ("monte_carlo", MonteCarloSettings)):
             if not isinstance(getattr(self, name), cls):
                 raise ParameterError(name, getattr(self, name), f"a {cls.__name__}")
