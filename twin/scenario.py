@@ -13,7 +13,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from controllers.spec import DesignSpec
+from twin.calibration.settings import CalibrationSettings
 from twin.errors import ParameterError, require_finite, require_positive
+from twin.excitation import ExcitationSettings
 from twin.parameters import InertiaBox, PlantParams
 from twin.tomlio import dataclass_from_dict, dataclass_to_dict, read_toml, write_toml_atomic
 from twin.validation.settings import ValidationSettings
@@ -94,6 +96,8 @@ class Scenario:
     reduced: ReducedOptions = field(default_factory=ReducedOptions)
     design: DesignSpec = field(default_factory=DesignSpec)  # controller weights and bounds
     validation: ValidationSettings = field(default_factory=ValidationSettings)  # belt-twin validate
+    excitation: ExcitationSettings = field(default_factory=ExcitationSettings)  # belt-twin excite
+    calibration: CalibrationSettings = field(default_factory=CalibrationSettings)  # belt-twin calibrate
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name or "/" in self.name:

@@ -1,0 +1,160 @@
+"""``belt-twin excite`` and ``belt-twin calibrate``: the synthetic truth recovered, intervals, bad logs, round trip.
+
+The synthetic machine is the twin with its belt stiffness, belt damping,
+backlash and both Coulomb friction levels moved by 15-25 % from the prior,
+driven open-loop by a 3 s ``excite`` profile, its angles given 0.5 count of
+Gaussian noise and read by the 16000-count encoders (``twin.calibration.synthetic``,
+plain ``mj_step``, not the calibration's rollout). The physics step is 2.5e-4 s
+in prior and truth alike (the twin's step is a scenario parameter) to keep the
+fit short.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+
+from twin.calibration.fit import sandwich_covariance
+from twin.calibration.synthetic import synthetic_log
+from twin.cli import main
+from twin.excitation import excitation_profile
+from twin.scenario import load_scenario
+
+PRIOR = """
+name = "calib-test"
+duration = 0.2
+physics_timestep = 0.00025
+
+[excitation]
+duration = 3.0
+
+[calibration]
+parameters = ["K_L", "c_belt", "backlash", "lugre_drive.coulomb", "lugre_load.coulomb"]
+"""
+NOISE_COUNTS = 0.5
+MOVES = {"K_L": 1.2, "c_belt": 0.75, "backlash": 1.25, "lugre_drive.coulomb": 1.2, "lugre_load.coulomb": 0.8}
+TOLERANCE = {"K_L": 0.03, "backlash": 0.03, "c_belt": 0.10, "lugre_drive.coulomb": 0.10,
+             "lugre_load.coulomb": 0.10}
+
+
+def _moved(scenario, moves):
+    plant = scenario.plant
+    top, discs = {}, {}
+    for name, factor in moves.items():
+        if "." in name:
+            disc, field = name.split(".")
+            discs.setdefault(disc, {})[field] = getattr(getattr(plant, disc), field) * factor
+        else:
+            top[name] = getattr(plant, name) * factor
+    for disc, fields in discs.items():
+        top[disc] = dataclasses.replace(getattr(plant, disc), **fields)
+    return dataclasses.replace(scenario, plant=dataclasses.replace(plant, **top))
+
+
+def _value(scenario, name):
+    obj = scenario.plant
+    for part in name.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+@pytest.fixture(scope="module")
+def loop(tmp_path_factory):
+    """excite -> synthetic machine -> calibrate, once for the module."""
+    root = tmp_path_factory.mktemp("calibration")
+    prior_file = root / "prior.toml"
+    prior_file.write_text(PRIOR)
+    assert main(["excite", "--scenario", str(prior_file), "--out", str(root / "excite")]) == 0
+    prior = load_scenario(prior_file)
+    truth = _moved(prior, MOVES)
+    tau = np.loadtxt(root / "excite" / "excitation.csv", delimiter=",", skiprows=1)[:, 1]
+    log = root / "machine.csv"
+    synthetic_log(truth, tau, noise_counts=NOISE_COUNTS, seed=7, out=log)
+    out = root / "calibrated"
+    assert main(["calibrate", str(log), "--scenario", str(prior_file), "--out", str(out)]) == 0
+    doc = json.loads((out / "calibration.json").read_text())
+    return {"root": root, "prior": prior, "truth": truth, "log": log, "out": out, "doc": doc,
+            "prior_file": prior_file}
+
+
+def test_excite_writes_a_named_profile_within_the_limit(loop):
+    folder = loop["root"] / "excite"
+    data = np.loadtxt(folder / "excitation.csv", delimiter=",", skiprows=1)
+    prior = loop["prior"]
+    assert data.shape == (3000, 2)
+    assert np.allclose(np.diff(data[:, 0]), prior.control_period, rtol=0, atol=1e-12)
+    assert np.max(np.abs(data[:, 1])) <= prior.plant.torque_limit
+    text = (folder / "PLAYING.md").read_text()
+    for segment in ("rest", "ramps", "steps", "chirp"):
+        assert f"| {segment} |" in text
+    assert "t,tau,theta_d,theta_l" in text and (folder / "figures" / "excitation.png").is_file()
+    # the chirp's instantaneous frequency sweeps the band, which holds every corner's belt mode
+    profile = excitation_profile(prior.excitation, period=prior.control_period, torque_limit=0.5)
+    chirp = profile.segment_of("chirp")
+    sel = (profile.t >= chirp.start) & (profile.t < chirp.end)
+    crossings = np.flatnonzero(np.diff(np.signbit(profile.tau[sel])))
+    # zero crossings of sin(phi) are pi apart in phase: mean frequency = pi * crossings / length
+    mean_w = math.pi * (crossings.size - 1) / (profile.t[sel][crossings[-1]] - profile.t[sel][crossings[0]])
+    assert mean_w == pytest.approx(sum(prior.excitation.band) / 2, rel=0.03)
+
+
+def test_synthetic_truth_is_recovered_within_its_intervals(loop):
+    doc, truth, prior = loop["doc"], loop["truth"], loop["prior"]
+    assert set(doc["parameters"]) == set(MOVES)
+    for name, p in doc["parameters"].items():
+        true = _value(truth, name)
+        assert p["prior"] == pytest.approx(_value(prior, name))
+        assert p["estimate"] == pytest.approx(true, rel=TOLERANCE[name]), name
+        lo, hi = p["interval_95"]
+        assert lo <= true <= hi, (name, true, lo, hi)
+        assert not p["bound_hit"]
+    # the residual falls to the noise level: Gaussian noise then the encoder's floor
+    floor = math.sqrt(NOISE_COUNTS**2 + 1.0 / 12.0)
+    after, before = doc["residual_rms"]["after"]["counts"], doc["residual_rms"]["before"]["counts"]
+    for angle in ("theta_d", "theta_l"):
+        assert after[angle] == pytest.approx(floor, rel=0.15)
+        assert before[angle] > 5 * floor
+    q = prior.plant.encoder_resolution
+    assert doc["residual_rms"]["after"]["rad"]["both"] == pytest.approx(after["both"] * q)
+    assert doc["log"]["quantized"] is True
+    corr = np.array(doc["correlation"]["matrix"], dtype=float)
+    assert np.allclose(np.diag(corr), 1.0) and np.allclose(corr, corr.T)
+    report = (loop["out"] / "report.md").read_text()
+    assert "95 % interval" in report and "figures/calibration_angles.png" in report
+    for figure in ("calibration_angles.png", "calibration_residuals.png"):
+        assert (loop["out"] / "figures" / figure).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_calibrated_scenario_round_trips_through_reproduce(loop, isolated):
+    scenario_file = loop["out"] / "scenario.toml"
+    calibrated = load_scenario(scenario_file)
+    assert calibrated.calibration.source_log == str(loop["log"])
+    assert set(calibrated.calibration.fitted) == set(MOVES)
+    for name, p in loop["doc"]["parameters"].items():
+        assert _value(calibrated, name) == p["estimate"]
+    out = loop["root"] / "reproduced"
+    assert main(["reproduce", "--scenario", str(scenario_file), "--out", str(out)]) == 0
+    resolved = load_scenario(out / "scenario.toml")
+    assert resolved == calibrated
+
+
+def test_sandwich_covariance_is_the_toolbox_covariance_for_independent_residuals():
+    from mujoco import sysid
+
+    rng = np.random.default_rng(3)
+    J = rng.normal(size=(2000, 3))
+    r = rng.normal(scale=0.7, size=2000)
+    toolbox, _ = sysid.calculate_intervals([r], J)
+    # the toolbox's s^2 (J^T J)^-1 against the sandwich without lags: equal in expectation;
+    # for this draw within the sampling error of the score's second moment (a few %)
+    ours = sandwich_covariance(J, r, lag=0)
+    assert np.allclose(np.diag(ours), np.diag(toolbox), rtol=0.1)
+    # a residual held for 20 samples (an encoder's count) has ~20 times the variance of the mean
+    held = np.repeat(rng.normal(scale=0.7, size=100), 20)
+    Jc = np.repeat(np.ones((100, 1)), 20, axis=0)
+    naive = sysid.calculate_intervals([held], Jc)[0][0, 0]
+    assert sandwich_covariance(Jc, held, lag=40)[0, 0] > 8 * naive

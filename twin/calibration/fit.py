@@ -1,0 +1,353 @@
+"""The fit: the twin's parameters by nonlinear least squares on a log, with 95 % intervals.
+
+Built on MuJoCo's system-identification toolbox, :mod:`mujoco.sysid`:
+
+- the fitted coordinates (:mod:`twin.calibration.parameters`) are
+  ``sysid.Parameter`` entries of a ``sysid.ParameterDict``, with their bounds;
+- the log is one ``sysid.ModelSequences`` (the applied torque as the motor's
+  control, the two encoder angles as the measured signals);
+- ``sysid.build_residual_fn`` assembles the residual with two of the
+  toolbox's hooks: ``build_model`` compiles each candidate through the twin's
+  builder (:meth:`ParameterMap.scenario_at` then
+  :func:`twin.builder.build_scenario_twin`, so a fitted value lands in the
+  element the scenario writes, and a change of the builder carries over), and
+  ``custom_rollout`` steps the candidates with
+  :func:`twin.calibration.rollout.rollout_angles` (the torque held over each
+  control period, as the log defines it; the toolbox's own rollout would
+  interpolate the torque linearly between samples and keep every physics
+  step's full state);
+- ``modify_residual`` gives the residual in encoder counts: measured reading
+  minus predicted angle, the prediction shifted by the reading's mean offset
+  (``-q / 2`` for encoder readings);
+- ``sysid.optimize`` runs MuJoCo's own Levenberg-Marquardt
+  (:func:`mujoco.minimize.least_squares`; the finite-difference Jacobian's
+  candidates are rolled out together, in parallel) within the bounds;
+- the residual function is also what the intervals' Jacobian is taken of
+  (central differences at a step of :data:`INTERVAL_STEP`, the candidates
+  rolled out together).
+
+What the toolbox does not cover, and is done here: the intervals.
+``sysid.calculate_intervals`` assumes independent residuals (``s^2 (J^T J)^-1``);
+an encoder's reading error is not independent (the same count for many samples
+while a disc turns slowly), and with it those intervals are several times too
+narrow (measured on synthetic logs: the truth 4 to 6 half-widths away). The
+covariance here is Newey-West's (:func:`sandwich_covariance`), which reduces to
+the toolbox's for independent residuals. Also: the static friction level
+is fitted as its excess over the Coulomb level (the twin refuses ``F_s < F_c``),
+so its interval and the correlations of the values come from the coordinates'
+covariance through the affine map ``v = A x + b``; the toolbox's optimizer
+reports why it stopped only as text, which is read back to tell a converged
+fit (step or gradient below tolerance, or no further reduction possible)
+from one that ran out of iterations or could not factorize.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+import time
+from dataclasses import dataclass
+from functools import partial
+
+import numpy as np
+from scipy.special import stdtrit
+
+from twin.builder import build_scenario_twin, twin_spec
+from twin.calibration.log import MeasuredLog
+from twin.calibration.parameters import ParameterMap
+from twin.calibration.rollout import encoder_bias, initial_state, rest_angles, rollout_angles
+from twin.scenario import Scenario
+
+HORIZONS = (0.45, 1.0)  # the fit on growing leading parts of the log (continuation)
+STEP_TOLERANCE = 1e-5  # relative step of the coordinates at which the optimizer stops
+INTERVAL_STEP = 1e-2  # step of the central-difference Jacobian for the intervals (coordinates)
+OFFSET = "drive_offset"  # the nuisance parameter: where in the gap the log started
+OFFSET_RANGE = 2.0  # its bound, in drive-side gap widths (g_dl alpha) either way
+CONVERGED = ("norm(dx) < tol.", "norm(gradient) < tol.", "insufficient reduction.")
+
+
+class FitNotConverged(RuntimeError):
+    """The optimizer stopped without converging; ``rms_counts`` is the best residual it reached."""
+
+    def __init__(self, *, reason: str, rms_counts: float, iterations: int):
+        self.reason, self.rms_counts, self.iterations = reason, rms_counts, iterations
+        super().__init__(f"the fit did not converge ({reason.rstrip('.')}, after {iterations} iterations); "
+                         f"best residual RMS {rms_counts:.4g} counts; nothing written")
+
+
+@dataclass(frozen=True, eq=False)
+class CalibrationFit:
+    """The outcome of :func:`fit_log` (values in SI, residuals in rad)."""
+
+    parameters: ParameterMap
+    log: MeasuredLog
+    x: np.ndarray  # coordinates at the optimum
+    values: np.ndarray  # fitted values, in ``parameters.names`` order
+    half_widths: np.ndarray  # 95 % interval half-widths of ``values`` (inf: not identified at all)
+    covariance: np.ndarray  # of ``values``
+    correlation: np.ndarray  # of ``values`` (nan where a variance is infinite)
+    bound_hit: np.ndarray  # bool: the estimate is on a bound of its search range
+    predicted_prior: np.ndarray  # (n, 2) angles the prior predicts, as the log reads them
+    predicted_fit: np.ndarray  # (n, 2) the same for the calibrated twin
+    iterations: int
+    stop_reason: str
+    seconds: float
+    residual_evaluations: int  # rollouts of the twin the fit made
+    drive_offset: float  # rad: drive reading minus the twin's drive angle (the gap position at the start)
+    drive_offset_half_width: float  # rad, 95 %
+    correlation_lag: int  # samples over which the residual is correlated (:func:`sandwich_covariance`)
+
+    @property
+    def calibrated(self) -> Scenario:
+        """The prior with the fitted values written in (not yet marked; see the report)."""
+        return self.parameters.scenario_at(self.x)
+
+    def rms(self, predicted: np.ndarray) -> np.ndarray:
+        """RMS of measured minus ``predicted`` (rad): ``[theta_d, theta_l, both]``."""
+        r = self.log.angles - predicted
+        return np.array([*np.sqrt(np.mean(r**2, axis=0)), math.sqrt(float(np.mean(r**2)))])
+
+
+@contextlib.contextmanager
+def _quiet_absl():
+    """The toolbox warns through absl about the sensors a log does not hold; keep that off stderr."""
+    from absl import logging as absl_logging
+
+    previous = absl_logging.get_verbosity()
+    absl_logging.set_verbosity(absl_logging.ERROR)
+    try:
+        yield
+    finally:
+        absl_logging.set_verbosity(previous)
+
+
+def _start(model, scenario: Scenario, log: MeasuredLog, offset: float) -> np.ndarray:
+    bias = encoder_bias(scenario.plant.encoder_resolution, log.quantized)
+    d0, l0 = rest_angles(log.theta_d, log.theta_l, log.tau)
+    return initial_state(model, transmission=scenario.plant.transmission,
+                         theta_d=d0 - bias - offset, theta_l=l0 - bias)
+
+
+def _as_read(angles: np.ndarray, scenario: Scenario, log: MeasuredLog, offset: float) -> np.ndarray:
+    bias = encoder_bias(scenario.plant.encoder_resolution, log.quantized)
+    return angles + np.array([bias + offset, bias])
+
+
+def predict(scenario: Scenario, log: MeasuredLog, *, case: str, offset: float = 0.0) -> np.ndarray:
+    """The angles ``scenario``'s twin gives for ``log``'s torque, as the log's encoders read them.
+
+    ``offset`` (rad) is the drive encoder's reading minus the twin's drive angle
+    (where in the gap the machine started; module docstring).
+    """
+    model = build_scenario_twin(scenario, case, scene=False).model
+    angles = rollout_angles([model], initial_states=_start(model, scenario, log, offset), tau=log.tau,
+                            substeps=scenario.control_substeps)
+    return _as_read(angles[0], scenario, log, offset)
+
+
+def _stop_reason(text: str) -> tuple[str, int]:
+    for line in reversed(text.splitlines()):
+        if line.startswith("Terminated after"):
+            head, _, rest = line.partition(": ")
+            iterations = int(head.split()[2])
+            reason = rest.split(" y:")[0].strip()
+            return reason, iterations
+    return "no termination message", 0
+
+
+def _central_jacobian(residual_fn, params, x: np.ndarray, *, lower, upper) -> np.ndarray:
+    """Jacobian of the residual at ``x`` by central differences of step :data:`INTERVAL_STEP`.
+
+    The candidates are rolled out together (one batched residual call); at a
+    bound the difference is one-sided.
+    """
+    n = x.size
+    plus = np.minimum(x + INTERVAL_STEP, upper)
+    minus = np.maximum(x - INTERVAL_STEP, lower)
+    X = np.tile(x[:, None], (1, 2 * n))
+    for i in range(n):
+        X[i, i], X[i, n + i] = plus[i], minus[i]
+    residuals, _, _ = residual_fn(X, params)
+    R = np.concatenate(residuals, axis=0)
+    return (R[:, :n] - R[:, n:]) / (plus - minus)
+
+
+def correlation_lag(residual: np.ndarray, *, cap: int) -> int:
+    """Samples over which the residual stays correlated: the first lag where its autocorrelation
+    (the larger of the two angles') falls below 0.05, at most ``cap``."""
+    worst = 1
+    for column in residual.T:
+        c = column - column.mean()
+        denom = float(c @ c)
+        if denom == 0:
+            continue
+        spectrum = np.fft.rfft(c, 2 * c.size)
+        acf = np.fft.irfft(spectrum * np.conj(spectrum))[: c.size] / denom
+        below = np.flatnonzero(acf[: cap + 1] < 0.05)
+        worst = max(worst, int(below[0]) if below.size else cap)
+    return min(worst, cap)
+
+
+def sandwich_covariance(jacobian: np.ndarray, residual: np.ndarray, *, lag: int) -> np.ndarray:
+    """Covariance of the least-squares estimate for residuals correlated over ``lag`` samples.
+
+    Newey-West: ``H^-1 S H^-1`` with ``H = J^T J`` and ``S`` the Bartlett-weighted
+    sum of the per-sample score products ``g_k g_(k-l)^T``, ``g_k = J_k^T r_k``
+    (the rows of both angles at sample ``k``) up to ``lag``. For independent
+    residuals it is the usual ``s^2 H^-1``; for an encoder's reading error,
+    which stays the same for many samples while a disc turns slowly, it is
+    larger by about the correlation's length. Directions of ``H`` with an
+    eigenvalue below 1e-12 of the largest are not identified: the parameters
+    that load on them get an infinite variance.
+    """
+    n = jacobian.shape[1]
+    J = jacobian.reshape(-1, 2, n)
+    g = np.einsum("kan,ka->kn", J, residual.reshape(-1, 2))
+    S = g.T @ g
+    for lag_k in range(1, lag + 1):
+        gamma = g[lag_k:].T @ g[:-lag_k]
+        S += (1.0 - lag_k / (lag + 1.0)) * (gamma + gamma.T)
+    dof = residual.size / (residual.size - n)
+    lam, V = np.linalg.eigh(jacobian.T @ jacobian)
+    small = lam <= 1e-12 * lam.max()
+    inv = V @ np.diag(np.where(small, 0.0, 1.0 / np.where(small, 1.0, lam))) @ V.T
+    cov = dof * inv @ S @ inv
+    if small.any():
+        touched = np.abs(V[:, small]).max(axis=1) > 1e-8
+        cov[touched, :] = np.inf
+        cov[:, touched] = np.inf
+    return cov
+
+
+def _intervals(pmap: ParameterMap, cov_all: np.ndarray, dof: int):
+    """Covariance, correlation and 95 % half-widths of the values from the coordinates' covariance.
+
+    The coordinates' last entry is the drive offset's: the values' covariance is
+    the marginal block of the scenario parameters, mapped by ``v = A x + b``.
+    """
+    n = len(pmap.names)
+    cov_x = cov_all[:n, :n]
+    finite = np.all(np.isfinite(cov_x), axis=1)
+    A = pmap.A
+    cov = A @ np.where(np.isfinite(cov_x), cov_x, 0.0) @ A.T
+    reach = ((np.abs(A) > 0) @ ~finite) > 0  # a value that depends on an unidentified coordinate
+    t95 = float(stdtrit(dof, 0.975))
+    sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    half = np.where(reach, np.inf, t95 * sd)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(sd, sd)
+    corr[reach, :] = np.nan
+    corr[:, reach] = np.nan
+    return cov, corr, half
+
+
+def fit_log(prior: Scenario, log: MeasuredLog, *, case: str = "nominal", names=None) -> CalibrationFit:
+    """Fit ``names`` (default: ``prior.calibration.parameters``) of ``prior``'s twin to ``log``.
+
+    Parameters
+    ----------
+    prior
+        The scenario to start from; its values are the fit's starting point
+        and its ``[calibration]`` settings apply.
+    log
+        A checked log (:func:`twin.calibration.log.read_log` against ``prior``).
+    case
+        The inertia case of ``prior``'s box the machine was at when logged.
+    names
+        Parameters to fit (:data:`~twin.calibration.settings.FITTABLE`).
+
+    Raises
+    ------
+    FitNotConverged
+        The optimizer ran out of iterations or could not factorize.
+    ParameterError
+        A parameter that cannot be fitted (a prior value of 0, an unknown name or case).
+    """
+    from mujoco import sysid
+    from mujoco.sysid import SignalType, TimeSeries
+
+    settings = prior.calibration
+    pmap = ParameterMap.create(prior, case=case, names=names or settings.parameters)
+    q = prior.plant.encoder_resolution
+    substeps = prior.control_substeps
+    inertia = prior.box.case(case)
+    offset_scale = prior.plant.transmission.g_dl * max(prior.plant.backlash, q)  # drive rad per unit
+
+    params = sysid.ParameterDict()
+    for i, name in enumerate(pmap.names):
+        params.add(sysid.Parameter(name, pmap.x0[i], pmap.lower[i], pmap.upper[i]))
+    params.add(sysid.Parameter(OFFSET, 0.0, -OFFSET_RANGE, OFFSET_RANGE))
+    signals = {"encoder_drive": (SignalType.MjSensor, np.array([0])),
+               "encoder_load": (SignalType.MjSensor, np.array([1]))}
+    spec = twin_spec(plant=prior.plant, case=inertia, effects=prior.effects,
+                     timestep=prior.physics_timestep, scene=False).spec
+    start = _start(spec.compile(), prior, log, 0.0)
+    evaluations = [0]
+
+    def build_model(p, _spec):
+        return build_scenario_twin(pmap.scenario_at(p.as_vector()[:-1]), case, scene=False).model
+
+    def custom_rollout(*, models, control_signal, param_dicts, log, **_):
+        evaluations[0] += len(models)
+        offsets = [float(p[OFFSET].value[0]) * offset_scale for p in param_dicts]
+        starts = np.stack([_start(m, prior, log, o) for m, o in zip(models, offsets)])
+        angles = rollout_angles(list(models), initial_states=starts, tau=control_signal[0].data[:, 0],
+                                substeps=substeps)
+        return [sysid.SystemTrajectory(
+            model=m, control=control_signal[i],
+            sensordata=TimeSeries(log.t, _as_read(angles[i], prior, log, offsets[i]), signals),
+            initial_state=starts[i], state=TimeSeries(log.t, np.column_stack([log.t, angles[i]])))
+            for i, m in enumerate(models)]
+
+    def modify_residual(p, predicted, measured_ts, model, return_pred_all, **_):
+        return ((measured_ts.data - predicted.data) / q).ravel(), predicted, measured_ts
+
+    t0 = time.perf_counter()
+    iterations, reason, x_all = 0, "", params.as_vector()
+    with _quiet_absl():
+        for fraction in HORIZONS:
+            n = max(settings.min_samples // 2, int(round(fraction * len(log))))
+            part = log.head(n)
+            control = TimeSeries.create(part.t, part.tau[:, None], {"motor": (SignalType.MjCtrl, [0])})
+            measured = TimeSeries(part.t, part.angles, signals)
+            sequences = sysid.ModelSequences("log", spec, "log", start, control, measured,
+                                             allow_missing_sensors=True)
+            residual_fn = sysid.build_residual_fn(models_sequences=[sequences], build_model=build_model,
+                                                  custom_rollout=partial(custom_rollout, log=part),
+                                                  modify_residual=modify_residual, resample_true=False)
+            params.update_from_vector(x_all)
+            buf = io.StringIO()
+            fitted, result = sysid.optimize(params, residual_fn, optimizer="mujoco", verbose=False,
+                                            max_iters=settings.max_iterations, eps=settings.finite_difference_step,
+                                            xtol=STEP_TOLERANCE, output=buf)
+            reason, done = _stop_reason(buf.getvalue())
+            iterations += done
+            x_all = np.asarray(fitted.as_vector(), dtype=float)
+            if reason not in CONVERGED:
+                break
+        x, offset = x_all[:-1], float(x_all[-1]) * offset_scale
+        calibrated = pmap.scenario_at(x)
+        predicted_fit = predict(calibrated, log, case=case, offset=offset)
+        residual = ((log.angles - predicted_fit) / q).ravel()
+        if reason not in CONVERGED:
+            raise FitNotConverged(reason=reason, rms_counts=float(np.sqrt(np.mean(residual**2))),
+                                  iterations=iterations)
+        jacobian = _central_jacobian(residual_fn, params, x_all, lower=params.get_bounds()[0],
+                                     upper=params.get_bounds()[1])
+    lag = correlation_lag(residual.reshape(-1, 2), cap=max(1, len(log) // 10))
+    cov_all = sandwich_covariance(jacobian, residual, lag=lag)
+    dof = residual.size - x_all.size
+    cov, corr, half = _intervals(pmap, cov_all, dof)
+    offset_sd = math.sqrt(cov_all[-1, -1]) if math.isfinite(cov_all[-1, -1]) else math.inf
+    offset_half = float(stdtrit(dof, 0.975)) * offset_sd * offset_scale
+    span = pmap.upper - pmap.lower
+    bound_hit = (x - pmap.lower <= 1e-6 * span) | (pmap.upper - x <= 1e-6 * span)
+    predicted_prior = predict(prior, log, case=case)
+    seconds = time.perf_counter() - t0
+    arrays = [x, pmap.values(x), half, cov, corr, bound_hit, predicted_prior, predicted_fit]
+    for a in arrays:
+        a.setflags(write=False)
+    return CalibrationFit(pmap, log, *arrays, iterations=iterations, stop_reason=reason, seconds=seconds,
+                          residual_evaluations=evaluations[0], drive_offset=offset,
+                          drive_offset_half_width=offset_half, correlation_lag=lag)

@@ -1,0 +1,76 @@
+"""``belt-twin excite``: an open-loop identification excitation to play on the machine.
+
+Writes a folder (atomically): ``excitation.csv`` (``t, tau`` at the control
+period), ``figures/excitation.png``, ``PLAYING.md`` (how to play it and what
+to record), ``prior_prediction.csv`` (what the prior twin's encoders would
+record: a log ``belt-twin calibrate`` accepts) and ``scenario.toml`` (the
+resolved scenario, with the excitation settings used). The profile's settings
+are the scenario's ``[excitation]`` table; ``--duration``, ``--amplitude``,
+``--ramp-amplitude`` and ``--band`` override it.
+"""
+
+from __future__ import annotations
+
+from twin.commands import add_scenario_argument, scenario_from_args
+
+PROFILE_FILE, PLAYING_FILE, PREDICTION_FILE, FIGURE_FILE = (
+    "excitation.csv", "PLAYING.md", "prior_prediction.csv", "excitation.png")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("excite", help="an identification excitation to play on the machine", description=__doc__)
+    add_scenario_argument(p)
+    p.add_argument("--out", metavar="DIR", required=True, help="folder to write")
+    p.add_argument("--duration", metavar="S", type=float, default=None, help="length of the profile (s)")
+    p.add_argument("--amplitude", metavar="NM", type=float, default=None, help="steps and chirp amplitude (N m)")
+    p.add_argument("--ramp-amplitude", metavar="NM", type=float, default=None, help="peak of the slow ramps (N m)")
+    p.add_argument("--band", metavar=("LOW", "HIGH"), type=float, nargs=2, default=None,
+                   help="chirp band (rad/s); it must contain the belt mode at every corner of the box")
+    p.set_defaults(func=run)
+
+
+def with_excitation_overrides(scenario, args):
+    """``scenario`` with the command line's excitation settings written in."""
+    import dataclasses
+
+    from twin.errors import ParameterError
+    from twin.excitation import ExcitationSettings
+
+    changes = {k: v for k, v in (("duration", args.duration), ("amplitude", args.amplitude),
+                                 ("ramp_amplitude", args.ramp_amplitude), ("band", args.band)) if v is not None}
+    if not changes:
+        return scenario
+    try:
+        settings = ExcitationSettings(**{**dataclasses.asdict(scenario.excitation), **changes})
+    except ParameterError as err:
+        raise ParameterError("--" + err.name.split(".", 1)[-1].replace("_", "-").split("[")[0],
+                             err.value, err.expected) from None
+    return dataclasses.replace(scenario, excitation=settings)
+
+
+def run(args) -> int:
+    from twin.calibration.playback import playing_text, profile_png, prior_travel
+    from twin.excitation import check_band_covers, excitation_profile
+    from twin.reduced_model import belt_mode
+    from twin.runfolder import atomic_run_folder
+
+    scenario = with_excitation_overrides(scenario_from_args(args), args)
+    settings = scenario.excitation
+    check_band_covers(settings, {c.name: belt_mode(scenario.plant, c.J_d_star, c.J_l)[0]
+                                 for c in scenario.box.vertices()})
+    profile = excitation_profile(settings, period=scenario.control_period, torque_limit=scenario.plant.torque_limit)
+    travel = prior_travel(scenario, profile)
+    with atomic_run_folder(args.out) as run:
+        run.write_scenario(scenario)
+        run.write_bytes(PROFILE_FILE, profile.to_csv_bytes())
+        run.write_bytes(PREDICTION_FILE, travel.prediction_csv)
+        run.write_figure(FIGURE_FILE, profile_png(profile, travel))
+        run.write_text(PLAYING_FILE, playing_text(scenario, profile, travel))
+        final = run.final
+    print(f"excitation: {settings.duration:g} s at {1e3 * scenario.control_period:g} ms, peak torque "
+          f"{max(abs(profile.tau)):.3g} N m of {scenario.plant.torque_limit:g}; segments "
+          + ", ".join(f"{s.name} {s.start:.2f}-{s.end:.2f} s" for s in profile.segments))
+    print(f"prior twin's travel: |theta_l| <= {travel.load:.3g} rad, |theta_d| <= {travel.drive:.3g} rad "
+          f"(worst case {travel.case}; stated limit {settings.max_travel:g} rad)")
+    print(f"wrote {final} ({PROFILE_FILE}, {PLAYING_FILE}, {PREDICTION_FILE}, figures/{FIGURE_FILE})")
+    return 0
