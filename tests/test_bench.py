@@ -28,6 +28,8 @@ MONTE_CARLO = ("one_by_one_s", "one_by_one_per_s", "batched_s", "batched_per_s",
                "stepping_floor_s")
 REPRODUCE = ("reproduce_s", "session_s", "session_share")
 RENDER = ("render_fps", "video_fps")
+CALIBRATION = ("log_s", "samples", "parameters", "physics_steps", "fit_s", "iterations", "rollouts", "rollout_s",
+               "fit_over_rollouts", "residual_counts")
 
 
 def _positive(section: dict, keys, where: str) -> None:
@@ -59,7 +61,7 @@ def test_quick_bench_exits_0_writes_the_json_and_prints_the_table(quick):
     for line in ("twin / raw stepping", "raw mj_step, the run's torques replayed", "reduced closed loop",
                  "Monte Carlo one by one", "Monte Carlo batched", "Monte Carlo sweep, one process",
                  "Monte Carlo sweep, all cores",
-                 "of which Rerun logging", "rendering"):
+                 "of which Rerun logging", "rendering", "calibration: 1 parameters", "one rollout of the log"):
         assert line in proc.stdout
     for name in DESIGNS:
         assert f"synthesis {name}: first / repeated" in proc.stdout
@@ -77,6 +79,7 @@ def test_every_figure_is_a_finite_positive_number(quick):
     _positive(data["monte_carlo"], MONTE_CARLO, "monte_carlo")
     _positive(data["reproduce"], REPRODUCE, "reproduce")
     _positive(data["render"], RENDER, "render")
+    _positive(data["calibration"], CALIBRATION, "calibration")
     _positive(data, ("total_s",), "report")
     assert data["machine"]["cores"] == os.cpu_count()
     assert data["machine"]["mujoco"] and data["machine"]["python"]
@@ -110,6 +113,11 @@ def test_the_figures_agree_with_each_other(quick):
     assert rp["session_share"] == pytest.approx(rp["session_s"] / rp["reproduce_s"], rel=1e-12)
     assert 2 <= data["render"]["frames"] <= sizes["render_frames"]  # the video's frames (render's own count)
     assert [data["render"]["width"], data["render"]["height"]] == sizes["render_size"]
+    cb = data["calibration"]
+    assert cb["fit_over_rollouts"] == pytest.approx(cb["fit_s"] / (cb["rollouts"] * cb["rollout_s"]), rel=1e-12)
+    assert cb["samples"] == round(sizes["calibration_log"] / 1e-3) and cb["parameters"] == 1
+    assert cb["physics_steps"] == (cb["samples"] - 1) * 10
+    assert 0 <= cb["truth_in_interval"] <= cb["parameters"]
 
 
 def test_raw_stepping_replays_the_closed_loop_bit_for_bit(quick):

@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import tomllib
 
 import numpy as np
 import pytest
@@ -22,7 +23,7 @@ from twin.calibration.fit import sandwich_covariance
 from twin.calibration.synthetic import synthetic_log
 from twin.cli import main
 from twin.excitation import excitation_profile
-from twin.scenario import load_scenario
+from twin.scenario import load_scenario, scenario_from_dict
 
 PRIOR = """
 name = "calib-test"
@@ -158,3 +159,60 @@ def test_sandwich_covariance_is_the_toolbox_covariance_for_independent_residuals
     Jc = np.repeat(np.ones((100, 1)), 20, axis=0)
     naive = sysid.calculate_intervals([held], Jc)[0][0, 0]
     assert sandwich_covariance(Jc, held, lag=40)[0, 0] > 8 * naive
+
+
+@pytest.fixture(scope="module")
+def closed_loop_log(tmp_path_factory):
+    """A 1 s closed-loop step of robust_lq on a machine with a 15 % stiffer belt and 20 % less load
+    damping: the run folder's trajectory CSV, its angles as the encoders read them (0.5 count noise)."""
+    from twin.closed_loop import run_closed_loop
+    from twin.designs import design_one
+    from twin.encoders import quantize
+    from twin.scenario import save_scenario
+    from twin.trajectory import Trajectory
+
+    root = tmp_path_factory.mktemp("closed_loop")
+    prior = dataclasses.replace(scenario_from_dict(tomllib.loads(PRIOR)), duration=1.0)
+    truth = _moved(prior, {"K_L": 1.15, "c_l": 0.8})
+    run = run_closed_loop(scenario=truth, design=design_one(prior, "robust_lq"), plant="twin",
+                          case=truth.box.nominal())
+    q, rng = prior.plant.encoder_resolution, np.random.default_rng(1)
+    cols = run.columns()
+    for name in ("theta_d", "theta_l"):
+        cols[name] = quantize(cols[name] + rng.normal(0.0, 0.5 * q, len(run)), q)
+    log = root / "trajectories" / "robust_lq__twin__nominal.csv"
+    log.parent.mkdir()
+    Trajectory.from_columns(cols).write_csv(log)
+    save_scenario(prior, root / "prior.toml")
+    return root, log, truth
+
+
+def test_closed_loop_log_calibrates_and_flags_what_it_does_not_identify(closed_loop_log, capsys):
+    root, log, truth = closed_loop_log
+    out = root / "calibrated"
+    assert main(["calibrate", str(log), "--scenario", str(root / "prior.toml"), "--out", str(out),
+                 "--parameters", "K_L,c_l,backlash"]) == 0
+    printed = capsys.readouterr().out
+    doc = json.loads((out / "calibration.json").read_text())
+    assert doc["log"]["quantized"] is True and doc["log"]["samples"] == 1001
+    for name in ("K_L", "c_l"):
+        p = doc["parameters"][name]
+        assert p["identified"] and p["estimate"] == pytest.approx(_value(truth, name), rel=0.03)
+        assert p["interval_95"][0] <= _value(truth, name) <= p["interval_95"][1]
+    # a step never turns back through the gap: where in it the run started and its width trade off
+    backlash = doc["parameters"]["backlash"]
+    assert not backlash["identified"]
+    assert backlash["relative_half_width"] is None or backlash["relative_half_width"] > 0.1
+    assert "**Not identified by this log**" in (out / "report.md").read_text()
+    assert "plant.backlash" in printed and "NOT IDENTIFIED" in printed
+
+
+def test_a_fit_that_does_not_converge_writes_nothing(closed_loop_log, capsys):
+    root, log, _ = closed_loop_log
+    prior = root / "prior_one_iteration.toml"
+    prior.write_text((root / "prior.toml").read_text().replace("max_iterations = 40", "max_iterations = 1"))
+    out = root / "not_converged"
+    assert main(["calibrate", str(log), "--scenario", str(prior), "--out", str(out), "--parameters", "K_L"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "did not converge" in err and "best residual RMS" in err, err
+    assert not out.exists() and not list(root.glob(".not_converged*"))

@@ -31,6 +31,13 @@
    :func:`twin.review.write_session` of that same run folder timed on its own:
    the Rerun logging's share of the job.
 5. **Rendering** (:func:`bench_render`): :func:`twin.render.measure_render_fps`.
+6. **Calibration** (:func:`bench_calibration`): ``belt-twin calibrate``'s fit
+   (:func:`twin.calibration.fit.fit_log`) of a synthetic machine (the prior
+   with :data:`twin.calibration.synthetic.MOVES` applied, driven by the
+   ``excite`` profile, 0.5 count of noise, read by the encoders): the fit's
+   wall time, its twin rollouts and one rollout of the log timed alone (the
+   fit's cost is its rollouts; several candidates roll out at once on the
+   cores), and how close it came to the truth.
 
 Timing: :func:`time.perf_counter`, the best of ``repeats`` runs (the least
 disturbed by other processes on the machine) with the garbage collector
@@ -88,9 +95,12 @@ class BenchSizes:
     reproduce_duration: float  # s simulated per reproduce run
     render_frames: int
     render_size: tuple[int, int]
+    calibration_log: float = 6.0  # s of excitation the calibration is timed on
+    calibration_parameters: tuple[str, ...] = ("K_L", "c_belt", "backlash", "c_d", "c_l", "lugre_drive.coulomb",
+                                               "lugre_drive.static", "lugre_load.coulomb", "lugre_load.static")
 
     def __post_init__(self):
-        for name in ("duration", "reproduce_duration"):
+        for name in ("duration", "reproduce_duration", "calibration_log"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0 \
                     or not math.isfinite(value):
@@ -115,7 +125,7 @@ class BenchSizes:
         return cls(duration=min(0.2, scenario.duration), repeats=2, synthesis_repeats=1,
                    samples=n, workers=n,
                    reproduce_duration=min(0.05, scenario.duration), render_frames=8,
-                   render_size=(160, 120))
+                   render_size=(160, 120), calibration_log=1.0, calibration_parameters=("K_L",))
 
 
 def _workers(workers: int | None) -> int:
@@ -377,6 +387,63 @@ def bench_render(scenario: Scenario, *, frames: int, size: tuple[int, int]) -> R
                        gl_renderer=speed.gl_renderer, render_fps=speed.render_fps, video_fps=speed.fps)
 
 
+# ----------------------------------------------------------------------------- calibration
+
+
+@dataclass(frozen=True)
+class CalibrationBench:
+    """One :func:`~twin.calibration.fit.fit_log` of a synthetic machine (module docstring, 6)."""
+
+    log_s: float  # s of excitation
+    samples: int
+    parameters: int
+    physics_steps: int  # per rollout of the log
+    fit_s: float  # the whole fit: both horizons, the intervals' Jacobian
+    iterations: int
+    rollouts: int
+    rollout_s: float  # one rollout of the log (model build included), best of 3
+    fit_over_rollouts: float  # fit_s / (rollouts * rollout_s): below 1 when candidates run in parallel
+    worst_error_pct: float  # largest |estimate / truth - 1| over the fitted parameters, %
+    truth_in_interval: int  # fitted parameters whose 95 % interval holds the truth
+    residual_counts: float  # RMS after the fit, both angles (counts)
+
+
+def bench_calibration(scenario: Scenario, *, log_s: float, names: Sequence[str]) -> CalibrationBench:
+    """Time the fit of ``names`` to ``log_s`` of the excitation played on the moved twin."""
+    from twin.builder import build_scenario_twin
+    from twin.calibration.fit import fit_log
+    from twin.calibration.log import read_log
+    from twin.calibration.rollout import initial_state, rollout_angles
+    from twin.calibration.synthetic import MOVES, moved_scenario, synthetic_log
+    from twin.excitation import excitation_profile
+
+    prior = dataclasses.replace(scenario, excitation=dataclasses.replace(scenario.excitation, duration=log_s))
+    truth = moved_scenario(prior, {n: MOVES[n] for n in names if n in MOVES})
+    profile = excitation_profile(prior.excitation, period=prior.control_period,
+                                 torque_limit=prior.plant.torque_limit)
+    with tempfile.TemporaryDirectory(prefix="belt-twin-bench-") as tmp:
+        path = Path(tmp) / "log.csv"
+        synthetic_log(truth, profile.tau, noise_counts=0.5, seed=0, out=path)
+        log = read_log(path, scenario=prior)
+    fit_s, fit = timed(lambda: fit_log(prior, log, names=names))
+
+    def one_rollout():
+        model = build_scenario_twin(prior, "nominal", scene=False).model
+        start = initial_state(model, transmission=prior.plant.transmission, theta_d=0.0, theta_l=0.0)
+        return rollout_angles([model], initial_states=start, tau=log.tau, substeps=prior.control_substeps)
+
+    rollout_s = best_time(one_rollout, repeats=3)
+    true = np.array([fit.parameters.value_of(truth, n) for n in fit.parameters.names])
+    return CalibrationBench(
+        log_s=log_s, samples=len(log), parameters=len(fit.parameters.names),
+        physics_steps=(len(log) - 1) * prior.control_substeps, fit_s=fit_s, iterations=fit.iterations,
+        rollouts=fit.residual_evaluations, rollout_s=rollout_s,
+        fit_over_rollouts=fit_s / (fit.residual_evaluations * rollout_s),
+        worst_error_pct=float(100 * np.max(np.abs(fit.values / true - 1.0))),
+        truth_in_interval=int(np.sum(np.abs(fit.values - true) <= fit.half_widths)),
+        residual_counts=float(fit.rms(fit.predicted_fit)[2] / prior.plant.encoder_resolution))
+
+
 # ----------------------------------------------------------------------------- report
 
 
@@ -435,6 +502,7 @@ class BenchReport:
     monte_carlo: MonteCarloBench
     reproduce: ReproduceBench
     render: RenderBench
+    calibration: CalibrationBench
     targets: tuple[TargetCheck, ...]
     total_s: float
 
@@ -480,7 +548,7 @@ def run_bench(scenario: Scenario | None = None, *, quick: bool = False, workers:
         raise ParameterError("scenario", type(scenario).__name__, "a Scenario")
     sizes = (BenchSizes.quick if quick else BenchSizes.full)(scenario, workers=workers)
     progress = progress or Progress(0, enabled=False)
-    progress.total = 5
+    progress.total = 6
     start, load_before = time.perf_counter(), _load()
 
     synthesis, designs = bench_synthesis(scenario, repeats=sizes.synthesis_repeats)
@@ -496,6 +564,8 @@ def run_bench(scenario: Scenario | None = None, *, quick: bool = False, workers:
     progress.step(f"reproduce: {reproduce.reproduce_s:.2f} s")
     render = bench_render(scenario, frames=sizes.render_frames, size=sizes.render_size)
     progress.step(f"render: {render.render_fps:.1f} frames/s")
+    calibration = bench_calibration(scenario, log_s=sizes.calibration_log, names=sizes.calibration_parameters)
+    progress.step(f"calibration: {calibration.fit_s:.1f} s")
 
     machine = Machine(cores=os.cpu_count() or 1, cpu=_cpu_model(), platform=platform.platform(),
                       python=sys.version.split()[0], mujoco=mujoco.__version__, numpy=np.__version__,
@@ -504,7 +574,7 @@ def run_bench(scenario: Scenario | None = None, *, quick: bool = False, workers:
                             monte_carlo=monte_carlo, reproduce=reproduce)
     return BenchReport(quick=quick, scenario=scenario.name, sizes=sizes, machine=machine,
                        synthesis=synthesis, closed_loop=closed_loop, monte_carlo=monte_carlo,
-                       reproduce=reproduce, render=render, targets=targets,
+                       reproduce=reproduce, render=render, calibration=calibration, targets=targets,
                        total_s=time.perf_counter() - start)
 
 
@@ -519,6 +589,7 @@ def _target_text(t: TargetCheck) -> str:
 def bench_table(report: BenchReport) -> str:
     """The report as a plain-text table: measurement, figure, target."""
     r, cl, mc, rp, rd = report, report.closed_loop, report.monte_carlo, report.reproduce, report.render
+    cb = report.calibration
     targets = {t.name: _target_text(t) for t in r.targets}
     rows: list[tuple[str, str, str]] = []
     for s in r.synthesis:
@@ -549,6 +620,11 @@ def bench_table(report: BenchReport) -> str:
         ("  of which Rerun logging", f"{rp.session_s:.2f} s ({100 * rp.session_share:.1f} %)", ""),
         (f"rendering {rd.width}x{rd.height} ({rd.backend})",
          f"{rd.render_fps:.1f} frames/s, {rd.video_fps:.1f} with encoding", ""),
+        (f"calibration: {cb.parameters} parameters, {cb.log_s:g} s log ({cb.physics_steps} steps a rollout)",
+         f"{cb.fit_s:.1f} s ({cb.iterations} iterations, {cb.rollouts} rollouts)",
+         f"worst error {cb.worst_error_pct:.2g} %, truth in {cb.truth_in_interval}/{cb.parameters} intervals"),
+        ("  one rollout of the log", f"{cb.rollout_s:.3f} s (fit / rollouts {cb.fit_over_rollouts:.2f} x)",
+         f"residual {cb.residual_counts:.3f} counts"),
     ]
     w0 = max(len(a) for a, _, _ in rows)
     w1 = max(len(b) for _, b, _ in rows)

@@ -56,14 +56,19 @@ from scipy.special import stdtrit
 from twin.builder import build_scenario_twin, twin_spec
 from twin.calibration.log import MeasuredLog
 from twin.calibration.parameters import ParameterMap
-from twin.calibration.rollout import encoder_bias, initial_state, rest_angles, rollout_angles
+from twin.calibration.rollout import encoder_bias, initial_state, rest_angles, rollout_angles, slack_drive_angle
 from twin.scenario import Scenario
 
 HORIZONS = (0.45, 1.0)  # the fit on growing leading parts of the log (continuation)
 STEP_TOLERANCE = 1e-5  # relative step of the coordinates at which the optimizer stops
+NULL_WEIGHT = 1e-3  # a coordinate's weight in an unidentified direction that makes it unidentified
 INTERVAL_STEP = 1e-2  # step of the central-difference Jacobian for the intervals (coordinates)
-OFFSET = "drive_offset"  # the nuisance parameter: where in the gap the log started
-OFFSET_RANGE = 2.0  # its bound, in drive-side gap widths (g_dl alpha) either way
+# The nuisance parameters (fitted along, not scenario values): where in the gap the log started
+# (the slack hinge's fraction of its half gap) and the two encoders' zeros in the twin's angles
+# (reading = angle + zero, rad; coordinates in units of a drive-side gap width g_dl alpha and of
+# a count, from the log's first readings), within these bounds either way.
+OFFSETS = ("start_in_gap", "drive_zero", "load_zero")
+OFFSET_RANGES = (1.0, 2.0, 3.0)
 CONVERGED = ("norm(dx) < tol.", "norm(gradient) < tol.", "insufficient reduction.")
 
 
@@ -90,12 +95,12 @@ class CalibrationFit:
     bound_hit: np.ndarray  # bool: the estimate is on a bound of its search range
     predicted_prior: np.ndarray  # (n, 2) angles the prior predicts, as the log reads them
     predicted_fit: np.ndarray  # (n, 2) the same for the calibrated twin
+    offsets: np.ndarray  # the nuisance values (:data:`OFFSETS`): gap fraction, drive and load zero (rad)
+    offset_half_widths: np.ndarray  # their 95 % half-widths
     iterations: int
     stop_reason: str
     seconds: float
     residual_evaluations: int  # rollouts of the twin the fit made
-    drive_offset: float  # rad: drive reading minus the twin's drive angle (the gap position at the start)
-    drive_offset_half_width: float  # rad, 95 %
     correlation_lag: int  # samples over which the residual is correlated (:func:`sandwich_covariance`)
 
     @property
@@ -122,28 +127,51 @@ def _quiet_absl():
         absl_logging.set_verbosity(previous)
 
 
-def _start(model, scenario: Scenario, log: MeasuredLog, offset: float) -> np.ndarray:
-    bias = encoder_bias(scenario.plant.encoder_resolution, log.quantized)
-    d0, l0 = rest_angles(log.theta_d, log.theta_l, log.tau)
-    return initial_state(model, transmission=scenario.plant.transmission,
-                         theta_d=d0 - bias - offset, theta_l=l0 - bias)
+@dataclass(frozen=True)
+class _Start:
+    """How a log's start maps to the twin: the log's first readings, the encoder bias, the scales."""
+
+    theta_d: float  # rad, mean leading readings
+    theta_l: float
+    bias: float  # mean reading minus angle (-q/2 for encoder readings)
+    scale: np.ndarray  # coordinates of OFFSETS to (fraction, rad, rad)
+
+    @classmethod
+    def of(cls, scenario: Scenario, log: MeasuredLog) -> "_Start":
+        q = scenario.plant.encoder_resolution
+        d0, l0 = rest_angles(log.theta_d, log.theta_l, log.tau)
+        gap = scenario.plant.transmission.g_dl * max(scenario.plant.backlash, q)
+        return cls(d0, l0, encoder_bias(q, log.quantized), np.array([1.0, gap, q]))
+
+    def nuisance(self, u) -> np.ndarray:
+        """Gap fraction and the two encoder zeros (rad) at coordinates ``u``, the zeros about
+        the values that make the first readings exact with the gap centred."""
+        v = np.asarray(u, dtype=float) * self.scale
+        return np.array([v[0], self.theta_d - self.bias + v[1], self.theta_l - self.bias + v[2]])
+
+    def state(self, model, scenario: Scenario, nuisance) -> np.ndarray:
+        fraction = nuisance[0]
+        theta_l = 0.0  # the twin's coordinates: load at 0, the drive where the gap fraction puts it
+        tr = scenario.plant.transmission
+        theta_d = slack_drive_angle(model, transmission=tr, theta_l=theta_l, slack_fraction=fraction)
+        return initial_state(model, transmission=tr, theta_d=theta_d, theta_l=theta_l)
+
+    def read(self, angles: np.ndarray, nuisance) -> np.ndarray:
+        return angles + self.bias + np.array([nuisance[1], nuisance[2]])
 
 
-def _as_read(angles: np.ndarray, scenario: Scenario, log: MeasuredLog, offset: float) -> np.ndarray:
-    bias = encoder_bias(scenario.plant.encoder_resolution, log.quantized)
-    return angles + np.array([bias + offset, bias])
-
-
-def predict(scenario: Scenario, log: MeasuredLog, *, case: str, offset: float = 0.0) -> np.ndarray:
+def predict(scenario: Scenario, log: MeasuredLog, *, case: str, nuisance=None) -> np.ndarray:
     """The angles ``scenario``'s twin gives for ``log``'s torque, as the log's encoders read them.
 
-    ``offset`` (rad) is the drive encoder's reading minus the twin's drive angle
-    (where in the gap the machine started; module docstring).
+    ``nuisance``: the gap fraction at the start and the encoders' zeros (rad) (:data:`OFFSETS`);
+    by default the gap centred and the zeros that make the first readings exact.
     """
+    start = _Start.of(scenario, log)
+    nuisance = start.nuisance(np.zeros(len(OFFSETS))) if nuisance is None else nuisance
     model = build_scenario_twin(scenario, case, scene=False).model
-    angles = rollout_angles([model], initial_states=_start(model, scenario, log, offset), tau=log.tau,
+    angles = rollout_angles([model], initial_states=start.state(model, scenario, nuisance), tau=log.tau,
                             substeps=scenario.control_substeps)
-    return _as_read(angles[0], scenario, log, offset)
+    return start.read(angles[0], nuisance)
 
 
 def _stop_reason(text: str) -> tuple[str, int]:
@@ -199,7 +227,8 @@ def sandwich_covariance(jacobian: np.ndarray, residual: np.ndarray, *, lag: int)
     which stays the same for many samples while a disc turns slowly, it is
     larger by about the correlation's length. Directions of ``H`` with an
     eigenvalue below 1e-12 of the largest are not identified: the parameters
-    that load on them get an infinite variance.
+    whose coordinate weighs more than :data:`NULL_WEIGHT` in one of them get an
+    infinite variance, the others' variances are those of the identified directions.
     """
     n = jacobian.shape[1]
     J = jacobian.reshape(-1, 2, n)
@@ -214,21 +243,16 @@ def sandwich_covariance(jacobian: np.ndarray, residual: np.ndarray, *, lag: int)
     inv = V @ np.diag(np.where(small, 0.0, 1.0 / np.where(small, 1.0, lam))) @ V.T
     cov = dof * inv @ S @ inv
     if small.any():
-        touched = np.abs(V[:, small]).max(axis=1) > 1e-8
+        touched = np.abs(V[:, small]).max(axis=1) > NULL_WEIGHT
         cov[touched, :] = np.inf
         cov[:, touched] = np.inf
     return cov
 
 
-def _intervals(pmap: ParameterMap, cov_all: np.ndarray, dof: int):
-    """Covariance, correlation and 95 % half-widths of the values from the coordinates' covariance.
-
-    The coordinates' last entry is the drive offset's: the values' covariance is
-    the marginal block of the scenario parameters, mapped by ``v = A x + b``.
-    """
-    n = len(pmap.names)
-    cov_x = cov_all[:n, :n]
-    finite = np.all(np.isfinite(cov_x), axis=1)
+def _intervals(pmap: ParameterMap, cov_x: np.ndarray, dof: int):
+    """Covariance, correlation and 95 % half-widths of the values, from the covariance ``cov_x``
+    of their coordinates (the marginal block, without the offsets), mapped by ``v = A x + b``."""
+    finite = np.isfinite(np.diag(cov_x))
     A = pmap.A
     cov = A @ np.where(np.isfinite(cov_x), cov_x, 0.0) @ A.T
     reach = ((np.abs(A) > 0) @ ~finite) > 0  # a value that depends on an unidentified coordinate
@@ -272,31 +296,33 @@ def fit_log(prior: Scenario, log: MeasuredLog, *, case: str = "nominal", names=N
     q = prior.plant.encoder_resolution
     substeps = prior.control_substeps
     inertia = prior.box.case(case)
-    offset_scale = prior.plant.transmission.g_dl * max(prior.plant.backlash, q)  # drive rad per unit
+    n_par = len(pmap.names)
 
     params = sysid.ParameterDict()
     for i, name in enumerate(pmap.names):
         params.add(sysid.Parameter(name, pmap.x0[i], pmap.lower[i], pmap.upper[i]))
-    params.add(sysid.Parameter(OFFSET, 0.0, -OFFSET_RANGE, OFFSET_RANGE))
+    for name, bound in zip(OFFSETS, OFFSET_RANGES):
+        params.add(sysid.Parameter(name, 0.0, -bound, bound))
     signals = {"encoder_drive": (SignalType.MjSensor, np.array([0])),
                "encoder_load": (SignalType.MjSensor, np.array([1]))}
     spec = twin_spec(plant=prior.plant, case=inertia, effects=prior.effects,
                      timestep=prior.physics_timestep, scene=False).spec
-    start = _start(spec.compile(), prior, log, 0.0)
+    begin = _Start.of(prior, log)
+    start = begin.state(spec.compile(), prior, begin.nuisance(np.zeros(len(OFFSETS))))
     evaluations = [0]
 
     def build_model(p, _spec):
-        return build_scenario_twin(pmap.scenario_at(p.as_vector()[:-1]), case, scene=False).model
+        return build_scenario_twin(pmap.scenario_at(p.as_vector()[:n_par]), case, scene=False).model
 
     def custom_rollout(*, models, control_signal, param_dicts, log, **_):
         evaluations[0] += len(models)
-        offsets = [float(p[OFFSET].value[0]) * offset_scale for p in param_dicts]
-        starts = np.stack([_start(m, prior, log, o) for m, o in zip(models, offsets)])
+        nuisances = [begin.nuisance([float(p[name].value[0]) for name in OFFSETS]) for p in param_dicts]
+        starts = np.stack([begin.state(m, prior, u) for m, u in zip(models, nuisances)])
         angles = rollout_angles(list(models), initial_states=starts, tau=control_signal[0].data[:, 0],
                                 substeps=substeps)
         return [sysid.SystemTrajectory(
             model=m, control=control_signal[i],
-            sensordata=TimeSeries(log.t, _as_read(angles[i], prior, log, offsets[i]), signals),
+            sensordata=TimeSeries(log.t, begin.read(angles[i], nuisances[i]), signals),
             initial_state=starts[i], state=TimeSeries(log.t, np.column_stack([log.t, angles[i]])))
             for i, m in enumerate(models)]
 
@@ -326,9 +352,9 @@ def fit_log(prior: Scenario, log: MeasuredLog, *, case: str = "nominal", names=N
             x_all = np.asarray(fitted.as_vector(), dtype=float)
             if reason not in CONVERGED:
                 break
-        x, offset = x_all[:-1], float(x_all[-1]) * offset_scale
+        x, offsets = x_all[:n_par], begin.nuisance(x_all[n_par:])
         calibrated = pmap.scenario_at(x)
-        predicted_fit = predict(calibrated, log, case=case, offset=offset)
+        predicted_fit = predict(calibrated, log, case=case, nuisance=offsets)
         residual = ((log.angles - predicted_fit) / q).ravel()
         if reason not in CONVERGED:
             raise FitNotConverged(reason=reason, rms_counts=float(np.sqrt(np.mean(residual**2))),
@@ -338,16 +364,15 @@ def fit_log(prior: Scenario, log: MeasuredLog, *, case: str = "nominal", names=N
     lag = correlation_lag(residual.reshape(-1, 2), cap=max(1, len(log) // 10))
     cov_all = sandwich_covariance(jacobian, residual, lag=lag)
     dof = residual.size - x_all.size
-    cov, corr, half = _intervals(pmap, cov_all, dof)
-    offset_sd = math.sqrt(cov_all[-1, -1]) if math.isfinite(cov_all[-1, -1]) else math.inf
-    offset_half = float(stdtrit(dof, 0.975)) * offset_sd * offset_scale
+    cov, corr, half = _intervals(pmap, cov_all[:n_par, :n_par], dof)
+    offset_var = np.diag(cov_all)[n_par:]
+    offset_half = stdtrit(dof, 0.975) * np.sqrt(np.where(np.isfinite(offset_var), offset_var, np.inf)) * begin.scale
     span = pmap.upper - pmap.lower
     bound_hit = (x - pmap.lower <= 1e-6 * span) | (pmap.upper - x <= 1e-6 * span)
     predicted_prior = predict(prior, log, case=case)
     seconds = time.perf_counter() - t0
-    arrays = [x, pmap.values(x), half, cov, corr, bound_hit, predicted_prior, predicted_fit]
+    arrays = [x, pmap.values(x), half, cov, corr, bound_hit, predicted_prior, predicted_fit, offsets, offset_half]
     for a in arrays:
         a.setflags(write=False)
     return CalibrationFit(pmap, log, *arrays, iterations=iterations, stop_reason=reason, seconds=seconds,
-                          residual_evaluations=evaluations[0], drive_offset=offset,
-                          drive_offset_half_width=offset_half, correlation_lag=lag)
+                          residual_evaluations=evaluations[0], correlation_lag=lag)

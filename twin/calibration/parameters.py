@@ -50,7 +50,8 @@ def _plant_value(plant: PlantParams, name: str) -> float:
     return float(obj)
 
 
-def _with_plant_values(plant: PlantParams, values: dict[str, float]) -> PlantParams:
+def with_plant_values(plant: PlantParams, values: dict[str, float]) -> PlantParams:
+    """``plant`` with ``values`` (``K_L``, ``lugre_load.coulomb``, ...: SI) written in."""
     top, nested = {}, {}
     for name, v in values.items():
         if "." in name:
@@ -154,7 +155,7 @@ class ParameterMap:
     def scenario_with(self, values: dict[str, float]) -> Scenario:
         """The prior with ``values`` (name -> SI value) written in."""
         plant_values = {k: v for k, v in values.items() if k != "J_l"}
-        plant = _with_plant_values(self.prior.plant, plant_values)
+        plant = with_plant_values(self.prior.plant, plant_values)
         box = self.prior.box
         if "J_l" in values:
             bounds = list(box.J_l)

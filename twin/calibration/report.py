@@ -7,7 +7,7 @@
                        bounds [lo, hi], bound_hit, relative_half_width, identified}}
     correlation {names, matrix}            (null where a variance is infinite)
     residual_rms {before, after} x {rad, counts} x {theta_d, theta_l, both}; quantization_floor_counts
-    drive_offset {estimate_rad, half_width_95_rad}
+    nuisance {start_in_gap, drive_zero, load_zero} x {estimate, half_width_95, unit}
     fit {toolbox, optimizer, iterations, stop_reason, rollouts, seconds, horizons, correlation_lag_samples}
 
 A parameter is *identified* when its 95 % half-width is at most
@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from twin.calibration.fit import HORIZONS, CalibrationFit
+from twin.calibration.fit import HORIZONS, OFFSETS, CalibrationFit
 from twin.calibration.parameters import scenario_path, unit_of
 from twin.calibration.rollout import quantization_floor
 from twin.report import markdown_table
@@ -86,8 +86,9 @@ def calibration_document(fit: CalibrationFit, *, source_log: str) -> dict:
         "correlation": {"names": list(pmap.names), "matrix": corr},
         "residual_rms": {"before": _rms_block(fit, fit.predicted_prior), "after": _rms_block(fit, fit.predicted_fit),
                          "quantization_floor_counts": quantization_floor(q) / q if log.quantized else 0.0},
-        "drive_offset": {"estimate_rad": fit.drive_offset,
-                         "half_width_95_rad": _finite_or_none(fit.drive_offset_half_width)},
+        "nuisance": {name: {"estimate": float(v), "half_width_95": _finite_or_none(float(h)), "unit": unit}
+                     for name, v, h, unit in zip(OFFSETS, fit.offsets, fit.offset_half_widths,
+                                                 ("fraction of the half gap", "rad", "rad"))},
         "fit": {"toolbox": "mujoco.sysid", "optimizer": "mujoco.minimize.least_squares (Levenberg-Marquardt)",
                 "iterations": fit.iterations, "stop_reason": fit.stop_reason, "rollouts": fit.residual_evaluations,
                 "seconds": fit.seconds, "horizons": list(HORIZONS), "correlation_lag_samples": fit.correlation_lag},
@@ -150,8 +151,8 @@ def report_markdown(fit: CalibrationFit, doc: dict, *, scenario_file: str) -> st
                                ["prior (counts)", *rms["before"]["counts"].values()],
                                ["calibrated (counts)", *rms["after"]["counts"].values()]], fmt=_fmt), "",
               f"Quantization floor of the readings: {rms['quantization_floor_counts']:.3f} counts "
-              f"(q / sqrt(12)); the drive encoder's offset from the twin (where in the gap the log started): "
-              f"{doc['drive_offset']['estimate_rad']:.4g} rad.", "",
+              f"(q / sqrt(12)). Fitted along (not scenario values): where in the gap the log started, "
+              f"{doc['nuisance']['start_in_gap']['estimate']:+.3f} of the half gap, and the encoders' zeros.", "",
               f"![measured, prior and calibrated angles](figures/{ANGLES_FIGURE})", "",
               f"![residuals](figures/{RESIDUALS_FIGURE})", ""]
     return "\n".join(lines)

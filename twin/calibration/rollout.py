@@ -15,8 +15,8 @@ reading over the log's leading zero-torque samples (plus half a count for
 encoder readings, the middle of the interval a reading stands for), the
 idler geared to the drive, the slack hinge where the load belt is relaxed
 (inside the gap), the bristles relaxed. Where in the gap the machine
-started is not known from the readings: the fit carries it as the drive
-encoder's offset from the twin's drive angle (:mod:`twin.calibration.fit`).
+started, and the encoders' zeros, are not known from the readings: the
+fit carries them as nuisance parameters (:mod:`twin.calibration.fit`).
 """
 
 from __future__ import annotations
@@ -56,6 +56,16 @@ def initial_state(model: mujoco.MjModel, *, transmission, theta_d: float, theta_
     state = np.empty(mujoco.mj_stateSize(model, _STATE))
     mujoco.mj_getState(model, d, state, _STATE)
     return state
+
+
+def slack_drive_angle(model: mujoco.MjModel, *, transmission, theta_l: float, slack_fraction: float) -> float:
+    """The drive angle at rest, belt relaxed, with the slack hinge at ``slack_fraction`` of its half gap.
+
+    ``slack_fraction`` in ``[-1, 1]`` (0: centred); without a slack hinge the drive is geared to the load.
+    """
+    jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, SLACK_JOINT)
+    gap = float(model.jnt_range[jid][1]) if jid >= 0 else 0.0
+    return transmission.g_di * (transmission.g_il * theta_l - slack_fraction * gap)
 
 
 def rest_angles(theta_d, theta_l, tau) -> tuple[float, float]:

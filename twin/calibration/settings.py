@@ -7,7 +7,7 @@ calibrated scenario (with ``fitted``, the parameters that were fitted)::
     [calibration]
     parameters = ["K_L", "c_belt", "backlash", "c_d", "c_l", ...]
     bound_factor = 5.0
-    interval_fraction = 0.2
+    interval_fraction = 0.1
     max_iterations = 40
     finite_difference_step = 1e-4
     min_samples = 500
@@ -21,8 +21,8 @@ Why the defaults are what they are:
     Each parameter is searched within ``[prior / 5, prior * 5]``: the assumed
     friction levels may be off by several times, a catalogue stiffness not by
     more. A fit that ends on a bound is flagged, never silently accepted.
-``interval_fraction = 0.2``
-    A parameter whose 95 % interval half-width exceeds 20 % of its estimate
+``interval_fraction = 0.1``
+    A parameter whose 95 % interval half-width exceeds 10 % of its estimate
     is reported as not identified by the log.
 ``finite_difference_step = 1e-4``
     Relative step of the finite-difference Jacobian. The twin's rollout is
@@ -75,7 +75,7 @@ class CalibrationSettings:
 
     parameters: tuple[str, ...] = DEFAULT_PARAMETERS
     bound_factor: float = 5.0
-    interval_fraction: float = 0.2
+    interval_fraction: float = 0.1
     max_iterations: int = 40
     finite_difference_step: float = 1e-4
     min_samples: int = 500

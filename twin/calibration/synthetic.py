@@ -10,6 +10,7 @@ is what a calibration is tested against and what the README's example runs.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import mujoco
@@ -17,11 +18,25 @@ import numpy as np
 
 from twin.builder import build_scenario_twin
 from twin.calibration.log import write_log_csv
+from twin.calibration.parameters import _plant_value, with_plant_values
 from twin.calibration.rollout import initial_state
 from twin.encoders import quantize
 from twin.errors import require_nonnegative
 from twin.physics import TwinPhysics
 from twin.scenario import Scenario
+
+
+# A documented synthetic machine: each parameter ``calibrate`` fits by default moved from the prior by 10-30 %
+# (static levels kept above the Coulomb levels), as the README's example and the bench use it.
+MOVES = {"K_L": 1.2, "c_belt": 0.75, "backlash": 1.25, "c_d": 1.15, "c_l": 0.85,
+         "lugre_drive.coulomb": 1.2, "lugre_drive.static": 1.3, "lugre_drive.stribeck_velocity": 1.25,
+         "lugre_load.coulomb": 0.8, "lugre_load.static": 0.85, "lugre_load.stribeck_velocity": 0.8}
+
+
+def moved_scenario(scenario: Scenario, moves: dict[str, float]) -> Scenario:
+    """``scenario`` with each plant parameter of ``moves`` multiplied by its factor."""
+    values = {name: _plant_value(scenario.plant, name) * factor for name, factor in moves.items()}
+    return dataclasses.replace(scenario, plant=with_plant_values(scenario.plant, values))
 
 
 def synthetic_log(truth: Scenario, tau, *, case: str = "nominal", noise_counts: float = 0.3,
