@@ -59,7 +59,7 @@ def test_wheel_contains_the_packages_and_the_assets(wheel):
             zf.read(next(n for n in names if n.endswith(".dist-info/METADATA"))).decode())
     assert re.search(r"^belt-twin = twin\.cli:main$", entry_points, re.M)
     requires = metadata.get_all("Requires-Dist")
-    assert any(r.replace(" ", "").startswith("mujoco>=4.0.1") for r in requires)
+    assert any(r.replace(" ", "").startswith("mujoco[sysid]>=4.0.1") for r in requires)  # the toolbox: calibrate
     assert "test" in metadata.get_all("Provides-Extra")
 
 

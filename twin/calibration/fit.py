@@ -26,19 +26,29 @@ Built on MuJoCo's system-identification toolbox, :mod:`mujoco.sysid`:
   (central differences at a step of :data:`INTERVAL_STEP`, the candidates
   rolled out together).
 
-What the toolbox does not cover, and is done here: the intervals.
-``sysid.calculate_intervals`` assumes independent residuals (``s^2 (J^T J)^-1``);
-an encoder's reading error is not independent (the same count for many samples
-while a disc turns slowly), and with it those intervals are several times too
-narrow (measured on synthetic logs: the truth 4 to 6 half-widths away). The
-covariance here is Newey-West's (:func:`sandwich_covariance`), which reduces to
-the toolbox's for independent residuals. Also: the static friction level
-is fitted as its excess over the Coulomb level (the twin refuses ``F_s < F_c``),
-so its interval and the correlations of the values come from the coordinates'
-covariance through the affine map ``v = A x + b``; the toolbox's optimizer
-reports why it stopped only as text, which is read back to tell a converged
-fit (step or gradient below tolerance, or no further reduction possible)
-from one that ran out of iterations or could not factorize.
+Three things the toolbox does not cover, done here:
+
+- the start of the log. The readings do not say where in the gap the machine
+  started nor where the encoders' zeros are in the twin's angles (they say
+  each only to a count); those are fitted along as nuisance parameters
+  (:data:`OFFSETS`), not written to the scenario. Without them a one-count
+  error in the load's first reading is a four-count offset of the drive after
+  the gap closes, and the fit bends the friction levels to absorb it;
+- the intervals. ``sysid.calculate_intervals`` assumes independent residuals
+  (``s^2 (J^T J)^-1``); encoder readings of a disc that turns slowly or rests
+  are not (the same count for many samples). The covariance here is
+  Newey-West's (:func:`sandwich_covariance`) over the residual's correlated
+  lags, which is the toolbox's for independent residuals (with 0.5 count of
+  noise on the synthetic logs the lag is 1 to 2 samples and the two agree);
+- the static friction level is fitted as its excess over the Coulomb level
+  (the twin refuses ``F_s < F_c``), its interval and the correlations of the
+  values mapped through ``v = A x + b``.
+
+The optimizer reports why it stopped only as text, which is read back to
+tell a converged fit (step or gradient below tolerance, or no further
+reduction possible) from one that ran out of iterations or could not
+factorize. The fit runs first on the leading :data:`HORIZONS` of the log (the
+excitation's ramps), then on all of it, each from the last one's estimate.
 """
 
 from __future__ import annotations
@@ -150,10 +160,9 @@ class _Start:
         return np.array([v[0], self.theta_d - self.bias + v[1], self.theta_l - self.bias + v[2]])
 
     def state(self, model, scenario: Scenario, nuisance) -> np.ndarray:
-        fraction = nuisance[0]
         theta_l = 0.0  # the twin's coordinates: load at 0, the drive where the gap fraction puts it
         tr = scenario.plant.transmission
-        theta_d = slack_drive_angle(model, transmission=tr, theta_l=theta_l, slack_fraction=fraction)
+        theta_d = slack_drive_angle(model, transmission=tr, theta_l=theta_l, slack_fraction=nuisance[0])
         return initial_state(model, transmission=tr, theta_d=theta_d, theta_l=theta_l)
 
     def read(self, angles: np.ndarray, nuisance) -> np.ndarray:
