@@ -175,12 +175,12 @@ def closed_loop_log(tmp_path_factory):
     prior = dataclasses.replace(scenario_from_dict(tomllib.loads(PRIOR)), duration=1.0)
     truth = _moved(prior, {"K_L": 1.15, "c_l": 0.8})
     run = run_closed_loop(scenario=truth, design=design_one(prior, "robust_lq"), plant="twin",
-                          case=truth.box.nominal())
+                          case=truth.box.paper_case())
     q, rng = prior.plant.encoder_resolution, np.random.default_rng(1)
     cols = run.columns()
     for name in ("theta_d", "theta_l"):
         cols[name] = quantize(cols[name] + rng.normal(0.0, 0.5 * q, len(run)), q)
-    log = root / "trajectories" / "robust_lq__twin__nominal.csv"
+    log = root / "trajectories" / "robust_lq__twin__vertex1.csv"
     log.parent.mkdir()
     Trajectory.from_columns(cols).write_csv(log)
     save_scenario(prior, root / "prior.toml")
@@ -204,7 +204,8 @@ def test_closed_loop_log_calibrates_and_flags_what_it_does_not_identify(closed_l
     assert not backlash["identified"]
     assert backlash["relative_half_width"] is None or backlash["relative_half_width"] > 0.1
     assert "**Not identified by this log**" in (out / "report.md").read_text()
-    assert "plant.backlash" in printed and "NOT IDENTIFIED" in printed
+    assert any(line.split()[:2] == ["FAILS", "plant.backlash"] for line in printed.splitlines()), printed
+    assert "belt-twin validate --scenario" in printed
 
 
 def test_a_fit_that_does_not_converge_writes_nothing(closed_loop_log, capsys):

@@ -428,7 +428,7 @@ def bench_calibration(scenario: Scenario, *, log_s: float, names: Sequence[str])
     fit_s, fit = timed(lambda: fit_log(prior, log, names=names))
 
     def one_rollout():
-        model = build_scenario_twin(prior, "nominal", scene=False).model
+        model = build_scenario_twin(prior, prior.box.paper_case().name, scene=False).model
         start = initial_state(model, transmission=prior.plant.transmission, theta_d=0.0, theta_l=0.0)
         return rollout_angles([model], initial_states=start, tau=log.tau, substeps=prior.control_substeps)
 

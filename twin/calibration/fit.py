@@ -275,7 +275,7 @@ def _intervals(pmap: ParameterMap, cov_x: np.ndarray, dof: int):
     return cov, corr, half
 
 
-def fit_log(prior: Scenario, log: MeasuredLog, *, case: str = "nominal", names=None) -> CalibrationFit:
+def fit_log(prior: Scenario, log: MeasuredLog, *, case: str | None = None, names=None) -> CalibrationFit:
     """Fit ``names`` (default: ``prior.calibration.parameters``) of ``prior``'s twin to ``log``.
 
     Parameters
@@ -286,7 +286,8 @@ def fit_log(prior: Scenario, log: MeasuredLog, *, case: str = "nominal", names=N
     log
         A checked log (:func:`twin.calibration.log.read_log` against ``prior``).
     case
-        The inertia case of ``prior``'s box the machine was at when logged.
+        The inertia case of ``prior``'s box the machine was at when logged (default: the
+        paper's case, both inertias at their minimum).
     names
         Parameters to fit (:data:`~twin.calibration.settings.FITTABLE`).
 
@@ -301,6 +302,7 @@ def fit_log(prior: Scenario, log: MeasuredLog, *, case: str = "nominal", names=N
     from mujoco.sysid import SignalType, TimeSeries
 
     settings = prior.calibration
+    case = prior.box.paper_case().name if case is None else case
     pmap = ParameterMap.create(prior, case=case, names=names or settings.parameters)
     q = prior.plant.encoder_resolution
     substeps = prior.control_substeps

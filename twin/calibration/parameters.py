@@ -3,7 +3,7 @@
 Each fitted parameter is a field of the scenario: ``plant.<name>`` (``K_L``,
 ``c_belt``, ``backlash``, ``c_d``, ``c_l``, ``lugre_drive.coulomb``, ...) or,
 for ``J_l``, the bound of ``box.J_l`` that defines the inertia case the log
-was recorded at (the lower bound for ``nominal``, ``vertex1``, ``vertex2``;
+was recorded at (the lower bound for ``vertex1``, the paper's case, and ``vertex2``;
 the upper for ``vertex3``, ``vertex4``). A candidate is turned into a
 :class:`~twin.scenario.Scenario` and the twin built from it by
 :func:`twin.builder.build_scenario_twin`: every fitted value reaches the model

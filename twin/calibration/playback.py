@@ -3,7 +3,7 @@
 ``belt-twin excite`` states the travel the profile needs on the prior twin
 (open loop, at every case of the inertia box, the largest ``|theta_l|`` and
 ``|theta_d|``) and refuses a profile whose load travel passes
-``excitation.max_travel``. The prediction at the scenario's nominal case,
+``excitation.max_travel``. The prediction at the paper's case (``vertex1``),
 read by the scenario's encoders, is written as a log in the format
 ``belt-twin calibrate`` reads: calibrating the prior to it gives the prior back.
 """
@@ -32,7 +32,7 @@ def prior_travel(scenario: Scenario, profile: Excitation) -> "PriorPlayback":
         ``excitation.max_travel`` when the load would turn further than it allows.
     """
     q = scenario.plant.encoder_resolution
-    worst, nominal = None, None
+    worst, paper, paper_case = None, None, scenario.box.paper_case().name
     for case in scenario.box.cases():
         model = build_scenario_twin(scenario, case.name, scene=False).model
         start = initial_state(model, transmission=scenario.plant.transmission, theta_d=0.0, theta_l=0.0)
@@ -41,34 +41,34 @@ def prior_travel(scenario: Scenario, profile: Excitation) -> "PriorPlayback":
         peak = np.abs(angles).max(axis=0)
         if worst is None or peak[1] > worst[1][1]:
             worst = (case.name, peak)
-        if case.name == "nominal":
-            nominal = angles
+        if case.name == paper_case:
+            paper = angles
     case, (drive, load) = worst
     limit = scenario.excitation.max_travel
     if load > limit:
         raise ParameterError("excitation.max_travel", limit,
                              f">= {load:.4g} rad, the load travel this profile needs on the prior twin "
                              f"(case {case}); lower the amplitudes or raise the limit")
-    read = quantize(nominal, q)
+    read = quantize(paper, q)
     return PriorPlayback(load=float(load), drive=float(drive), case=case, t=profile.t, tau=profile.tau,
                          theta_d=read[:, 0], theta_l=read[:, 1])
 
 
 @dataclass(frozen=True, eq=False)
 class PriorPlayback:
-    """Largest angles the prior twin reaches under the profile, and the nominal prediction."""
+    """Largest angles the prior twin reaches under the profile, and the prediction at the paper's case."""
 
     load: float  # rad, max |theta_l| over every case of the box
     drive: float  # rad, max |theta_d| over every case
     case: str  # where the load travels furthest
     t: np.ndarray
     tau: np.ndarray
-    theta_d: np.ndarray  # nominal case, encoder readings
+    theta_d: np.ndarray  # the paper's case, encoder readings
     theta_l: np.ndarray
 
     @property
     def prediction_csv(self) -> bytes:
-        """The nominal prediction as a log (``t, tau, theta_d, theta_l``, ``repr`` precision)."""
+        """The paper's-case prediction as a log (``t, tau, theta_d, theta_l``, ``repr`` precision)."""
         lines = [",".join(LOG_COLUMNS)]
         rows = zip(self.t.tolist(), self.tau.tolist(), self.theta_d.tolist(), self.theta_l.tolist())
         lines.extend(",".join(map(repr, row)) for row in rows)
@@ -76,7 +76,7 @@ class PriorPlayback:
 
 
 def profile_png(profile: Excitation, travel: PriorPlayback) -> bytes:
-    """The torque profile with its named segments, and the prior twin's nominal angles."""
+    """The torque profile with its named segments, and the prior twin's angles at the paper's case."""
     from twin.figures import plt, png_bytes
 
     fig, axes = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
@@ -88,7 +88,7 @@ def profile_png(profile: Excitation, travel: PriorPlayback) -> bytes:
     for s in profile.segments:
         axes[0].text(0.5 * (s.start + s.end), axes[0].get_ylim()[1] * 0.9, s.name, ha="center", fontsize=8)
     axes[0].set_ylabel("tau (N m)")
-    axes[0].set_title("Identification excitation (open loop) and the prior twin's response, nominal case")
+    axes[0].set_title("Identification excitation (open loop) and the prior twin's response, the paper's case")
     axes[1].plot(travel.t, travel.theta_d, color="#1f77b4", linewidth=1.0, label="theta_d (drive)")
     axes[1].plot(travel.t, travel.theta_l, color="#d62728", linewidth=1.0, label="theta_l (load)")
     axes[1].set_ylabel("angle (rad)")
@@ -126,6 +126,6 @@ period of {1e3 * T:g} ms: row `k` is the torque to hold from `t = k T` to `t = (
 4. Write them as a CSV with the header `t,tau,theta_d,theta_l` (SI units, one row per period)
    and calibrate: `belt-twin calibrate log.csv --out runs/calibrated --scenario scenario.toml`.
 
-`prior_prediction.csv` is what the prior twin's encoders would record (the nominal case): the
+`prior_prediction.csv` is what the prior twin's encoders would record (the paper's case): the
 same format, for a dry run of the loop.
 """

@@ -39,7 +39,7 @@ def moved_scenario(scenario: Scenario, moves: dict[str, float]) -> Scenario:
     return dataclasses.replace(scenario, plant=with_plant_values(scenario.plant, values))
 
 
-def synthetic_log(truth: Scenario, tau, *, case: str = "nominal", noise_counts: float = 0.3,
+def synthetic_log(truth: Scenario, tau, *, case: str | None = None, noise_counts: float = 0.3,
                   seed: int = 0, out: str | Path | None = None) -> dict[str, np.ndarray]:
     """Columns ``t, tau, theta_d, theta_l`` of ``truth`` driven open-loop by ``tau``.
 
@@ -50,7 +50,7 @@ def synthetic_log(truth: Scenario, tau, *, case: str = "nominal", noise_counts: 
     tau
         Torque per control period (N m), e.g. :func:`twin.excitation.excitation_profile` ``.tau``.
     case
-        Inertia case of ``truth``'s box the machine is at.
+        Inertia case of ``truth``'s box the machine is at (default: the paper's case).
     noise_counts
         Standard deviation of the angle noise before the encoder reads it (counts).
     seed
@@ -60,7 +60,7 @@ def synthetic_log(truth: Scenario, tau, *, case: str = "nominal", noise_counts: 
     """
     require_nonnegative("noise_counts", noise_counts)
     tau = np.asarray(tau, dtype=float)
-    twin = build_scenario_twin(truth, case, scene=False)
+    twin = build_scenario_twin(truth, truth.box.paper_case().name if case is None else case, scene=False)
     physics = TwinPhysics.from_twin(twin)
     m, d, ids = physics.mj_model, physics.mj_data, physics.ids
     start = initial_state(m, transmission=truth.plant.transmission, theta_d=0.0, theta_l=0.0)

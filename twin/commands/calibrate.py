@@ -21,8 +21,8 @@ def register(sub) -> None:
     p.add_argument("log", metavar="LOG", help="CSV with t, tau, theta_d, theta_l (SI units)")
     add_scenario_argument(p)
     p.add_argument("--out", metavar="DIR", required=True, help="folder to write")
-    p.add_argument("--case", default="nominal",
-                   help="inertia case the machine was at when logged (default: nominal)")
+    p.add_argument("--case", default=None,
+                   help="inertia case the machine was at when logged (default: vertex1, the paper's case)")
     p.add_argument("--parameters", metavar="NAMES", default=None,
                    help="comma-separated parameters to fit (default: the scenario's calibration.parameters)")
     p.set_defaults(func=run)
@@ -39,10 +39,12 @@ def run(args) -> int:
     from twin.calibration.settings import check_parameter_names
     from twin.errors import ParameterError
     from twin.runfolder import SCENARIO_FILE, atomic_run_folder
+    from twin.summary import print_summary
 
     prior = scenario_from_args(args)
+    case = prior.box.paper_case().name if args.case is None else args.case
     try:
-        prior.box.case(args.case)
+        prior.box.case(case)
     except ParameterError as err:
         raise ParameterError("--case", err.value, err.expected) from None
     names = None
@@ -51,7 +53,7 @@ def run(args) -> int:
     log = read_log(args.log, scenario=prior)
     try:
         with atomic_run_folder(args.out) as run:
-            fit = fit_log(prior, log, case=args.case, names=names)
+            fit = fit_log(prior, log, case=case, names=names)
             source = str(log.path)
             doc = calibration_document(fit, source_log=source)
             run.write_scenario(calibrated_scenario(fit, source_log=source))
@@ -63,24 +65,36 @@ def run(args) -> int:
     except FitNotConverged as err:
         print(f"belt-twin calibrate: {err}", file=sys.stderr)
         return 1
-    print(summary(doc, final))
+    print_summary(calibration_summary(doc, final))
     return 0
 
 
-def summary(doc: dict, folder) -> str:
-    """The terminal summary: each parameter with its interval, the residual before and after, the files."""
-    lines = [f"calibrated {len(doc['parameters'])} parameters to {doc['source_log']} "
-             f"({doc['log']['samples']} samples; {doc['fit']['iterations']} iterations, {doc['fit']['seconds']:.1f} s):"]
-    width = max(len(p["scenario_key"]) for p in doc["parameters"].values())
+def calibration_summary(doc: dict, folder):
+    """The terminal summary (:mod:`twin.summary`): each parameter identified or not, the fitted values
+    with their intervals, the residual before and after, the files."""
+    from twin.summary import FileEntry, MetricTable, Summary, VerdictLine, cell
+
+    verdicts, rows = [], []
     for p in doc["parameters"].values():
+        rel = p["relative_half_width"]
+        why = "on a bound of its search range" if p["bound_hit"] else (
+            "no finite interval" if rel is None else f"95 % half-width {100 * rel:.2g} % of the estimate")
+        verdicts.append(VerdictLine(holds=p["identified"], subject=p["scenario_key"],
+                                    text=("identified: " if p["identified"] else "not identified: ") + why))
         h = p["half_width_95"]
-        interval = f"+- {h:.3g}" if h is not None else "+- inf"
-        flag = "" if p["identified"] else "   NOT IDENTIFIED" + (" (bound hit)" if p["bound_hit"] else "")
-        lines.append(f"  {p['scenario_key']:<{width}}  {p['estimate']:.5g} {interval} {p['unit']} "
-                     f"(prior {p['prior']:.5g}){flag}")
+        rows.append((p["scenario_key"], cell(p["prior"], 4), cell(p["estimate"], 5),
+                     "inf" if h is None else cell(h, 3), p["unit"]))
     before, after = doc["residual_rms"]["before"]["counts"], doc["residual_rms"]["after"]["counts"]
-    lines.append(f"residual RMS (theta_d, theta_l): prior {before['theta_d']:.3g}, {before['theta_l']:.3g} counts "
-                 f"-> calibrated {after['theta_d']:.3g}, {after['theta_l']:.3g} counts "
-                 f"(quantization floor {doc['residual_rms']['quantization_floor_counts']:.3g})")
-    lines.append(f"wrote {folder} (scenario.toml, calibration.json, report.md, figures/)")
-    return "\n".join(lines)
+    headline = (f"{len(rows)} parameters fitted to {doc['source_log']} ({doc['log']['samples']} samples) in "
+                f"{doc['fit']['seconds']:.1f} s; residual RMS (theta_d, theta_l) {cell(before['theta_d'])}, "
+                f"{cell(before['theta_l'])} -> {cell(after['theta_d'])}, {cell(after['theta_l'])} counts "
+                f"(quantization floor {cell(doc['residual_rms']['quantization_floor_counts'])})")
+    files = (FileEntry("scenario.toml", "the prior with the fitted values: --scenario for every command"),
+             FileEntry("calibration.json", "estimates, 95 % intervals, correlations, residuals"),
+             FileEntry("report.md", "the table and the parameters the log does not identify"),
+             FileEntry("figures", "measured vs prior vs calibrated angles, residuals"))
+    return Summary(command="calibrate", headline=headline, folder=folder, verdicts=tuple(verdicts),
+                   table=MetricTable(title="Fitted values", header=("parameter", "prior", "estimate",
+                                                                    "95 % half-width", "unit"),
+                                     rows=tuple(rows)),
+                   files=files, next_steps=(f"belt-twin validate --scenario {folder}/scenario.toml",))

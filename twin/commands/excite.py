@@ -53,6 +53,7 @@ def run(args) -> int:
     from twin.excitation import check_band_covers, excitation_profile
     from twin.reduced_model import belt_mode
     from twin.runfolder import atomic_run_folder
+    from twin.summary import print_summary
 
     scenario = with_excitation_overrides(scenario_from_args(args), args)
     settings = scenario.excitation
@@ -67,10 +68,32 @@ def run(args) -> int:
         run.write_figure(FIGURE_FILE, profile_png(profile, travel))
         run.write_text(PLAYING_FILE, playing_text(scenario, profile, travel))
         final = run.final
-    print(f"excitation: {settings.duration:g} s at {1e3 * scenario.control_period:g} ms, peak torque "
-          f"{max(abs(profile.tau)):.3g} N m of {scenario.plant.torque_limit:g}; segments "
-          + ", ".join(f"{s.name} {s.start:.2f}-{s.end:.2f} s" for s in profile.segments))
-    print(f"prior twin's travel: |theta_l| <= {travel.load:.3g} rad, |theta_d| <= {travel.drive:.3g} rad "
-          f"(worst case {travel.case}; stated limit {settings.max_travel:g} rad)")
-    print(f"wrote {final} ({PROFILE_FILE}, {PLAYING_FILE}, {PREDICTION_FILE}, figures/{FIGURE_FILE})")
+    print_summary(excitation_summary(scenario, profile, travel, final))
     return 0
+
+
+def excitation_summary(scenario, profile, travel, folder):
+    """The terminal summary (:mod:`twin.summary`): the travel and torque checks, the segments, the files."""
+    from twin.summary import FileEntry, MetricTable, Summary, VerdictLine, cell
+
+    s, limit = scenario.excitation, scenario.plant.torque_limit
+    peak = float(max(abs(profile.tau)))
+    verdicts = (
+        VerdictLine(holds=peak <= limit, subject="torque", text=f"peak {cell(peak)} N m <= limit {cell(limit)} N m"),
+        VerdictLine(holds=travel.load <= s.max_travel, subject="travel",
+                    text=f"prior twin |theta_l| <= {cell(travel.load)} rad (worst case {travel.case}), "
+                         f"|theta_d| <= {cell(travel.drive)} rad; stated limit {cell(s.max_travel)} rad"),
+        VerdictLine(holds=True, subject="band",
+                    text=f"chirp {cell(s.band[0])}-{cell(s.band[1])} rad/s holds the belt mode at every corner"))
+    rows = tuple((seg.name, f"{seg.start:.3f}", f"{seg.end:.3f}") for seg in profile.segments)
+    files = (FileEntry(PROFILE_FILE, "t, tau at the control period: play it open-loop"),
+             FileEntry(PLAYING_FILE, "how to play it and which columns to record"),
+             FileEntry(PREDICTION_FILE, "what the prior twin's encoders would record (a dry-run log)"),
+             FileEntry("figures", "the profile and the prior twin's response"),
+             FileEntry("scenario.toml", "the scenario with the excitation settings used"))
+    return Summary(command="excite", headline=f"{s.duration:g} s profile at {1e3 * scenario.control_period:g} ms",
+                   folder=folder, verdicts=verdicts,
+                   table=MetricTable(title="Segments", header=("segment", "from (s)", "to (s)"), rows=rows),
+                   files=files,
+                   next_steps=(f"belt-twin calibrate {folder}/{PREDICTION_FILE} --out runs/calibrated "
+                               f"--scenario {folder}/scenario.toml",))
