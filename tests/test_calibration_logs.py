@@ -91,3 +91,43 @@ def test_unknown_parameter_is_refused(tmp_path, capsys):
     log = _write(tmp_path / "log.csv", _rows())
     assert main(["calibrate", str(log), "--out", str(tmp_path / "o"), "--parameters", "K_L,stiffness"]) == 2
     assert "--parameters" in capsys.readouterr().err and not (tmp_path / "o").exists()
+
+
+def test_fitted_values_land_where_the_scenario_writes_them():
+    """A candidate written through the parameter map compiles to the same model as the scenario
+    edited by hand; J_l goes into the box bound that defines the case."""
+    import dataclasses
+
+    import mujoco
+
+    from twin.builder import PARAMETER_FIELDS, build_scenario_twin
+    from twin.calibration.parameters import ParameterMap
+
+    prior = Scenario()
+    names = ["K_L", "backlash", "lugre_drive.coulomb", "lugre_drive.static", "lugre_load.stribeck_velocity", "J_l"]
+    pmap = ParameterMap.create(prior, case="vertex3", names=names)
+    assert np.allclose(pmap.values(pmap.x0), pmap.prior_values)
+    x = pmap.x0 * np.array([1.1, 0.9, 1.2, 1.3, 0.8, 1.05])
+    values = dict(zip(pmap.names, pmap.values(x)))
+    assert np.allclose(pmap.coordinates(pmap.values(x)), x)
+    plant = prior.plant
+    by_hand = dataclasses.replace(
+        prior, box=dataclasses.replace(prior.box, J_l=(prior.box.J_l[0], values["J_l"])),
+        plant=dataclasses.replace(
+            plant, K_L=values["K_L"], backlash=values["backlash"],
+            lugre_drive=dataclasses.replace(plant.lugre_drive, coulomb=values["lugre_drive.coulomb"],
+                                            static=values["lugre_drive.static"]),
+            lugre_load=dataclasses.replace(plant.lugre_load,
+                                           stribeck_velocity=values["lugre_load.stribeck_velocity"])))
+    written = pmap.scenario_at(x)
+    assert written == by_hand and written.box.case("vertex3").J_l == values["J_l"]
+    # the static level is the coordinate's excess over the Coulomb level
+    assert values["lugre_drive.static"] == pytest.approx(
+        values["lugre_drive.coulomb"] + x[3] * plant.lugre_drive.static)
+    a = build_scenario_twin(written, "vertex3", scene=False).model
+    b = build_scenario_twin(by_hand, "vertex3", scene=False).model
+    for field in PARAMETER_FIELDS:
+        assert np.array_equal(getattr(a, field), getattr(b, field)), field
+    friction = mujoco.mj_name2id(a, mujoco.mjtObj.mjOBJ_ACTUATOR, "friction_drive")
+    assert a.actuator_biasprm[friction][3:6].tolist() == pytest.approx(
+        [values["lugre_drive.coulomb"], values["lugre_drive.static"], plant.lugre_drive.stribeck_velocity])

@@ -48,7 +48,9 @@ The optimizer reports why it stopped only as text, which is read back to
 tell a converged fit (step or gradient below tolerance, or no further
 reduction possible) from one that ran out of iterations or could not
 factorize. The fit runs first on the leading :data:`HORIZONS` of the log (the
-excitation's ramps), then on all of it, each from the last one's estimate.
+excitation's ramps), then on all of it, each from the last one's estimate,
+and ends with at most :data:`POLISH_STEPS` Gauss-Newton steps on a
+central-difference Jacobian (:func:`_polish`).
 """
 
 from __future__ import annotations
@@ -72,7 +74,8 @@ from twin.scenario import Scenario
 HORIZONS = (0.45, 1.0)  # the fit on growing leading parts of the log (continuation)
 STEP_TOLERANCE = 1e-5  # relative step of the coordinates at which the optimizer stops
 NULL_WEIGHT = 1e-3  # a coordinate's weight in an unidentified direction that makes it unidentified
-INTERVAL_STEP = 1e-2  # step of the central-difference Jacobian for the intervals (coordinates)
+INTERVAL_STEP = 1e-2  # step of the central-difference Jacobian (polish, intervals), in coordinates
+POLISH_STEPS = 3  # Gauss-Newton steps after the optimizer (:func:`_polish`)
 # The nuisance parameters (fitted along, not scenario values): where in the gap the log started
 # (the slack hinge's fraction of its half gap) and the two encoders' zeros in the twin's angles
 # (reading = angle + zero, rad; coordinates in units of a drive-side gap width g_dl alpha and of
@@ -208,6 +211,42 @@ def _central_jacobian(residual_fn, params, x: np.ndarray, *, lower, upper) -> np
     residuals, _, _ = residual_fn(X, params)
     R = np.concatenate(residuals, axis=0)
     return (R[:, :n] - R[:, n:]) / (plus - minus)
+
+
+def _residual(residual_fn, params, x: np.ndarray) -> np.ndarray:
+    residuals, _, _ = residual_fn(np.asarray(x, dtype=float), params)
+    return np.concatenate(residuals)
+
+
+def _polish(residual_fn, params, x: np.ndarray, lower, upper) -> tuple[np.ndarray, np.ndarray, int]:
+    """Gauss-Newton steps on the central-difference Jacobian from where the optimizer stopped.
+
+    MuJoCo's optimizer differentiates forward at a small step; near the optimum
+    the rollout's event-driven roughness (stick-slip transitions, impacts)
+    makes that Jacobian a poor guide and it stops early ("insufficient
+    reduction"): on the README's 12 s synthetic log, 55 counts^2 above the
+    truth's residual. Each step here solves the linearized problem on the
+    central Jacobian (step :data:`INTERVAL_STEP`), halves it until the residual
+    falls (at most three times) and stops when it does not, or after
+    :data:`POLISH_STEPS`. Returns the point, the Jacobian there (the
+    intervals'), and the steps taken.
+    """
+    r = _residual(residual_fn, params, x)
+    cost = float(r @ r)
+    J = _central_jacobian(residual_fn, params, x, lower=lower, upper=upper)
+    taken = 0
+    for _ in range(POLISH_STEPS):
+        step = np.linalg.lstsq(J, -r, rcond=None)[0]
+        for scale in (1.0, 0.5, 0.25, 0.125):
+            candidate = np.clip(x + scale * step, lower, upper)
+            r_new = _residual(residual_fn, params, candidate)
+            if float(r_new @ r_new) < cost:
+                break
+        else:
+            break
+        x, r, cost, taken = candidate, r_new, float(r_new @ r_new), taken + 1
+        J = _central_jacobian(residual_fn, params, x, lower=lower, upper=upper)
+    return x, J, taken
 
 
 def correlation_lag(residual: np.ndarray, *, cap: int) -> int:
@@ -363,15 +402,17 @@ def fit_log(prior: Scenario, log: MeasuredLog, *, case: str | None = None, names
             x_all = np.asarray(fitted.as_vector(), dtype=float)
             if reason not in CONVERGED:
                 break
+        if reason not in CONVERGED:
+            x, offsets = x_all[:n_par], begin.nuisance(x_all[n_par:])
+            residual = ((log.angles - predict(pmap.scenario_at(x), log, case=case, nuisance=offsets)) / q)
+            raise FitNotConverged(reason=reason, rms_counts=float(np.sqrt(np.mean(residual**2))),
+                                  iterations=iterations)
+        x_all, jacobian, polished = _polish(residual_fn, params, x_all, *params.get_bounds())
+        iterations += polished
         x, offsets = x_all[:n_par], begin.nuisance(x_all[n_par:])
         calibrated = pmap.scenario_at(x)
         predicted_fit = predict(calibrated, log, case=case, nuisance=offsets)
         residual = ((log.angles - predicted_fit) / q).ravel()
-        if reason not in CONVERGED:
-            raise FitNotConverged(reason=reason, rms_counts=float(np.sqrt(np.mean(residual**2))),
-                                  iterations=iterations)
-        jacobian = _central_jacobian(residual_fn, params, x_all, lower=params.get_bounds()[0],
-                                     upper=params.get_bounds()[1])
     lag = correlation_lag(residual.reshape(-1, 2), cap=max(1, len(log) // 10))
     cov_all = sandwich_covariance(jacobian, residual, lag=lag)
     dof = residual.size - x_all.size
