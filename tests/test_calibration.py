@@ -163,7 +163,7 @@ def test_sandwich_covariance_is_the_toolbox_covariance_for_independent_residuals
 
 @pytest.fixture(scope="module")
 def closed_loop_log(tmp_path_factory):
-    """A 1 s closed-loop step of robust_lq on a machine with a 15 % stiffer belt and 20 % less load
+    """A 0.8 s closed-loop step of robust_lq on a machine with a 15 % stiffer belt and 20 % less load
     damping: the run folder's trajectory CSV, its angles as the encoders read them (0.5 count noise)."""
     from twin.closed_loop import run_closed_loop
     from twin.designs import design_one
@@ -172,7 +172,7 @@ def closed_loop_log(tmp_path_factory):
     from twin.trajectory import Trajectory
 
     root = tmp_path_factory.mktemp("closed_loop")
-    prior = dataclasses.replace(scenario_from_dict(tomllib.loads(PRIOR)), duration=1.0)
+    prior = dataclasses.replace(scenario_from_dict(tomllib.loads(PRIOR)), duration=0.8)
     truth = _moved(prior, {"K_L": 1.15, "c_l": 0.8})
     run = run_closed_loop(scenario=truth, design=design_one(prior, "robust_lq"), plant="twin",
                           case=truth.box.paper_case())
@@ -194,7 +194,7 @@ def test_closed_loop_log_calibrates_and_flags_what_it_does_not_identify(closed_l
                  "--parameters", "K_L,c_l,backlash"]) == 0
     printed = capsys.readouterr().out
     doc = json.loads((out / "calibration.json").read_text())
-    assert doc["log"]["quantized"] is True and doc["log"]["samples"] == 1001
+    assert doc["log"]["quantized"] is True and doc["log"]["samples"] == 801
     for name in ("K_L", "c_l"):
         p = doc["parameters"][name]
         assert p["identified"] and p["estimate"] == pytest.approx(_value(truth, name), rel=0.03)
