@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from checkout import belt_twin_argv, checkout_env
 from twin.cli import main
 from twin.designs import design_all
 from twin.runfolder import check_run_folder
@@ -117,7 +118,10 @@ def test_a_wrong_reduced_model_fails_the_consistency_with_exit_1(home, tmp_path,
     lin = {v["check"]: v for v in doc["verdicts"]}["consistency.linearization"]
     assert not lin["holds"] and lin["value"] > 0.02  # a 5 % stiffer belt: A off by ~5 %
     assert "Not run: the consistency check failed." in (out / "report.md").read_text()
-    assert "a threshold is exceeded" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert printed.startswith("belt-twin validate: a threshold is exceeded (exit code 1)")
+    assert "  FAILS  all  consistency.linearization: " in printed  # one line per verdict
+    assert f"Files in {out}" in printed and "  validation.json  " in printed
 
 
 @pytest.mark.parametrize("args, message", [
@@ -147,9 +151,8 @@ def test_a_killed_sweep_resumes_from_its_finished_samples(runs, home, tmp_path):
     """Killed (SIGTERM) once some samples are checkpointed; the rerun computes only the rest, same result."""
     scenario = _scenario_file(tmp_path)
     out = tmp_path / "resumed"
-    cmd = [sys.executable, "-m", "twin", "validate", "--scenario", str(scenario), "--out", str(out),
-           "--workers", "2", "--quiet"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    cmd = belt_twin_argv("validate", "--scenario", str(scenario), "--out", str(out), "--workers", "2", "--quiet")
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=checkout_env())
     seen, deadline = 0, time.monotonic() + 240
     try:
         while time.monotonic() < deadline and proc.poll() is None:
@@ -169,7 +172,8 @@ def test_a_killed_sweep_resumes_from_its_finished_samples(runs, home, tmp_path):
     assert not out.exists()  # an interrupted run leaves no run folder
     assert _checkpoint(tmp_path, "resumed")  # but its finished results
 
-    done = subprocess.run(cmd[:-1], capture_output=True, text=True, timeout=300)  # with progress lines
+    done = subprocess.run(cmd[:-1], capture_output=True, text=True, timeout=300,  # with progress lines
+                          env=checkout_env())
     assert done.returncode == runs["local1"].exit_code, done.stderr
     computed, resumed = map(int, re.search(r"(\d+) results computed, (\d+) resumed", done.stdout).groups())
     assert computed + resumed == RESULTS
