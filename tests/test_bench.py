@@ -109,7 +109,7 @@ def test_the_figures_count_what_the_quick_sizes_ask(quick):
         assert s["synthesis_s"] <= s["repeated_s"] and s["solver_iterations"] >= 1
     cb = data["calibration"]  # a 1 s synthetic log, K_L alone
     assert cb["samples"] == 1000 and cb["parameters"] == 1
-    assert cb["physics_steps"] == (cb["samples"] - 1) * 10
+    assert cb["physics_steps"] == (cb["samples"] - 1) * (cl["physics_steps"] // cl["control_samples"])
     assert 0 <= cb["truth_in_interval"] <= cb["parameters"]
 
 
