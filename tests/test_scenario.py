@@ -191,14 +191,14 @@ scenarios = st.builds(
         plant=PlantParams(K_L=K_L, backlash=alpha, transmission=Transmission(teeth_load=teeth),
                           lugre_drive=LuGre(sigma0=sigma0, stribeck_exponent=n)),
         box=InertiaBox(J_d_star=(j_lo, j_lo + j_span), J_l=(6.5e-3, 8.5e-3)),
-        reference=ref, duration=dur, control_period=k * 1e-4, physics_timestep=1e-4,
+        reference=ref, duration=dur, control_period=2 * k * 1e-4, physics_timestep=1e-4,  # the 2e-4 MC step too
         effects=Effects(**dict(zip(Effects.__dataclass_fields__, effects))),
         reduced=ReducedOptions(dead_zone=dz, lugre=mode)),
     name=st.text("abcxyzABC019-_. é\"'\\ü€", min_size=1, max_size=12),
     K_L=positive, alpha=st.floats(0.0, 0.5), sigma0=positive, n=st.sampled_from((1.0, 2.0)),
     teeth=st.integers(1, 500), j_lo=st.floats(1e-4, 1e-3), j_span=st.floats(0.0, 1e-3),
     ref=st.floats(-10.0, 10.0).filter(lambda r: r != 0.0), dur=st.floats(0.01, 100.0),
-    k=st.integers(1, 100), effects=st.lists(st.booleans(), min_size=8, max_size=8),
+    k=st.integers(1, 50), effects=st.lists(st.booleans(), min_size=8, max_size=8),
     dz=st.booleans(), mode=st.sampled_from(list(LuGreMode)),
 )
 

@@ -17,7 +17,7 @@ from twin.helptext import PlainArgumentParser
 # Subcommand modules, in the order ``belt-twin --help`` lists them. Each has
 # ``register(subparsers)`` which adds its parser and sets ``func(args) -> int``.
 COMMAND_MODULES = ("reproduce", "model", "design", "simulate", "validate", "render", "review",
-                   "excite", "calibrate", "bench")
+                   "excite", "calibrate", "bench", "convergence")
 
 
 def version() -> str:
