@@ -355,8 +355,8 @@ def fit_log(prior: Scenario, log: MeasuredLog, *, case: str | None = None, names
         params.add(sysid.Parameter(name, 0.0, -bound, bound))
     signals = {"encoder_drive": (SignalType.MjSensor, np.array([0])),
                "encoder_load": (SignalType.MjSensor, np.array([1]))}
-    spec = twin_spec(plant=prior.plant, case=inertia, effects=prior.effects,
-                     timestep=prior.physics_timestep, scene=False).spec
+    spec = twin_spec(plant=prior.plant, case=inertia, effects=prior.effects, timestep=prior.physics_timestep,
+                     integrator=prior.physics_integrator, scene=False).spec
     begin = _Start.of(prior, log)
     start = begin.state(spec.compile(), prior, begin.nuisance(np.zeros(len(OFFSETS))))
     evaluations = [0]
