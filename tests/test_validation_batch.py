@@ -178,3 +178,16 @@ def test_vectorized_predictions_equal_one_by_one_predictions(designs, effects):
         np.testing.assert_allclose(run.theta_l, alone.theta_l, rtol=0, atol=1e-12)
         np.testing.assert_allclose(run.tau, alone.tau, rtol=0, atol=1e-12)
     assert len(together) >= 6
+
+
+def test_vectorized_quantization_is_the_scalar_encoder_at_the_count_edges():
+    """Angles within 1e-13 to 1e-7 counts of an edge, on both sides: the 1e-9 edge rule, bit for bit."""
+    res = 2 * np.pi / 16000
+    rng = np.random.default_rng(7)
+    k = rng.integers(-40000, 40000, 4000).astype(float)
+    offset = 10 ** rng.uniform(-13, -7, 4000) * rng.choice([-1.0, 1.0], 4000)
+    angles = np.concatenate([(k + offset) * res, k * res, (k - 5e-10) * res, rng.normal(0, 3, 1000)])
+    ours = quantize_angles(angles, res)
+    assert ours.tolist() == [quantize_angle(a, res) for a in angles.tolist()]
+    bumped = ours > np.floor(angles / res) * res
+    assert 100 < bumped.sum() < angles.size  # the edge rule acted, on some readings only

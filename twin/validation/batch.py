@@ -26,6 +26,7 @@ changes a single bit of the state (same test).
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -104,10 +105,26 @@ def stripped_twin_model(*, plant: PlantParams, case: InertiaCase, effects: Effec
     return spec.compile()
 
 
+# Python's round(q, 9) is correctly rounded, so floor(round(q, 9)) is floor(q) + 1 exactly when q lies
+# less than 0.5e-9 (the real number) below the next whole count, and floor(q) otherwise. The gap
+# t = (floor(q) + 1) - q is exact in floating point wherever it is small (Sterbenz), so the test is one
+# comparison with the double nearest 0.5e-9, made strict or not by which side of the real number it is.
+_HALF_EDGE = 0.5 * 10.0**-_EDGE_DIGITS
+_HALF_EDGE_ABOVE = Fraction(_HALF_EDGE) > Fraction(1, 2 * 10**_EDGE_DIGITS)
+
+
 def quantize_angles(angles: np.ndarray, resolution: float) -> np.ndarray:
-    """:func:`twin.encoders.quantize_angle` of every entry, with Python's ``round`` (bit-exact)."""
-    return np.array([math.floor(round(a / resolution, _EDGE_DIGITS)) * resolution
-                     for a in angles.tolist()])
+    """:func:`twin.encoders.quantize_angle` of every entry, vectorized and bit-exact.
+
+    Equal to ``math.floor(round(a / resolution, 9)) * resolution`` for every
+    ``a`` (the module comment above says why; ``tests/test_validation_batch.py``
+    checks it on angles at and around the count edges).
+    """
+    q = np.asarray(angles, dtype=float) / resolution
+    n = np.floor(q)
+    t = (n + 1.0) - q
+    bump = (t < _HALF_EDGE) if _HALF_EDGE_ABOVE else (t <= _HALF_EDGE)
+    return (n + bump) * resolution
 
 
 def _warning_cause(warning: np.ndarray) -> str | None:
