@@ -17,10 +17,11 @@ as a failure); a simulation that fails stops stepping and the others go on.
 ``tests/test_validation_batch.py`` checks the load angle and the torque
 against :func:`~twin.closed_loop.run_closed_loop` bit for bit.
 
-Two physics-preserving choices make the models cheaper to step: the
+Three physics-preserving choices make the models cheaper to step: the
 compiled models carry no geoms (the MJCF's geoms are drawing only: explicit
-inertias, ``contype = 0``) and the collision stage is disabled. Neither
-changes a single bit of the state (same test).
+inertias, ``contype = 0``), the collision stage is disabled, and so are the
+sensors (the loop reads ``qpos`` and ``qvel``; 3 % of a step). None changes a
+single bit of the state (same test).
 """
 
 from __future__ import annotations
@@ -92,7 +93,7 @@ class BatchRun:
 
 def stripped_twin_model(*, plant: PlantParams, case: InertiaCase, effects: Effects, timestep: float,
                         integrator: Integrator | str = Integrator.IMPLICITFAST) -> mujoco.MjModel:
-    """The twin of :func:`twin.builder.build_twin` without geoms and with collisions disabled.
+    """The twin of :func:`twin.builder.build_twin` without geoms, with collisions and sensors disabled.
 
     The dynamics are the builder's to the bit: inertias are explicit
     (``inertiafromgeom = false``) and no geom collides (``contype = 0``).
@@ -101,7 +102,8 @@ def stripped_twin_model(*, plant: PlantParams, case: InertiaCase, effects: Effec
                      scene=False).spec
     for geom in list(spec.geoms):
         spec.delete(geom)
-    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    # no contacts (no geom collides) and no sensors (the batch reads qpos and qvel itself): the same bits
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_SENSOR
     return spec.compile()
 
 
