@@ -31,6 +31,8 @@ MONTE_CARLO = ("one_by_one_s", "one_by_one_per_s", "batched_s", "batched_per_s",
                "stepping_floor_s", "physics_step", "command_s", "command_projected_s")
 REPRODUCE = ("reproduce_s", "session_s", "session_share")
 RENDER = ("render_fps", "video_fps")
+CALIBRATION = ("log_s", "samples", "parameters", "physics_steps", "fit_s", "iterations", "rollouts", "rollout_s",
+               "fit_over_rollouts", "residual_counts")
 
 
 def _positive(section: dict, keys, where: str) -> None:
@@ -63,7 +65,8 @@ def test_quick_bench_exits_0_writes_the_json_and_prints_the_table(quick):
                  "Monte Carlo one by one", "Monte Carlo batched", "Monte Carlo sweep, one process",
                  "Monte Carlo sweep, all cores", f"belt-twin validate --samples {TARGET_SAMPLES}, projected",
                  "its C stepping alone at", "share of the one-process sweep outside C",
-                 "of which Rerun logging", "rendering"):
+                 "of which Rerun logging", "rendering", "calibration: 1 parameters",
+                 "one rollout of the log"):
         assert line in proc.stdout
     for name in DESIGNS:
         assert f"synthesis {name}: first / repeated" in proc.stdout
@@ -81,6 +84,7 @@ def test_every_figure_is_a_finite_positive_number(quick):
     _positive(data["monte_carlo"], MONTE_CARLO, "monte_carlo")
     _positive(data["reproduce"], REPRODUCE, "reproduce")
     _positive(data["render"], RENDER, "render")
+    _positive(data["calibration"], CALIBRATION, "calibration")
     _positive(data, ("total_s",), "report")
     assert data["machine"]["cores"] == os.cpu_count()
     assert data["machine"]["mujoco"] and data["machine"]["python"]
@@ -112,6 +116,10 @@ def test_the_figures_count_what_the_quick_sizes_ask(quick):
     assert 0.0 <= mc["outside_c_share"] <= 1.0
     assert mc["command_samples"] == mc["samples"]
     assert mc["command_s"] < mc["command_projected_s"]  # the measured command is a part of the projection
+    cb = data["calibration"]  # a 1 s synthetic log, K_L alone
+    assert cb["samples"] == 1000 and cb["parameters"] == 1
+    assert cb["physics_steps"] == (cb["samples"] - 1) * (cl["physics_steps"] // cl["control_samples"])
+    assert 0 <= cb["truth_in_interval"] <= cb["parameters"]
 
 
 def test_raw_stepping_replays_the_closed_loop_bit_for_bit():

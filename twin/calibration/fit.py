@@ -1,0 +1,430 @@
+"""The fit: the twin's parameters by nonlinear least squares on a log, with 95 % intervals.
+
+Built on MuJoCo's system-identification toolbox, :mod:`mujoco.sysid`:
+
+- the fitted coordinates (:mod:`twin.calibration.parameters`) are
+  ``sysid.Parameter`` entries of a ``sysid.ParameterDict``, with their bounds;
+- the log is one ``sysid.ModelSequences`` (the applied torque as the motor's
+  control, the two encoder angles as the measured signals);
+- ``sysid.build_residual_fn`` assembles the residual with two of the
+  toolbox's hooks: ``build_model`` compiles each candidate through the twin's
+  builder (:meth:`ParameterMap.scenario_at` then
+  :func:`twin.builder.build_scenario_twin`, so a fitted value lands in the
+  element the scenario writes, and a change of the builder carries over), and
+  ``custom_rollout`` steps the candidates with
+  :func:`twin.calibration.rollout.rollout_angles` (the torque held over each
+  control period, as the log defines it; the toolbox's own rollout would
+  interpolate the torque linearly between samples and keep every physics
+  step's full state);
+- ``modify_residual`` gives the residual in encoder counts: measured reading
+  minus predicted angle, the prediction shifted by the reading's mean offset
+  (``-q / 2`` for encoder readings);
+- ``sysid.optimize`` runs MuJoCo's own Levenberg-Marquardt
+  (:func:`mujoco.minimize.least_squares`; the finite-difference Jacobian's
+  candidates are rolled out together, in parallel) within the bounds;
+- the residual function is also what the intervals' Jacobian is taken of
+  (central differences at a step of :data:`INTERVAL_STEP`, the candidates
+  rolled out together).
+
+Three things the toolbox does not cover, done here:
+
+- the start of the log. The readings do not say where in the gap the machine
+  started nor where the encoders' zeros are in the twin's angles (they say
+  each only to a count); those are fitted along as nuisance parameters
+  (:data:`OFFSETS`), not written to the scenario. Without them a one-count
+  error in the load's first reading is a four-count offset of the drive after
+  the gap closes, and the fit bends the friction levels to absorb it;
+- the intervals. ``sysid.calculate_intervals`` assumes independent residuals
+  (``s^2 (J^T J)^-1``); encoder readings of a disc that turns slowly or rests
+  are not (the same count for many samples). The covariance here is
+  Newey-West's (:func:`sandwich_covariance`) over the residual's correlated
+  lags, which is the toolbox's for independent residuals (with 0.5 count of
+  noise on the synthetic logs the lag is 1 to 2 samples and the two agree);
+- the static friction level is fitted as its excess over the Coulomb level
+  (the twin refuses ``F_s < F_c``), its interval and the correlations of the
+  values mapped through ``v = A x + b``.
+
+The optimizer reports why it stopped only as text, which is read back to
+tell a converged fit (step or gradient below tolerance, or no further
+reduction possible) from one that ran out of iterations or could not
+factorize. The fit runs first on the leading :data:`HORIZONS` of the log (the
+excitation's ramps), then on all of it, each from the last one's estimate,
+and ends with at most :data:`POLISH_STEPS` Gauss-Newton steps on a
+central-difference Jacobian (:func:`_polish`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+import time
+from dataclasses import dataclass
+from functools import partial
+
+import numpy as np
+from scipy.special import stdtrit
+
+from twin.builder import build_scenario_twin, twin_spec
+from twin.calibration.log import MeasuredLog
+from twin.calibration.parameters import ParameterMap
+from twin.calibration.rollout import encoder_bias, initial_state, rest_angles, rollout_angles, slack_drive_angle
+from twin.scenario import Scenario
+
+HORIZONS = (0.45, 1.0)  # the fit on growing leading parts of the log (continuation)
+STEP_TOLERANCE = 1e-5  # relative step of the coordinates at which the optimizer stops
+NULL_WEIGHT = 1e-3  # a coordinate's weight in an unidentified direction that makes it unidentified
+INTERVAL_STEP = 1e-2  # step of the central-difference Jacobian (polish, intervals), in coordinates
+POLISH_STEPS = 3  # Gauss-Newton steps after the optimizer (:func:`_polish`)
+# The nuisance parameters (fitted along, not scenario values): where in the gap the log started
+# (the slack hinge's fraction of its half gap) and the two encoders' zeros in the twin's angles
+# (reading = angle + zero, rad; coordinates in units of a drive-side gap width g_dl alpha and of
+# a count, from the log's first readings), within these bounds either way.
+OFFSETS = ("start_in_gap", "drive_zero", "load_zero")
+OFFSET_RANGES = (1.0, 2.0, 3.0)
+CONVERGED = ("norm(dx) < tol.", "norm(gradient) < tol.", "insufficient reduction.")
+
+
+class FitNotConverged(RuntimeError):
+    """The optimizer stopped without converging; ``rms_counts`` is the best residual it reached."""
+
+    def __init__(self, *, reason: str, rms_counts: float, iterations: int):
+        self.reason, self.rms_counts, self.iterations = reason, rms_counts, iterations
+        super().__init__(f"the fit did not converge ({reason.rstrip('.')}, after {iterations} iterations); "
+                         f"best residual RMS {rms_counts:.4g} counts; nothing written")
+
+
+@dataclass(frozen=True, eq=False)
+class CalibrationFit:
+    """The outcome of :func:`fit_log` (values in SI, residuals in rad)."""
+
+    parameters: ParameterMap
+    log: MeasuredLog
+    x: np.ndarray  # coordinates at the optimum
+    values: np.ndarray  # fitted values, in ``parameters.names`` order
+    half_widths: np.ndarray  # 95 % interval half-widths of ``values`` (inf: not identified at all)
+    covariance: np.ndarray  # of ``values``
+    correlation: np.ndarray  # of ``values`` (nan where a variance is infinite)
+    bound_hit: np.ndarray  # bool: the estimate is on a bound of its search range
+    predicted_prior: np.ndarray  # (n, 2) angles the prior predicts, as the log reads them
+    predicted_fit: np.ndarray  # (n, 2) the same for the calibrated twin
+    offsets: np.ndarray  # the nuisance values (:data:`OFFSETS`): gap fraction, drive and load zero (rad)
+    offset_half_widths: np.ndarray  # their 95 % half-widths
+    iterations: int
+    stop_reason: str
+    seconds: float
+    residual_evaluations: int  # rollouts of the twin the fit made
+    correlation_lag: int  # samples over which the residual is correlated (:func:`sandwich_covariance`)
+
+    @property
+    def calibrated(self) -> Scenario:
+        """The prior with the fitted values written in (not yet marked; see the report)."""
+        return self.parameters.scenario_at(self.x)
+
+    def rms(self, predicted: np.ndarray) -> np.ndarray:
+        """RMS of measured minus ``predicted`` (rad): ``[theta_d, theta_l, both]``."""
+        r = self.log.angles - predicted
+        return np.array([*np.sqrt(np.mean(r**2, axis=0)), math.sqrt(float(np.mean(r**2)))])
+
+
+@contextlib.contextmanager
+def _quiet_absl():
+    """The toolbox warns through absl about the sensors a log does not hold; keep that off stderr."""
+    from absl import logging as absl_logging
+
+    previous = absl_logging.get_verbosity()
+    absl_logging.set_verbosity(absl_logging.ERROR)
+    try:
+        yield
+    finally:
+        absl_logging.set_verbosity(previous)
+
+
+@dataclass(frozen=True)
+class _Start:
+    """How a log's start maps to the twin: the log's first readings, the encoder bias, the scales."""
+
+    theta_d: float  # rad, mean leading readings
+    theta_l: float
+    bias: float  # mean reading minus angle (-q/2 for encoder readings)
+    scale: np.ndarray  # coordinates of OFFSETS to (fraction, rad, rad)
+
+    @classmethod
+    def of(cls, scenario: Scenario, log: MeasuredLog) -> "_Start":
+        q = scenario.plant.encoder_resolution
+        d0, l0 = rest_angles(log.theta_d, log.theta_l, log.tau)
+        gap = scenario.plant.transmission.g_dl * max(scenario.plant.backlash, q)
+        return cls(d0, l0, encoder_bias(q, log.quantized), np.array([1.0, gap, q]))
+
+    def nuisance(self, u) -> np.ndarray:
+        """Gap fraction and the two encoder zeros (rad) at coordinates ``u``, the zeros about
+        the values that make the first readings exact with the gap centred."""
+        v = np.asarray(u, dtype=float) * self.scale
+        return np.array([v[0], self.theta_d - self.bias + v[1], self.theta_l - self.bias + v[2]])
+
+    def state(self, model, scenario: Scenario, nuisance) -> np.ndarray:
+        theta_l = 0.0  # the twin's coordinates: load at 0, the drive where the gap fraction puts it
+        tr = scenario.plant.transmission
+        theta_d = slack_drive_angle(model, transmission=tr, theta_l=theta_l, slack_fraction=nuisance[0])
+        return initial_state(model, transmission=tr, theta_d=theta_d, theta_l=theta_l)
+
+    def read(self, angles: np.ndarray, nuisance) -> np.ndarray:
+        return angles + self.bias + np.array([nuisance[1], nuisance[2]])
+
+
+def predict(scenario: Scenario, log: MeasuredLog, *, case: str, nuisance=None) -> np.ndarray:
+    """The angles ``scenario``'s twin gives for ``log``'s torque, as the log's encoders read them.
+
+    ``nuisance``: the gap fraction at the start and the encoders' zeros (rad) (:data:`OFFSETS`);
+    by default the gap centred and the zeros that make the first readings exact.
+    """
+    start = _Start.of(scenario, log)
+    nuisance = start.nuisance(np.zeros(len(OFFSETS))) if nuisance is None else nuisance
+    model = build_scenario_twin(scenario, case, scene=False).model
+    angles = rollout_angles([model], initial_states=start.state(model, scenario, nuisance), tau=log.tau,
+                            substeps=scenario.control_substeps)
+    return start.read(angles[0], nuisance)
+
+
+def _stop_reason(text: str) -> tuple[str, int]:
+    for line in reversed(text.splitlines()):
+        if line.startswith("Terminated after"):
+            head, _, rest = line.partition(": ")
+            iterations = int(head.split()[2])
+            reason = rest.split(" y:")[0].strip()
+            return reason, iterations
+    return "no termination message", 0
+
+
+def _central_jacobian(residual_fn, params, x: np.ndarray, *, lower, upper) -> np.ndarray:
+    """Jacobian of the residual at ``x`` by central differences of step :data:`INTERVAL_STEP`.
+
+    The candidates are rolled out together (one batched residual call); at a
+    bound the difference is one-sided.
+    """
+    n = x.size
+    plus = np.minimum(x + INTERVAL_STEP, upper)
+    minus = np.maximum(x - INTERVAL_STEP, lower)
+    X = np.tile(x[:, None], (1, 2 * n))
+    for i in range(n):
+        X[i, i], X[i, n + i] = plus[i], minus[i]
+    residuals, _, _ = residual_fn(X, params)
+    R = np.concatenate(residuals, axis=0)
+    return (R[:, :n] - R[:, n:]) / (plus - minus)
+
+
+def _residual(residual_fn, params, x: np.ndarray) -> np.ndarray:
+    residuals, _, _ = residual_fn(np.asarray(x, dtype=float), params)
+    return np.concatenate(residuals)
+
+
+def _polish(residual_fn, params, x: np.ndarray, lower, upper) -> tuple[np.ndarray, np.ndarray, int]:
+    """Gauss-Newton steps on the central-difference Jacobian from where the optimizer stopped.
+
+    MuJoCo's optimizer differentiates forward at a small step; near the optimum
+    the rollout's event-driven roughness (stick-slip transitions, impacts)
+    makes that Jacobian a poor guide and it stops early ("insufficient
+    reduction"): on the README's 12 s synthetic log, 55 counts^2 above the
+    truth's residual. Each step here solves the linearized problem on the
+    central Jacobian (step :data:`INTERVAL_STEP`), halves it until the residual
+    falls (at most three times) and stops when it does not, or after
+    :data:`POLISH_STEPS`. Returns the point, the Jacobian there (the
+    intervals'), and the steps taken.
+    """
+    r = _residual(residual_fn, params, x)
+    cost = float(r @ r)
+    J = _central_jacobian(residual_fn, params, x, lower=lower, upper=upper)
+    taken = 0
+    for _ in range(POLISH_STEPS):
+        step = np.linalg.lstsq(J, -r, rcond=None)[0]
+        for scale in (1.0, 0.5, 0.25, 0.125):
+            candidate = np.clip(x + scale * step, lower, upper)
+            r_new = _residual(residual_fn, params, candidate)
+            if float(r_new @ r_new) < cost:
+                break
+        else:
+            break
+        x, r, cost, taken = candidate, r_new, float(r_new @ r_new), taken + 1
+        J = _central_jacobian(residual_fn, params, x, lower=lower, upper=upper)
+    return x, J, taken
+
+
+def correlation_lag(residual: np.ndarray, *, cap: int) -> int:
+    """Samples over which the residual stays correlated: the first lag where its autocorrelation
+    (the larger of the two angles') falls below 0.05, at most ``cap``."""
+    worst = 1
+    for column in residual.T:
+        c = column - column.mean()
+        denom = float(c @ c)
+        if denom == 0:
+            continue
+        spectrum = np.fft.rfft(c, 2 * c.size)
+        acf = np.fft.irfft(spectrum * np.conj(spectrum))[: c.size] / denom
+        below = np.flatnonzero(acf[: cap + 1] < 0.05)
+        worst = max(worst, int(below[0]) if below.size else cap)
+    return min(worst, cap)
+
+
+def sandwich_covariance(jacobian: np.ndarray, residual: np.ndarray, *, lag: int) -> np.ndarray:
+    """Covariance of the least-squares estimate for residuals correlated over ``lag`` samples.
+
+    Newey-West: ``H^-1 S H^-1`` with ``H = J^T J`` and ``S`` the Bartlett-weighted
+    sum of the per-sample score products ``g_k g_(k-l)^T``, ``g_k = J_k^T r_k``
+    (the rows of both angles at sample ``k``) up to ``lag``. For independent
+    residuals it is the usual ``s^2 H^-1``; for an encoder's reading error,
+    which stays the same for many samples while a disc turns slowly, it is
+    larger by about the correlation's length. Directions of ``H`` with an
+    eigenvalue below 1e-12 of the largest are not identified: the parameters
+    whose coordinate weighs more than :data:`NULL_WEIGHT` in one of them get an
+    infinite variance, the others' variances are those of the identified directions.
+    """
+    n = jacobian.shape[1]
+    J = jacobian.reshape(-1, 2, n)
+    g = np.einsum("kan,ka->kn", J, residual.reshape(-1, 2))
+    S = g.T @ g
+    for lag_k in range(1, lag + 1):
+        gamma = g[lag_k:].T @ g[:-lag_k]
+        S += (1.0 - lag_k / (lag + 1.0)) * (gamma + gamma.T)
+    dof = residual.size / (residual.size - n)
+    lam, V = np.linalg.eigh(jacobian.T @ jacobian)
+    small = lam <= 1e-12 * lam.max()
+    inv = V @ np.diag(np.where(small, 0.0, 1.0 / np.where(small, 1.0, lam))) @ V.T
+    cov = dof * inv @ S @ inv
+    if small.any():
+        touched = np.abs(V[:, small]).max(axis=1) > NULL_WEIGHT
+        cov[touched, :] = np.inf
+        cov[:, touched] = np.inf
+    return cov
+
+
+def _intervals(pmap: ParameterMap, cov_x: np.ndarray, dof: int):
+    """Covariance, correlation and 95 % half-widths of the values, from the covariance ``cov_x``
+    of their coordinates (the marginal block, without the offsets), mapped by ``v = A x + b``."""
+    finite = np.isfinite(np.diag(cov_x))
+    A = pmap.A
+    cov = A @ np.where(np.isfinite(cov_x), cov_x, 0.0) @ A.T
+    reach = ((np.abs(A) > 0) @ ~finite) > 0  # a value that depends on an unidentified coordinate
+    t95 = float(stdtrit(dof, 0.975))
+    sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    half = np.where(reach, np.inf, t95 * sd)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(sd, sd)
+    corr[reach, :] = np.nan
+    corr[:, reach] = np.nan
+    return cov, corr, half
+
+
+def fit_log(prior: Scenario, log: MeasuredLog, *, case: str | None = None, names=None) -> CalibrationFit:
+    """Fit ``names`` (default: ``prior.calibration.parameters``) of ``prior``'s twin to ``log``.
+
+    Parameters
+    ----------
+    prior
+        The scenario to start from; its values are the fit's starting point
+        and its ``[calibration]`` settings apply.
+    log
+        A checked log (:func:`twin.calibration.log.read_log` against ``prior``).
+    case
+        The inertia case of ``prior``'s box the machine was at when logged (default: the
+        paper's case, both inertias at their minimum).
+    names
+        Parameters to fit (:data:`~twin.calibration.settings.FITTABLE`).
+
+    Raises
+    ------
+    FitNotConverged
+        The optimizer ran out of iterations or could not factorize.
+    ParameterError
+        A parameter that cannot be fitted (a prior value of 0, an unknown name or case).
+    """
+    from mujoco import sysid
+    from mujoco.sysid import SignalType, TimeSeries
+
+    settings = prior.calibration
+    case = prior.box.paper_case().name if case is None else case
+    pmap = ParameterMap.create(prior, case=case, names=names or settings.parameters)
+    q = prior.plant.encoder_resolution
+    substeps = prior.control_substeps
+    inertia = prior.box.case(case)
+    n_par = len(pmap.names)
+
+    params = sysid.ParameterDict()
+    for i, name in enumerate(pmap.names):
+        params.add(sysid.Parameter(name, pmap.x0[i], pmap.lower[i], pmap.upper[i]))
+    for name, bound in zip(OFFSETS, OFFSET_RANGES):
+        params.add(sysid.Parameter(name, 0.0, -bound, bound))
+    signals = {"encoder_drive": (SignalType.MjSensor, np.array([0])),
+               "encoder_load": (SignalType.MjSensor, np.array([1]))}
+    spec = twin_spec(plant=prior.plant, case=inertia, effects=prior.effects, timestep=prior.physics_timestep,
+                     integrator=prior.physics_integrator, scene=False).spec
+    begin = _Start.of(prior, log)
+    start = begin.state(spec.compile(), prior, begin.nuisance(np.zeros(len(OFFSETS))))
+    evaluations = [0]
+
+    def build_model(p, _spec):
+        return build_scenario_twin(pmap.scenario_at(p.as_vector()[:n_par]), case, scene=False).model
+
+    def custom_rollout(*, models, control_signal, param_dicts, log, **_):
+        evaluations[0] += len(models)
+        nuisances = [begin.nuisance([float(p[name].value[0]) for name in OFFSETS]) for p in param_dicts]
+        starts = np.stack([begin.state(m, prior, u) for m, u in zip(models, nuisances)])
+        angles = rollout_angles(list(models), initial_states=starts, tau=control_signal[0].data[:, 0],
+                                substeps=substeps)
+        return [sysid.SystemTrajectory(
+            model=m, control=control_signal[i],
+            sensordata=TimeSeries(log.t, begin.read(angles[i], nuisances[i]), signals),
+            initial_state=starts[i], state=TimeSeries(log.t, np.column_stack([log.t, angles[i]])))
+            for i, m in enumerate(models)]
+
+    def modify_residual(p, predicted, measured_ts, model, return_pred_all, **_):
+        return ((measured_ts.data - predicted.data) / q).ravel(), predicted, measured_ts
+
+    t0 = time.perf_counter()
+    iterations, reason, x_all = 0, "", params.as_vector()
+    with _quiet_absl():
+        for fraction in HORIZONS:
+            n = max(settings.min_samples // 2, int(round(fraction * len(log))))
+            part = log.head(n)
+            control = TimeSeries.create(part.t, part.tau[:, None], {"motor": (SignalType.MjCtrl, [0])})
+            measured = TimeSeries(part.t, part.angles, signals)
+            sequences = sysid.ModelSequences("log", spec, "log", start, control, measured,
+                                             allow_missing_sensors=True)
+            residual_fn = sysid.build_residual_fn(models_sequences=[sequences], build_model=build_model,
+                                                  custom_rollout=partial(custom_rollout, log=part),
+                                                  modify_residual=modify_residual, resample_true=False)
+            params.update_from_vector(x_all)
+            buf = io.StringIO()
+            fitted, result = sysid.optimize(params, residual_fn, optimizer="mujoco", verbose=False,
+                                            max_iters=settings.max_iterations, eps=settings.finite_difference_step,
+                                            xtol=STEP_TOLERANCE, output=buf)
+            reason, done = _stop_reason(buf.getvalue())
+            iterations += done
+            x_all = np.asarray(fitted.as_vector(), dtype=float)
+            if reason not in CONVERGED:
+                break
+        if reason not in CONVERGED:
+            x, offsets = x_all[:n_par], begin.nuisance(x_all[n_par:])
+            residual = ((log.angles - predict(pmap.scenario_at(x), log, case=case, nuisance=offsets)) / q)
+            raise FitNotConverged(reason=reason, rms_counts=float(np.sqrt(np.mean(residual**2))),
+                                  iterations=iterations)
+        x_all, jacobian, polished = _polish(residual_fn, params, x_all, *params.get_bounds())
+        iterations += polished
+        x, offsets = x_all[:n_par], begin.nuisance(x_all[n_par:])
+        calibrated = pmap.scenario_at(x)
+        predicted_fit = predict(calibrated, log, case=case, nuisance=offsets)
+        residual = ((log.angles - predicted_fit) / q).ravel()
+    lag = correlation_lag(residual.reshape(-1, 2), cap=max(1, len(log) // 10))
+    cov_all = sandwich_covariance(jacobian, residual, lag=lag)
+    dof = residual.size - x_all.size
+    cov, corr, half = _intervals(pmap, cov_all[:n_par, :n_par], dof)
+    offset_var = np.diag(cov_all)[n_par:]
+    offset_half = stdtrit(dof, 0.975) * np.sqrt(np.where(np.isfinite(offset_var), offset_var, np.inf)) * begin.scale
+    span = pmap.upper - pmap.lower
+    bound_hit = (x - pmap.lower <= 1e-6 * span) | (pmap.upper - x <= 1e-6 * span)
+    predicted_prior = predict(prior, log, case=case)
+    seconds = time.perf_counter() - t0
+    arrays = [x, pmap.values(x), half, cov, corr, bound_hit, predicted_prior, predicted_fit, offsets, offset_half]
+    for a in arrays:
+        a.setflags(write=False)
+    return CalibrationFit(pmap, log, *arrays, iterations=iterations, stop_reason=reason, seconds=seconds,
+                          residual_evaluations=evaluations[0], correlation_lag=lag)
