@@ -290,7 +290,8 @@ def certify(*, K: np.ndarray, state_names: Sequence[str], vertices: Sequence[Ser
             initial_covariance: Sequence[float] | None = None,
             vertex_names: Sequence[str] | None = None,
             grid_names: Sequence[str] | None = None,
-            friction_free: Sequence[ServoModel] | None = None) -> Certificate:
+            friction_free: Sequence[ServoModel] | None = None,
+            torque_check: bool = True) -> Certificate:
     """Check a gain ``K`` at every vertex and grid point (see the module docstring).
 
     ``bound_name`` is ``"gamma"`` (the H-infinity norm of every point must not
@@ -300,6 +301,9 @@ def certify(*, K: np.ndarray, state_names: Sequence[str], vertices: Sequence[Ser
     information only, the spectral radius of the runtime loop on the plant
     without friction: a design that compensates the linearized friction
     through its bristle estimates may need that friction to be stable.
+    ``torque_check = False`` reports the unsaturated step's peak torque on the
+    linear design model without holding it to the limit (designs whose effort
+    is set on the nonlinear plants, :mod:`twin.comparison`).
     """
     if bound_name not in ("gamma", "cost_bound"):
         raise SpecError("bound_name", bound_name, "gamma or cost_bound")
@@ -374,7 +378,7 @@ def certify(*, K: np.ndarray, state_names: Sequence[str], vertices: Sequence[Ser
             if not rho < 1:
                 failures.append(f"{p.name}: sampled loop with {label} velocities unstable at "
                                 f"T = {sample_time:g} s (spectral radius {rho:.6g})")
-        if not p.step.peak_torque <= torque_limit:
+        if torque_check and not p.step.peak_torque <= torque_limit:
             failures.append(f"{p.name}: unsaturated step of {reference:.4g} rad needs "
                             f"{p.step.peak_torque:.4g} N m > torque limit {torque_limit:.4g} N m")
     return Certificate(bound_name=bound_name, bound=float(bound), torque_limit=float(torque_limit),

@@ -30,6 +30,7 @@ from controllers.certificate import Certificate, certify, step_response
 from controllers.errors import DesignError, SpecError
 from controllers.hinf import synthesize_hinf
 from controllers.lmi import SolverReport
+from controllers.loop_certificate import LoopCertificate
 from controllers.robust_lq import synthesize_robust_lq
 from controllers.runtime import FRICTION_NAMES, RIGID_NAMES, BristleCurve, RuntimeController, VelocitySource
 from controllers.spec import DesignSpec, HinfSpec, LQSpec
@@ -70,7 +71,9 @@ class Design:
     synthesis_time
         Wall time of the synthesis (scaling, LMI solve, residual check), s.
     certificate
-        The independent certificate (``certificate.ok`` is true).
+        The independent certificate (``certificate.ok`` is true unless the
+        design was asked for with ``strict=False``; ``None`` for a search's
+        uncertified gain, ``certified=False``).
     vertices
         The servo-augmented design-model vertices ``A_e, B1e, B2e``.
     output
@@ -86,6 +89,13 @@ class Design:
         (:attr:`~controllers.spec.DesignSpec.torque_margin`).
     torque_limit, reference
         The limit and the step the certificate checked, N m and rad.
+    lyapunov_condition
+        ``cond(X)`` of the accepted LMI solution in the scaled coordinates it
+        was solved in (``K = Y X^-1``: a large value means an ill-conditioned
+        gain extraction).
+    loop_certificate
+        The certificate of the loop that runs
+        (:mod:`controllers.loop_certificate`), when the caller computed it.
     """
 
     name: str
@@ -107,6 +117,8 @@ class Design:
     W_u_requested: float
     torque_limit: float
     reference: float
+    lyapunov_condition: float | None = None
+    loop_certificate: LoopCertificate | None = None
 
     @property
     def bound(self) -> float:
@@ -159,6 +171,8 @@ class Design:
             "spec": asdict(self.spec),
             "W_u_requested": self.W_u_requested,
             "certificate": self.certificate.to_dict(),
+            "lyapunov_condition": self.lyapunov_condition,
+            "loop_certificate": None if self.loop_certificate is None else self.loop_certificate.to_dict(),
             "vertices": [{"name": p.name, "A": m.A.tolist(), "B1": m.B1.tolist(), "B2": m.B2.tolist(),
                           "C2": C2, "D2": D2}
                          for p, m in zip(self.certificate.vertices, self.vertices)],
@@ -250,7 +264,8 @@ def _design(*, name: str, spec: HinfSpec | LQSpec, design_spec: DesignSpec, fric
             torque_limit: float, reference: float, encoder_resolution: float,
             bristle_poles: Sequence[float] | None, vertex_names: Sequence[str] | None,
             grid_names: Sequence[str] | None,
-            friction_free: Sequence[DesignModel] | None = None) -> Design:
+            friction_free: Sequence[DesignModel] | None = None, strict: bool = True,
+            certified: bool = True) -> Design:
     names = (*RIGID_NAMES, *FRICTION_NAMES) if friction else RIGID_NAMES
     if not vertices:
         raise SpecError("vertices", vertices, "at least one design-model vertex")
@@ -287,6 +302,15 @@ def _design(*, name: str, spec: HinfSpec | LQSpec, design_spec: DesignSpec, fric
     synthesis_time = time.perf_counter() - t0
     K = np.array(sol.K[0], dtype=float)
     K.setflags(write=False)
+    lyapunov_condition = float(np.linalg.cond(sol.scaling.scaled_lyapunov(sol.X)))
+    if not certified:  # a gain for a search, never returned to a user
+        return Design(name=name, state_names=x_names, K=K, sample_time=T, bound_name=bound_name,
+                      gamma=gamma, cost_bound=cost, solver=sol.report, lmi_residual=sol.residual,
+                      synthesis_time=synthesis_time, certificate=None, vertices=servo, output=output,
+                      bristle_poles=poles,
+                      velocity_filter_time_constant=design_spec.velocity_filter_time_constant,
+                      spec=spec, W_u_requested=W_u_asked, torque_limit=limit, reference=r,
+                      lyapunov_condition=lyapunov_condition)
     cert = certify(K=K, state_names=x_names, vertices=servo, grid=servo_grid, output=output,
                    bound_name=bound_name, bound=gamma if cost is None else cost, region=spec.region,
                    sample_time=T, torque_limit=limit, reference=r, encoder_resolution=resolution,
@@ -295,8 +319,9 @@ def _design(*, name: str, spec: HinfSpec | LQSpec, design_spec: DesignSpec, fric
                    initial_covariance=getattr(spec, "initial_covariance", None),
                    vertex_names=vertex_names, grid_names=grid_names,
                    friction_free=None if friction_free is None else
-                   [servo_model(m) for m in friction_free])
-    if not cert.ok:
+                   [servo_model(m) for m in friction_free],
+                   torque_check=design_spec.linear_torque_check)
+    if strict and not cert.ok:
         raised = (f" (W_u raised from {W_u_asked:.4g} to {spec.W_u:.4g} by the input bound)"
                   if spec.W_u != W_u_asked else "")
         shown = list(cert.failures[:3]) + ([f"{len(cert.failures) - 3} more"] if len(cert.failures) > 3 else [])
@@ -306,14 +331,16 @@ def _design(*, name: str, spec: HinfSpec | LQSpec, design_spec: DesignSpec, fric
                   synthesis_time=synthesis_time, certificate=cert, vertices=servo, output=output,
                   bristle_poles=poles,
                   velocity_filter_time_constant=design_spec.velocity_filter_time_constant,
-                  spec=spec, W_u_requested=W_u_asked, torque_limit=limit, reference=r)
+                  spec=spec, W_u_requested=W_u_asked, torque_limit=limit, reference=r,
+                  lyapunov_condition=lyapunov_condition)
 
 
 def design(name: str, *, vertices: Sequence[DesignModel], grid: Sequence[DesignModel] = (),
            spec: DesignSpec | None = None, sample_time: float, torque_limit: float, reference: float,
            encoder_resolution: float, bristle_poles: Sequence[float] | None = None,
            vertex_names: Sequence[str] | None = None, grid_names: Sequence[str] | None = None,
-           friction_free: Sequence[DesignModel] | None = None) -> Design:
+           friction_free: Sequence[DesignModel] | None = None, strict: bool = True,
+           certified: bool = True) -> Design:
     """Synthesize and certify the named design.
 
     Parameters
@@ -343,6 +370,14 @@ def design(name: str, *, vertices: Sequence[DesignModel], grid: Sequence[DesignM
         For ``hinf``: the four-state models (no friction) at the vertices; the
         certificate then reports, for information, whether the runtime loop is
         stable without the friction the design compensates.
+    strict
+        ``True``: a design whose certificate fails raises :class:`DesignError`;
+        ``False``: it is returned with its failed certificate (``certificate.ok``
+        false), for studies that show uncertifiable points as such.
+    certified
+        ``False``: synthesis only, ``certificate`` is ``None`` (the gains of a
+        search, e.g. the effort matching's root search, which certifies only
+        its result).
 
     Raises
     ------
@@ -359,4 +394,5 @@ def design(name: str, *, vertices: Sequence[DesignModel], grid: Sequence[DesignM
                    reference=reference, encoder_resolution=encoder_resolution,
                    bristle_poles=bristle_poles if name == HINF else None,
                    vertex_names=vertex_names, grid_names=grid_names,
-                   friction_free=friction_free if name == HINF else None)
+                   friction_free=friction_free if name == HINF else None, strict=strict,
+                   certified=certified)

@@ -338,12 +338,26 @@ class LinearRealization:
     inputs: tuple[str, ...]
 
 
-def linear_realization(controller: RuntimeController) -> LinearRealization:
-    """Discrete state-space matrices of ``controller``'s linear update, probed from its code."""
+def linear_realization(controller: RuntimeController, *,
+                       bristle_update: Sequence[tuple[float, float]] | None = None) -> LinearRealization:
+    """Discrete state-space matrices of ``controller``'s linear update, probed from its code.
+
+    ``bristle_update`` (friction designs): ``((phi_d, b_d), (phi_l, b_l))``, the
+    bristle estimate's update linearized at an operating point, ``dz_k = phi
+    dz_{k-1} + b dv``, with ``dv`` the interval's velocity (estimated: the
+    backward difference; exact: the mean of the interval's two ends). It
+    replaces the eq. 22 filter in the probe, so that the realization is the
+    LuGre observer's linearization (:mod:`controllers.loop_certificate`);
+    ``None``: the eq. 22 filter the controller was built with.
+    """
     probe = RuntimeController(K=controller.K, state_names=controller.state_names,
                               sample_time=controller.sample_time, bristle_poles=controller.bristle_poles,
                               torque_limit=None, velocity=controller.velocity,
                               velocity_filter_time_constant=controller.velocity_filter_time_constant)
+    if bristle_update is not None and probe.bristle_poles is not None:
+        (phi_d, b_d), (phi_l, b_l) = bristle_update
+        probe._phi, probe._g0 = (float(phi_d), float(phi_l)), (float(b_d), float(b_l))
+        probe._c0 = probe._c1 = (0.5 * float(b_d), 0.5 * float(b_l))
     exact = controller.velocity is VelocitySource.EXACT
     inputs = ("theta_d", "theta_l", "reference") + (("omega_d", "omega_l") if exact else ())
     nm, ny = 8, len(inputs)

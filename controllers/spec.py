@@ -156,6 +156,42 @@ class LQSpec:
 BRISTLE_OBSERVERS = ("lugre", "linear")
 
 
+@dataclass(frozen=True)
+class LoopCertificateSpec:
+    """The certificate of the loop that runs (:mod:`controllers.loop_certificate`).
+
+    Attributes
+    ----------
+    grid_points
+        Points per axis of the dense grid over the inertia box, edge to edge
+        (so the four vertices are on it): ``grid_points**2`` points (>= 2).
+    min_decay_rate
+        The stated margin, 1/s: the sampled loop's spectral radius must be at
+        most ``exp(-min_decay_rate T)`` (``1 - 1e-5`` at 1 ms). Small on
+        purpose: at rest the integrator works against the bristles'
+        pre-sliding stiffness, a creep mode of 0.01-0.06 1/s in every design
+        (README "Certificate of the loop that runs").
+    manoeuvre_load_speed
+        The load's speed at which the loop is linearized in steady sliding,
+        rad/s (the drive's through ``g_dl``): the pi/2 step covered in about
+        one second.
+    """
+
+    grid_points: int = 11
+    min_decay_rate: float = 0.01  # 1/s
+    manoeuvre_load_speed: float = 1.5  # rad/s
+
+    def __post_init__(self):
+        g = self.grid_points
+        if isinstance(g, bool) or not isinstance(g, int) or g < 2:
+            raise SpecError("loop.grid_points", g, "a whole number >= 2")
+        if _finite("loop.min_decay_rate", self.min_decay_rate) < 0:
+            raise SpecError("loop.min_decay_rate", self.min_decay_rate, "a decay rate >= 0 (1/s)")
+        object.__setattr__(self, "min_decay_rate", float(self.min_decay_rate))
+        object.__setattr__(self, "manoeuvre_load_speed",
+                           _positive("loop.manoeuvre_load_speed", self.manoeuvre_load_speed))
+
+
 def _hinf_default() -> HinfSpec:
     # The linearized friction acts like viscous damping F_c / |omega_avg| (0.1 N m s/rad
     # at the drive): on this model the step must be slow to stay within the limit. A
@@ -206,6 +242,13 @@ class DesignSpec:
         eight times, while the peak keeps falling; the solve with the
         smallest peak is kept and its ``W_u`` is the design's ``spec``. ``0``
         turns this off (the certificate still checks the full limit).
+    linear_torque_check
+        Whether the certificate holds the unsaturated step on the linear
+        design model to the torque limit (``False`` for designs whose effort is
+        set on the nonlinear plants: the effort-matched comparison; the peak is
+        still reported).
+    loop
+        The certificate of the loop that runs (:class:`LoopCertificateSpec`).
     """
 
     hinf: HinfSpec = field(default_factory=_hinf_default)
@@ -217,8 +260,14 @@ class DesignSpec:
     velocity_filter_time_constant: float = 0.0
     bristle_observer: str = "lugre"
     torque_margin: float = 0.9
+    linear_torque_check: bool = True
+    loop: LoopCertificateSpec = field(default_factory=LoopCertificateSpec)
 
     def __post_init__(self):
+        if not isinstance(self.linear_torque_check, bool):
+            raise SpecError("linear_torque_check", self.linear_torque_check, "true or false")
+        if not isinstance(self.loop, LoopCertificateSpec):
+            raise SpecError("loop", self.loop, "a LoopCertificateSpec")
         for name, cls, n_x in (("hinf", HinfSpec, 6), ("hinf_backlash", HinfSpec, 4),
                                ("robust_lq", LQSpec, 4)):
             sub = getattr(self, name)

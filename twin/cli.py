@@ -15,7 +15,7 @@ from twin.errors import ParameterError
 
 # Subcommand modules, in the order ``belt-twin --help`` lists them. Each has
 # ``register(subparsers)`` which adds its parser and sets ``func(args) -> int``.
-COMMAND_MODULES = ("reproduce", "model", "design", "simulate", "validate", "render", "review",
+COMMAND_MODULES = ("reproduce", "model", "design", "compare", "simulate", "validate", "render", "review",
                    "bench")
 
 

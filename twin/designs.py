@@ -11,6 +11,7 @@ the command line).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -18,6 +19,7 @@ from controllers.augmentation import DesignModel
 from controllers.design import DESIGNS, HINF, Design, design
 from controllers.errors import DesignError, SpecError
 from twin.errors import ParameterError
+from twin.loop_models import loop_certificate
 from twin.parameters import InertiaCase
 from twin.reduced_model import LinearModel, design_model
 from twin.scenario import Scenario
@@ -36,8 +38,17 @@ def _model(m: LinearModel) -> DesignModel:
     return DesignModel(A=m.A, B1=m.B1, B2=m.B2, C=m.C)
 
 
-def design_one(scenario: Scenario, name: str) -> Design:
+def design_one(scenario: Scenario, name: str, *, strict: bool = True, loop: bool = True,
+               certified: bool = True) -> Design:
     """Synthesize and certify one named controller for ``scenario``.
+
+    The design carries both certificates: the design model's
+    (:mod:`controllers.certificate`) and the loop that runs
+    (:func:`twin.loop_models.loop_certificate`, on the dense grid).
+    ``strict=False`` returns a design whose design-model certificate failed,
+    with that certificate, instead of raising; ``loop=False`` leaves the loop
+    certificate out (``None``), ``certified=False`` both certificates (the
+    gains of a search that certifies only its result).
 
     Raises
     ------
@@ -54,14 +65,15 @@ def design_one(scenario: Scenario, name: str) -> Design:
         return [_model(design_model(plant, c.J_d_star, c.J_l, friction_states=friction)) for c in cases]
 
     try:
-        return design(
+        d = design(
             name, vertices=models(vertices), grid=models(grid), spec=scenario.design,
             sample_time=scenario.control_period, torque_limit=plant.torque_limit,
             reference=scenario.reference, encoder_resolution=plant.encoder_resolution,
             bristle_poles=(plant.linearization_gain_drive, plant.linearization_gain_load) if friction else None,
             vertex_names=[c.name for c in vertices], grid_names=[c.name for c in grid],
             friction_free=[_model(design_model(plant, c.J_d_star, c.J_l, friction_states=False))
-                           for c in vertices] if friction else None)
+                           for c in vertices] if friction else None, strict=strict, certified=certified)
+        return dataclasses.replace(d, loop_certificate=loop_certificate(scenario, d)) if loop and certified else d
     except DesignError as err:
         raise ParameterError(f"design.{name}", "specification",
                              f"a feasible, certifiable design ({err.reason})") from None

@@ -16,6 +16,7 @@ from controllers.spec import DesignSpec
 from twin.errors import ParameterError, require_finite, require_positive
 from twin.parameters import InertiaBox, PlantParams
 from twin.tomlio import dataclass_from_dict, dataclass_to_dict, read_toml, write_toml_atomic
+from twin.comparison.settings import ComparisonSettings
 from twin.validation.settings import ValidationSettings
 
 
@@ -94,6 +95,7 @@ class Scenario:
     reduced: ReducedOptions = field(default_factory=ReducedOptions)
     design: DesignSpec = field(default_factory=DesignSpec)  # controller weights and bounds
     validation: ValidationSettings = field(default_factory=ValidationSettings)  # belt-twin validate
+    comparison: ComparisonSettings = field(default_factory=ComparisonSettings)  # effort-matched designs
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name or "/" in self.name:

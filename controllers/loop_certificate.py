@@ -1,0 +1,275 @@
+"""A certificate of the loop that runs: the runtime law on the plant linearized where it operates.
+
+:mod:`controllers.certificate` checks a gain on the design model (the paper's
+friction linearized at its mean speeds, eq. 22-23) with the eq. 22 filter as
+the bristle estimator. This module certifies the law that is executed
+(:class:`~controllers.runtime.RuntimeController`): its velocity estimate (the
+backward difference and its low-pass), its bristle observer, its trapezoidal
+integrator, all probed from the controller's own code
+(:func:`~controllers.runtime.linear_realization`), on the plant linearized at
+the operating points the loop actually visits:
+
+- **rest** (``v = 0``, bristles relaxed): the plant's LuGre is the pre-sliding
+  spring ``z' = v``, friction ``sigma0 z + sigma1 v``; the LuGre observer
+  likewise integrates the angle increment (``phi = 1``, ``b = T``);
+- **manoeuvre** (steady sliding at the step's speed): ``dz' = b dv - a dz``
+  with ``a = sigma0 |v| / g(v)`` and ``b = |v| g'(v) / g(v)`` (Stribeck slope,
+  about zero well above ``v_s``); the observer's update linearized alike;
+- with the paper's eq. 22 filter selected as the observer, the filter itself
+  (it is linear) on the plant at either point.
+
+Each is checked on every point the caller gives (the vertices and a dense grid
+of the inertia box), with no computation delay and with a one-sample delay
+(``u_k`` computed from the samples at ``k`` is applied over ``[t_{k+1},
+t_{k+2})``), with the plant's friction and with it removed. The margin: the
+sampled spectral radius must not exceed ``exp(-min_decay_rate T)``, a decay
+of at least ``min_decay_rate`` 1/s.
+
+At rest the plant's bristle deflection and the observer's estimate each keep
+a memory of where the disc stuck: ``z - theta`` is conserved (``l' M = l'``,
+an eigenvalue exactly 1 that no input excites and that only offsets the
+equilibrium, which the integrator absorbs). These exact invariants are
+deflated (the spectral radius is that of ``M`` on the invariant subspace
+``{x : l' x = 0}``) and counted; any other eigenvalue at 1, a Jordan block
+included, still fails.
+
+A design that is stable with the friction but not without it is stable only
+because it cancels the friction it models: :attr:`LoopCertificate.relies_on_friction`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from controllers.certificate import zoh
+from controllers.errors import SpecError
+from controllers.runtime import BristleCurve, LinearRealization, RuntimeController, VelocitySource, linear_realization
+
+INVARIANT_TOLERANCE = 1e-10  # singular value of (M - I)' below which l' M = l' is an exact invariant
+_MEASURED = {"theta_d": 0, "theta_l": 1, "omega_d": 2, "omega_l": 3}
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """Where the loop is linearized: ``speeds = (omega_d, omega_l)`` in rad/s (0: at rest)."""
+
+    name: str
+    speeds: tuple[float, float]
+
+
+@dataclass(frozen=True, eq=False)
+class LoopPlant:
+    """The plant linearized at one point of the inertia box: ``x' = A x + B tau``.
+
+    State ``[theta_d, theta_l, omega_d, omega_l]`` or with the bristle states
+    ``[..., z_d, z_l]``; no integrator (the runtime law holds it).
+    """
+
+    name: str
+    A: np.ndarray
+    B: np.ndarray
+
+
+def _stribeck(c: BristleCurve, v: float) -> tuple[float, float]:
+    """``g(v)`` and ``g'(v)``."""
+    s = abs(v / c.stribeck_velocity)
+    e = math.exp(-s ** c.stribeck_exponent)
+    g = c.coulomb + (c.static - c.coulomb) * e
+    dg = 0.0 if v == 0 else (-(c.static - c.coulomb) * e * c.stribeck_exponent * s ** (c.stribeck_exponent - 1)
+                             * math.copysign(1.0, v) / c.stribeck_velocity)
+    return g, dg
+
+
+def sliding_jacobian(curve: BristleCurve, speed: float) -> tuple[float, float]:
+    """``(a, b)`` of ``dz' = b dv - a dz``: eq. 18 linearized at steady sliding at ``speed``.
+
+    ``a = sigma0 |v| / g(v)``, ``b = |v| g'(v) / g(v)``; at rest ``(0, 1)``: ``z' = v``.
+    """
+    if speed == 0:
+        return 0.0, 1.0
+    g, dg = _stribeck(curve, speed)
+    return curve.sigma0 * abs(speed) / g, abs(speed) * dg / g
+
+
+def bristle_update(curve: BristleCurve, speed: float, T: float) -> tuple[float, float]:
+    """``(phi, b)`` of :meth:`BristleCurve.advance` linearized at steady sliding at ``speed``.
+
+    ``z_new = target + (z - target) E``, ``E = exp(-sigma0 |v| T / g)``,
+    ``target = sgn(v) g / sigma0``: at ``z = target``, ``d z_new / dz = E`` and
+    ``d z_new / dv = target'(v) (1 - E)``. At rest (``speed = 0``, ``z = 0``)
+    the update is ``z + T v`` to first order: ``(1, T)``.
+    """
+    if speed == 0:
+        return 1.0, T
+    g, dg = _stribeck(curve, speed)
+    E = math.exp(-curve.sigma0 * abs(speed) * T / g)
+    return E, math.copysign(1.0, speed) * dg / curve.sigma0 * (1.0 - E)
+
+
+def discretize(plant: LoopPlant, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(Phi, Gamma)`` of ``plant`` under a zero-order hold of period ``sample_time``."""
+    return zoh(np.asarray(plant.A, dtype=float), np.asarray(plant.B, dtype=float).reshape(-1, 1), sample_time)
+
+
+def loop_matrix(plant: LoopPlant | tuple[np.ndarray, np.ndarray], law: LinearRealization, *,
+                sample_time: float, delay: int) -> np.ndarray:
+    """``M`` of the homogeneous sampled loop (reference and measurement errors zero).
+
+    ``plant`` is a :class:`LoopPlant` or its :func:`discretize` ``(Phi, Gamma)``.
+    ``delay = 0``: ``xi = [x, m]``, ``u_k = C m + D y_k`` held over ``[t_k, t_{k+1})``.
+    ``delay = 1``: ``xi = [x, m, u_prev]``, the torque applied over ``[t_k, t_{k+1})``
+    is the one computed at ``t_{k-1}``.
+    """
+    if delay not in (0, 1):
+        raise SpecError("delay", delay, "0 or 1 sample")
+    Phi, Gam = discretize(plant, sample_time) if isinstance(plant, LoopPlant) else plant
+    n = Phi.shape[0]
+    Cy = np.zeros((len(law.inputs), n))
+    for i, name in enumerate(law.inputs):
+        if name in _MEASURED:
+            Cy[i, _MEASURED[name]] = 1.0
+    nm = law.A.shape[0]
+    size = n + nm + delay
+    M = np.zeros((size, size))
+    if delay == 0:
+        M[:n, :n] = Phi + Gam @ law.D @ Cy
+        M[:n, n:] = Gam @ law.C
+    else:
+        M[:n, :n] = Phi
+        M[:n, n + nm:] = Gam
+        M[n + nm:, :n] = law.D @ Cy
+        M[n + nm:, n:n + nm] = law.C
+    M[n:n + nm, :n] = law.B @ Cy
+    M[n:n + nm, n:n + nm] = law.A
+    return M
+
+
+def deflated_spectral_radius(M: np.ndarray) -> tuple[float, int]:
+    """``(rho, k)``: the spectral radius of ``M`` with its ``k`` exact invariants ``l' M = l'`` removed."""
+    n = M.shape[0]
+    _, s, Vt = np.linalg.svd((M - np.eye(n)).T)
+    small = s <= INVARIANT_TOLERANCE * max(1.0, float(s[0]))
+    k = int(small.sum())
+    if k:
+        V = Vt[~small].T  # orthonormal basis of {x : l' x = 0}, invariant under M
+        M = V.T @ M @ V
+    rho = float(np.abs(np.linalg.eigvals(M)).max()) if M.size else 0.0
+    return rho, k
+
+
+@dataclass(frozen=True)
+class LoopCheck:
+    """The worst point of one (observer, operating point, friction, delay) combination."""
+
+    observer: str  # "lugre", "linear" or "none" (no friction states)
+    operating_point: str
+    friction: bool  # the plant's friction kept (False: removed)
+    delay: int  # samples of computation delay
+    spectral_radius: float  # largest over the points, invariants deflated
+    worst_point: str
+    invariants: int  # exact invariants deflated at the worst point
+    ok: bool  # spectral_radius <= the bound
+
+
+@dataclass(frozen=True)
+class LoopCertificate:
+    """Every :class:`LoopCheck`, the bound they were held to, and what failed."""
+
+    velocity: str
+    sample_time: float
+    min_decay_rate: float  # 1/s: the stated margin
+    radius_bound: float  # exp(-min_decay_rate T)
+    points: int  # points of the inertia box checked per combination
+    checks: tuple[LoopCheck, ...]
+    relies_on_friction: bool
+    failures: tuple[str, ...]
+
+    @property
+    def ok(self) -> bool:
+        return not self.failures
+
+    def worst(self, *, friction: bool | None = None) -> LoopCheck:
+        """The check with the largest spectral radius (among those with ``friction`` if given)."""
+        pool = [c for c in self.checks if friction is None or c.friction is friction]
+        return max(pool, key=lambda c: c.spectral_radius)
+
+    def to_dict(self) -> dict:
+        return {"ok": self.ok, "failures": list(self.failures), "velocity": self.velocity,
+                "sample_time": self.sample_time, "min_decay_rate": self.min_decay_rate,
+                "radius_bound": self.radius_bound, "points": self.points,
+                "relies_on_friction": self.relies_on_friction,
+                "checks": [asdict(c) for c in self.checks]}
+
+
+def certify_loop(*, K: Sequence[float], state_names: Sequence[str], sample_time: float,
+                 bristle_poles: Sequence[float] | None, velocity: VelocitySource | str,
+                 velocity_filter_time_constant: float,
+                 bristle_friction: Sequence[BristleCurve] | None,
+                 operating_points: Sequence[OperatingPoint],
+                 plants: Mapping[str, Sequence[LoopPlant]], friction_free: Sequence[LoopPlant],
+                 min_decay_rate: float, delays: Sequence[int] = (0, 1)) -> LoopCertificate:
+    """Certify the runtime law ``u = K x_hat`` as it runs (see the module docstring).
+
+    Parameters
+    ----------
+    K, state_names, sample_time, bristle_poles, velocity, velocity_filter_time_constant
+        The runtime law, as :class:`~controllers.runtime.RuntimeController` takes them.
+    bristle_friction
+        ``(drive, load)`` curves of the LuGre observer, or ``None`` for the eq. 22 filter
+        (ignored for a design without friction states).
+    operating_points
+        Where to linearize (the first is usually ``rest``).
+    plants
+        Per operating point name, the plant with its friction linearized there, at every point.
+    friction_free
+        The plant without friction at the same points.
+    min_decay_rate
+        The margin, 1/s: every loop must decay at least this fast.
+    delays
+        Computation delays to check, samples.
+    """
+    if not math.isfinite(min_decay_rate) or min_decay_rate < 0:
+        raise SpecError("min_decay_rate", min_decay_rate, "a decay rate >= 0 (1/s)")
+    ctl = RuntimeController(K=K, state_names=state_names, sample_time=sample_time,
+                            bristle_poles=bristle_poles, velocity=velocity,
+                            velocity_filter_time_constant=velocity_filter_time_constant)
+    T = ctl.sample_time
+    observer = "none" if ctl.bristle_poles is None else ("lugre" if bristle_friction is not None else "linear")
+    bound = math.exp(-min_decay_rate * T)
+    checks, failures = [], []
+    discrete = {}  # id(plant list) -> its points discretized once
+    n_points = len(friction_free)
+    for op in operating_points:
+        if op.name not in plants or len(plants[op.name]) != n_points:
+            raise SpecError("plants", op.name, f"{n_points} linearized plants at operating point {op.name!r}")
+        update = None
+        if observer == "lugre":
+            update = tuple(bristle_update(c, v, T) for c, v in zip(bristle_friction, op.speeds))
+        law = linear_realization(ctl, bristle_update=update)
+        for friction, pool in ((True, plants[op.name]), (False, friction_free)):
+            key = id(pool)
+            if key not in discrete:
+                discrete[key] = [(p.name, discretize(p, T)) for p in pool]
+            for delay in delays:
+                worst = (-1.0, "", 0)
+                for name, pd in discrete[key]:
+                    rho, k = deflated_spectral_radius(loop_matrix(pd, law, sample_time=T, delay=delay))
+                    if not rho <= worst[0]:
+                        worst = (rho, name, k)
+                ok = bool(worst[0] <= bound)
+                checks.append(LoopCheck(observer=observer, operating_point=op.name, friction=friction,
+                                        delay=delay, spectral_radius=worst[0], worst_point=worst[1],
+                                        invariants=worst[2], ok=ok))
+                if not ok:
+                    failures.append(f"{'with' if friction else 'without'} friction at {op.name}, "
+                                    f"delay {delay}: sampled spectral radius {worst[0]:.6g} at {worst[1]} "
+                                    f"> {bound:.6g} (decay {min_decay_rate:g} 1/s)")
+    by_key = {(c.operating_point, c.delay, c.friction): c.ok for c in checks}
+    relies = any(ok and not by_key[(op, d, False)] for (op, d, f), ok in by_key.items() if f)
+    return LoopCertificate(velocity=ctl.velocity.value, sample_time=T, min_decay_rate=float(min_decay_rate),
+                           radius_bound=bound, points=n_points, checks=tuple(checks),
+                           relies_on_friction=bool(relies), failures=tuple(failures))

@@ -1,0 +1,42 @@
+"""``belt-twin compare``: the paper's three designs at equal effort, with trade-off fronts.
+
+Each design is tuned by its tracking weight ``W_e`` alone (every other weight
+common) so that the paper's step on the twin at the paper's case peaks at the
+torque budget (``[comparison]`` of the scenario; default 0.9 x the torque
+limit). Writes ``DIR/scenario.toml``, ``DIR/controllers.json`` (the matched
+designs, readable by ``simulate --design``), ``DIR/comparison.json``,
+``DIR/metrics.json``, the matched runs' trajectories, ``figures/front_iae_torque.png``
+and ``report.md``, atomically.
+"""
+
+from __future__ import annotations
+
+from twin.commands import add_scenario_argument, scenario_from_args
+from twin.errors import ParameterError
+
+
+def register(sub) -> None:
+    p = sub.add_parser("compare", help="the three designs at equal effort: matched designs and fronts",
+                       description=__doc__)
+    add_scenario_argument(p)
+    p.add_argument("--out", metavar="DIR", default="runs/compare", help="run folder (default: runs/compare)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes (default: every core; 1: in this process)")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from twin.comparison.folder import compare  # the physics and synthesis stack: imported when used
+    from twin.progress import Progress
+
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError("--workers", args.workers, "a whole number of workers >= 1")
+    scenario = scenario_from_args(args)
+    progress = Progress(0, enabled=not args.quiet)
+    result = compare(scenario, args.out, workers=args.workers, progress=progress)
+    for line in result.summary:
+        print(line)
+    print(f"wrote {result.path} ({progress.elapsed:.1f} s): comparison.json, controllers.json, "
+          f"figures/front_iae_torque.png; see {result.path / 'report.md'}")
+    return 0
