@@ -28,10 +28,12 @@ of at least ``min_decay_rate`` 1/s.
 At rest the plant's bristle deflection and the observer's estimate each keep
 a memory of where the disc stuck: ``z - theta`` is conserved (``l' M = l'``,
 an eigenvalue exactly 1 that no input excites and that only offsets the
-equilibrium, which the integrator absorbs). These exact invariants are
-deflated (the spectral radius is that of ``M`` on the invariant subspace
-``{x : l' x = 0}``) and counted; any other eigenvalue at 1, a Jordan block
-included, still fails.
+equilibrium, which the integrator absorbs). These exact invariants, those
+that involve only the bristle states and the angles (the plant's ``z``,
+``theta``; the observer's ``z_hat``, ``theta_prev``), are deflated (the
+spectral radius is that of ``M`` on the invariant subspace ``{x : l' x =
+0}``) and counted; any other eigenvalue at 1, a Jordan block included, still
+fails.
 
 A design that is stable with the friction but not without it is stable only
 because it cancels the friction it models: :attr:`LoopCertificate.relies_on_friction`.
@@ -49,7 +51,8 @@ from controllers.certificate import zoh
 from controllers.errors import SpecError
 from controllers.runtime import BristleCurve, LinearRealization, RuntimeController, VelocitySource, linear_realization
 
-INVARIANT_TOLERANCE = 1e-10  # singular value of (M - I)' below which l' M = l' is an exact invariant
+INVARIANT_TOLERANCE = 1e-10  # singular value of (M - I)', relative, below which l' M = l' is an exact invariant
+SUPPORT_TOLERANCE = 1e-6  # a unit invariant with less than this outside the bristle coordinates is theirs
 _MEASURED = {"theta_d": 0, "theta_l": 1, "omega_d": 2, "omega_l": 3}
 
 
@@ -148,14 +151,28 @@ def loop_matrix(plant: LoopPlant | tuple[np.ndarray, np.ndarray], law: LinearRea
     return M
 
 
-def deflated_spectral_radius(M: np.ndarray) -> tuple[float, int]:
-    """``(rho, k)``: the spectral radius of ``M`` with its ``k`` exact invariants ``l' M = l'`` removed."""
+def deflated_spectral_radius(M: np.ndarray, support: Sequence[int] | None = None) -> tuple[float, int]:
+    """``(rho, k)``: the spectral radius of ``M`` with its ``k`` exact invariants ``l' M = l'`` removed.
+
+    Only invariants ``l`` that involve nothing but the coordinates in
+    ``support`` are removed (the bristle states and the angles they are
+    conserved with); ``None``: any. ``M`` restricted to ``{x : L' x = 0}``
+    (an invariant subspace) has the eigenvalues of ``M`` but those ``k`` ones at 1.
+    """
     n = M.shape[0]
     _, s, Vt = np.linalg.svd((M - np.eye(n)).T)
-    small = s <= INVARIANT_TOLERANCE * max(1.0, float(s[0]))
-    k = int(small.sum())
+    L = Vt[s <= INVARIANT_TOLERANCE * max(1.0, float(s[0]))].T  # left null vectors of M - I
+    if L.shape[1] and support is not None:
+        outside = np.ones(n, dtype=bool)
+        outside[list(support)] = False
+        if outside.any():
+            _, s2, V2 = np.linalg.svd(L[outside], full_matrices=True)
+            rank = int((s2 > SUPPORT_TOLERANCE).sum())
+            L = L @ V2[rank:].T  # the combinations that vanish outside the support
+    k = L.shape[1]
     if k:
-        V = Vt[~small].T  # orthonormal basis of {x : l' x = 0}, invariant under M
+        Q, _ = np.linalg.qr(L, mode="complete")
+        V = Q[:, k:]  # orthonormal basis of {x : L' x = 0}, invariant under M
         M = V.T @ M @ V
     rho = float(np.abs(np.linalg.eigvals(M)).max()) if M.size else 0.0
     return rho, k
@@ -257,7 +274,11 @@ def certify_loop(*, K: Sequence[float], state_names: Sequence[str], sample_time:
             for delay in delays:
                 worst = (-1.0, "", 0)
                 for name, pd in discrete[key]:
-                    rho, k = deflated_spectral_radius(loop_matrix(pd, law, sample_time=T, delay=delay))
+                    n = pd[0].shape[0]
+                    plant_z = [0, 1, 4, 5] if n == 6 else []  # theta_d, theta_l, z_d, z_l
+                    support = plant_z + ([n, n + 1, n + 4, n + 5] if observer == "lugre" else [])
+                    rho, k = deflated_spectral_radius(loop_matrix(pd, law, sample_time=T, delay=delay),
+                                                      support)
                     if not rho <= worst[0]:
                         worst = (rho, name, k)
                 ok = bool(worst[0] <= bound)

@@ -9,10 +9,10 @@ trajectories; the verdict says whether it holds and gives the numbers.
    jumps with a few percent of overshoot). Judged on runs at equal effort
    (the matched designs of :mod:`twin.comparison`) unless the scenario asks
    for the hand-weighted ones.
-2. *The influence of the backlash is suppressed*: under ``hinf`` the load
-   neither hunts in the gap nor stops off target by a backlash's worth: the
-   tail's peak-to-peak and the steady-state error are both below
-   ``BACKLASH_FRACTION`` of the half gap alpha.
+2. *The influence of the backlash is suppressed*: measured at equal effort
+   (:func:`backlash_sensitivity_verdict`): the twin with the gap against the
+   same twin with the gap closed; ``hinf``'s RMS load-angle deviation and IAE
+   increase caused by the gap must be the smallest of the three designs.
 3. *Friction occurs at the start*: on both discs the friction torque first
    reaches ``ONSET_LEVEL`` of its largest magnitude within the first
    ``START_FRACTION`` of the run (the breakaway when the step sets the discs
@@ -29,7 +29,6 @@ import numpy as np
 from twin.metrics import SETTLING_BAND, StepMetrics
 from twin.trajectory import Trajectory
 
-BACKLASH_FRACTION = 0.1  # of alpha: the load's residual motion/offset that counts as "suppressed"
 START_FRACTION = 0.2  # of the run: where "at the start" ends
 ONSET_LEVEL = 0.9  # of the largest |friction|: the friction has "occurred"
 
@@ -63,21 +62,6 @@ def converges_earlier(metrics: Mapping[str, StepMetrics], *, plant: str, case: s
         f"IAE hinf {h.iae:.4g} rad s against robust_lq {lq.iae:.4g} rad s; hinf settles {fmt(h)} with "
         f"{h.overshoot_pct:.2f} % overshoot, robust_lq {fmt(lq)} with {lq.overshoot_pct:.2f} %; "
         f"peak torque {h.peak_torque_nm:.3g} and {lq.peak_torque_nm:.3g} N m",
-    )
-
-
-def backlash_suppressed(metrics: Mapping[str, StepMetrics], *, plant: str, case: str,
-                        alpha: float) -> Verdict:
-    """Claim 2 from the ``hinf`` metrics, against the half gap ``alpha``."""
-    h = metrics["hinf"]
-    bound = BACKLASH_FRACTION * alpha
-    holds = h.limit_cycle_pp_rad < bound and abs(h.steady_state_error_rad) < bound
-    others = "; ".join(f"{name}: {m.limit_cycle_pp_rad:.3g} rad p-p, {m.steady_state_error_rad:.3g} rad"
-                       for name, m in metrics.items() if name != "hinf")
-    return Verdict(
-        "the influence of the backlash is suppressed", plant, case, bool(holds),
-        f"hinf: tail peak-to-peak {h.limit_cycle_pp_rad:.3g} rad, steady-state error "
-        f"{h.steady_state_error_rad:.3g} rad, bound {bound:.3g} rad ({BACKLASH_FRACTION:g} alpha); {others}",
     )
 
 

@@ -70,7 +70,7 @@ def verdicts_section(verdicts: Iterable[Verdict]) -> list[str]:
 def reproduce_report(*, scenario: Scenario, controllers: Mapping[str, dict],
                      metrics: Mapping[RunKey, StepMetrics], gaps: Mapping[tuple[str, str], LoadAngleGap],
                      verdicts: Iterable[Verdict], figures: Mapping[str, str], videos: Iterable[str] = (),
-                     cases: Iterable[str]) -> str:
+                     cases: Iterable[str], designs: str | None = None, fair: Iterable[str] = ()) -> str:
     """The whole ``report.md`` (figures referenced by their run-folder paths)."""
     cases = tuple(cases)
     sc = scenario
@@ -85,8 +85,11 @@ def reproduce_report(*, scenario: Scenario, controllers: Mapping[str, dict],
         "",
         "## The paper's claims, measured",
         "",
+        *([f"The runs are those of {designs}."] if designs else []),
+        "",
         *verdicts_section(verdicts),
         "",
+        *fair,
         "## Controllers",
         "",
         *controllers_section(controllers),

@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from twin.claims import backlash_suppressed, converges_earlier, friction_at_start
+from twin.claims import converges_earlier, friction_at_start
 from twin.closed_loop import run_closed_loop
 from twin.designs import controllers_json, design_all
 from twin.figures import PAPER_FIGURES, cases_load_angle_png, mismatch_png, paper_figure_png
@@ -36,20 +36,27 @@ class ReproduceResult:
     seconds: float
 
 
-def run_all(scenario: Scenario, designs, *, progress: Progress) -> dict:
-    """Every ``(controller, plant, case)`` trajectory of the scenario, in a stable order."""
+def run_all(scenario: Scenario, designs, *, progress: Progress, done: dict | None = None) -> dict:
+    """Every ``(controller, plant, case)`` trajectory of the scenario, in a stable order.
+
+    ``done`` holds runs already made (the comparison's twin runs of the same
+    designs): they are taken as they are (the runs are deterministic).
+    """
+    done = done or {}
     trajectories = {}
     for name, design in designs.items():
         for case in scenario.box.cases():
             for plant in PLANTS:
-                trajectories[RunKey(name, plant, case.name)] = run_closed_loop(
+                key = RunKey(name, plant, case.name)
+                trajectories[key] = done[key] if key in done else run_closed_loop(
                     scenario=scenario, design=design, plant=plant, case=case)
                 progress.step(f"{name} on the {plant} at {case.name}")
     return trajectories
 
 
 def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
-              progress: Progress | None = None) -> ReproduceResult:
+              progress: Progress | None = None, designs: dict | None = None,
+              workers: int | None = 1) -> ReproduceResult:
     """Run the whole job for ``scenario`` into the run folder ``out``.
 
     Parameters
@@ -62,20 +69,41 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
         Also render the nominal twin run of each controller to MP4 (``video/``).
     progress
         Progress display; a silent one by default.
+    designs
+        Stored designs to run (``--design``, :func:`twin.stored_designs.load_designs`);
+        by default the effort-matched designs of the comparison
+        (``comparison.reproduce_designs = "matched"``) or the hand-weighted ones
+        of ``[design]`` (``"hand"``).
+    workers
+        Worker processes of the comparison (:func:`twin.comparison.study.run_comparison`).
     """
+    from twin.comparison.folder import write_comparison
+    from twin.comparison.study import run_comparison
+
     cases = tuple(c.name for c in scenario.box.cases())
     n_runs = 3 * len(cases) * len(PLANTS)
     progress = progress or Progress(0, enabled=False)
     progress.total = 3 + n_runs + (3 if video else 0)
     with atomic_run_folder(out) as run:
         run.write_scenario(scenario)
-        designs = design_all(scenario)
+        comparison = run_comparison(scenario, workers=workers, progress=progress)
+        twin_runs = {}
+        if designs is not None:
+            source = "stored"
+        elif scenario.comparison.reproduce_designs == "matched":
+            source = "matched"
+            designs = {name: d.design for name, d in comparison.designs.items()}
+            twin_runs = {RunKey(name, "twin", case): traj for name, d in comparison.designs.items()
+                         for case, (traj, _) in d.runs.items()}
+        else:
+            source = "hand"
+            designs = design_all(scenario)
         for name, d in designs.items():
-            progress.step(f"designed {name}: {d.bound_name} = {d.bound:.4g}")
+            progress.step(f"{source} design {name}: {d.bound_name} = {d.bound:.4g}")
         run.write_bytes(CONTROLLERS_FILE, controllers_json(designs))
         controllers = {name: d.to_dict() for name, d in designs.items()}
 
-        trajectories = run_all(scenario, designs, progress=progress)
+        trajectories = run_all(scenario, designs, progress=progress, done=twin_runs)
         metrics = {}
         for key, traj in trajectories.items():
             run.write_trajectory(traj, controller=key.controller, plant=key.plant, case=key.case)
@@ -101,12 +129,14 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
         figures["Load angle at every case"] = f"{FIGURE_DIR}/{CASES_FIGURE}"
         run.write_figure(MISMATCH_FIGURE, mismatch_png(keyed, cases=cases))
         figures["Model mismatch"] = f"{FIGURE_DIR}/{MISMATCH_FIGURE}"
+        _, fair = write_comparison(run, comparison)
 
         verdicts = []
         for plant in PLANTS:
             at = {name: metrics[RunKey(name, plant, nominal)] for name in designs}
             verdicts.append(converges_earlier(at, plant=plant, case=nominal))
-            verdicts.append(backlash_suppressed(at, plant=plant, case=nominal, alpha=scenario.plant.backlash))
+        verdicts.append(comparison.verdicts()[1])  # the backlash's cost, measured on the twin
+        for plant in PLANTS:
             verdicts.append(friction_at_start(trajectories[RunKey("hinf", plant, nominal)],
                                               plant=plant, case=nominal))
 
@@ -122,7 +152,15 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
 
         run.write_text(REPORT_FILE, reproduce_report(
             scenario=scenario, controllers=controllers, metrics=metrics, gaps=gaps, verdicts=verdicts,
-            figures=figures, videos=videos, cases=cases))
+            figures=figures, videos=videos, cases=cases, designs=DESIGN_SOURCES[source], fair=fair))
         write_session(run.partial, title=run.final.name)
         final = run.final
     return ReproduceResult(path=final, runs=n_runs, seconds=progress.elapsed)
+
+
+DESIGN_SOURCES = {
+    "matched": "the effort-matched designs of the fair comparison (`comparison.reproduce_designs = \"matched\"`)",
+    "hand": "the hand-weighted designs of `[design]` (`comparison.reproduce_designs = \"hand\"`; not at equal "
+            "effort: see the fair comparison)",
+    "stored": "stored designs (`--design`)",
+}

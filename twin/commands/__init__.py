@@ -16,3 +16,11 @@ def add_scenario_argument(parser: argparse.ArgumentParser) -> None:
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
     """The scenario named by ``--scenario``, or the embedded defaults."""
     return Scenario() if args.scenario is None else load_scenario(args.scenario)
+
+
+def add_design_argument(parser: argparse.ArgumentParser) -> None:
+    """``--design DIR/controllers.json``: run stored designs instead of designing (:mod:`twin.stored_designs`)."""
+    parser.add_argument("--design", metavar="FILE", default=None,
+                        help="run the designs of this controllers.json (written by design, compare or "
+                             "reproduce) instead of designing; its state names and sample time must fit "
+                             "the scenario")

@@ -1,6 +1,7 @@
 """``belt-twin reproduce``: the main job on the embedded defaults (the paper's scenario).
 
-Designs ``hinf``, ``hinf_backlash`` and ``robust_lq``, runs each on the twin and
+Designs ``hinf``, ``hinf_backlash`` and ``robust_lq`` at equal effort (the fair
+comparison, ``belt-twin compare``; ``--design`` runs stored designs), runs each on the twin and
 on the reduced model at the nominal case and the four polytope vertices, and
 writes the run folder: scenario, controllers, metrics, trajectories, the
 paper's Figures 5-8, the mismatch figures, ``report.md`` and ``session.rrd``.
@@ -8,7 +9,8 @@ paper's Figures 5-8, the mismatch figures, ``report.md`` and ``session.rrd``.
 
 from __future__ import annotations
 
-from twin.commands import add_scenario_argument, scenario_from_args
+from twin.commands import add_design_argument, add_scenario_argument, scenario_from_args
+from twin.errors import ParameterError
 
 
 def register(sub) -> None:
@@ -18,6 +20,9 @@ def register(sub) -> None:
     p.add_argument("--out", metavar="DIR", default="runs/paper", help="run folder (default: runs/paper)")
     p.add_argument("--video", action="store_true", help="also render the nominal twin runs to MP4")
     p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes of the fair comparison (default: every core; 1: in this process)")
+    add_design_argument(p)
     p.set_defaults(func=run)
 
 
@@ -25,8 +30,16 @@ def run(args) -> int:
     from twin.progress import Progress
     from twin.reproduce import reproduce  # the physics and synthesis stack: imported when used
 
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError("--workers", args.workers, "a whole number of workers >= 1")
     scenario = scenario_from_args(args)
-    result = reproduce(scenario, args.out, video=args.video, progress=Progress(0, enabled=not args.quiet))
+    designs = None
+    if args.design is not None:
+        from twin.stored_designs import load_designs
+
+        designs = load_designs(args.design, scenario)
+    result = reproduce(scenario, args.out, video=args.video, progress=Progress(0, enabled=not args.quiet),
+                       designs=designs, workers=args.workers)
     print(f"wrote {result.path} ({result.runs} runs, {result.seconds:.1f} s); "
           f"see {result.path / 'report.md'}")
     return 0

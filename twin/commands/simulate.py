@@ -1,12 +1,15 @@
 """``belt-twin simulate``: one controller on one plant at one case, into a run folder.
 
+The controller is designed from the scenario's ``[design]`` weights, or read
+from ``--design DIR/controllers.json`` (written by ``design``, ``compare`` or
+``reproduce``; its state names and sample time must fit the scenario).
 Writes ``scenario.toml``, ``controllers.json`` (the one design), ``metrics.json``,
 the trajectory CSV, ``report.md`` and ``session.rrd``, atomically.
 """
 
 from __future__ import annotations
 
-from twin.commands import add_scenario_argument, scenario_from_args
+from twin.commands import add_design_argument, add_scenario_argument, scenario_from_args
 from twin.errors import ParameterError
 
 
@@ -18,6 +21,7 @@ def register(sub) -> None:
     p.add_argument("--case", required=True, help="nominal or vertex1..vertex4")
     p.add_argument("--out", metavar="DIR", default=None,
                    help="run folder (default: runs/<controller>__<plant>__<case>)")
+    add_design_argument(p)
     p.set_defaults(func=run)
 
 
@@ -39,9 +43,14 @@ def run(args) -> int:
         raise ParameterError("--case", err.value, err.expected) from None
     key = RunKey(args.controller, plant.value, case.name)
     out = args.out or f"runs/{key.stem}"
+    stored = None
+    if args.design is not None:
+        from twin.stored_designs import load_designs
+
+        stored = load_designs(args.design, scenario, names=[args.controller])[args.controller]
     with atomic_run_folder(out) as run:
         run.write_scenario(scenario)
-        design = design_one(scenario, args.controller)
+        design = design_one(scenario, args.controller) if stored is None else stored
         run.write_bytes(CONTROLLERS_FILE, controllers_json({args.controller: design}))
         traj = run_closed_loop(scenario=scenario, design=design, plant=plant, case=case)
         run.write_trajectory(traj, controller=key.controller, plant=key.plant, case=key.case)

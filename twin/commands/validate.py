@@ -14,7 +14,7 @@ from __future__ import annotations
 import contextlib
 import signal
 
-from twin.commands import add_scenario_argument, scenario_from_args
+from twin.commands import add_design_argument, add_scenario_argument, scenario_from_args
 from twin.validation.executors import ExecutorKind  # light: concurrent.futures and multiprocessing only
 
 
@@ -22,6 +22,7 @@ def register(sub) -> None:
     p = sub.add_parser("validate", help="model-mismatch validation: consistency, budget, Monte Carlo",
                        description=__doc__)
     add_scenario_argument(p)
+    add_design_argument(p)
     p.add_argument("--samples", metavar="N", type=int, default=None,
                    help="Monte Carlo samples (default: the scenario's validation.monte_carlo.samples, 100)")
     p.add_argument("--seed", metavar="S", type=int, default=None,
@@ -60,10 +61,15 @@ def run(args) -> int:
     from twin.validation.run import validate, with_overrides  # the physics stack: imported when used
 
     scenario = with_overrides(scenario_from_args(args), samples=args.samples, seed=args.seed)
+    designs = None
+    if args.design is not None:
+        from twin.stored_designs import load_designs
+
+        designs = load_designs(args.design, scenario)
     progress = Progress(0, enabled=not args.quiet)
     with _terminate_as_interrupt():
         result = validate(scenario, args.out, executor=args.executor, workers=args.workers,
-                          scheduler=args.scheduler, progress=progress)
+                          scheduler=args.scheduler, progress=progress, designs=designs)
     verdict = "all thresholds hold" if result.passed else "a threshold is exceeded"
     print(f"wrote {result.path} ({result.seconds:.1f} s; {result.computed} results computed, "
           f"{result.resumed} resumed): {verdict}; see {result.path / 'report.md'}")

@@ -43,6 +43,19 @@ def family_design(scenario: Scenario, name: str, W_e: float, *, strict: bool = T
     return design_one(family_scenario(scenario, name, W_e), name, strict=strict, certified=certified)
 
 
+def effort_effects(scenario: Scenario):
+    """The scenario's effects with exact angles: the runs that measure effort and the fronts.
+
+    With the encoders' counts, a one-count change of an angle is a 0.39 rad/s
+    spike of the backward-difference velocity, 0.05-0.09 N m of torque through
+    the velocity gains: the peak would wobble by 5 % between neighbouring
+    ``W_e`` (measured on ``hinf_backlash`` near ``W_e = 11``) and the map
+    would not be monotone. Everything else (saturation, sampling, the
+    mechanism) is the scenario's.
+    """
+    return dataclasses.replace(scenario.effects, encoder_quantization=False)
+
+
 def step_run(scenario: Scenario, design: Design, plant: str, case: InertiaCase, *,
              effects=None) -> tuple[Trajectory, StepMetrics]:
     """The scenario's step on ``plant`` at ``case``: trajectory and metrics."""

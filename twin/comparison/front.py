@@ -7,9 +7,11 @@ is designed and certified (the design model's certificate and the loop that
 runs); a point whose certificate fails is run and shown as ``uncertified``
 with the first failure, a point the LMIs cannot give is shown as
 ``infeasible``, a run that diverges as ``diverged``: none is dropped. Each is
-run on the twin (the scenario's effects, encoder counts included) at the
-paper's case and at the design's worst vertex (the vertex where the matched
-design's IAE is largest).
+run on the twin at the paper's case and at the design's worst vertex (the
+vertex where the matched design's IAE is largest), with the scenario's
+effects but exact angles, like the effort matching
+(:func:`~twin.comparison.family.effort_effects`): the peak torque on the
+front is the effort the budget is set on.
 
 **Backlash sensitivity.** The matched design on the twin at the paper's case
 with the gap against the same twin with the gap closed (the slack hinge
@@ -27,7 +29,7 @@ import numpy as np
 
 from controllers.design import Design
 from twin.closed_loop import RunDiverged
-from twin.comparison.family import family_design, family_scenario, step_run
+from twin.comparison.family import effort_effects, family_design, family_scenario, step_run
 from twin.errors import ParameterError
 from twin.metrics import StepMetrics
 from twin.parameters import InertiaCase
@@ -84,7 +86,7 @@ def front_point_task(scenario: Scenario, name: str, W_e: float, matched: float,
     metrics = []
     for case in cases:
         try:
-            metrics.append(step_run(run, design, "twin", case)[1])
+            metrics.append(step_run(run, design, "twin", case, effects=effort_effects(scenario))[1])
         except RunDiverged as err:
             return FrontPoint(W_e, W_e == matched, DIVERGED, str(err), None, None, None)
     relies = None if design.loop_certificate is None else design.loop_certificate.relies_on_friction
@@ -123,8 +125,14 @@ def backlash_sensitivity(with_gap: Trajectory, gap_closed: Trajectory, *, iae_wi
                                max_deviation_rad=float(np.abs(d).max()))
 
 
-def case_run_task(scenario: Scenario, design: Design, case: InertiaCase,
-                  gap_closed: bool = False) -> tuple[Trajectory, StepMetrics]:
-    """The matched design's step on the twin at ``case`` (a task for any executor)."""
-    effects = dataclasses.replace(scenario.effects, physical_backlash=False) if gap_closed else None
+def case_run_task(scenario: Scenario, design: Design, case: InertiaCase, gap_closed: bool = False,
+                  exact_angles: bool = False) -> tuple[Trajectory, StepMetrics]:
+    """The matched design's step on the twin at ``case`` (a task for any executor).
+
+    ``gap_closed``: the backlash's slack hinge engaged; ``exact_angles``: no
+    encoder counts (:func:`~twin.comparison.family.effort_effects`, the fronts' runs).
+    """
+    effects = effort_effects(scenario) if exact_angles else scenario.effects
+    if gap_closed:
+        effects = dataclasses.replace(effects, physical_backlash=False)
     return step_run(scenario, design, "twin", case, effects=effects)

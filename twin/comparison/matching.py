@@ -30,7 +30,7 @@ import math
 from dataclasses import dataclass
 
 from controllers.design import Design
-from twin.comparison.family import family_design, family_scenario, step_run
+from twin.comparison.family import effort_effects, family_design, family_scenario, step_run
 from twin.errors import ParameterError
 from twin.metrics import StepMetrics
 from twin.scenario import Scenario
@@ -79,17 +79,6 @@ def _peak(scenario: Scenario, name: str, W_e: float, plant: str, *, horizon: flo
         run = dataclasses.replace(run, duration=horizon)
     traj, m = step_run(run, d, plant, scenario.box.nominal(), effects=effort_effects(scenario))
     return d, traj, m
-
-
-def effort_effects(scenario: Scenario):
-    """The scenario's effects with exact angles: the effort is the torque the step needs.
-
-    With the encoders' counts, a one-count change of an angle is a 0.39 rad/s
-    spike of the backward-difference velocity, 0.05-0.09 N m of torque through
-    the velocity gains: the peak would wobble by 5 % between neighbouring
-    ``W_e`` (measured) and the map would not be monotone.
-    """
-    return dataclasses.replace(scenario.effects, encoder_quantization=False)
 
 
 def _check_monotone(name: str, points: list[Evaluation]) -> None:

@@ -58,7 +58,7 @@ def front_png(doc: Mapping) -> bytes:
                             markerfacecolor=colour if p["certified"] else "white", zorder=4)
         ax.axvline(doc["budget_nm"], color="black", linestyle="--", linewidth=1.0)
         ax.axvline(doc["torque_limit_nm"], color="grey", linestyle=":", linewidth=1.0)
-        ax.set_xlabel("peak torque on the twin (N m)")
+        ax.set_xlabel("effort: peak torque on the twin, exact angles (N m)")
         ax.set_title(f"twin at the {WHERE[where]}")
         ax.set_yscale("log")
         ax.grid(True, which="both", alpha=0.3)

@@ -147,7 +147,7 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
     paper = scenario.box.nominal()
     vertices = scenario.box.vertices()
     n_front = len(front_weights(scenario, 1.0)) - 1
-    progress.total += len(names) * (1 + len(cases) + 1 + n_front)
+    progress.total += len(names) * (1 + len(cases) + 1 + n_front)  # match, case runs, backlash, front
     with _executor(workers) as ex:
         matched_f = {name: ex.submit(match_design, scenario, name) for name in names}
         matched = {}
@@ -164,6 +164,8 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
             runs[key] = f.result()
             progress.step(f"{key[0]} on the twin at {key[1]}")
         worst = {name: max(vertices, key=lambda c: runs[(name, c.name)][1].iae) for name in names}
+        worst_exact_f = {name: ex.submit(case_run_task, scenario, matched[name].design, worst[name], False, True)
+                         for name in names}
         front_f = {name: [ex.submit(front_point_task, scenario, name, W, matched[name].W_e, (paper, worst[name]))
                           for W in front_weights(scenario, matched[name].W_e) if W != matched[name].W_e]
                    for name in names}
@@ -183,7 +185,7 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
             m = matched[name]
             status, reason = certificate_status(m.design)
             points.append(FrontPoint(m.W_e, True, status, reason, m.design.loop_certificate.relies_on_friction,
-                                     runs[(name, paper.name)][1], runs[(name, worst[name].name)][1]))
+                                     m.twin_metrics, worst_exact_f[name].result()[1]))
             fronts[name] = tuple(sorted(points, key=lambda p: p.W_e))
     designs = {name: DesignComparison(matched=matched[name], worst_vertex=worst[name].name,
                                       runs={c.name: runs[(name, c.name)] for c in cases},
