@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from twin.builder import gap_penetration_bound
+from twin.comparison.settings import ComparisonSettings
 from twin.cli import main
 from twin.figures import PAPER_FIGURES
 from twin.reproduce import CASES_FIGURE, MISMATCH_FIGURE, reproduce
@@ -31,7 +32,8 @@ def home(tmp_path_factory):
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory, home):
     out = tmp_path_factory.mktemp("runs") / "paper"
-    result = reproduce(Scenario(duration=DURATION), out)
+    # the fair comparison's fronts at two points (their own tests: tests/test_comparison.py)
+    result = reproduce(Scenario(duration=DURATION, comparison=ComparisonSettings(front_points=2)), out)
     assert result.path == out.resolve() or result.path == out
     return out
 
@@ -57,7 +59,9 @@ def test_the_run_folder_holds_the_whole_contract(run_dir):
         assert f"figures/{fig}" in report
     verdicts = [line for line in report.splitlines() if line.startswith("- **")
                 and ("): holds." in line or "): does not hold." in line)]
-    assert len(verdicts) == 6  # three claims on two plants
+    assert len(verdicts) == 5  # claims 1 and 3 on two plants, claim 2 (the backlash's cost) on the twin
+    assert "## Fair comparison" in report and (run_dir / "comparison.json").is_file()
+    assert (run_dir / "figures" / "front_iae_torque.png").is_file()
     assert not [p for p in run_dir.parent.iterdir() if p.name.startswith(".")]  # no leftovers
 
 

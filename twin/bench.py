@@ -110,11 +110,12 @@ class BenchSizes:
 
     @classmethod
     def quick(cls, scenario: Scenario, *, workers: int | None = None) -> "BenchSizes":
-        """Every measurement on small sizes (CI): 0.2 s runs, a few samples, a short reproduce."""
+        """Every measurement on small sizes (CI): 0.2 s runs, a few samples, a short reproduce
+        (0.3 s: the effort matching needs the step's torque peak, within its first 0.15 s)."""
         n = _workers(workers)
         return cls(duration=min(0.2, scenario.duration), repeats=2, synthesis_repeats=1,
                    samples=n, workers=n,
-                   reproduce_duration=min(0.05, scenario.duration), render_frames=8,
+                   reproduce_duration=min(0.3, scenario.duration), render_frames=8,
                    render_size=(160, 120))
 
 
@@ -332,24 +333,28 @@ class ReproduceBench:
     seconds: float  # simulated per run
     runs: int
     reproduce_s: float
+    comparison_s: float  # the fair comparison inside it (matching, runs, fronts)
     session_s: float  # write_session of the same run folder, timed on its own
     session_share: float  # session_s / reproduce_s
     session_bytes: int  # size of the recording
 
 
-def bench_reproduce(scenario: Scenario) -> ReproduceBench:
-    """One :func:`~twin.reproduce.reproduce` into a temporary folder, then its Rerun logging alone."""
+def bench_reproduce(scenario: Scenario, *, workers: int | None = None) -> ReproduceBench:
+    """One :func:`~twin.reproduce.reproduce` into a temporary folder, then its Rerun logging alone.
+
+    ``workers`` as ``belt-twin reproduce`` runs it (every core by default).
+    """
     from twin.reproduce import reproduce
     from twin.review import write_session
 
     with tempfile.TemporaryDirectory(prefix="belt-twin-bench-") as tmp:
         out = Path(tmp) / "run"
-        seconds, result = timed(lambda: reproduce(scenario, out))
+        seconds, result = timed(lambda: reproduce(scenario, out, workers=workers))
         rrd = Path(tmp) / "session.rrd"
         session_s, _ = timed(lambda: write_session(result.path, out=rrd, title=result.path.name))
         size = rrd.stat().st_size
     return ReproduceBench(seconds=scenario.duration, runs=result.runs, reproduce_s=seconds,
-                          session_s=session_s, session_share=session_s / seconds, session_bytes=size)
+                          comparison_s=result.comparison_seconds, session_s=session_s, session_share=session_s / seconds, session_bytes=size)
 
 
 # ----------------------------------------------------------------------------- rendering
@@ -492,7 +497,10 @@ def run_bench(scenario: Scenario | None = None, *, quick: bool = False, workers:
                   f"reduced {closed_loop.reduced_s:.3f} s")
     monte_carlo = bench_monte_carlo(run, designs, samples=sizes.samples, workers=sizes.workers)
     progress.step(f"Monte Carlo: {monte_carlo.sweep_all_cores_per_s:.2f} samples/s on {sizes.workers} workers")
-    reproduce = bench_reproduce(_shorter(scenario, sizes.reproduce_duration))
+    rep = _shorter(scenario, sizes.reproduce_duration)
+    if quick:  # the fair comparison's fronts at two points
+        rep = dataclasses.replace(rep, comparison=dataclasses.replace(rep.comparison, front_points=2))
+    reproduce = bench_reproduce(rep, workers=sizes.workers)
     progress.step(f"reproduce: {reproduce.reproduce_s:.2f} s")
     render = bench_render(scenario, frames=sizes.render_frames, size=sizes.render_size)
     progress.step(f"render: {render.render_fps:.1f} frames/s")
@@ -546,6 +554,8 @@ def bench_table(report: BenchReport) -> str:
         ("  its C stepping alone, perfectly parallel", f"{mc.stepping_floor_s:.1f} s "
                                                        f"({mc.stepping_s:.3f} s per run)", ""),
         (f"reproduce ({rp.runs} runs of {rp.seconds:g} s)", f"{rp.reproduce_s:.2f} s", targets["reproduce"]),
+        ("  of which the fair comparison", f"{rp.comparison_s:.2f} s ({100 * rp.comparison_s / rp.reproduce_s:.1f} %)",
+         ""),
         ("  of which Rerun logging", f"{rp.session_s:.2f} s ({100 * rp.session_share:.1f} %)", ""),
         (f"rendering {rd.width}x{rd.height} ({rd.backend})",
          f"{rd.render_fps:.1f} frames/s, {rd.video_fps:.1f} with encoding", ""),

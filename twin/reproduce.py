@@ -8,6 +8,7 @@ run leaves no partial run folder behind.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,6 +35,7 @@ class ReproduceResult:
     path: Path
     runs: int
     seconds: float
+    comparison_seconds: float  # of which the fair comparison
 
 
 def run_all(scenario: Scenario, designs, *, progress: Progress, done: dict | None = None) -> dict:
@@ -86,7 +88,9 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
     progress.total = 3 + n_runs + (3 if video else 0)
     with atomic_run_folder(out) as run:
         run.write_scenario(scenario)
+        t0 = time.perf_counter()
         comparison = run_comparison(scenario, workers=workers, progress=progress)
+        comparison_seconds = time.perf_counter() - t0
         twin_runs = {}
         if designs is not None:
             source = "stored"
@@ -155,7 +159,8 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
             figures=figures, videos=videos, cases=cases, designs=DESIGN_SOURCES[source], fair=fair))
         write_session(run.partial, title=run.final.name)
         final = run.final
-    return ReproduceResult(path=final, runs=n_runs, seconds=progress.elapsed)
+    return ReproduceResult(path=final, runs=n_runs, seconds=progress.elapsed,
+                           comparison_seconds=comparison_seconds)
 
 
 DESIGN_SOURCES = {
