@@ -90,9 +90,10 @@ class Design:
     torque_limit, reference
         The limit and the step the certificate checked, N m and rad.
     lyapunov_condition
-        ``cond(X)`` of the accepted LMI solution in the scaled coordinates it
-        was solved in (``K = Y X^-1``: a large value means an ill-conditioned
-        gain extraction).
+        ``cond(X)`` of the accepted LMI solution equilibrated to a unit
+        diagonal (independent of units and of the solver's coordinates;
+        ``K = Y X^-1``: a large value means an ill-conditioned gain
+        extraction, as on the LMI boundary).
     loop_certificate
         The certificate of the loop that runs
         (:mod:`controllers.loop_certificate`), when the caller computed it.
@@ -219,7 +220,7 @@ def _synthesize(*, name: str, spec: HinfSpec | LQSpec, design_spec: DesignSpec,
     output = performance_output(W_x=spec.W_x, W_e=spec.W_e, W_u=spec.W_u)
     common = dict(vertices=vertices, output=output, state_names=state_names, region=spec.region,
                   sample_time=sample_time, margin=design_spec.lmi_margin,
-                  tolerance=design_spec.solver_tolerance, design=name)
+                  tolerance=design_spec.solver_tolerance, design=name, backoff=design_spec.backoff)
     if isinstance(spec, LQSpec):
         return output, synthesize_robust_lq(initial_covariance=spec.initial_covariance, **common)
     return output, synthesize_hinf(**common)
@@ -302,7 +303,8 @@ def _design(*, name: str, spec: HinfSpec | LQSpec, design_spec: DesignSpec, fric
     synthesis_time = time.perf_counter() - t0
     K = np.array(sol.K[0], dtype=float)
     K.setflags(write=False)
-    lyapunov_condition = float(np.linalg.cond(sol.scaling.scaled_lyapunov(sol.X)))
+    d = 1.0 / np.sqrt(np.diag(sol.X))
+    lyapunov_condition = float(np.linalg.cond(d[:, None] * sol.X * d[None, :]))  # X at unit diagonal
     if not certified:  # a gain for a search, never returned to a user
         return Design(name=name, state_names=x_names, K=K, sample_time=T, bound_name=bound_name,
                       gamma=gamma, cost_bound=cost, solver=sol.report, lmi_residual=sol.residual,

@@ -101,8 +101,9 @@ def hinf_lmis(models: Sequence[ServoModel], output: PerformanceOutput, X, Y, gam
 
 def synthesize_hinf(*, vertices: Sequence[ServoModel], output: PerformanceOutput,
                     state_names: Sequence[str], region: PoleRegion, sample_time: float,
-                    margin: float, tolerance: float, design: str = "hinf") -> HinfSolution:
-    """Minimize ``gamma`` over the polytope.
+                    margin: float, tolerance: float, design: str = "hinf",
+                    backoff: float = 0.0) -> HinfSolution:
+    """Minimize ``gamma`` over the polytope (then back off it by ``backoff``, :func:`backed_off`).
 
     Parameters
     ----------
@@ -151,7 +152,26 @@ def synthesize_hinf(*, vertices: Sequence[ServoModel], output: PerformanceOutput
         return HinfSolution(K=sc.gain(Y_hat @ np.linalg.inv(X_hat)), gamma=math.sqrt(g2),
                             X=X_phys, Y=Y_phys, report=report, residual=residual, scaling=sc), residual
 
-    return solve_checked(design=design, decision=dec, scaling=sc, solve=solve, accept=accept)
+    sol = solve_checked(design=design, decision=dec, scaling=sc, solve=solve, accept=accept)
+    if backoff <= 0:
+        return sol
+    return backed_off(sol, vertices=vertices, output=output, region=region, sample_time=sample_time,
+                      factor=backoff, margin=margin, tolerance=tolerance, design=design)
+
+
+def _max_margin(*, vertices, output, region, radius, gamma, around: HinfSolution, tolerance, trace_bound):
+    """Maximize ``t`` with every LMI ``<= -t I`` at the fixed ``gamma`` (see :func:`hinf_margin`)."""
+    n = vertices[0].n_states
+    dec = Decision(X=("sym", n), Y=("full", 1, n), t=("scalar",))
+    sc = around.scaling.rewhitened(around.scaling.scaled_lyapunov(around.X))
+    X, Y, t = dec["X"], dec["Y"], dec["t"]
+    items = [(label, F + scaled_identity(t, F.shape[0]))
+             for label, F in hinf_lmis([sc.servo(m) for m in vertices], sc.output(output), X, Y,
+                                       float(gamma) ** 2, region=region, radius=radius, time_unit=sc.time)]
+    reference = float(np.trace(sc.scaled_lyapunov(around.X)))
+    items.append(("trace(X) <= bound", trace(X) - trace_bound * reference))
+    v, report = solve_lmis(decision=dec, objective=t * -1.0, lmis=items, margin=0.0, tolerance=tolerance)
+    return v, dec, sc, report
 
 
 def hinf_margin(*, vertices: Sequence[ServoModel], output: PerformanceOutput, region: PoleRegion,
@@ -172,17 +192,51 @@ def hinf_margin(*, vertices: Sequence[ServoModel], output: PerformanceOutput, re
     DesignError
         If the solver does not reach an optimal solution.
     """
-    radius = region.radius(sample_time)
-    n = vertices[0].n_states
-    dec = Decision(X=("sym", n), Y=("full", 1, n), t=("scalar",))
-    sc = around.scaling.rewhitened(around.scaling.scaled_lyapunov(around.X))
-    X, Y, t = dec["X"], dec["Y"], dec["t"]
-    items = [(label, F + scaled_identity(t, F.shape[0]))
-             for label, F in hinf_lmis([sc.servo(m) for m in vertices], sc.output(output), X, Y,
-                                       float(gamma) ** 2, region=region, radius=radius, time_unit=sc.time)]
-    reference = float(np.trace(sc.scaled_lyapunov(around.X)))
-    items.append(("trace(X) <= bound", trace(X) - trace_bound * reference))
-    v, report = solve_lmis(decision=dec, objective=t * -1.0, lmis=items, margin=0.0, tolerance=tolerance)
+    v, dec, _, report = _max_margin(vertices=vertices, output=output, region=region,
+                                    radius=region.radius(sample_time), gamma=gamma, around=around,
+                                    tolerance=tolerance, trace_bound=trace_bound)
     if not report.optimal:
         raise DesignError(design, failure(report))
     return float(dec.value("t", v)[0, 0])
+
+
+def backed_off(solution: HinfSolution, *, vertices: Sequence[ServoModel], output: PerformanceOutput,
+               region: PoleRegion, sample_time: float, factor: float, margin: float, tolerance: float,
+               design: str = "hinf") -> HinfSolution:
+    """The design at ``gamma = (1 + factor) gamma_opt``, off the LMI boundary.
+
+    At the optimum the active LMIs are singular and ``K = Y X^-1`` comes from
+    a boundary point (``K`` sensitive to the solver's last digits; the
+    optimum is flat, so a 1 % worse ``gamma`` allows very different gains).
+    Here ``gamma`` is fixed ``factor`` above the optimum and the LMIs are
+    solved as a feasibility problem, in the coordinates where the optimum's
+    ``X`` is a multiple of ``I``: the interior-point solver returns a point
+    strictly inside the feasible set (a maximum-margin objective is
+    unbounded in ``Y`` and ends ``optimal_inaccurate``). The certified bound
+    is the backed-off ``gamma``; the unscaled LMIs are checked as for the optimum.
+
+    Raises
+    ------
+    DesignError
+        Not optimal, or an unscaled LMI not negative definite.
+    """
+    gamma = (1.0 + factor) * solution.gamma
+    radius = region.radius(sample_time)
+    n = vertices[0].n_states
+    dec = Decision(X=("sym", n), Y=("full", 1, n))
+    sc = solution.scaling.rewhitened(solution.scaling.scaled_lyapunov(solution.X))
+    v, report = solve_lmis(decision=dec, objective=None, margin=margin, tolerance=tolerance,
+                           lmis=hinf_lmis([sc.servo(m) for m in vertices], sc.output(output), dec["X"], dec["Y"],
+                                          gamma ** 2, region=region, radius=radius, time_unit=sc.time))
+    if not report.optimal:
+        raise DesignError(design, f"backed off to gamma = {gamma:.6g}: {failure(report)}")
+    X_hat, Y_hat = dec.value("X", v), dec.value("Y", v)
+    X_phys, Y_phys = sc.lyapunov(X_hat), sc.gain_numerator(Y_hat)
+    residual = max(max_equilibrated_eigenvalue(F) for _, F in
+                   hinf_lmis(vertices, output, X_phys, Y_phys, gamma ** 2, region=region, radius=radius,
+                             time_unit=1.0))
+    if not residual < 0:
+        raise DesignError(design, f"an unscaled LMI is not negative definite at the backed-off solution "
+                                  f"(largest equilibrated eigenvalue {residual:.3g})")
+    return HinfSolution(K=sc.gain(Y_hat @ np.linalg.inv(X_hat)), gamma=gamma, X=X_phys, Y=Y_phys,
+                        report=report, residual=residual, scaling=sc)

@@ -32,8 +32,8 @@ import math
 import numpy as np
 
 from controllers.augmentation import PerformanceOutput, ServoModel
-from controllers.errors import SpecError
-from controllers.lmi import (Decision, SolverReport, block, max_equilibrated_eigenvalue, solve_checked,
+from controllers.errors import DesignError, SpecError
+from controllers.lmi import (Decision, SolverReport, block, failure, max_equilibrated_eigenvalue, solve_checked,
                              solve_lmis, sym, trace)
 from controllers.region import region_lmis
 from controllers.riccati import lqr
@@ -79,11 +79,15 @@ def guaranteed_cost_lmi(m: ServoModel, output: PerformanceOutput, X, Y):
 def synthesize_robust_lq(*, vertices: Sequence[ServoModel], output: PerformanceOutput,
                          initial_covariance: Sequence[float], state_names: Sequence[str],
                          region: PoleRegion, sample_time: float, margin: float, tolerance: float,
-                         design: str = "robust_lq") -> LQSolution:
+                         design: str = "robust_lq", backoff: float = 0.0) -> LQSolution:
     """Minimize the guaranteed cost ``trace(Z)`` over the polytope.
 
     Parameters are those of :func:`~controllers.hinf.synthesize_hinf`, plus
-    ``initial_covariance``: the diagonal of ``Sigma0`` (one entry per state of ``x_e``).
+    ``initial_covariance``: the diagonal of ``Sigma0`` (one entry per state of ``x_e``),
+    and ``backoff``: with ``backoff > 0`` the gain is extracted off the LMI
+    boundary, at the cost bound fixed ``backoff`` above the optimum, solved as
+    a feasibility problem (as :func:`controllers.hinf.backed_off`); the
+    certified bound is then the backed-off one.
 
     Raises
     ------
@@ -129,7 +133,29 @@ def synthesize_robust_lq(*, vertices: Sequence[ServoModel], output: PerformanceO
                           cost_bound=c * float(np.trace(Z_phys)), X=X_phys / c, Y=Y_phys / c,
                           Z=c * Z_phys, report=report, residual=residual, scaling=sc), residual
 
-    return solve_checked(design=design, decision=dec, scaling=sc, solve=solve, accept=accept)
+    sol = solve_checked(design=design, decision=dec, scaling=sc, solve=solve, accept=accept)
+    if backoff <= 0:
+        return sol
+    # off the boundary (as controllers.hinf.backed_off): trace(Z) fixed (1 + backoff) above the optimum,
+    # a feasibility problem in the coordinates where the optimum's X is a multiple of I
+    sc2 = sol.scaling.rewhitened(sol.scaling.scaled_lyapunov(sol.X * c))
+    dec2 = Decision(X=("sym", n), Y=("full", 1, n), Z=("sym", n))
+    X, Y, Z = dec2["X"], dec2["Y"], dec2["Z"]
+    items = lmis([sc2.servo(m) for m in vertices], sc2.output(output), X, Y, Z, sc2.factor(F), sc2.time)
+    bound_hat = (1.0 + backoff) * (sol.cost_bound / c) / sc2.time  # trace(Z_hat) of the backed-off bound
+    items.append(("trace(Z) <= bound", trace(Z) - bound_hat))
+    v, report = solve_lmis(decision=dec2, objective=None, lmis=items, margin=margin, tolerance=tolerance)
+    if not report.optimal:
+        raise DesignError(design, f"backed off to the cost bound {(1 + backoff) * sol.cost_bound:.6g}: "
+                                  f"{failure(report)}")
+    X_hat, Y_hat, Z_hat = dec2.value("X", v), dec2.value("Y", v), dec2.value("Z", v)
+    X_phys, Y_phys, Z_phys = sc2.lyapunov(X_hat), sc2.gain_numerator(Y_hat), sc2.time * Z_hat
+    residual = max(max_equilibrated_eigenvalue(G) for _, G in lmis(vertices, output, X_phys, Y_phys, Z_phys, F, 1.0))
+    if not residual < 0:
+        raise DesignError(design, f"an unscaled LMI is not negative definite at the backed-off solution "
+                                  f"(largest equilibrated eigenvalue {residual:.3g})")
+    return LQSolution(K=sc2.gain(Y_hat @ np.linalg.inv(X_hat)), cost_bound=c * float(np.trace(Z_phys)),
+                      X=X_phys / c, Y=Y_phys / c, Z=c * Z_phys, report=report, residual=residual, scaling=sc2)
 
 
 def _cost_scale(vertices: Sequence[ServoModel], output: PerformanceOutput, F: np.ndarray) -> float:

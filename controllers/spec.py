@@ -247,6 +247,14 @@ class DesignSpec:
         design model to the torque limit (``False`` for designs whose effort is
         set on the nonlinear plants: the effort-matched comparison; the peak is
         still reported).
+    backoff
+        Extract ``K`` off the LMI boundary: the objective (``gamma`` or the
+        cost bound) fixed this fraction above its optimum and the LMIs'
+        common margin maximized (:func:`controllers.hinf.backed_off`); the
+        certified bound is the backed-off one. ``0``: ``K`` at the optimum.
+        The optimum is flat (1 % above it the decay rate can rise from 0.5
+        to 3 1/s) and its ``X`` is on the boundary of every active LMI; the
+        effort-matched designs use 0.01 (:mod:`twin.comparison.family`).
     loop
         The certificate of the loop that runs (:class:`LoopCertificateSpec`).
     """
@@ -261,9 +269,14 @@ class DesignSpec:
     bristle_observer: str = "lugre"
     torque_margin: float = 0.9
     linear_torque_check: bool = True
+    backoff: float = 0.0
     loop: LoopCertificateSpec = field(default_factory=LoopCertificateSpec)
 
     def __post_init__(self):
+        b = _finite("backoff", self.backoff)
+        if not 0 <= b <= 0.5:
+            raise SpecError("backoff", self.backoff, "a fraction in [0, 0.5] above the optimum (0: off)")
+        object.__setattr__(self, "backoff", b)
         if not isinstance(self.linear_torque_check, bool):
             raise SpecError("linear_torque_check", self.linear_torque_check, "true or false")
         if not isinstance(self.loop, LoopCertificateSpec):

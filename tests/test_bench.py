@@ -138,7 +138,7 @@ def _figures(*, ratio: float, synthesis: float, projected: float, reproduce: flo
                          one_by_one_per_s=2.0, batched_s=1.0, batched_per_s=2.0, sweep_serial_s=1.0,
                          sweep_serial_per_s=2.0, sweep_all_cores_s=1.0, sweep_all_cores_per_s=2.0,
                          projected_s=projected, stepping_s=0.1, stepping_floor_s=50.0)
-    rp = ReproduceBench(seconds=5.0, runs=30, reproduce_s=reproduce, session_s=1.0,
+    rp = ReproduceBench(seconds=5.0, runs=30, reproduce_s=reproduce, comparison_s=reproduce / 2, session_s=1.0,
                         session_share=1.0 / reproduce, session_bytes=1)
     return dict(synthesis=syn, closed_loop=cl, monte_carlo=mc, reproduce=rp)
 

@@ -22,6 +22,9 @@ class ParameterError(ValueError):
         self.expected = expected
         super().__init__(f"{name} = {value!r}: expected {expected}")
 
+    def __reduce__(self):  # picklable: raised in a worker process, re-raised in the caller
+        return (type(self), (self.name, self.value, self.expected))
+
     def within(self, prefix: str) -> "ParameterError":
         """The same error with ``prefix.`` put before the parameter name."""
         return ParameterError(f"{prefix}.{self.name}", self.value, self.expected)

@@ -7,6 +7,7 @@ each design's own pole region (and ``robust_lq``'s initial covariance). The
 input bound and the design-model torque check are off: the effort is set on
 the nonlinear plants (:mod:`twin.comparison.matching`), because the design
 model's linearized friction overstates the torque a step needs 10-15 times.
+``K`` is extracted ``comparison.backoff`` (1 %) off the LMI optimum.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ def family_spec(scenario: Scenario, name: str, W_e: float) -> HinfSpec | LQSpec:
 def family_scenario(scenario: Scenario, name: str, W_e: float) -> Scenario:
     """``scenario`` with design ``name`` replaced by its family member ``W_e`` (other designs as they are)."""
     spec = dataclasses.replace(scenario.design, torque_margin=0.0, linear_torque_check=False,
-                               **{name: family_spec(scenario, name, W_e)})
+                               backoff=scenario.comparison.backoff, **{name: family_spec(scenario, name, W_e)})
     return dataclasses.replace(scenario, design=spec)
 
 

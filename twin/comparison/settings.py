@@ -36,6 +36,9 @@ the twin at the paper's case peaks at ``budget_fraction`` of the torque limit.
   this fraction of the budget.
 - ``W_e_bounds``: the search never leaves this range; ``max_evaluations``:
   reduced-model evaluations per design.
+- ``backoff``: each family member's ``K`` is extracted with ``gamma`` (or
+  the cost bound) fixed this fraction above its optimum and the LMIs' common
+  margin maximized: off the LMI boundary (``DesignSpec.backoff``).
 - ``front_points``, ``front_span``: the trade-off front sweeps ``W_e`` over
   ``front_points`` values spaced geometrically from ``front_span[0]`` to
   ``front_span[1]`` times the matched ``W_e`` (plus the matched point).
@@ -82,6 +85,7 @@ class ComparisonSettings:
     twin_confirmations: int = 3
     front_points: int = 8
     front_span: tuple[float, float] = (0.125, 4.0)
+    backoff: float = 0.01  # K extracted 1 % off the LMI optimum (DesignSpec.backoff)
 
     def __post_init__(self):
         p = "comparison"
@@ -98,6 +102,10 @@ class ComparisonSettings:
         object.__setattr__(self, "W_x_friction", _weights(f"{p}.W_x_friction", self.W_x_friction))
         if len(self.W_x_friction) != 2:
             raise ParameterError(f"{p}.W_x_friction", self.W_x_friction, "2 weights: z_d, z_l")
+        require_positive(f"{p}.backoff", self.backoff + 1.0)  # finite
+        if not 0 <= self.backoff <= 0.5:
+            raise ParameterError(f"{p}.backoff", self.backoff, "a fraction in [0, 0.5] above the LMI optimum")
+        object.__setattr__(self, "backoff", float(self.backoff))
         for name in ("W_u", "W_e_start", "tolerance", "twin_tolerance", "acceptance", "tuning_horizon"):
             require_positive(f"{p}.{name}", getattr(self, name))
             object.__setattr__(self, name, float(getattr(self, name)))
