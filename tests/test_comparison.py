@@ -80,7 +80,7 @@ def test_certified_matched_designs_hold_on_the_dense_grid(folder):
 def test_comparison_json_contract(doc, folder):
     assert set(doc) >= {"budget_nm", "budget_fraction", "torque_limit_nm", "paper_case", "family", "designs",
                         "fronts", "verdicts"}
-    assert doc["paper_case"] == SMALL.box.nominal().name
+    assert doc["paper_case"] == SMALL.box.paper_case().name
     vertices = {c.name for c in SMALL.box.vertices()}
     for name, d in doc["designs"].items():
         assert set(d) >= {"W_e", "twin_peak_torque_nm", "worst_vertex", "metrics", "backlash", "certificate"}
@@ -97,7 +97,7 @@ def test_comparison_json_contract(doc, folder):
             assert p["certified"] == (p["status"] == "certified")
             assert (p["reason"] is None) == p["certified"]
     for v in doc["verdicts"]:
-        assert set(v) == {"claim", "plant", "case", "holds", "evidence"}
+        assert set(v) >= {"claim", "controller", "plant", "case", "definition", "holds", "measured", "evidence"}
     assert (folder / "figures" / "front_iae_torque.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "## Fair comparison" in (folder / "report.md").read_text()
     for name in doc["designs"]:
@@ -120,9 +120,9 @@ def test_the_matched_designs_run_from_their_controllers_json(folder, tmp_path, i
     scenario_file = folder / "scenario.toml"
     out = tmp_path / "sim"
     assert main(["simulate", "--scenario", str(scenario_file), "--controller", "robust_lq", "--plant", "twin",
-                 "--case", SMALL.box.nominal().name, "--design", str(folder / "controllers.json"),
+                 "--case", SMALL.box.paper_case().name, "--design", str(folder / "controllers.json"),
                  "--out", str(out)]) == 0
     again = read_trajectory(next((out / "trajectories").iterdir()))
-    stored = read_trajectory(folder / "trajectories" / f"robust_lq__twin__{SMALL.box.nominal().name}.csv")
+    stored = read_trajectory(folder / "trajectories" / f"robust_lq__twin__{SMALL.box.paper_case().name}.csv")
     np.testing.assert_array_equal(again.as_array(), stored.as_array())
     assert DesignSpec() == SMALL.design  # the stored designs, not the scenario's hand weights, ran

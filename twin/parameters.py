@@ -83,6 +83,10 @@ class LuGre:
         require_positive("stribeck_velocity", self.stribeck_velocity)
         require_positive("stribeck_exponent", self.stribeck_exponent)
 
+    def linearization_gain(self, mean_speed: float) -> float:
+        """``a = sigma0 |v_avg| / F_c`` (1/s): the pole of the linear bristle lag ``z' = v - a z`` (eq. 21-23)."""
+        return self.sigma0 * abs(mean_speed) / self.coulomb
+
 
 def _load_lugre() -> LuGre:
     return LuGre(sigma0=50.0, sigma1=0.05, coulomb=0.05, static=0.07, stribeck_velocity=0.02)
@@ -164,14 +168,12 @@ class PlantParams:
     @property
     def linearization_gain_drive(self) -> float:
         """``sigma0 * |omega_d| / F_c`` of eq. 22-23 on the drive, 1/s."""
-        f = self.lugre_drive
-        return f.sigma0 * self.mean_speed_drive / f.coulomb
+        return self.lugre_drive.linearization_gain(self.mean_speed_drive)
 
     @property
     def linearization_gain_load(self) -> float:
         """``sigma0 * |omega_l| / F_c`` of eq. 22-23 on the load, 1/s."""
-        f = self.lugre_load
-        return f.sigma0 * self.mean_speed_load / f.coulomb
+        return self.lugre_load.linearization_gain(self.mean_speed_load)
 
 
 @dataclass(frozen=True)
@@ -208,20 +210,26 @@ class InertiaBox:
         corners = ((dmin, lmin), (dmax, lmin), (dmin, lmax), (dmax, lmax))
         return tuple(InertiaCase(f"vertex{i + 1}", d, l) for i, (d, l) in enumerate(corners))
 
-    def nominal(self) -> InertiaCase:
-        """The paper's simulation condition: both inertias at their minimum (section 4)."""
-        return InertiaCase("nominal", self.J_d_star[0], self.J_l[0])
+    def paper_case(self) -> InertiaCase:
+        """The paper's simulation condition (section 4): both inertias at their minimum, ``vertex1``."""
+        return self.vertices()[0]
 
     def cases(self) -> tuple[InertiaCase, ...]:
-        """``nominal`` then ``vertex1`` .. ``vertex4``."""
-        return (self.nominal(), *self.vertices())
+        """The cases every command runs, each once: ``vertex1`` (the paper's case) .. ``vertex4``."""
+        return self.vertices()
+
+    def label(self, name: str) -> str:
+        """``vertex1 (the paper's case)`` for the paper's case, the name itself otherwise."""
+        return f"{name} (the paper's case)" if name == self.paper_case().name else name
 
     def case(self, name: str) -> InertiaCase:
         """The case called ``name``; :class:`ParameterError` for an unknown one."""
         for c in self.cases():
             if c.name == name:
                 return c
-        raise ParameterError("case", name, "one of " + ", ".join(c.name for c in self.cases()))
+        hint = (f" (the paper's case, both inertias at their minimum, is {self.paper_case().name}; "
+                "there is no separate nominal case)") if name == "nominal" else ""
+        raise ParameterError("case", name, "one of " + ", ".join(c.name for c in self.cases()) + hint)
 
     def contains(self, J_d_star: float, J_l: float) -> bool:
         """Whether ``(J_d_star, J_l)`` lies in the closed box."""

@@ -27,16 +27,14 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from twin.comparison.folder import compare  # the physics and synthesis stack: imported when used
+    from twin.comparison.folder import compare, summary  # the physics and synthesis stack: when used
     from twin.progress import Progress
+    from twin.summary import print_summary
 
     if args.workers is not None and args.workers < 1:
         raise ParameterError("--workers", args.workers, "a whole number of workers >= 1")
     scenario = scenario_from_args(args)
     progress = Progress(0, enabled=not args.quiet)
     result = compare(scenario, args.out, workers=args.workers, progress=progress)
-    for line in result.summary:
-        print(line)
-    print(f"wrote {result.path} ({progress.elapsed:.1f} s): comparison.json, controllers.json, "
-          f"figures/front_iae_torque.png; see {result.path / 'report.md'}")
+    print_summary(summary(result))
     return 0

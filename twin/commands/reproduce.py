@@ -2,8 +2,9 @@
 
 Designs ``hinf``, ``hinf_backlash`` and ``robust_lq`` at equal effort (the fair
 comparison, ``belt-twin compare``; ``--design`` runs stored designs), runs each on the twin and
-on the reduced model at the nominal case and the four polytope vertices, and
-writes the run folder: scenario, controllers, metrics, trajectories, the
+on the reduced model at the four vertices of the inertia polytope (``vertex1``,
+both inertias at their minimum, is the paper's case), prints the verdicts, the
+key metrics and where the files went, and writes the run folder: scenario, controllers, metrics, trajectories, the
 paper's Figures 5-8, the mismatch figures, ``report.md`` and ``session.rrd``.
 """
 
@@ -14,11 +15,11 @@ from twin.errors import ParameterError
 
 
 def register(sub) -> None:
-    p = sub.add_parser("reproduce", help="the main job: three controllers x two plants x five cases",
+    p = sub.add_parser("reproduce", help="the main job: three controllers x two plants x four cases",
                        description=__doc__)
     add_scenario_argument(p)
     p.add_argument("--out", metavar="DIR", default="runs/paper", help="run folder (default: runs/paper)")
-    p.add_argument("--video", action="store_true", help="also render the nominal twin runs to MP4")
+    p.add_argument("--video", action="store_true", help="also render the twin runs at the paper's case to MP4")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.add_argument("--workers", type=int, default=None,
                    help="worker processes of the fair comparison (default: every core; 1: in this process)")
@@ -28,7 +29,8 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from twin.progress import Progress
-    from twin.reproduce import reproduce  # the physics and synthesis stack: imported when used
+    from twin.reproduce import reproduce, reproduce_summary  # the physics and synthesis stack: when used
+    from twin.summary import print_summary
 
     if args.workers is not None and args.workers < 1:
         raise ParameterError("--workers", args.workers, "a whole number of workers >= 1")
@@ -40,6 +42,5 @@ def run(args) -> int:
         designs = load_designs(args.design, scenario)
     result = reproduce(scenario, args.out, video=args.video, progress=Progress(0, enabled=not args.quiet),
                        designs=designs, workers=args.workers)
-    print(f"wrote {result.path} ({result.runs} runs, {result.seconds:.1f} s); "
-          f"see {result.path / 'report.md'}")
+    print_summary(reproduce_summary(result, label=scenario.box.label(result.paper_case)))
     return 0

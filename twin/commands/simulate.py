@@ -18,7 +18,7 @@ def register(sub) -> None:
     add_scenario_argument(p)
     p.add_argument("--controller", required=True, help="hinf, hinf_backlash or robust_lq")
     p.add_argument("--plant", required=True, help="twin or reduced")
-    p.add_argument("--case", required=True, help="nominal or vertex1..vertex4")
+    p.add_argument("--case", required=True, help="vertex1..vertex4 (vertex1: the paper's case)")
     p.add_argument("--out", metavar="DIR", default=None,
                    help="run folder (default: runs/<controller>__<plant>__<case>)")
     add_design_argument(p)
@@ -35,14 +35,17 @@ def run(args) -> int:
 
     if args.controller not in DESIGNS:
         raise ParameterError("--controller", args.controller, "one of " + ", ".join(DESIGNS))
-    plant = plant_kind(args.plant)
+    try:
+        plant = plant_kind(args.plant)
+    except ParameterError as err:
+        raise ParameterError("--plant", err.value, err.expected) from None
     scenario = scenario_from_args(args)
     try:
         case = scenario.box.case(args.case)
     except ParameterError as err:
         raise ParameterError("--case", err.value, err.expected) from None
     key = RunKey(args.controller, plant.value, case.name)
-    out = args.out or f"runs/{key.stem}"
+    out = f"runs/{key.stem}" if args.out is None else args.out  # --out "": refused, not the default
     stored = None
     if args.design is not None:
         from twin.stored_designs import load_designs

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from twin.comparison.presentation import FRONT_FIGURE, fair_comparison_section, front_png, summary_lines
+from twin.comparison.presentation import FRONT_FIGURE, compare_summary, fair_comparison_section, front_png
 from twin.comparison.study import COMPARISON_FILE, Comparison, run_comparison
 from twin.designs import controllers_json
 from twin.progress import Progress
@@ -24,10 +25,11 @@ def write_comparison(run: RunFolderWriter, comparison: Comparison) -> tuple[dict
 
 @dataclass(frozen=True)
 class CompareResult:
-    """Where ``belt-twin compare`` wrote, and the terminal summary."""
+    """Where ``belt-twin compare`` wrote, and its ``comparison.json`` document."""
 
     path: Path
-    summary: tuple[str, ...]
+    document: dict
+    seconds: float
 
 
 def compare(scenario: Scenario, out: str | Path, *, workers: int | None = 1,
@@ -39,6 +41,7 @@ def compare(scenario: Scenario, out: str | Path, *, workers: int | None = 1,
     twin trajectories of the matched designs at every case, the front figure
     and ``report.md``; atomically.
     """
+    t0 = time.perf_counter()
     with atomic_run_folder(out) as run:
         run.write_scenario(scenario)
         comparison = run_comparison(scenario, workers=workers, progress=progress)
@@ -57,4 +60,9 @@ def compare(scenario: Scenario, out: str | Path, *, workers: int | None = 1,
             [f"# belt-twin compare: scenario `{scenario.name}`", "", *section,
              "## Step metrics of the matched designs (twin)", "", *metrics_section(metrics, cases)[1:], ""]))
         final = run.final
-    return CompareResult(path=final, summary=tuple(summary_lines(doc)))
+    return CompareResult(path=final, document=doc, seconds=time.perf_counter() - t0)
+
+
+def summary(result: CompareResult):
+    """The terminal summary of a finished :func:`compare` (:mod:`twin.summary`)."""
+    return compare_summary(result.document, folder=result.path, seconds=result.seconds)

@@ -77,7 +77,7 @@ def _peak(scenario: Scenario, name: str, W_e: float, plant: str, *, horizon: flo
     run = family_scenario(scenario, name, W_e)
     if horizon is not None and horizon < run.duration:
         run = dataclasses.replace(run, duration=horizon)
-    traj, m = step_run(run, d, plant, scenario.box.nominal(), effects=effort_effects(scenario))
+    traj, m = step_run(run, d, plant, scenario.box.paper_case(), effects=effort_effects(scenario))
     return d, traj, m
 
 

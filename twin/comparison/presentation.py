@@ -132,15 +132,29 @@ def fair_comparison_section(doc: Mapping, *, figure: str) -> list[str]:
     return lines
 
 
-def summary_lines(doc: Mapping) -> list[str]:
-    """A short terminal summary: matched weights, key metrics, verdicts."""
-    out = [f"effort budget {doc['budget_nm']:.3g} N m (twin, {doc['paper_case']}):"]
+def compare_summary(doc: Mapping, *, folder, seconds: float):
+    """The terminal summary of ``belt-twin compare`` (:mod:`twin.summary`): verdicts, the matched designs, files."""
+    from twin.summary import FileEntry, MetricTable, Summary, VerdictLine, cell
+
+    rows = []
     for name, d in doc["designs"].items():
         pc, b, c = d["metrics"]["paper_case"], d["backlash"], d["certificate"]
-        out.append(f"  {name:<14} W_e = {d['W_e']:<8.4g} effort {d['twin_peak_torque_nm']:.3f} N m  "
-                   f"IAE {pc['iae']:.3f} rad s  settling {_fmt(pc['settling_time_s'])} s  "
-                   f"overshoot {pc['overshoot_pct']:.2f} %  backlash IAE +{b['iae_increase_pct']:.1f} %  "
-                   f"{c['status']}{', relies on friction' if c['relies_on_friction'] else ''}")
-    for v in doc.get("verdicts", []):
-        out.append(f"  {v['claim']}: {'holds' if v['holds'] else 'does not hold'}")
-    return out
+        rows.append((name, cell(d["W_e"], 4), cell(d["twin_peak_torque_nm"]), cell(pc["iae"]),
+                     cell(pc["settling_time_s"]), cell(pc["overshoot_pct"]), f"+{b['iae_increase_pct']:.1f} %",
+                     c["status"] + (", relies on friction" if c["relies_on_friction"] else "")))
+    table = MetricTable(title=f"Matched designs: effort {doc['budget_nm']:.3g} N m on the twin at {doc['paper_case']}",
+                        header=("design", "W_e", "effort (N m)", "IAE (rad s)", "settling (s)", "overshoot (%)",
+                                "backlash IAE", "certificates"), rows=tuple(rows))
+    verdicts = tuple(VerdictLine(holds=v["holds"], subject=v["controller"], text=f"{v['claim']}: {v['measured']}")
+                     for v in doc["verdicts"])
+    files = (FileEntry("report.md", "the fair comparison: tables, front figure"),
+             FileEntry("comparison.json", "budget, matched weights, metrics, backlash cost, certificates, fronts"),
+             FileEntry("controllers.json", "the matched designs (--design reads them)"),
+             FileEntry("figures", "front_iae_torque.png: IAE against effort"),
+             FileEntry("trajectories", "the matched designs on the twin at every case"),
+             FileEntry("metrics.json", "their step metrics"),
+             FileEntry("scenario.toml", "every parameter: --scenario gives the same numbers"))
+    return Summary(command="compare", headline=f"3 designs matched and swept in {seconds:.1f} s", folder=folder,
+                   verdicts=verdicts, table=table, files=files,
+                   next_steps=(f"belt-twin simulate --controller robust_lq --plant twin --case {doc['paper_case']} "
+                               f"--design {folder}/controllers.json",))

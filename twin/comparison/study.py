@@ -109,7 +109,7 @@ class Comparison:
         at = {name: self.metrics(name, "paper_case") for name in self.designs}
         return [converges_earlier(at, plant="twin", case=self.paper_case),
                 backlash_sensitivity_verdict({n: d.backlash.to_dict() for n, d in self.designs.items()},
-                                             case=self.paper_case)]
+                                             plant="twin", case=self.paper_case)]
 
 
 def _executor(workers: int | None):
@@ -130,9 +130,9 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
     ----------
     workers
         ``1`` (default) runs every task in the calling process; ``None`` a
-        process pool over every local core (``forkserver``: a plain script
-        calling this needs the ``if __name__ == "__main__":`` guard), or that
-        many worker processes.
+        process pool over every local core
+        (:func:`twin.validation.executors.open_executor`), or that many
+        worker processes. The result is the same.
     progress
         Progress display (its ``total`` is raised by this comparison's steps).
 
@@ -144,7 +144,7 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
     progress = progress or Progress(0, enabled=False)
     names = DESIGNS
     cases = scenario.box.cases()
-    paper = scenario.box.nominal()
+    paper = scenario.box.paper_case()
     vertices = scenario.box.vertices()
     n_front = len(front_weights(scenario, 1.0)) - 1
     progress.total += len(names) * (1 + len(cases) + 1 + n_front)  # match, case runs, backlash, front
