@@ -16,6 +16,7 @@ from typing import Mapping
 
 from twin.claims import Verdict, backlash_sensitivity_verdict, converges_earlier, friction_at_start
 from twin.closed_loop import run_closed_loop
+from twin.comparison.study import COMPARISON_FILE
 from twin.designs import controllers_json, design_all, design_line
 from twin.figures import PAPER_FIGURES, cases_load_angle_png, mismatch_png, paper_figure_png
 from twin.metrics import StepMetrics, trajectory_metrics
@@ -221,6 +222,7 @@ SUMMARY_FILES = (
     FileEntry(METRICS_FILE, "step metrics of every run"),
     FileEntry(MISMATCH_FILE, "twin minus reduced model per controller and case"),
     FileEntry(CONTROLLERS_FILE, "gains, objectives and certificates"),
+    FileEntry(COMPARISON_FILE, "the fair comparison: matched W_e, metrics, backlash cost, fronts"),
     FileEntry(SCENARIO_FILE, "every parameter: --scenario gives the same numbers"),
     FileEntry(VIDEO_DIR, "MP4 of the twin runs"),
     FileEntry(SESSION_FILE, "the Rerun recording"),
