@@ -17,7 +17,7 @@ from twin.helptext import PlainArgumentParser
 # Subcommand modules, in the order ``belt-twin --help`` lists them. Each has
 # ``register(subparsers)`` which adds its parser and sets ``func(args) -> int``.
 COMMAND_MODULES = ("reproduce", "model", "design", "compare", "simulate", "validate", "render", "review",
-                   "bench")
+                   "bench", "convergence")
 
 
 def version() -> str:
