@@ -180,7 +180,7 @@ def _figures(*, ratio: float, synthesis: float, projected: float, reproduce: flo
                          projected_s=1.0, physics_step=5e-4, integrator="rk4", stepping_s=0.1,
                          stepping_floor_s=50.0, outside_c_share=0.5, command_samples=2, command_s=1.0,
                          command_projected_s=projected)
-    rp = ReproduceBench(seconds=5.0, runs=30, reproduce_s=reproduce, session_s=1.0,
+    rp = ReproduceBench(seconds=5.0, runs=30, reproduce_s=reproduce, comparison_s=reproduce / 2, session_s=1.0,
                         session_share=1.0 / reproduce, session_bytes=1)
     return dict(synthesis=syn, closed_loop=cl, monte_carlo=mc, reproduce=rp)
 

@@ -5,14 +5,17 @@ run's metrics and trajectories; the verdict names the controller, states the
 definition it tests and gives the measured numbers.
 
 1. *H-infinity converges to pi/2 asymptotically and earlier than robust LQ*,
-   judged on ``hinf``: it settles in the 2 % band with an overshoot below the
-   band (an asymptotic approach), and its settling time is below
-   ``robust_lq``'s.
-2. *The influence of the backlash is suppressed*, judged on ``hinf``: the
-   load neither oscillates in the gap nor stops off target by a backlash's
-   worth: the tail's oscillation (``limit_cycle_pp_rad``, which a one-way
-   creep does not count) and the steady-state error are both below
-   ``BACKLASH_FRACTION`` of the half gap alpha.
+   judged on ``hinf``: it approaches with an overshoot below the 2 % band
+   (asymptotically) and with a smaller IAE than ``robust_lq`` (IAE first: the
+   2 % settling time jumps by the whole rise when a few percent of overshoot
+   leave the band; it is reported, not judged). Judged on runs at equal
+   effort (the matched designs of :mod:`twin.comparison`) unless the scenario
+   asks for the hand-weighted ones.
+2. *The influence of the backlash is suppressed*, judged on ``hinf`` at equal
+   effort (:func:`backlash_sensitivity_verdict`): the plant with the gap
+   against the same plant with the gap closed; ``hinf``'s RMS load-angle
+   deviation and IAE increase caused by the gap must both be the smallest of
+   the three designs.
 3. *Friction occurs at start*, judged on ``hinf``: the friction acts during
    the first part of the manoeuvre, not after it. The paper's Figure 8 shows
    the friction's transients at the start of the step; a disc at rest may go
@@ -35,7 +38,6 @@ from twin.metrics import SETTLING_BAND, StepMetrics
 from twin.trajectory import Trajectory
 
 JUDGED = "hinf"  # the paper's proposed design: the claims are about it
-BACKLASH_FRACTION = 0.1  # of alpha: the load's residual oscillation/offset that counts as "suppressed"
 START_FRACTION = 0.2  # of the run: where "at the start" ends
 WORK_SHARE = 0.9  # of the friction's dissipated energy: the friction has "occurred"
 
@@ -59,40 +61,43 @@ def _settling(m: StepMetrics) -> str:
 
 
 def converges_earlier(metrics: Mapping[str, StepMetrics], *, plant: str, case: str) -> Verdict:
-    """Claim 1 from the ``hinf`` and ``robust_lq`` metrics of one plant and case."""
+    """Claim 1 from the ``hinf`` and ``robust_lq`` metrics of one plant and case (IAE first)."""
     h, lq = metrics[JUDGED], metrics["robust_lq"]
-    asymptotic = h.settled and h.overshoot_pct <= 100 * SETTLING_BAND
-    earlier = h.settled and (not lq.settled or h.settling_time_s < lq.settling_time_s)
+    asymptotic = h.overshoot_pct <= 100 * SETTLING_BAND
+    earlier = h.iae < lq.iae
     return Verdict(
         "H-infinity converges to the reference asymptotically and earlier than robust LQ",
         JUDGED, plant, case,
-        f"settles in the {100 * SETTLING_BAND:g} % band with at most {100 * SETTLING_BAND:g} % overshoot, "
-        "sooner than robust_lq",
+        f"at most {100 * SETTLING_BAND:g} % overshoot and a smaller IAE than robust_lq",
         bool(asymptotic and earlier),
-        f"settles {_settling(h)} vs robust_lq {_settling(lq)}, overshoot {h.overshoot_pct:.2f} %",
-        f"hinf settles {_settling(h)} with {h.overshoot_pct:.2f} % overshoot; robust_lq settles "
-        f"{_settling(lq)} with {lq.overshoot_pct:.2f} % overshoot",
+        f"IAE {h.iae:.3g} vs robust_lq {lq.iae:.3g} rad s, overshoot {h.overshoot_pct:.2f} %",
+        f"IAE hinf {h.iae:.4g} rad s against robust_lq {lq.iae:.4g} rad s; hinf settles {_settling(h)} with "
+        f"{h.overshoot_pct:.2f} % overshoot, robust_lq {_settling(lq)} with {lq.overshoot_pct:.2f} %; "
+        f"peak torque {h.peak_torque_nm:.3g} and {lq.peak_torque_nm:.3g} N m",
     )
 
 
-def backlash_suppressed(metrics: Mapping[str, StepMetrics], *, plant: str, case: str,
-                        alpha: float) -> Verdict:
-    """Claim 2 from the ``hinf`` metrics, against the half gap ``alpha``."""
-    h = metrics[JUDGED]
-    bound = BACKLASH_FRACTION * alpha
-    holds = h.limit_cycle_pp_rad < bound and abs(h.steady_state_error_rad) < bound
-    others = "; ".join(f"{name}: oscillation {m.limit_cycle_pp_rad:.3g} rad p-p, steady-state error "
-                       f"{m.steady_state_error_rad:.3g} rad"
-                       for name, m in metrics.items() if name != JUDGED)
+def backlash_sensitivity_verdict(sensitivity: Mapping[str, Mapping], *, plant: str, case: str) -> Verdict:
+    """Claim 2 measured: the backlash's cost to ``hinf`` against the other designs at equal effort.
+
+    ``sensitivity`` maps each design to its ``backlash`` entry
+    (:meth:`twin.comparison.front.BacklashSensitivity.to_dict`: the plant with
+    the gap against the same plant with the gap closed). Holds when ``hinf``'s
+    RMS load-angle deviation caused by the gap and its IAE increase are both
+    the smallest of the designs.
+    """
+    h = sensitivity[JUDGED]
+    others = {n: b for n, b in sensitivity.items() if n != JUDGED}
+    holds = all(h["rms_deviation_rad"] <= b["rms_deviation_rad"] and h["iae_increase"] <= b["iae_increase"]
+                for b in others.values())
     return Verdict(
         "the influence of the backlash is suppressed", JUDGED, plant, case,
-        f"tail oscillation (p-p) and |steady-state error| both below {BACKLASH_FRACTION:g} alpha "
-        f"= {bound:.3g} rad",
+        "the gap's cost (the plant with the gap against it closed), RMS load-angle deviation and IAE "
+        "increase, the smallest of the three designs",
         bool(holds),
-        f"oscillation {h.limit_cycle_pp_rad:.3g} rad, steady-state error {h.steady_state_error_rad:.3g} rad",
-        f"hinf: tail oscillation {h.limit_cycle_pp_rad:.3g} rad p-p, drift {h.tail_drift_rad:.3g} rad, "
-        f"steady-state error {h.steady_state_error_rad:.3g} rad, bound {bound:.3g} rad "
-        f"({BACKLASH_FRACTION:g} alpha); {others}",
+        f"RMS deviation {h['rms_deviation_rad']:.3g} rad, IAE +{h['iae_increase_pct']:.2f} %",
+        "; ".join(f"{n}: RMS deviation {b['rms_deviation_rad']:.3g} rad, IAE +{b['iae_increase_pct']:.2f} %"
+                  for n, b in sensitivity.items()),
     )
 
 

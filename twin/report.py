@@ -72,7 +72,7 @@ def verdicts_section(verdicts: Iterable[Verdict], *, label: Callable[[str], str]
 def reproduce_report(*, scenario: Scenario, controllers: Mapping[str, dict],
                      metrics: Mapping[RunKey, StepMetrics], gaps: Mapping[tuple[str, str], LoadAngleGap],
                      verdicts: Iterable[Verdict], figures: Mapping[str, str], videos: Iterable[str] = (),
-                     cases: Iterable[str]) -> str:
+                     cases: Iterable[str], designs: str | None = None, fair: Iterable[str] = ()) -> str:
     """The whole ``report.md`` (figures referenced by their run-folder paths)."""
     cases = tuple(cases)
     sc = scenario
@@ -88,8 +88,11 @@ def reproduce_report(*, scenario: Scenario, controllers: Mapping[str, dict],
         "",
         "## The paper's claims, measured",
         "",
+        *([f"The runs are those of {designs}."] if designs else []),
+        "",
         *verdicts_section(verdicts, label=sc.box.label),
         "",
+        *fair,
         "## Controllers",
         "",
         *controllers_section(controllers),

@@ -28,3 +28,11 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
         if err.name != "scenario":
             raise
         raise ParameterError("--scenario", err.value, err.expected) from None
+
+
+def add_design_argument(parser: argparse.ArgumentParser) -> None:
+    """``--design DIR/controllers.json``: run stored designs instead of designing (:mod:`twin.stored_designs`)."""
+    parser.add_argument("--design", metavar="FILE", default=None,
+                        help="run the designs of this controllers.json (written by design, compare or "
+                             "reproduce) instead of designing; its state names and sample time must fit "
+                             "the scenario")
