@@ -114,7 +114,9 @@ def monte_carlo_section(mc: Mapping, scenario: Scenario, controllers: Sequence[s
     summary = mc["summary"]
     lines = [f"{mc['samples']} samples, seed {s.seed}: inertias uniform over the box, backlash "
              f"+-{s.backlash_pct:g} %, LuGre levels +-{s.friction_pct:g} % per disc, belt stiffnesses "
-             f"+-{s.stiffness_pct:g} % (uniform); the twin with the scenario's effects; the mismatch "
+             f"+-{s.stiffness_pct:g} % (uniform); the twin with the scenario's effects, at the Monte Carlo's "
+             f"physics step ({s.physics_integrator.value} at {s.physics_timestep:g} s; the reference runs: "
+             f"{scenario.physics_integrator.value} at {scenario.physics_timestep:g} s); the mismatch "
              "against the reduced linear model at each sample's parameters, driven by the same "
              "controller under the same loop."
              + (f" Fault injected (K_L x {s.fault_K_L_scale:g}) into samples {list(s.fault_samples)}."
