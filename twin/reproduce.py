@@ -8,12 +8,15 @@ run leaves no partial run folder behind.
 
 from __future__ import annotations
 
+import dataclasses
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping
 
-from twin.claims import Verdict, backlash_suppressed, converges_earlier, friction_at_start
+from twin.claims import Verdict, backlash_sensitivity_verdict, converges_earlier, friction_at_start
 from twin.closed_loop import run_closed_loop
+from twin.comparison.study import COMPARISON_FILE
 from twin.designs import controllers_json, design_all, design_line
 from twin.figures import PAPER_FIGURES, cases_load_angle_png, mismatch_png, paper_figure_png
 from twin.metrics import StepMetrics, trajectory_metrics
@@ -41,23 +44,31 @@ class ReproduceResult:
     paper_case: str  # the case the paper's figures and verdicts are at
     verdicts: tuple[Verdict, ...]
     metrics: Mapping[RunKey, StepMetrics]
+    comparison_seconds: float = 0.0  # of which the fair comparison
 
 
-def run_all(scenario: Scenario, designs, *, progress: Progress) -> dict:
-    """Every ``(controller, plant, case)`` trajectory of the scenario, in a stable order."""
+def run_all(scenario: Scenario, designs, *, progress: Progress, done: Mapping | None = None) -> dict:
+    """Every ``(controller, plant, case)`` trajectory of the scenario, in a stable order.
+
+    ``done`` holds runs already made (the comparison's twin runs of the same
+    designs): they are taken as they are (the runs are deterministic).
+    """
+    done = done or {}
     trajectories = {}
     for name, design in designs.items():
         for case in scenario.box.cases():
             for plant in PLANTS:
                 progress.restart_clock()
-                trajectories[RunKey(name, plant, case.name)] = run_closed_loop(
+                key = RunKey(name, plant, case.name)
+                trajectories[key] = done[key] if key in done else run_closed_loop(
                     scenario=scenario, design=design, plant=plant, case=case)
                 progress.step(f"{name} on the {plant} at {case.name}")
     return trajectories
 
 
 def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
-              progress: Progress | None = None) -> ReproduceResult:
+              progress: Progress | None = None, designs: Mapping | None = None,
+              workers: int | None = 1) -> ReproduceResult:
     """Run the whole job for ``scenario`` into the run folder ``out``.
 
     Parameters
@@ -70,19 +81,46 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
         Also render each controller's twin run at the paper's case to MP4 (``video/``).
     progress
         Progress display; a silent one by default.
+    designs
+        Stored designs to run (``--design``, :func:`twin.stored_designs.load_designs`);
+        by default the effort-matched designs of the fair comparison
+        (``comparison.reproduce_designs = "matched"``) or the hand-weighted ones
+        of ``[design]`` (``"hand"``). The fair comparison runs in every case.
+    workers
+        Worker processes of the comparison (:func:`twin.comparison.study.run_comparison`).
     """
+    from twin.comparison.folder import write_comparison
+    from twin.comparison.study import run_comparison
+
     cases = tuple(c.name for c in scenario.box.cases())
     n_runs = 3 * len(cases) * len(PLANTS)
     progress = progress or Progress(0, enabled=False)
     progress.total = 3 + n_runs + (3 if video else 0)
     with atomic_run_folder(out) as run:
         run.write_scenario(scenario)
-        designs = design_all(scenario, on_design=lambda name, d, seconds: progress.step(
-            design_line(name, d), seconds=seconds))
+        t0 = time.perf_counter()
+        comparison = run_comparison(scenario, workers=workers, progress=progress)
+        comparison_seconds = time.perf_counter() - t0
+        twin_runs = {}
+        if designs is not None:
+            source = "stored"
+            for name, d in designs.items():
+                progress.step(f"stored design {name}")
+        elif scenario.comparison.reproduce_designs == "matched":
+            source = "matched"
+            designs = {name: d.design for name, d in comparison.designs.items()}
+            twin_runs = {RunKey(name, "twin", case): traj for name, d in comparison.designs.items()
+                         for case, (traj, _) in d.runs.items()}
+            for name, d in designs.items():
+                progress.step("matched " + design_line(name, d))
+        else:
+            source = "hand"
+            designs = design_all(scenario, on_design=lambda name, d, seconds: progress.step(
+                design_line(name, d), seconds=seconds))
         run.write_bytes(CONTROLLERS_FILE, controllers_json(designs))
         controllers = {name: d.to_dict() for name, d in designs.items()}
 
-        trajectories = run_all(scenario, designs, progress=progress)
+        trajectories = run_all(scenario, designs, progress=progress, done=twin_runs)
         metrics = {}
         for key, traj in trajectories.items():
             run.write_trajectory(traj, controller=key.controller, plant=key.plant, case=key.case)
@@ -114,11 +152,14 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
         run.write_figure(MISMATCH_FIGURE, mismatch_png(keyed, cases=cases))
         figures["Model mismatch"] = f"{FIGURE_DIR}/{MISMATCH_FIGURE}"
 
+        _, fair = write_comparison(run, comparison)
+
         verdicts = []
+        sensitivity = backlash_costs(scenario, designs, trajectories, metrics, case=scenario.box.paper_case())
         for plant in PLANTS:
             at = {name: metrics[RunKey(name, plant, paper)] for name in designs}
             verdicts.append(converges_earlier(at, plant=plant, case=paper))
-            verdicts.append(backlash_suppressed(at, plant=plant, case=paper, alpha=scenario.plant.backlash))
+            verdicts.append(backlash_sensitivity_verdict(sensitivity[plant], plant=plant, case=paper))
             verdicts.append(friction_at_start({name: trajectories[RunKey(name, plant, paper)] for name in designs},
                                               plant=plant, case=paper))
 
@@ -134,11 +175,43 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
 
         run.write_text(REPORT_FILE, reproduce_report(
             scenario=scenario, controllers=controllers, metrics=metrics, gaps=gaps, verdicts=verdicts,
-            figures=figures, videos=videos, cases=cases))
+            figures=figures, videos=videos, cases=cases, designs=DESIGN_SOURCES[source], fair=fair))
         write_session(run.partial, title=run.final.name)
         final = run.final
     return ReproduceResult(path=final, runs=n_runs, seconds=progress.elapsed, paper_case=paper,
-                           verdicts=tuple(verdicts), metrics=metrics)
+                           verdicts=tuple(verdicts), metrics=metrics, comparison_seconds=comparison_seconds)
+
+
+DESIGN_SOURCES = {
+    "matched": "the effort-matched designs of the fair comparison (`comparison.reproduce_designs = \"matched\"`)",
+    "hand": "the hand-weighted designs of `[design]` (`comparison.reproduce_designs = \"hand\"`; not at equal "
+            "effort: see the fair comparison)",
+    "stored": "stored designs (`--design`)",
+}
+
+
+def backlash_costs(scenario: Scenario, designs: Mapping, trajectories: Mapping[RunKey, object],
+                   metrics: Mapping[RunKey, StepMetrics], *, case) -> dict[str, dict[str, dict]]:
+    """Per plant and design, what the backlash costs the run at ``case``: the same run with the gap closed.
+
+    The twin with its slack hinge engaged (``physical_backlash = false``), the
+    reduced model without its dead zone (``dead_zone = false``):
+    :class:`twin.comparison.front.BacklashSensitivity` as a dict.
+    """
+    from twin.comparison.front import backlash_sensitivity
+
+    closed = {"twin": (scenario, dataclasses.replace(scenario.effects, physical_backlash=False)),
+              "reduced": (dataclasses.replace(scenario, reduced=dataclasses.replace(scenario.reduced,
+                                                                                     dead_zone=False)), None)}
+    out = {}
+    for plant, (sc, effects) in closed.items():
+        out[plant] = {}
+        for name, design in designs.items():
+            key = RunKey(name, plant, case.name)
+            shut = run_closed_loop(scenario=sc, design=design, plant=plant, case=case, effects=effects)
+            out[plant][name] = backlash_sensitivity(trajectories[key], shut, iae_with_gap=metrics[key].iae,
+                                                    iae_gap_closed=trajectory_metrics(shut).iae).to_dict()
+    return out
 
 
 #: The run folder's files as the terminal summary lists them.
@@ -149,6 +222,7 @@ SUMMARY_FILES = (
     FileEntry(METRICS_FILE, "step metrics of every run"),
     FileEntry(MISMATCH_FILE, "twin minus reduced model per controller and case"),
     FileEntry(CONTROLLERS_FILE, "gains, objectives and certificates"),
+    FileEntry(COMPARISON_FILE, "the fair comparison: matched W_e, metrics, backlash cost, fronts"),
     FileEntry(SCENARIO_FILE, "every parameter: --scenario gives the same numbers"),
     FileEntry(VIDEO_DIR, "MP4 of the twin runs"),
     FileEntry(SESSION_FILE, "the Rerun recording"),

@@ -11,7 +11,7 @@ again with the same scenario.
 
 from __future__ import annotations
 
-from twin.commands import add_scenario_argument, scenario_from_args
+from twin.commands import add_design_argument, add_scenario_argument, scenario_from_args
 from twin.validation.executors import ExecutorKind  # light: concurrent.futures and multiprocessing only
 
 
@@ -19,6 +19,7 @@ def register(sub) -> None:
     p = sub.add_parser("validate", help="model-mismatch validation: consistency, budget, Monte Carlo",
                        description=__doc__)
     add_scenario_argument(p)
+    add_design_argument(p)
     p.add_argument("--samples", metavar="N", type=int, default=None,
                    help="Monte Carlo samples (default: the scenario's validation.monte_carlo.samples, 100)")
     p.add_argument("--seed", metavar="S", type=int, default=None,
@@ -42,10 +43,15 @@ def run(args) -> int:
     from twin.validation.summary import validation_summary
 
     scenario = with_overrides(scenario_from_args(args), samples=args.samples, seed=args.seed)
+    designs = None
+    if args.design is not None:
+        from twin.stored_designs import load_designs
+
+        designs = load_designs(args.design, scenario)
     progress = Progress(0, enabled=not args.quiet)
     # SIGTERM is answered like Ctrl-C by twin.cli for every command (twin.interrupts)
     result = validate(scenario, args.out, executor=args.executor, workers=args.workers,
-                      scheduler=args.scheduler, progress=progress)
+                      scheduler=args.scheduler, progress=progress, designs=designs)
     print_summary(validation_summary(path=result.path, seconds=result.seconds, computed=result.computed,
                                      resumed=result.resumed, document=result.document))
     return result.exit_code

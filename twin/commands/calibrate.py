@@ -1,0 +1,100 @@
+"""``belt-twin calibrate LOG``: the twin's parameters fitted to a measured log, with 95 % intervals.
+
+LOG is a CSV with the columns ``t, tau, theta_d, theta_l`` (SI units, one row
+per control period; other columns ignored, so a run folder's trajectory CSV
+is a log): an open-loop log of ``belt-twin excite``'s profile or a closed-loop
+run. Writes a folder (atomically): ``scenario.toml`` (the prior with the fitted
+values, marked with the source log; every command takes it as ``--scenario``),
+``calibration.json``, ``report.md`` (flags the parameters the log does not
+identify) and ``figures/``. A bad log is refused with one line naming the
+column and the row (exit 2); a fit that does not converge says so with its
+best residual (exit 1); neither writes anything.
+"""
+
+from __future__ import annotations
+
+from twin.commands import add_scenario_argument, scenario_from_args
+
+
+def register(sub) -> None:
+    p = sub.add_parser("calibrate", help="fit the twin's parameters to a measured log", description=__doc__)
+    p.add_argument("log", metavar="LOG", help="CSV with t, tau, theta_d, theta_l (SI units)")
+    add_scenario_argument(p)
+    p.add_argument("--out", metavar="DIR", required=True, help="folder to write")
+    p.add_argument("--case", default=None,
+                   help="inertia case the machine was at when logged (default: vertex1, the paper's case)")
+    p.add_argument("--parameters", metavar="NAMES", default=None,
+                   help="comma-separated parameters to fit (default: the scenario's calibration.parameters)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    import sys
+
+    from twin.calibration.fit import FitNotConverged, fit_log
+    from twin.calibration.log import read_log
+    from twin.calibration.report import (ANGLES_FIGURE, JSON_FILE, REPORT_FILE, RESIDUALS_FIGURE, angles_png,
+                                         calibrated_scenario, calibration_document, report_markdown,
+                                         residuals_png)
+    from twin.calibration.settings import check_parameter_names
+    from twin.errors import ParameterError
+    from twin.runfolder import SCENARIO_FILE, atomic_run_folder
+    from twin.summary import print_summary
+
+    prior = scenario_from_args(args)
+    case = prior.box.paper_case().name if args.case is None else args.case
+    try:
+        prior.box.case(case)
+    except ParameterError as err:
+        raise ParameterError("--case", err.value, err.expected) from None
+    names = None
+    if args.parameters is not None:
+        names = check_parameter_names("--parameters", [n.strip() for n in args.parameters.split(",") if n.strip()])
+    log = read_log(args.log, scenario=prior)
+    try:
+        with atomic_run_folder(args.out) as run:
+            fit = fit_log(prior, log, case=case, names=names)
+            source = str(log.path)
+            doc = calibration_document(fit, source_log=source)
+            run.write_scenario(calibrated_scenario(fit, source_log=source))
+            run.write_json(JSON_FILE, doc)
+            run.write_figure(ANGLES_FIGURE, angles_png(fit))
+            run.write_figure(RESIDUALS_FIGURE, residuals_png(fit))
+            run.write_text(REPORT_FILE, report_markdown(fit, doc, scenario_file=str(run.final / SCENARIO_FILE)))
+            final = run.final
+    except FitNotConverged as err:
+        print(f"belt-twin calibrate: {err}", file=sys.stderr)
+        return 1
+    print_summary(calibration_summary(doc, final))
+    return 0
+
+
+def calibration_summary(doc: dict, folder):
+    """The terminal summary (:mod:`twin.summary`): each parameter identified or not, the fitted values
+    with their intervals, the residual before and after, the files."""
+    from twin.summary import FileEntry, MetricTable, Summary, VerdictLine, cell
+
+    verdicts, rows = [], []
+    for p in doc["parameters"].values():
+        rel = p["relative_half_width"]
+        why = "on a bound of its search range" if p["bound_hit"] else (
+            "no finite interval" if rel is None else f"95 % half-width {100 * rel:.2g} % of the estimate")
+        verdicts.append(VerdictLine(holds=p["identified"], subject=p["scenario_key"],
+                                    text=("identified: " if p["identified"] else "not identified: ") + why))
+        h = p["half_width_95"]
+        rows.append((p["scenario_key"], cell(p["prior"], 4), cell(p["estimate"], 5),
+                     "inf" if h is None else cell(h, 3), p["unit"]))
+    before, after = doc["residual_rms"]["before"]["counts"], doc["residual_rms"]["after"]["counts"]
+    headline = (f"{len(rows)} parameters fitted to {doc['source_log']} ({doc['log']['samples']} samples) in "
+                f"{doc['fit']['seconds']:.1f} s; residual RMS (theta_d, theta_l) {cell(before['theta_d'])}, "
+                f"{cell(before['theta_l'])} -> {cell(after['theta_d'])}, {cell(after['theta_l'])} counts "
+                f"(quantization floor {cell(doc['residual_rms']['quantization_floor_counts'])})")
+    files = (FileEntry("scenario.toml", "the prior with the fitted values: --scenario for every command"),
+             FileEntry("calibration.json", "estimates, 95 % intervals, correlations, residuals"),
+             FileEntry("report.md", "the table and the parameters the log does not identify"),
+             FileEntry("figures", "measured vs prior vs calibrated angles, residuals"))
+    return Summary(command="calibrate", headline=headline, folder=folder, verdicts=tuple(verdicts),
+                   table=MetricTable(title="Fitted values", header=("parameter", "prior", "estimate",
+                                                                    "95 % half-width", "unit"),
+                                     rows=tuple(rows)),
+                   files=files, next_steps=(f"belt-twin validate --scenario {folder}/scenario.toml",))
