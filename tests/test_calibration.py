@@ -133,7 +133,7 @@ def test_synthetic_truth_is_recovered_within_its_intervals(loop):
 def test_calibrated_scenario_round_trips_through_reproduce(loop, isolated):
     scenario_file = loop["out"] / "scenario.toml"
     calibrated = load_scenario(scenario_file)
-    assert calibrated.calibration.source_log == str(loop["log"])
+    assert calibrated.calibration.source_log == str(loop["log"].resolve())
     assert set(calibrated.calibration.fitted) == set(MOVES)
     for name, p in loop["doc"]["parameters"].items():
         assert _value(calibrated, name) == p["estimate"]

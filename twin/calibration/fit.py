@@ -110,8 +110,9 @@ class CalibrationFit:
     predicted_fit: np.ndarray  # (n, 2) the same for the calibrated twin
     offsets: np.ndarray  # the nuisance values (:data:`OFFSETS`): gap fraction, drive and load zero (rad)
     offset_half_widths: np.ndarray  # their 95 % half-widths
-    iterations: int
-    stop_reason: str
+    iterations: int  # of MuJoCo's optimizer, over the horizons
+    stop_reason: str  # why it stopped (its own words)
+    polish_steps: int  # Gauss-Newton steps taken after it (:func:`_polish`)
     seconds: float
     residual_evaluations: int  # rollouts of the twin the fit made
     correlation_lag: int  # samples over which the residual is correlated (:func:`sandwich_covariance`)
@@ -408,7 +409,6 @@ def fit_log(prior: Scenario, log: MeasuredLog, *, case: str | None = None, names
             raise FitNotConverged(reason=reason, rms_counts=float(np.sqrt(np.mean(residual**2))),
                                   iterations=iterations)
         x_all, jacobian, polished = _polish(residual_fn, params, x_all, *params.get_bounds())
-        iterations += polished
         x, offsets = x_all[:n_par], begin.nuisance(x_all[n_par:])
         calibrated = pmap.scenario_at(x)
         predicted_fit = predict(calibrated, log, case=case, nuisance=offsets)
@@ -426,5 +426,6 @@ def fit_log(prior: Scenario, log: MeasuredLog, *, case: str | None = None, names
     arrays = [x, pmap.values(x), half, cov, corr, bound_hit, predicted_prior, predicted_fit, offsets, offset_half]
     for a in arrays:
         a.setflags(write=False)
-    return CalibrationFit(pmap, log, *arrays, iterations=iterations, stop_reason=reason, seconds=seconds,
+    return CalibrationFit(pmap, log, *arrays, iterations=iterations, stop_reason=reason, polish_steps=polished,
+                          seconds=seconds,
                           residual_evaluations=evaluations[0], correlation_lag=lag)

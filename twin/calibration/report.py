@@ -8,7 +8,8 @@
     correlation {names, matrix}            (null where a variance is infinite)
     residual_rms {before, after} x {rad, counts} x {theta_d, theta_l, both}; quantization_floor_counts
     nuisance {start_in_gap, drive_zero, load_zero} x {estimate, half_width_95, unit}
-    fit {toolbox, optimizer, iterations, stop_reason, rollouts, seconds, horizons, correlation_lag_samples}
+    fit {toolbox, optimizer, iterations, stop_reason, polish_steps, rollouts, seconds, horizons,
+         correlation_lag_samples}
 
 A parameter is *identified* when its 95 % half-width is at most
 ``calibration.interval_fraction`` of its estimate and it is not on a bound.
@@ -90,7 +91,8 @@ def calibration_document(fit: CalibrationFit, *, source_log: str) -> dict:
                      for name, v, h, unit in zip(OFFSETS, fit.offsets, fit.offset_half_widths,
                                                  ("fraction of the half gap", "rad", "rad"))},
         "fit": {"toolbox": "mujoco.sysid", "optimizer": "mujoco.minimize.least_squares (Levenberg-Marquardt)",
-                "iterations": fit.iterations, "stop_reason": fit.stop_reason, "rollouts": fit.residual_evaluations,
+                "iterations": fit.iterations, "stop_reason": fit.stop_reason, "polish_steps": fit.polish_steps,
+                "rollouts": fit.residual_evaluations,
                 "seconds": fit.seconds, "horizons": list(HORIZONS), "correlation_lag_samples": fit.correlation_lag},
     }
 
@@ -112,7 +114,7 @@ def report_markdown(fit: CalibrationFit, doc: dict, *, scenario_file: str) -> st
     rows = []
     for name, p in doc["parameters"].items():
         lo, hi = p["interval_95"]
-        interval = "—" if lo is None else f"[{lo:.5g}, {hi:.5g}]"
+        interval = "—" if lo is None else f"[{lo:.7g}, {hi:.7g}]"
         rows.append([f"`{p['scenario_key']}`", p["unit"], p["prior"], p["estimate"], interval,
                      p["relative_half_width"], p["bound_hit"], p["identified"]])
     rms = doc["residual_rms"]
@@ -125,8 +127,9 @@ def report_markdown(fit: CalibrationFit, doc: dict, *, scenario_file: str) -> st
              f"(`belt-twin validate --scenario {scenario_file}`).", "",
              f"Fit: MuJoCo's system-identification toolbox (`mujoco.sysid`), {doc['fit']['optimizer']}, "
              f"{doc['fit']['iterations']} iterations over the horizons {doc['fit']['horizons']} of the log, "
-             f"{doc['fit']['rollouts']} twin rollouts, {doc['fit']['seconds']:.1f} s; stopped: "
-             f"{doc['fit']['stop_reason']}", "",
+             f"{doc['fit']['rollouts']} twin rollouts, {doc['fit']['seconds']:.1f} s; the optimizer stopped: "
+             f"{doc['fit']['stop_reason']} Then {doc['fit']['polish_steps']} Gauss-Newton steps on the "
+             f"central-difference Jacobian.", "",
              "## Parameters", "",
              *markdown_table(["parameter", "unit", "prior", "estimate", "95 % interval", "half-width / estimate",
                               "bound hit", "identified"], rows, fmt=_fmt), "",

@@ -30,6 +30,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     import sys
+    from pathlib import Path
 
     from twin.calibration.fit import FitNotConverged, fit_log
     from twin.calibration.log import read_log
@@ -54,7 +55,7 @@ def run(args) -> int:
     try:
         with atomic_run_folder(args.out) as run:
             fit = fit_log(prior, log, case=case, names=names)
-            source = str(log.path)
+            source = str(Path(log.path).resolve())
             doc = calibration_document(fit, source_log=source)
             run.write_scenario(calibrated_scenario(fit, source_log=source))
             run.write_json(JSON_FILE, doc)
