@@ -19,6 +19,7 @@ from twin.excitation import ExcitationSettings
 from twin.integration import Integrator, integrator
 from twin.parameters import InertiaBox, PlantParams
 from twin.tomlio import dataclass_from_dict, dataclass_to_dict, read_toml, write_toml_atomic
+from twin.comparison.settings import ComparisonSettings
 from twin.validation.settings import ValidationSettings
 
 
@@ -106,6 +107,7 @@ class Scenario:
     reduced: ReducedOptions = field(default_factory=ReducedOptions)
     design: DesignSpec = field(default_factory=DesignSpec)  # controller weights and bounds
     validation: ValidationSettings = field(default_factory=ValidationSettings)  # belt-twin validate
+    comparison: ComparisonSettings = field(default_factory=ComparisonSettings)  # effort-matched designs
     excitation: ExcitationSettings = field(default_factory=ExcitationSettings)  # belt-twin excite
     calibration: CalibrationSettings = field(default_factory=CalibrationSettings)  # belt-twin calibrate
 
