@@ -314,7 +314,7 @@ def certify(*, K: np.ndarray, state_names: Sequence[str], vertices: Sequence[Ser
     through its bristle estimates may need that friction to be stable.
     ``torque_check = False`` reports the unsaturated step's peak torque on the
     linear design model without holding it to the limit (designs whose effort
-    is set on the nonlinear plants, :mod:`twin.comparison`).
+    is set on the nonlinear plants, :mod:`twin.paper.comparison`).
     """
     if bound_name not in ("gamma", "cost_bound"):
         raise SpecError("bound_name", bound_name, "gamma or cost_bound")

@@ -5,7 +5,7 @@ laws side by side: the same update as the scalar controller (velocity
 estimation, the eq. 22 bristle filter, the trapezoidal integral, saturation
 with conditional-integration anti-windup), written with elementwise numpy
 operations in the same order as the scalar code, so that every simulation's
-torque is the scalar controller's to the last bit (``tests/test_validation_batch.py``).
+torque is the scalar controller's to the last bit (``tests/validation/test_validation_batch.py``).
 Each simulation may have its own gains, bristle poles (or LuGre bristle
 observer, stepped per law with the scalar :meth:`BristleCurve.advance
 <controllers.runtime.BristleCurve.advance>`), sample time, torque limit and

@@ -258,7 +258,7 @@ class DesignSpec:
         certified bound is the backed-off one. ``0``: ``K`` at the optimum.
         The optimum is flat (1 % above it the decay rate can rise from 0.5
         to 3 1/s) and its ``X`` is on the boundary of every active LMI; the
-        effort-matched designs use 0.01 (:mod:`twin.comparison.family`).
+        effort-matched designs use 0.01 (:mod:`twin.paper.comparison.family`).
     loop
         The certificate of the loop that runs (:class:`LoopCertificateSpec`).
     """

@@ -14,19 +14,19 @@ from pathlib import Path
 import pytest
 
 import twin
-import twin.assets
+import twin.plant.assets
 
 REPO = Path(__file__).resolve().parents[1]
 ASSETS = ("belt_drive.xml", "scene.xml")
 
 
 def test_editable_install_finds_the_assets():
-    folder = twin.assets.assets_dir()
+    folder = twin.plant.assets.assets_dir()
     candidates = (Path(twin.__file__).resolve().parent / "assets", REPO / "assets")
     assert folder in candidates
     for name in ASSETS:
-        assert twin.assets.asset_path(name).is_file()
-        assert twin.assets.asset_path(name).parent == folder
+        assert twin.plant.assets.asset_path(name).is_file()
+        assert twin.plant.assets.asset_path(name).parent == folder
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +49,7 @@ def test_wheel_contains_the_packages_and_the_assets(wheel):
         for name in ASSETS:
             assert f"twin/assets/{name}" in names
             assert zf.read(f"twin/assets/{name}") == (REPO / "assets" / name).read_bytes()
-        for module in ("twin/__init__.py", "twin/assets.py", "twin/cli.py", "twin/commands/model.py",
+        for module in ("twin/__init__.py", "twin/plant/assets.py", "twin/cli.py", "twin/commands/model.py",
                        "controllers/__init__.py"):
             assert module in names
         assert not any(n.startswith("tests/") for n in names)
@@ -64,21 +64,21 @@ def test_wheel_contains_the_packages_and_the_assets(wheel):
 
 
 def test_installed_wheel_finds_its_own_assets(wheel, tmp_path):
-    """Unpacked as site-packages would hold it, ``twin.assets`` points inside the wheel's tree.
+    """Unpacked as site-packages would hold it, ``twin.plant.assets`` points inside the wheel's tree.
 
     ``-S`` keeps the editable install (and everything else in site-packages)
-    off ``sys.path``; ``twin.assets`` needs only the standard library.
+    off ``sys.path``; ``twin.plant.assets`` needs only the standard library.
     """
     site = tmp_path / "site"
     with zipfile.ZipFile(wheel) as zf:
         zf.extractall(site)
-    code = ("import sys; sys.path.insert(0, sys.argv[1]); import twin.assets as a; "
+    code = ("import sys; sys.path.insert(0, sys.argv[1]); import twin.plant.assets as a; "
             "print(a.__file__); print(a.assets_dir()); print(a.asset_path('scene.xml'))")
     result = subprocess.run([sys.executable, "-S", "-c", code, str(site)], cwd=tmp_path,
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stderr
     module, folder, scene = result.stdout.split("\n")[:3]
-    assert Path(module) == site / "twin" / "assets.py"  # the module, not the data folder
+    assert Path(module) == site / "twin" / "plant" / "assets.py"  # the module, not the data folder
     assert Path(folder) == site / "twin" / "assets"
     assert Path(scene).is_file() and Path(scene).parent == Path(folder)
 

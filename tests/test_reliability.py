@@ -25,7 +25,7 @@ import pytest
 from test_review_folder import make_run_folder
 from twin.cli import main
 from twin.errors import ParameterError
-from twin.runfolder import RUN_MARKER, atomic_run_folder
+from twin.runs.folder import RUN_MARKER, atomic_run_folder
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -83,9 +83,9 @@ def _children(pid: int) -> list[int]:
 def test_1_a_diverging_run_is_one_line_exit_3_naming_the_first_warning_and_its_joint(isolated, capsys,
                                                                                       monkeypatch):
     _, cwd = isolated
-    # The builder refuses a step that cannot resolve the drive-belt mode (twin.integration, issue 13):
+    # The builder refuses a step that cannot resolve the drive-belt mode (twin.scenario.integration, issue 13):
     # with that check bypassed the stiff belt reaches MuJoCo, whose divergence is what is reported here.
-    monkeypatch.setattr("twin.builder.check_step", lambda **kw: None)
+    monkeypatch.setattr("twin.plant.builder.check_step", lambda **kw: None)
     (cwd / "s.toml").write_text("[plant]\nK_drive_belt = 1e9\n")  # h sqrt(K/J_idler) >> 2
     code = main(["simulate", "--scenario", "s.toml", "--controller", "robust_lq", "--plant", "twin",
                  "--case", "vertex1", "--out", "D"])
@@ -130,7 +130,7 @@ def test_2_the_step_response_refuses_more_samples_than_its_limit_and_simulates_b
 @pytest.mark.parametrize("make, name, limit", [
     (lambda: __import__("controllers.spec", fromlist=["x"]).DesignSpec(grid_points=300), "grid_points", "1..30"),
     (lambda: __import__("twin.scenario", fromlist=["x"]).Scenario(duration=1e7), "duration", "1000000"),
-    (lambda: __import__("twin.validation.settings", fromlist=["x"]).MonteCarloSettings(samples=10**12),
+    (lambda: __import__("twin.scenario.validation_settings", fromlist=["x"]).MonteCarloSettings(samples=10**12),
      "samples", "100000"),
 ])
 def test_2_inputs_that_cannot_be_computed_in_bounded_memory_are_refused_naming_the_limit(make, name, limit):
@@ -231,7 +231,7 @@ def test_5_sigterm_is_answered_like_ctrl_c_and_leaves_nothing(tmp_path):
 
 
 def test_5_a_later_run_removes_the_stale_partials_of_its_own_target_only(tmp_path):
-    from twin.tomlio import temp_path_beside
+    from twin.scenario.tomlio import temp_path_beside
 
     dead, alive = _dead_pid(), os.getpid()
     stale = [tmp_path / f".paper.{dead}-abcd1234.partial", tmp_path / ".paper.abcd1234.partial"]
@@ -404,7 +404,7 @@ def test_8_out_empty_plant_flag_and_design_into_a_folder_of_user_files(isolated,
 
 
 def test_8_an_empty_mujoco_gl_is_unset_not_glfw():
-    from twin.gl_backend import ProbeResult, ensure_backend
+    from twin.render.gl_backend import ProbeResult, ensure_backend
 
     tried = []
 

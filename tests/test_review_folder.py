@@ -1,6 +1,6 @@
 """A small synthetic run folder that follows DESIGN.md's contract, for the review tests.
 
-Written with the run-folder writer (:mod:`twin.runfolder`) so that it is the
+Written with the run-folder writer (:mod:`twin.runs.folder`) so that it is the
 contract exactly. The trajectories come from the reduced model's nonlinear
 ODE under a saturated PD law: the ``reduced`` plant with the dead zone, the
 ``twin`` stand-in without it (so that the mismatch is a real signal). Only
@@ -14,11 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from twin.metrics import trajectory_metrics
-from twin.reduced_model import ReducedPlant
-from twin.runfolder import RunKey, atomic_run_folder, check_run_folder
+from twin.reduced.model import ReducedPlant
+from twin.runs.folder import RunKey, atomic_run_folder, check_run_folder
+from twin.runs.metrics import trajectory_metrics
+from twin.runs.trajectory import TRAJECTORY_COLUMNS, Trajectory, read_trajectory
 from twin.scenario import ReducedOptions, Scenario
-from twin.trajectory import TRAJECTORY_COLUMNS, Trajectory, read_trajectory
 
 GAINS = {"hinf": (2.0, 0.08), "robust_lq": (1.2, 0.05)}  # (kp, kd) on the load angle, N m/rad, N m s/rad
 

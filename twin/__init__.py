@@ -1,6 +1,10 @@
 """belt-twin: a digital twin of a belt-drive positioning servo with backlash and friction.
 
-The subpackage ``twin`` holds the parameters, the paper's reduced model, the MuJoCo
-twin, the closed-loop runs and their review; ``controllers`` holds the LMI designs
-and never imports ``twin``.
+The folders of ``twin``, from the bottom layer up (docs/architecture.md; import-linter
+enforces the layers, ``[tool.importlinter]`` in pyproject.toml): ``scenario`` (the input),
+``reduced`` (the paper's model) and ``plant`` (the MuJoCo twin), ``runs`` (designs, closed
+loops, the run folder), ``review`` and ``render`` (a run presented), ``validation``, then the
+studies ``paper``, ``convergence`` and ``calibration``, ``bench``, ``commands`` and ``cli``;
+``presentation``, ``process`` and ``errors`` serve them all. ``controllers`` holds the LMI
+designs and never imports ``twin``.
 """

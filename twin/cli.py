@@ -11,8 +11,8 @@ import importlib
 import os
 import sys
 
+from twin.commands.helptext import PlainArgumentParser
 from twin.errors import DIVERGED_EXIT_CODE, ParameterError, RunDiverged
-from twin.helptext import PlainArgumentParser
 
 # Subcommand modules, in the order ``belt-twin --help`` lists them. Each has
 # ``register(subparsers)`` which adds its parser and sets ``func(args) -> int``.
@@ -50,11 +50,11 @@ def main(argv: list[str] | None = None) -> int:
 
     0 ok, 1 a threshold failed, 2 bad input, 3 a run diverged, 130 interrupted
     (SIGINT or SIGTERM). Every failure is one line on stderr; library warnings
-    are held back until the command has succeeded (:mod:`twin.library_output`).
+    are held back until the command has succeeded (:mod:`twin.process.library_output`).
     """
-    from twin.gl_backend import check_environment, drop_empty_setting
-    from twin.interrupts import signal_name, signals_as_interrupt
-    from twin.library_output import held_library_messages
+    from twin.render.gl_backend import check_environment, drop_empty_setting
+    from twin.process.interrupts import signal_name, signals_as_interrupt
+    from twin.process.library_output import held_library_messages
 
     drop_empty_setting(os.environ)  # MUJOCO_GL="" means unset (EGL, then OSMesa), not GLFW
     try:  # `import mujoco` fails with a traceback on a bad MUJOCO_GL; command modules import it

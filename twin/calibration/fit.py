@@ -9,7 +9,7 @@ Built on MuJoCo's system-identification toolbox, :mod:`mujoco.sysid`:
 - ``sysid.build_residual_fn`` assembles the residual with two of the
   toolbox's hooks: ``build_model`` compiles each candidate through the twin's
   builder (:meth:`ParameterMap.scenario_at` then
-  :func:`twin.builder.build_scenario_twin`, so a fitted value lands in the
+  :func:`twin.plant.builder.build_scenario_twin`, so a fitted value lands in the
   element the scenario writes, and a change of the builder carries over), and
   ``custom_rollout`` steps the candidates with
   :func:`twin.calibration.rollout.rollout_angles` (the torque held over each
@@ -50,7 +50,7 @@ reduction possible) from one that ran out of iterations or could not
 factorize. The fit runs first on the leading :data:`HORIZONS` of the log (the
 excitation's ramps), then on all of it, each from the last one's estimate,
 and ends with at most :data:`POLISH_STEPS` Gauss-Newton steps on a
-central-difference Jacobian (:func:`_polish`).
+central-difference Jacobian (:func:`polish_fit`).
 """
 
 from __future__ import annotations
@@ -65,17 +65,17 @@ from functools import partial
 import numpy as np
 from scipy.special import stdtrit
 
-from twin.builder import build_scenario_twin, twin_spec
+from twin.calibration.intervals import correlation_lag, sandwich_covariance, value_intervals
 from twin.calibration.log import MeasuredLog
 from twin.calibration.parameters import ParameterMap
-from twin.calibration.rollout import encoder_bias, initial_state, rest_angles, rollout_angles, slack_drive_angle
+from twin.calibration.polish import polish_fit
+from twin.calibration.rollout import (encoder_bias, initial_state, rest_angles, rollout_angles,
+                                      slack_drive_angle)
+from twin.plant.builder import build_scenario_twin, twin_spec
 from twin.scenario import Scenario
 
 HORIZONS = (0.45, 1.0)  # the fit on growing leading parts of the log (continuation)
 STEP_TOLERANCE = 1e-5  # relative step of the coordinates at which the optimizer stops
-NULL_WEIGHT = 1e-3  # a coordinate's weight in an unidentified direction that makes it unidentified
-INTERVAL_STEP = 1e-2  # step of the central-difference Jacobian (polish, intervals), in coordinates
-POLISH_STEPS = 3  # Gauss-Newton steps after the optimizer (:func:`_polish`)
 # The nuisance parameters (fitted along, not scenario values): where in the gap the log started
 # (the slack hinge's fraction of its half gap) and the two encoders' zeros in the twin's angles
 # (reading = angle + zero, rad; coordinates in units of a drive-side gap width g_dl alpha and of
@@ -197,124 +197,6 @@ def _stop_reason(text: str) -> tuple[str, int]:
     return "no termination message", 0
 
 
-def _central_jacobian(residual_fn, params, x: np.ndarray, *, lower, upper) -> np.ndarray:
-    """Jacobian of the residual at ``x`` by central differences of step :data:`INTERVAL_STEP`.
-
-    The candidates are rolled out together (one batched residual call); at a
-    bound the difference is one-sided.
-    """
-    n = x.size
-    plus = np.minimum(x + INTERVAL_STEP, upper)
-    minus = np.maximum(x - INTERVAL_STEP, lower)
-    X = np.tile(x[:, None], (1, 2 * n))
-    for i in range(n):
-        X[i, i], X[i, n + i] = plus[i], minus[i]
-    residuals, _, _ = residual_fn(X, params)
-    R = np.concatenate(residuals, axis=0)
-    return (R[:, :n] - R[:, n:]) / (plus - minus)
-
-
-def _residual(residual_fn, params, x: np.ndarray) -> np.ndarray:
-    residuals, _, _ = residual_fn(np.asarray(x, dtype=float), params)
-    return np.concatenate(residuals)
-
-
-def _polish(residual_fn, params, x: np.ndarray, lower, upper) -> tuple[np.ndarray, np.ndarray, int]:
-    """Gauss-Newton steps on the central-difference Jacobian from where the optimizer stopped.
-
-    MuJoCo's optimizer differentiates forward at a small step; near the optimum
-    the rollout's event-driven roughness (stick-slip transitions, impacts)
-    makes that Jacobian a poor guide and it stops early ("insufficient
-    reduction"): on the README's 12 s synthetic log, 55 counts^2 above the
-    truth's residual. Each step here solves the linearized problem on the
-    central Jacobian (step :data:`INTERVAL_STEP`), halves it until the residual
-    falls (at most three times) and stops when it does not, or after
-    :data:`POLISH_STEPS`. Returns the point, the Jacobian there (the
-    intervals'), and the steps taken.
-    """
-    r = _residual(residual_fn, params, x)
-    cost = float(r @ r)
-    J = _central_jacobian(residual_fn, params, x, lower=lower, upper=upper)
-    taken = 0
-    for _ in range(POLISH_STEPS):
-        step = np.linalg.lstsq(J, -r, rcond=None)[0]
-        for scale in (1.0, 0.5, 0.25, 0.125):
-            candidate = np.clip(x + scale * step, lower, upper)
-            r_new = _residual(residual_fn, params, candidate)
-            if float(r_new @ r_new) < cost:
-                break
-        else:
-            break
-        x, r, cost, taken = candidate, r_new, float(r_new @ r_new), taken + 1
-        J = _central_jacobian(residual_fn, params, x, lower=lower, upper=upper)
-    return x, J, taken
-
-
-def correlation_lag(residual: np.ndarray, *, cap: int) -> int:
-    """Samples over which the residual stays correlated: the first lag where its autocorrelation
-    (the larger of the two angles') falls below 0.05, at most ``cap``."""
-    worst = 1
-    for column in residual.T:
-        c = column - column.mean()
-        denom = float(c @ c)
-        if denom == 0:
-            continue
-        spectrum = np.fft.rfft(c, 2 * c.size)
-        acf = np.fft.irfft(spectrum * np.conj(spectrum))[: c.size] / denom
-        below = np.flatnonzero(acf[: cap + 1] < 0.05)
-        worst = max(worst, int(below[0]) if below.size else cap)
-    return min(worst, cap)
-
-
-def sandwich_covariance(jacobian: np.ndarray, residual: np.ndarray, *, lag: int) -> np.ndarray:
-    """Covariance of the least-squares estimate for residuals correlated over ``lag`` samples.
-
-    Newey-West: ``H^-1 S H^-1`` with ``H = J^T J`` and ``S`` the Bartlett-weighted
-    sum of the per-sample score products ``g_k g_(k-l)^T``, ``g_k = J_k^T r_k``
-    (the rows of both angles at sample ``k``) up to ``lag``. For independent
-    residuals it is the usual ``s^2 H^-1``; for an encoder's reading error,
-    which stays the same for many samples while a disc turns slowly, it is
-    larger by about the correlation's length. Directions of ``H`` with an
-    eigenvalue below 1e-12 of the largest are not identified: the parameters
-    whose coordinate weighs more than :data:`NULL_WEIGHT` in one of them get an
-    infinite variance, the others' variances are those of the identified directions.
-    """
-    n = jacobian.shape[1]
-    J = jacobian.reshape(-1, 2, n)
-    g = np.einsum("kan,ka->kn", J, residual.reshape(-1, 2))
-    S = g.T @ g
-    for lag_k in range(1, lag + 1):
-        gamma = g[lag_k:].T @ g[:-lag_k]
-        S += (1.0 - lag_k / (lag + 1.0)) * (gamma + gamma.T)
-    dof = residual.size / (residual.size - n)
-    lam, V = np.linalg.eigh(jacobian.T @ jacobian)
-    small = lam <= 1e-12 * lam.max()
-    inv = V @ np.diag(np.where(small, 0.0, 1.0 / np.where(small, 1.0, lam))) @ V.T
-    cov = dof * inv @ S @ inv
-    if small.any():
-        touched = np.abs(V[:, small]).max(axis=1) > NULL_WEIGHT
-        cov[touched, :] = np.inf
-        cov[:, touched] = np.inf
-    return cov
-
-
-def _intervals(pmap: ParameterMap, cov_x: np.ndarray, dof: int):
-    """Covariance, correlation and 95 % half-widths of the values, from the covariance ``cov_x``
-    of their coordinates (the marginal block, without the offsets), mapped by ``v = A x + b``."""
-    finite = np.isfinite(np.diag(cov_x))
-    A = pmap.A
-    cov = A @ np.where(np.isfinite(cov_x), cov_x, 0.0) @ A.T
-    reach = ((np.abs(A) > 0) @ ~finite) > 0  # a value that depends on an unidentified coordinate
-    t95 = float(stdtrit(dof, 0.975))
-    sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-    half = np.where(reach, np.inf, t95 * sd)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        corr = cov / np.outer(sd, sd)
-    corr[reach, :] = np.nan
-    corr[:, reach] = np.nan
-    return cov, corr, half
-
-
 def fit_log(prior: Scenario, log: MeasuredLog, *, case: str | None = None, names=None) -> CalibrationFit:
     """Fit ``names`` (default: ``prior.calibration.parameters``) of ``prior``'s twin to ``log``.
 
@@ -329,7 +211,7 @@ def fit_log(prior: Scenario, log: MeasuredLog, *, case: str | None = None, names
         The inertia case of ``prior``'s box the machine was at when logged (default: the
         paper's case, both inertias at their minimum).
     names
-        Parameters to fit (:data:`~twin.calibration.settings.FITTABLE`).
+        Parameters to fit (:data:`~twin.scenario.calibration_settings.FITTABLE`).
 
     Raises
     ------
@@ -408,7 +290,7 @@ def fit_log(prior: Scenario, log: MeasuredLog, *, case: str | None = None, names
             residual = ((log.angles - predict(pmap.scenario_at(x), log, case=case, nuisance=offsets)) / q)
             raise FitNotConverged(reason=reason, rms_counts=float(np.sqrt(np.mean(residual**2))),
                                   iterations=iterations)
-        x_all, jacobian, polished = _polish(residual_fn, params, x_all, *params.get_bounds())
+        x_all, jacobian, polished = polish_fit(residual_fn, params, x_all, *params.get_bounds())
         x, offsets = x_all[:n_par], begin.nuisance(x_all[n_par:])
         calibrated = pmap.scenario_at(x)
         predicted_fit = predict(calibrated, log, case=case, nuisance=offsets)
@@ -416,7 +298,7 @@ def fit_log(prior: Scenario, log: MeasuredLog, *, case: str | None = None, names
     lag = correlation_lag(residual.reshape(-1, 2), cap=max(1, len(log) // 10))
     cov_all = sandwich_covariance(jacobian, residual, lag=lag)
     dof = residual.size - x_all.size
-    cov, corr, half = _intervals(pmap, cov_all[:n_par, :n_par], dof)
+    cov, corr, half = value_intervals(pmap, cov_all[:n_par, :n_par], dof)
     offset_var = np.diag(cov_all)[n_par:]
     offset_half = stdtrit(dof, 0.975) * np.sqrt(np.where(np.isfinite(offset_var), offset_var, np.inf)) * begin.scale
     span = pmap.upper - pmap.lower

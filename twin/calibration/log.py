@@ -14,7 +14,7 @@ angles in rad. Other columns are allowed and ignored, so a run folder's
 ``trajectories/*.csv`` (whose ``tau`` is the applied torque) is a log too.
 Angles that are whole encoder counts of the scenario's resolution (to 1e-6
 count) are taken as encoder readings (``floor(theta / q) q``, see
-:mod:`twin.encoders`); other angles as exact.
+:mod:`twin.plant.encoders`); other angles as exact.
 
 Every check names the column and the row (row ``r`` is the ``r``-th line after
 the header, counting from 1) and raises :class:`~twin.errors.ParameterError`:
@@ -180,7 +180,7 @@ def read_log(path: str | Path, *, scenario: Scenario) -> MeasuredLog:
 
 def write_log_csv(path: str | Path, *, t, tau, theta_d, theta_l) -> None:
     """Write a log in the minimal format (``repr`` precision), atomically."""
-    from twin.tomlio import write_bytes_atomic
+    from twin.scenario.tomlio import write_bytes_atomic
 
     lines = [",".join(LOG_COLUMNS)]
     for row in zip(*(np.asarray(a, dtype=float).tolist() for a in (t, tau, theta_d, theta_l))):

@@ -6,7 +6,7 @@ for ``J_l``, the bound of ``box.J_l`` that defines the inertia case the log
 was recorded at (the lower bound for ``vertex1``, the paper's case, and ``vertex2``;
 the upper for ``vertex3``, ``vertex4``). A candidate is turned into a
 :class:`~twin.scenario.Scenario` and the twin built from it by
-:func:`twin.builder.build_scenario_twin`: every fitted value reaches the model
+:func:`twin.plant.builder.build_scenario_twin`: every fitted value reaches the model
 through the same builder, into the same MJCF element, as the scenario's own value.
 
 Coordinates of the fit (all of order one, so one finite-difference step
@@ -25,8 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from twin.errors import ParameterError
-from twin.parameters import PlantParams
 from twin.scenario import Scenario
+from twin.scenario.parameters import PlantParams
 
 UNITS = {"K_L": "N m/rad", "c_belt": "N m s/rad", "backlash": "rad", "c_d": "N m s/rad",
          "c_l": "N m s/rad", "coulomb": "N m", "static": "N m", "stribeck_velocity": "rad/s",
@@ -68,7 +68,7 @@ def with_plant_values(plant: PlantParams, values: dict[str, float]) -> PlantPara
 class ParameterMap:
     """The fitted parameters of one calibration: names, prior, coordinates, bounds.
 
-    Build with :meth:`create`. ``names`` in :data:`~twin.calibration.settings.FITTABLE`
+    Build with :meth:`create`. ``names`` in :data:`~twin.scenario.calibration_settings.FITTABLE`
     order; ``x0`` the prior's coordinates; ``lower``/``upper`` their bounds.
     """
 
@@ -92,7 +92,7 @@ class ParameterMap:
         ParameterError
             An unknown case, or a prior value of 0 for a parameter fitted as a scale.
         """
-        from twin.calibration.settings import FITTABLE, check_parameter_names
+        from twin.scenario.calibration_settings import FITTABLE, check_parameter_names
 
         names = check_parameter_names("--parameters", names)
         names = tuple(n for n in FITTABLE if n in names)

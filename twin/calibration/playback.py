@@ -14,12 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from twin.builder import build_scenario_twin
+from twin.calibration.excitation import Excitation
 from twin.calibration.log import LOG_COLUMNS
 from twin.calibration.rollout import initial_state, rollout_angles
-from twin.encoders import quantize
 from twin.errors import ParameterError
-from twin.excitation import Excitation
+from twin.plant.builder import build_scenario_twin
+from twin.plant.encoders import quantize
 from twin.scenario import Scenario
 
 
@@ -77,7 +77,7 @@ class PriorPlayback:
 
 def profile_png(profile: Excitation, travel: PriorPlayback) -> bytes:
     """The torque profile with its named segments, and the prior twin's angles at the paper's case."""
-    from twin.figures import plt, png_bytes
+    from twin.presentation.png import plt, png_bytes
 
     fig, axes = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
     axes[0].plot(profile.t, profile.tau, color="k", linewidth=0.8)

@@ -26,7 +26,7 @@ import numpy as np
 from twin.calibration.fit import HORIZONS, OFFSETS, CalibrationFit
 from twin.calibration.parameters import scenario_path, unit_of
 from twin.calibration.rollout import quantization_floor
-from twin.report import markdown_table
+from twin.presentation.tables import markdown_table
 from twin.scenario import Scenario
 
 JSON_FILE, REPORT_FILE = "calibration.json", "report.md"
@@ -163,7 +163,7 @@ def report_markdown(fit: CalibrationFit, doc: dict, *, scenario_file: str) -> st
 
 def angles_png(fit: CalibrationFit) -> bytes:
     """Measured, prior and calibrated ``theta_d`` and ``theta_l`` against time."""
-    from twin.figures import plt, png_bytes
+    from twin.presentation.png import plt, png_bytes
 
     t = fit.log.t
     fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
@@ -181,7 +181,7 @@ def angles_png(fit: CalibrationFit) -> bytes:
 
 def residuals_png(fit: CalibrationFit) -> bytes:
     """Measured minus predicted, in encoder counts, for the prior and the calibrated twin."""
-    from twin.figures import plt, png_bytes
+    from twin.presentation.png import plt, png_bytes
 
     q = fit.parameters.prior.plant.encoder_resolution
     t = fit.log.t

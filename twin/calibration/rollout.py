@@ -27,8 +27,8 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from twin.builder import SLACK_JOINT
-from twin.physics import twin_ids
+from twin.plant.builder import SLACK_JOINT
+from twin.plant.physics import twin_ids
 
 CHUNK_SAMPLES = 1000  # control samples per rollout call
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -38,7 +38,7 @@ def initial_state(model: mujoco.MjModel, *, transmission, theta_d: float, theta_
     """The full physical state at rest at ``(theta_d, theta_l)`` (module docstring).
 
     ``model`` is a compiled twin (``TwinModel.model``); ``transmission`` its
-    :class:`~twin.parameters.Transmission`. The idler (when it has a hinge) is
+    :class:`~twin.scenario.parameters.Transmission`. The idler (when it has a hinge) is
     geared to the drive, the slack hinge (when there is one) put where the load
     belt is relaxed, clipped to its gap.
     """

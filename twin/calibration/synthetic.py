@@ -1,7 +1,7 @@
 """A synthetic measured log: a twin of known parameters played the excitation, read by encoders.
 
 The known twin (the "truth") is stepped by plain ``mj_step`` on
-:class:`~twin.physics.TwinPhysics` (not by the calibration's rollout), the
+:class:`~twin.plant.physics.TwinPhysics` (not by the calibration's rollout), the
 torque held over each control period; at each sample instant its exact
 angles get Gaussian noise of ``noise_counts`` counts (standard deviation)
 and are then read by the scenario's encoders (``floor(theta / q) q``). This
@@ -16,13 +16,13 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from twin.builder import build_scenario_twin
 from twin.calibration.log import write_log_csv
 from twin.calibration.parameters import _plant_value, with_plant_values
 from twin.calibration.rollout import initial_state
-from twin.encoders import quantize
 from twin.errors import require_nonnegative
-from twin.physics import TwinPhysics
+from twin.plant.builder import build_scenario_twin
+from twin.plant.encoders import quantize
+from twin.plant.physics import TwinPhysics
 from twin.scenario import Scenario
 
 
@@ -48,7 +48,7 @@ def synthetic_log(truth: Scenario, tau, *, case: str | None = None, noise_counts
     truth
         The scenario whose twin stands for the machine.
     tau
-        Torque per control period (N m), e.g. :func:`twin.excitation.excitation_profile` ``.tau``.
+        Torque per control period (N m), e.g. :func:`twin.calibration.excitation.excitation_profile` ``.tau``.
     case
         Inertia case of ``truth``'s box the machine is at (default: the paper's case).
     noise_counts

@@ -1,4 +1,8 @@
-"""One module per ``belt-twin`` subcommand; shared argument helpers here."""
+"""One module per ``belt-twin`` subcommand; shared argument helpers here.
+
+Imported only by :mod:`twin.cli` (import-linter); may use every part, each imported only when
+its command runs.
+"""
 
 from __future__ import annotations
 
@@ -31,7 +35,7 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
 
 
 def add_design_argument(parser: argparse.ArgumentParser) -> None:
-    """``--design DIR/controllers.json``: run stored designs instead of designing (:mod:`twin.stored_designs`)."""
+    """``--design DIR/controllers.json``: run stored designs instead of designing (:mod:`twin.runs.stored_designs`)."""
     parser.add_argument("--design", metavar="FILE", default=None,
                         help="run the designs of this controllers.json (written by design, compare or "
                              "reproduce) instead of designing; its state names and sample time must fit "

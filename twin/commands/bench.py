@@ -14,7 +14,7 @@ from pathlib import Path
 
 from twin.commands import add_scenario_argument, scenario_from_args
 from twin.errors import ParameterError
-from twin.tomlio import write_bytes_atomic
+from twin.scenario.tomlio import write_bytes_atomic
 
 
 def register(sub) -> None:
@@ -40,7 +40,7 @@ def run(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise ParameterError("--workers", args.workers, "a whole number of worker processes >= 1")
     from twin.bench import bench_table, run_bench  # the physics and synthesis stack: imported when used
-    from twin.progress import Progress
+    from twin.process.progress import Progress
 
     scenario = scenario_from_args(args)
     report = run_bench(scenario, quick=args.quick, workers=args.workers,

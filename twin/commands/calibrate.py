@@ -37,10 +37,10 @@ def run(args) -> int:
     from twin.calibration.report import (ANGLES_FIGURE, JSON_FILE, REPORT_FILE, RESIDUALS_FIGURE, angles_png,
                                          calibrated_scenario, calibration_document, report_markdown,
                                          residuals_png)
-    from twin.calibration.settings import check_parameter_names
+    from twin.scenario.calibration_settings import check_parameter_names
     from twin.errors import ParameterError
-    from twin.runfolder import SCENARIO_FILE, atomic_run_folder
-    from twin.summary import print_summary
+    from twin.runs.folder import SCENARIO_FILE, atomic_run_folder
+    from twin.presentation.summary import print_summary
 
     prior = scenario_from_args(args)
     case = prior.box.paper_case().name if args.case is None else args.case
@@ -71,9 +71,9 @@ def run(args) -> int:
 
 
 def calibration_summary(doc: dict, folder):
-    """The terminal summary (:mod:`twin.summary`): each parameter identified or not, the fitted values
+    """The terminal summary (:mod:`twin.presentation.summary`): each parameter identified or not, the fitted values
     with their intervals, the residual before and after, the files."""
-    from twin.summary import FileEntry, MetricTable, Summary, VerdictLine, cell
+    from twin.presentation.summary import FileEntry, MetricTable, Summary, VerdictLine, cell
 
     verdicts, rows = [], []
     for p in doc["parameters"].values():

@@ -27,9 +27,9 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from twin.comparison.folder import compare, summary  # the physics and synthesis stack: when used
-    from twin.progress import Progress
-    from twin.summary import print_summary
+    from twin.paper.comparison.folder import compare, summary  # the physics and synthesis stack: when used
+    from twin.process.progress import Progress
+    from twin.presentation.summary import print_summary
 
     if args.workers is not None and args.workers < 1:
         raise ParameterError("--workers", args.workers, "a whole number of workers >= 1")

@@ -49,10 +49,10 @@ def run(args) -> int:
     import sys
 
     from twin.convergence import StudySettings, run_study
-    from twin.convergence_figure import CONVERGENCE_FIGURE, convergence_png
-    from twin.designs import DESIGNS, design_all
-    from twin.progress import Progress
-    from twin.runfolder import REPORT_FILE, atomic_run_folder
+    from twin.convergence.figure import CONVERGENCE_FIGURE, convergence_png
+    from twin.runs.designs import DESIGNS, design_all
+    from twin.process.progress import Progress
+    from twin.runs.folder import REPORT_FILE, atomic_run_folder
 
     scenario = scenario_from_args(args)
     controllers = _names(args.controllers, "--controllers")

@@ -4,7 +4,7 @@ Writes ``DIR/controllers.json`` (per controller: ``state_names``, ``K``,
 ``sample_time``, ``gamma`` or ``cost_bound``, ``solver_status``, the
 ``certificate`` and the design-model ``vertices`` ``A, B1, B2, C2, D2``) and
 ``DIR/scenario.toml`` (the resolved scenario, weights included). ``DIR`` is a
-run folder like every other command's (:func:`twin.runfolder.atomic_run_folder`):
+run folder like every other command's (:func:`twin.runs.folder.atomic_run_folder`):
 a new or empty folder or an earlier run folder, never a folder of other files;
 bad input (exit code 2), an infeasible specification or an interrupt leaves
 nothing behind.
@@ -25,8 +25,8 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from twin.designs import controllers_json, design_all  # cvxpy and Clarabel: imported when used
-    from twin.runfolder import CONTROLLERS_FILE, SCENARIO_FILE, atomic_run_folder
+    from twin.runs.designs import controllers_json, design_all  # cvxpy and Clarabel: imported when used
+    from twin.runs.folder import CONTROLLERS_FILE, SCENARIO_FILE, atomic_run_folder
 
     scenario = scenario_from_args(args)
     with atomic_run_folder(args.out) as run:

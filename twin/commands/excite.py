@@ -34,7 +34,7 @@ def with_excitation_overrides(scenario, args):
     import dataclasses
 
     from twin.errors import ParameterError
-    from twin.excitation import ExcitationSettings
+    from twin.scenario.excitation_settings import ExcitationSettings
 
     changes = {k: v for k, v in (("duration", args.duration), ("amplitude", args.amplitude),
                                  ("ramp_amplitude", args.ramp_amplitude), ("band", args.band)) if v is not None}
@@ -50,10 +50,10 @@ def with_excitation_overrides(scenario, args):
 
 def run(args) -> int:
     from twin.calibration.playback import playing_text, profile_png, prior_travel
-    from twin.excitation import check_band_covers, excitation_profile
-    from twin.reduced_model import belt_mode
-    from twin.runfolder import atomic_run_folder
-    from twin.summary import print_summary
+    from twin.calibration.excitation import check_band_covers, excitation_profile
+    from twin.reduced.model import belt_mode
+    from twin.runs.folder import atomic_run_folder
+    from twin.presentation.summary import print_summary
 
     scenario = with_excitation_overrides(scenario_from_args(args), args)
     settings = scenario.excitation
@@ -73,8 +73,8 @@ def run(args) -> int:
 
 
 def excitation_summary(scenario, profile, travel, folder):
-    """The terminal summary (:mod:`twin.summary`): the travel and torque checks, the segments, the files."""
-    from twin.summary import FileEntry, MetricTable, Summary, VerdictLine, cell
+    """The terminal summary (:mod:`twin.presentation.summary`): the travel and torque checks, the segments, the files."""
+    from twin.presentation.summary import FileEntry, MetricTable, Summary, VerdictLine, cell
 
     s, limit = scenario.excitation, scenario.plant.torque_limit
     peak = float(max(abs(profile.tau)))

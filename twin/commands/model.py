@@ -7,8 +7,8 @@ import json
 import numpy as np
 
 from twin.commands import add_scenario_argument, scenario_from_args
-from twin.polytope import vertex_models
-from twin.reduced_model import STATE_NAMES, belt_mode
+from twin.reduced.model import STATE_NAMES, belt_mode
+from twin.reduced.polytope import vertex_models
 
 
 def register(sub) -> None:

@@ -4,7 +4,7 @@ Replays ``trajectories/<controller>__twin__<case>.csv`` in MuJoCo's offscreen
 renderer (the twin built from the folder's ``scenario.toml`` at that case) and
 writes ``video/<controller>__twin__<case>.mp4`` in the run folder, where
 ``belt-twin review`` shows it beside the plots. The OpenGL backend is
-``MUJOCO_GL`` when set, else EGL, then OSMesa (:mod:`twin.gl_backend`); with
+``MUJOCO_GL`` when set, else EGL, then OSMesa (:mod:`twin.render.gl_backend`); with
 none working the command says what to install and exits with code 2. The
 video is written to a temporary file and renamed when complete.
 """
@@ -56,9 +56,9 @@ def _number(text: str):
 
 
 def run(args) -> int:
-    from twin.gl_backend import ensure_backend
+    from twin.render.gl_backend import ensure_backend
     from twin.render import check_fps, check_out_path, parse_size, video_relpath
-    from twin.runfolder import SCENARIO_FILE, TRAJECTORY_DIR, VIDEO_DIR
+    from twin.runs.folder import SCENARIO_FILE, TRAJECTORY_DIR, VIDEO_DIR
 
     # Every check that needs no GL first: bad input fails fast and writes nothing.
     run_dir = Path(args.run_dir)
@@ -86,7 +86,7 @@ def run(args) -> int:
 
     backend = ensure_backend()  # MUJOCO_GL, else EGL then OSMesa; none: what to install
     from twin.render import StderrProgress, VideoRenderer
-    from twin.trajectory import read_trajectory
+    from twin.runs.trajectory import read_trajectory
 
     trajectory = read_trajectory(trajectory_file)
     progress = None
@@ -141,7 +141,7 @@ def choose_run(runs, *, controller: str | None, case: str | None, paper_case: st
 
 def _twin_runs(folder: Path) -> list:
     """The twin runs whose trajectories ``folder`` holds."""
-    from twin.runfolder import RunKey
+    from twin.runs.folder import RunKey
 
     runs = []
     for f in sorted(folder.glob("*.csv")) if folder.is_dir() else []:
@@ -155,7 +155,7 @@ def _twin_runs(folder: Path) -> list:
 
 
 def _run_key(controller: str, case: str):
-    from twin.runfolder import RunKey
+    from twin.runs.folder import RunKey
 
     try:
         return RunKey(controller, "twin", case)
@@ -165,7 +165,7 @@ def _run_key(controller: str, case: str):
 
 def _available(folder: Path) -> str:
     """The twin runs in ``folder`` as ``controller/case`` words, or why there are none."""
-    from twin.runfolder import RunKey
+    from twin.runs.folder import RunKey
 
     runs, others = [], []
     for f in sorted(folder.glob("*.csv")) if folder.is_dir() else []:

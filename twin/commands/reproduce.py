@@ -28,16 +28,16 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from twin.progress import Progress
-    from twin.reproduce import reproduce, reproduce_summary  # the physics and synthesis stack: when used
-    from twin.summary import print_summary
+    from twin.process.progress import Progress
+    from twin.paper.reproduce import (reproduce, reproduce_summary)  # the physics and synthesis stack: when used
+    from twin.presentation.summary import print_summary
 
     if args.workers is not None and args.workers < 1:
         raise ParameterError("--workers", args.workers, "a whole number of workers >= 1")
     scenario = scenario_from_args(args)
     designs = None
     if args.design is not None:
-        from twin.stored_designs import load_designs
+        from twin.runs.stored_designs import load_designs
 
         designs = load_designs(args.design, scenario)
     result = reproduce(scenario, args.out, video=args.video, progress=Progress(0, enabled=not args.quiet),

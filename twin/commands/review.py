@@ -92,7 +92,7 @@ def viewer_environment(environ: Mapping[str, str], *, terminal: bool) -> dict[st
 
 def stale_videos(run_dir: Path, recording: Path) -> list[Path]:
     """Videos of the run folder written after its recording (``belt-twin render`` after the run)."""
-    from twin.runfolder import VIDEO_DIR
+    from twin.runs.folder import VIDEO_DIR
 
     if not recording.is_file():
         return []
@@ -120,7 +120,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from twin.review import inspect_session, write_session
-    from twin.runfolder import SESSION_FILE
+    from twin.runs.folder import SESSION_FILE
 
     run_dir = Path(args.run_dir)
     if not run_dir.is_dir():
@@ -156,12 +156,12 @@ def find_viewer() -> str | None:
 
 
 def serve(plan: ViewerPlan, recording: Path, *, ports: tuple[int, int], env: Mapping[str, str]) -> int:
-    """Run the web viewer until interrupted; it ends with this process (:class:`twin.children.ChildGroup`).
+    """Run the web viewer until interrupted; it ends with this process (:class:`twin.process.children.ChildGroup`).
 
     A busy port is refused before anything starts; "serving" is printed only
     once both ports accept connections.
     """
-    from twin.children import ChildGroup, port_in_use, wait_for_ports
+    from twin.process.children import ChildGroup, port_in_use, wait_for_ports
 
     for name, port in zip(("--web-port", "--grpc-port"), ports):
         if port_in_use(port):

@@ -26,12 +26,12 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from twin.closed_loop import plant_kind, run_closed_loop
-    from twin.designs import DESIGNS, controllers_json, design_one
-    from twin.metrics import METRIC_KEYS, trajectory_metrics
-    from twin.report import metrics_section
+    from twin.runs.closed_loop import plant_kind, run_closed_loop
+    from twin.runs.designs import DESIGNS, controllers_json, design_one
+    from twin.runs.metrics import METRIC_KEYS, trajectory_metrics
+    from twin.paper.report import metrics_section
     from twin.review import write_session
-    from twin.runfolder import CONTROLLERS_FILE, REPORT_FILE, RunKey, atomic_run_folder
+    from twin.runs.folder import CONTROLLERS_FILE, REPORT_FILE, RunKey, atomic_run_folder
 
     if args.controller not in DESIGNS:
         raise ParameterError("--controller", args.controller, "one of " + ", ".join(DESIGNS))
@@ -48,7 +48,7 @@ def run(args) -> int:
     out = f"runs/{key.stem}" if args.out is None else args.out  # --out "": refused, not the default
     stored = None
     if args.design is not None:
-        from twin.stored_designs import load_designs
+        from twin.runs.stored_designs import load_designs
 
         stored = load_designs(args.design, scenario, names=[args.controller])[args.controller]
     with atomic_run_folder(out) as run:

@@ -37,19 +37,19 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from twin.progress import Progress
-    from twin.summary import print_summary
+    from twin.process.progress import Progress
+    from twin.presentation.summary import print_summary
     from twin.validation.run import validate, with_overrides  # the physics stack: imported when used
     from twin.validation.summary import validation_summary
 
     scenario = with_overrides(scenario_from_args(args), samples=args.samples, seed=args.seed)
     designs = None
     if args.design is not None:
-        from twin.stored_designs import load_designs
+        from twin.runs.stored_designs import load_designs
 
         designs = load_designs(args.design, scenario)
     progress = Progress(0, enabled=not args.quiet)
-    # SIGTERM is answered like Ctrl-C by twin.cli for every command (twin.interrupts)
+    # SIGTERM is answered like Ctrl-C by twin.cli for every command (twin.process.interrupts)
     result = validate(scenario, args.out, executor=args.executor, workers=args.workers,
                       scheduler=args.scheduler, progress=progress, designs=designs)
     print_summary(validation_summary(path=result.path, seconds=result.seconds, computed=result.computed,

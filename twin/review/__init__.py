@@ -1,5 +1,7 @@
 """Rerun session review: a run folder's results as one recording, ``session.rrd``.
 
+May use ``runs`` and everything below it and ``presentation``; Rerun is imported here only.
+
 :func:`write_session` reads a run folder (DESIGN.md, *What a run leaves
 behind*) and writes ``session.rrd`` (application id ``belt_twin``) with its
 default blueprint inside, plus the same blueprint as ``session.rbl`` beside
@@ -46,7 +48,7 @@ objective gamma, status, certificate, ...), ``metrics_<controller>``.
 
 # The package re-exports the names of its modules: ``from twin.review import X`` as before the split.
 # ruff: noqa: F401
-from twin.palette import CONTROLLER_COLOURS, controller_rgb
+from twin.presentation.palette import CONTROLLER_COLOURS, controller_rgb
 from twin.review.blueprint import session_blueprint
 from twin.review.documents import summary_markdown
 from twin.review.inputs import (APPLICATION_ID, REFERENCE_ENTITY, REPORT_ENTITY, SIGNALS, SUMMARY_ENTITY,

@@ -8,10 +8,10 @@ Compared, for every trajectory of the folder:
   absolute (the recording holds the CSV's float64 values, so they agree
   exactly unless one of the two was changed);
 - ``metrics.json`` (required) against the metrics recomputed from the CSV
-  (:func:`twin.metrics.trajectory_metrics`) to :data:`METRIC_RTOL` relative
+  (:func:`twin.runs.metrics.trajectory_metrics`) to :data:`METRIC_RTOL` relative
   plus :data:`METRIC_ATOL` absolute, ``null`` only where recomputing gives
   no value;
-- the folder against its contract (:func:`twin.runfolder.check_run_folder`).
+- the folder against its contract (:func:`twin.runs.folder.check_run_folder`).
 """
 
 from __future__ import annotations
@@ -22,10 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
-from twin.metrics import trajectory_metrics
 from twin.review.inputs import SIGNALS, read_inputs, run_entity
 from twin.review.inspect import read_scalar_series
-from twin.runfolder import METRICS_FILE, SCENARIO_FILE, SESSION_FILE, check_run_folder
+from twin.runs.folder import METRICS_FILE, SCENARIO_FILE, SESSION_FILE, check_run_folder
+from twin.runs.metrics import trajectory_metrics
 
 VALUE_RTOL = 1e-12
 VALUE_ATOL = 1e-12

@@ -9,9 +9,9 @@ from typing import Iterable
 
 import numpy as np
 
-from twin.metrics import METRIC_KEYS
 from twin.review.inputs import ReviewInputs
 from twin.review.mismatch import Mismatch
+from twin.runs.metrics import METRIC_KEYS
 
 
 def _flatten(value, prefix: str, out: dict) -> None:

@@ -11,12 +11,12 @@ from typing import Mapping
 import rerun as rr
 
 from twin.errors import ParameterError
-from twin.metrics import StepMetrics
-from twin.parameters import InertiaBox
-from twin.runfolder import (CONTROLLERS_FILE, FIGURE_DIR, METRICS_FILE, PLANTS, REPORT_FILE,
-                            SCENARIO_FILE, TRAJECTORY_DIR, VIDEO_DIR, RunKey, read_metrics)
+from twin.runs.folder import (CONTROLLERS_FILE, FIGURE_DIR, METRICS_FILE, PLANTS, REPORT_FILE, SCENARIO_FILE,
+                              TRAJECTORY_DIR, VIDEO_DIR, RunKey, read_metrics)
+from twin.runs.metrics import StepMetrics
+from twin.runs.trajectory import Trajectory, read_trajectory
 from twin.scenario import Scenario, load_scenario
-from twin.trajectory import Trajectory, read_trajectory
+from twin.scenario.parameters import InertiaBox
 
 APPLICATION_ID = "belt_twin"
 TIMELINE = "time"  # duration timeline, s

@@ -8,7 +8,7 @@ import numpy as np
 
 from twin.errors import ParameterError
 from twin.review.inputs import _part
-from twin.trajectory import Trajectory
+from twin.runs.trajectory import Trajectory
 
 
 @dataclass(frozen=True)
@@ -106,7 +106,7 @@ def mechanism_from_model(model) -> Mechanism:
 
 def load_mechanism() -> Mechanism | None:
     """The mechanism of the packaged ``scene.xml``; ``None`` when the MJCF is not there."""
-    from twin.assets import asset_path
+    from twin.plant.assets import asset_path
 
     try:
         path = asset_path("scene.xml")
@@ -133,9 +133,9 @@ def joint_angles(trajectory: Trajectory, *, g_di: float, g_il: float) -> dict[st
     ``(idler + slack) / g_il - theta_l`` this makes the stretch
     ``theta_d / g_dl - theta_l - backlash_angle``, i.e. ``D_alpha(delta)`` of
     eq. 11 when the backlash angle is the position in the gap (the inverse of
-    :meth:`twin.physics.TwinPhysics.backlash_angle`, ``-slack / g_il``).
+    :meth:`twin.plant.physics.TwinPhysics.backlash_angle`, ``-slack / g_il``).
     """
-    from twin.builder import DRIVE_JOINT, IDLER_JOINT, LOAD_JOINT, SLACK_JOINT
+    from twin.plant.builder import DRIVE_JOINT, IDLER_JOINT, LOAD_JOINT, SLACK_JOINT
 
     return {DRIVE_JOINT: trajectory.theta_d, IDLER_JOINT: trajectory.theta_d / g_di,
             SLACK_JOINT: -g_il * trajectory.backlash_angle, LOAD_JOINT: trajectory.theta_l}

@@ -8,8 +8,8 @@ from typing import Mapping
 import numpy as np
 
 from twin.review.inputs import SIGNALS, ReviewInputs
-from twin.runfolder import RunKey
-from twin.trajectory import Trajectory
+from twin.runs.folder import RunKey
+from twin.runs.trajectory import Trajectory
 
 
 @dataclass(frozen=True, eq=False)

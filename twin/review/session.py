@@ -12,7 +12,7 @@ import numpy as np
 import rerun as rr
 
 from twin.errors import ParameterError
-from twin.palette import controller_rgb
+from twin.presentation.palette import controller_rgb
 from twin.review.blueprint import session_blueprint
 from twin.review.documents import _flatten, _property_name, summary_markdown
 from twin.review.inputs import (APPLICATION_ID, REFERENCE_ENTITY, REPORT_ENTITY, SIGNALS, SUMMARY_ENTITY,
@@ -21,9 +21,9 @@ from twin.review.inputs import (APPLICATION_ID, REFERENCE_ENTITY, REPORT_ENTITY,
 from twin.review.mechanism import (_PLURAL, Mechanism, Shape, _axis_quaternions, _rotate, joint_angles,
                                    load_mechanism)
 from twin.review.mismatch import Mismatch, mismatches
-from twin.runfolder import SESSION_FILE, RunKey
+from twin.runs.folder import SESSION_FILE, RunKey
 from twin.scenario import scenario_to_dict
-from twin.tomlio import temp_path_beside
+from twin.scenario.tomlio import temp_path_beside
 
 _REFERENCE_COLOUR = (190, 190, 190)
 

@@ -1,6 +1,6 @@
 """Many closed-loop twin runs stepped together: ``mujoco.batch`` in C, the controllers in numpy.
 
-:func:`run_twin_batch` is :func:`twin.closed_loop.run_closed_loop` on the twin
+:func:`run_twin_batch` is :func:`twin.runs.closed_loop.run_closed_loop` on the twin
 for ``M`` simulations at once that share the effects and the loop settings
 and differ in plant parameters, inertia case and controller: one
 :class:`mujoco.batch.Batch` whose simulation ``i`` runs on its own compiled
@@ -11,11 +11,11 @@ the batch steps every running simulation ``control_substeps`` times in C.
 
 It reproduces the scalar loop: the same control instants and torques, the
 same divergence checks (non-finite state, runaway load angle, MuJoCo warnings
-read every :data:`~twin.closed_loop.WARNING_CHECK_SAMPLES` samples) with the
+read every :data:`~twin.runs.closed_loop.WARNING_CHECK_SAMPLES` samples) with the
 same causes and times (and a MuJoCo error, which the scalar loop would raise,
 as a failure); a simulation that fails stops stepping and the others go on.
-``tests/test_validation_batch.py`` checks the load angle and the torque
-against :func:`~twin.closed_loop.run_closed_loop` bit for bit.
+``tests/validation/test_validation_batch.py`` checks the load angle and the torque
+against :func:`~twin.runs.closed_loop.run_closed_loop` bit for bit.
 
 Three physics-preserving choices make the models cheaper to step: the
 compiled models carry no geoms (the MJCF's geoms are drawing only: explicit
@@ -37,15 +37,15 @@ import numpy as np
 
 from controllers.design import Design
 from controllers.runtime_batch import BatchController
-from twin.builder import twin_spec
-from twin.closed_loop import RUNAWAY_ANGLE, WARNING_CHECK_SAMPLES, LoopSettings, run_closed_loop
 from twin.errors import ParameterError, RunDiverged
-from twin.integration import Integrator
-from twin.parameters import InertiaCase, PlantParams
-from twin.physics import twin_ids
+from twin.plant.builder import twin_spec
+from twin.plant.physics import twin_ids
+from twin.runs.closed_loop import RUNAWAY_ANGLE, WARNING_CHECK_SAMPLES, LoopSettings, run_closed_loop
 from twin.scenario import Effects, Scenario
+from twin.scenario.integration import Integrator
+from twin.scenario.parameters import InertiaCase, PlantParams
 
-_EDGE_DIGITS = 9  # as twin.encoders.quantize_angle
+_EDGE_DIGITS = 9  # as twin.plant.encoders.quantize_angle
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,7 +60,7 @@ class SimSpec:
 
 @dataclass(frozen=True)
 class Failure:
-    """Why and when a run stopped (the :class:`~twin.closed_loop.RunDiverged` of the scalar loop)."""
+    """Why and when a run stopped (the :class:`~twin.runs.closed_loop.RunDiverged` of the scalar loop)."""
 
     time: float  # s
     cause: str
@@ -93,7 +93,7 @@ class BatchRun:
 
 def stripped_twin_model(*, plant: PlantParams, case: InertiaCase, effects: Effects, timestep: float,
                         integrator: Integrator | str = Integrator.IMPLICITFAST) -> mujoco.MjModel:
-    """The twin of :func:`twin.builder.build_twin` without geoms, with collisions and sensors disabled.
+    """The twin of :func:`twin.plant.builder.build_twin` without geoms, with collisions and sensors disabled.
 
     The dynamics are the builder's to the bit: inertias are explicit
     (``inertiafromgeom = false``) and no geom collides (``contype = 0``).
@@ -116,10 +116,10 @@ _HALF_EDGE_ABOVE = Fraction(_HALF_EDGE) > Fraction(1, 2 * 10**_EDGE_DIGITS)
 
 
 def quantize_angles(angles: np.ndarray, resolution: float) -> np.ndarray:
-    """:func:`twin.encoders.quantize_angle` of every entry, vectorized and bit-exact.
+    """:func:`twin.plant.encoders.quantize_angle` of every entry, vectorized and bit-exact.
 
     Equal to ``math.floor(round(a / resolution, 9)) * resolution`` for every
-    ``a`` (the module comment above says why; ``tests/test_validation_batch.py``
+    ``a`` (the module comment above says why; ``tests/validation/test_validation_batch.py``
     checks it on angles at and around the count edges).
     """
     q = np.asarray(angles, dtype=float) / resolution
@@ -139,7 +139,7 @@ def _warning_cause(warning: np.ndarray) -> str | None:
 
 def _located_failure(scenario: Scenario, sim: "SimSpec", effects: Effects) -> Failure | None:
     """When and where the first MuJoCo warning of ``sim`` was raised: the scalar loop's report
-    (:func:`twin.closed_loop.run_closed_loop` replays the run step by step to find it)."""
+    (:func:`twin.runs.closed_loop.run_closed_loop` replays the run step by step to find it)."""
     from dataclasses import replace
 
     try:

@@ -3,7 +3,7 @@
 Starting from the consistent pair (:mod:`twin.validation.consistency`), each
 effect of :class:`~twin.scenario.Effects` is switched on alone on the twin,
 then all together; each entry is the load-angle gap
-(:class:`~twin.mismatch.LoadAngleGap`: RMS, maximum, settling-time,
+(:class:`~twin.runs.mismatch.LoadAngleGap`: RMS, maximum, settling-time,
 steady-state-error and limit-cycle differences) between that twin and a
 reference prediction, for every controller at the four
 vertices. Every entry also carries its *residual*: the same gap with its
@@ -57,7 +57,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from controllers.design import Design
-from twin.closed_loop import LoopSettings, RunDiverged, run_closed_loop
+from twin.runs.closed_loop import LoopSettings, RunDiverged, run_closed_loop
 from twin.scenario import Effects, LuGreMode, ReducedOptions, Scenario
 from twin.validation.batch import BatchRun, Failure, SimSpec, run_twin_batch
 from twin.validation.outcome import from_trajectory, gap, judge, subsample

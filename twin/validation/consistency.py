@@ -1,6 +1,6 @@
 """Consistency: the twin with every extra effect off is the reduced linear model.
 
-Two checks, each against its threshold (:class:`~twin.validation.settings.Thresholds`):
+Two checks, each against its threshold (:class:`~twin.scenario.validation_settings.Thresholds`):
 
 **Linearization** (:func:`linearization_residual`, per inertia case). The
 twin built with :meth:`Effects.none() <twin.scenario.Effects.none>` is
@@ -8,7 +8,7 @@ differentiated by ``mujoco.mjd_transitionFD`` at rest: its one-step map
 ``x+ = A_d x + B_d u`` on ``[theta_d, theta_l, omega_d, omega_l]``. The
 continuous model it implies is read off the matrix logarithm of the
 zero-order-hold block ``[[A_d, B_d], [0, 1]] = expm([[A, B2], [0, 0]] h)``
-and compared with the analytic :func:`twin.reduced_model.design_model`
+and compared with the analytic :func:`twin.reduced.model.design_model`
 (``friction_states=False``) by relative Frobenius norm, for ``A`` and
 ``B2``; the belt mode's frequency is compared too. What remains is the
 integrator's own error (``implicitfast`` is first order: ~5e-4 at 1e-4 s),
@@ -18,7 +18,7 @@ where ``(A_d - I)/h`` would add the discretization's ``A^2 h/2`` (1e-3).
 controller, with the ideal loop of ``Effects.none()`` (controller at every
 physics step, exact velocities, no saturation), drives the consistent twin
 and the reduced model with ``ReducedOptions(dead_zone=False, lugre="off")``,
-both through :func:`twin.closed_loop.run_closed_loop`; their load angles
+both through :func:`twin.runs.closed_loop.run_closed_loop`; their load angles
 must agree within ``consistency_gap_rad``. A controller that does not
 stabilize the reduced model (its run diverges) cannot compare the two plants:
 when both runs diverge the pair is reported *not comparable* and left out;
@@ -38,12 +38,12 @@ import numpy as np
 from scipy.linalg import logm
 
 from controllers.design import Design
-from twin.builder import build_twin
-from twin.closed_loop import RunDiverged, run_closed_loop
-from twin.parameters import InertiaCase
-from twin.physics import twin_ids
-from twin.reduced_model import design_model
+from twin.plant.builder import build_twin
+from twin.plant.physics import twin_ids
+from twin.reduced.model import design_model
+from twin.runs.closed_loop import RunDiverged, run_closed_loop
 from twin.scenario import Effects, LuGreMode, ReducedOptions, Scenario
+from twin.scenario.parameters import InertiaCase
 from twin.validation.reference import reduced_plant
 
 #: The reduced model of the consistent pair: no dead zone, no LuGre.

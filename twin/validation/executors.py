@@ -7,7 +7,7 @@
   server imports the task modules once (:data:`PRELOAD`), so that a pool
   starts in milliseconds after the first; the workers do not re-import
   ``__main__`` (a plain script works) and end with their parent
-  (:mod:`twin.workers`).
+  (:mod:`twin.process.workers`).
 - ``dask``: a Dask distributed cluster through ``Client.get_executor()``:
   the scheduler at ``scheduler`` (``tcp://host:8786``), or, without one, a
   :class:`distributed.LocalCluster` of ``workers`` single-threaded worker
@@ -37,7 +37,7 @@ from dataclasses import dataclass
 from typing import Any, Iterator
 
 from twin.errors import ParameterError
-from twin.workers import watch_parent, worker_context
+from twin.process.workers import watch_parent, worker_context
 
 DASK_CONNECT_TIMEOUT = "10s"
 #: Modules the forkserver imports once, before it forks any worker.

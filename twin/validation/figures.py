@@ -19,8 +19,8 @@ import matplotlib
 import numpy as np
 from matplotlib.transforms import blended_transform_factory
 
-from twin.figures import png_bytes
-from twin.palette import controller_colour
+from twin.presentation.palette import controller_colour
+from twin.presentation.png import png_bytes
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402

@@ -13,7 +13,7 @@ For each sample (:mod:`twin.validation.sampling`) and controller:
   ``validation.reduced_K_L_scale``) driven by the same controller under the
   same loop (sampling, saturation, quantization), so that the mismatch is
   the plants' own (the budget's ``all_same_loop`` entry at the sample);
-- the mismatch between the two (:class:`~twin.mismatch.LoadAngleGap`).
+- the mismatch between the two (:class:`~twin.runs.mismatch.LoadAngleGap`).
 
 The controller is the one designed on the nominal scenario, with the
 nominal plant's LuGre curves in its observer: it does not know the sample.

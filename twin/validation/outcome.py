@@ -4,19 +4,19 @@ Status of a run, checked in this order:
 
 ``diverged``
     The run stopped: a non-finite state, a MuJoCo warning or a runaway load
-    angle (:class:`~twin.closed_loop.RunDiverged`, with its cause and time).
+    angle (:class:`~twin.runs.closed_loop.RunDiverged`, with its cause and time).
 ``unstable``
     It ran to the end but its load-angle error grew: ``max |r - theta_l|``
-    over the tail (the last 20 % of the run, :data:`twin.metrics.TAIL_FRACTION`)
+    over the tail (the last 20 % of the run, :data:`twin.runs.metrics.TAIL_FRACTION`)
     exceeds the step ``|r - theta_l(0)|`` it started from.
 ``not_settled``
     Bounded, but not inside the 2 % band over the whole tail
-    (``settling_time_s`` is ``None``, :mod:`twin.metrics`).
+    (``settling_time_s`` is ``None``, :mod:`twin.runs.metrics`).
 ``ok``
     Settled.
 
 The gap between a twin run and a prediction is
-:func:`twin.mismatch.load_angle_gap` on the two runs' common control instants.
+:func:`twin.runs.mismatch.load_angle_gap` on the two runs' common control instants.
 """
 
 from __future__ import annotations
@@ -26,9 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from twin.metrics import TAIL_FRACTION, StepMetrics, step_metrics
-from twin.mismatch import LoadAngleGap, load_angle_gap
-from twin.trajectory import Trajectory
+from twin.runs.metrics import TAIL_FRACTION, StepMetrics, step_metrics
+from twin.runs.mismatch import LoadAngleGap, load_angle_gap
+from twin.runs.trajectory import Trajectory
 from twin.validation.batch import BatchRun
 
 
@@ -87,7 +87,7 @@ def _trajectory(run: BatchRun, t: np.ndarray, reference: float) -> Trajectory:
 
 def gap(twin: BatchRun, prediction: BatchRun, *, twin_outcome: RunOutcome, prediction_outcome: RunOutcome,
         reference: float) -> LoadAngleGap | None:
-    """``theta_l`` twin minus prediction (:class:`~twin.mismatch.LoadAngleGap`), or ``None``.
+    """``theta_l`` twin minus prediction (:class:`~twin.runs.mismatch.LoadAngleGap`), or ``None``.
 
     ``None`` when the twin diverged, or when the prediction diverged or is
     unstable: a prediction that does not converge predicts nothing to be

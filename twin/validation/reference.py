@@ -8,7 +8,7 @@ velocities, no saturation) or under the loop the twin runs with (sampling,
 saturation, quantization). The torque is held over each control period
 ``T``, so the zero-order-hold discretization ``x+ = Phi x + Gamma u``
 (``[[Phi, Gamma], [0, 1]] = expm([[A, B2], [0, 0]] T)``) is the model's exact
-flow, where :class:`twin.reduced_sim.ReducedSimulator` integrates the same
+flow, where :class:`twin.reduced.simulator.ReducedSimulator` integrates the same
 ODE by RK4 (6e-13 rad apart over 1 s, its docstring).
 
 :func:`predict_batch` steps ``M`` such plants with numpy and one
@@ -20,10 +20,10 @@ controller's start-up sample, probed from the controller's own update
 <controllers.runtime_batch.BatchController.linear_update>`) and raised to
 the number of periods between two recorded rows: 5000 matrix products for
 a 5 s run recorded at 1 ms instead of 50000 controller updates.
-``tests/test_validation_batch.py`` checks it against
-:func:`~twin.closed_loop.run_closed_loop` on the reduced plant.
+``tests/validation/test_validation_batch.py`` checks it against
+:func:`~twin.runs.closed_loop.run_closed_loop` on the reduced plant.
 
-``K_L_scale`` is :attr:`twin.validation.settings.ValidationSettings.reduced_K_L_scale`:
+``K_L_scale`` is :attr:`twin.scenario.validation_settings.ValidationSettings.reduced_K_L_scale`:
 the reduced model's belt stiffness relative to the twin's.
 """
 
@@ -36,11 +36,11 @@ import numpy as np
 from scipy.linalg import expm
 
 from controllers.runtime_batch import MEMORY_SIZE, BatchController
-from twin.closed_loop import RUNAWAY_ANGLE, LoopSettings
 from twin.errors import ParameterError
-from twin.parameters import PlantParams
-from twin.reduced_model import design_model
+from twin.reduced.model import design_model
+from twin.runs.closed_loop import RUNAWAY_ANGLE, LoopSettings
 from twin.scenario import Effects, Scenario
+from twin.scenario.parameters import PlantParams
 from twin.validation.batch import BatchRun, Failure, SimSpec, quantize_angles
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping, Sequence
 
-from twin.report import markdown_table
+from twin.presentation.tables import markdown_table
 from twin.scenario import Scenario
 from twin.validation.budget import ENTRIES
 from twin.validation.sampling import SAMPLE_PARAMETERS

@@ -1,6 +1,6 @@
 """``belt-twin validate``: consistency, mismatch budget, Monte Carlo; one run folder and a verdict.
 
-The run folder (built atomically, :func:`twin.runfolder.atomic_run_folder`)::
+The run folder (built atomically, :func:`twin.runs.folder.atomic_run_folder`)::
 
     scenario.toml       every parameter, the validation settings and thresholds included
     controllers.json    the three designs
@@ -40,14 +40,15 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
-from twin.designs import controllers_json, design_all, design_line
 from twin.errors import ParameterError
-from twin.metrics import trajectory_metrics
-from twin.progress import Progress
+from twin.process.progress import Progress
 from twin.review import write_session
-from twin.runfolder import CONTROLLERS_FILE, FIGURE_DIR, REPORT_FILE, VALIDATION_FILE, RunKey, atomic_run_folder
+from twin.runs.designs import controllers_json, design_all, design_line
+from twin.runs.folder import (CONTROLLERS_FILE, FIGURE_DIR, REPORT_FILE, VALIDATION_FILE, RunKey,
+                              atomic_run_folder)
+from twin.runs.metrics import trajectory_metrics
+from twin.runs.trajectory import Trajectory
 from twin.scenario import Scenario
-from twin.trajectory import Trajectory
 from twin.validation import budget as budget_mod
 from twin.validation import tasks as work
 from twin.validation.batch import SimSpec
@@ -189,7 +190,7 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
     progress
         Progress display; silent by default.
     designs
-        The controllers, as :func:`twin.designs.design_all` makes them for
+        The controllers, as :func:`twin.runs.designs.design_all` makes them for
         ``scenario`` (default: designed here).
 
     Returns

@@ -16,7 +16,7 @@ worker draws it or in which order. Per sample, in this order:
 The bristle stiffness and damping, the Stribeck velocity and the viscous
 coefficients keep their nominal values. A sample listed in
 ``MonteCarloSettings.fault_samples`` additionally has its ``K_L`` multiplied
-by ``fault_K_L_scale`` (the injected fault, :mod:`twin.validation.settings`).
+by ``fault_K_L_scale`` (the injected fault, :mod:`twin.scenario.validation_settings`).
 """
 
 from __future__ import annotations
@@ -25,9 +25,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from twin.parameters import InertiaCase, PlantParams
 from twin.scenario import Scenario
-from twin.validation.settings import MonteCarloSettings
+from twin.scenario.parameters import InertiaCase, PlantParams
+from twin.scenario.validation_settings import MonteCarloSettings
 
 #: The drawn parameters of a sample, in the order of :meth:`Sample.parameters`.
 SAMPLE_PARAMETERS = ("J_d_star", "J_l", "backlash", "coulomb_drive", "static_drive",

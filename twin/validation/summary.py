@@ -1,13 +1,13 @@
-"""The terminal summary of ``belt-twin validate`` (:mod:`twin.summary`): verdicts, key numbers, files."""
+"""The terminal summary of ``belt-twin validate`` (:mod:`twin.presentation.summary`): verdicts, key numbers, files."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
 
-from twin.runfolder import (CONTROLLERS_FILE, FIGURE_DIR, METRICS_FILE, REPORT_FILE, SCENARIO_FILE,
-                            SESSION_FILE, TRAJECTORY_DIR)
-from twin.summary import FileEntry, MetricTable, Summary, VerdictLine, cell
+from twin.presentation.summary import FileEntry, MetricTable, Summary, VerdictLine, cell
+from twin.runs.folder import (CONTROLLERS_FILE, FIGURE_DIR, METRICS_FILE, REPORT_FILE, SCENARIO_FILE,
+                              SESSION_FILE, TRAJECTORY_DIR)
 
 #: The validation folder's files as the terminal summary lists them.
 SUMMARY_FILES = (

@@ -21,7 +21,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from twin.progress import Progress
+from twin.process.progress import Progress
 from twin.validation.checkpoint import Checkpoint
 from twin.validation.executors import Shared, unshared
 

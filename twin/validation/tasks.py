@@ -8,7 +8,7 @@ physics only (no Rerun, no matplotlib): it is what a worker process loads
 
 from __future__ import annotations
 
-from twin.closed_loop import RunDiverged, run_closed_loop
+from twin.runs.closed_loop import RunDiverged, run_closed_loop
 from twin.validation import budget as budget_mod
 from twin.validation.consistency import closed_loop_pair
 from twin.validation.montecarlo import run_chunk
@@ -57,7 +57,7 @@ def chunk_task(task) -> dict:
 
 
 def _outcome_problem(d) -> str | None:
-    from twin.metrics import StepMetrics
+    from twin.runs.metrics import StepMetrics
     from twin.validation.outcome import RunStatus
 
     if not isinstance(d, dict) or set(d) != {"status", "cause", "metrics"}:

@@ -1,6 +1,6 @@
 """The verdicts of a validation against its thresholds, and the exit code.
 
-Thresholds live in the scenario (:class:`twin.validation.settings.Thresholds`,
+Thresholds live in the scenario (:class:`twin.scenario.validation_settings.Thresholds`,
 documented defaults there). One verdict per check:
 
 ``consistency.linearization``
@@ -32,9 +32,9 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+from twin.scenario.validation_settings import Thresholds
 from twin.validation.consistency import ConsistencyResult
 from twin.validation.montecarlo import worst_mismatch
-from twin.validation.settings import Thresholds
 
 EXIT_OK, EXIT_EXCEEDED = 0, 1
 

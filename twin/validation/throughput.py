@@ -5,7 +5,7 @@ run by every controller for ``duration`` seconds of simulated time, at the
 Monte Carlo's physics step and integrator, ``[validation.monte_carlo]``) three ways:
 
 ``one_by_one``
-    :func:`twin.closed_loop.run_closed_loop` on the twin, one run after the
+    :func:`twin.runs.closed_loop.run_closed_loop` on the twin, one run after the
     other (Python loop, one ``mj_step(nstep=substeps)`` call per control
     sample) - the twin runs alone, no prediction.
 ``batched``
@@ -26,8 +26,8 @@ from __future__ import annotations
 import time
 from dataclasses import asdict, dataclass, replace
 
-from twin.closed_loop import RunDiverged, run_closed_loop
-from twin.designs import design_all
+from twin.runs.closed_loop import RunDiverged, run_closed_loop
+from twin.runs.designs import design_all
 from twin.scenario import Scenario
 from twin.validation.batch import SimSpec, run_twin_batch
 from twin.validation.executors import default_workers, open_executor
@@ -95,7 +95,7 @@ def measure_throughput(*, samples: int = 8, duration: float = 5.0, workers: int 
         Processes for the all-cores sweep (default: every core).
     scenario, designs
         The scenario (default: the paper's, with ``duration``) and its designs
-        (default: :func:`twin.designs.design_all`).
+        (default: :func:`twin.runs.designs.design_all`).
     """
     base = scenario or Scenario()
     mc = replace(base.validation.monte_carlo, samples=samples,

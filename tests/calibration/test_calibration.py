@@ -1,0 +1,219 @@
+"""``belt-twin excite`` and ``belt-twin calibrate``: the synthetic truth recovered, intervals, bad logs, round trip.
+
+The synthetic machine is the twin with its belt stiffness, belt damping,
+backlash and both Coulomb friction levels moved by 15-25 % from the prior,
+driven open-loop by a 3 s ``excite`` profile, its angles given 0.5 count of
+Gaussian noise and read by the 16000-count encoders (``twin.calibration.synthetic``,
+plain ``mj_step``, not the calibration's rollout). The physics step is 2.5e-4 s
+in prior and truth alike (the twin's step is a scenario parameter) to keep the
+fit short.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import tomllib
+
+import numpy as np
+import pytest
+
+from twin.calibration.excitation import excitation_profile
+from twin.calibration.intervals import sandwich_covariance
+from twin.calibration.synthetic import synthetic_log
+from twin.cli import main
+from twin.scenario import load_scenario, scenario_from_dict
+
+PRIOR = """
+name = "calib-test"
+duration = 0.2
+physics_timestep = 0.00025
+
+[excitation]
+duration = 3.0
+
+[calibration]
+parameters = ["K_L", "c_belt", "backlash", "lugre_drive.coulomb", "lugre_load.coulomb"]
+"""
+NOISE_COUNTS = 0.5
+MOVES = {"K_L": 1.2, "c_belt": 0.75, "backlash": 1.25, "lugre_drive.coulomb": 1.2, "lugre_load.coulomb": 0.8}
+TOLERANCE = {"K_L": 0.03, "backlash": 0.03, "c_belt": 0.10, "lugre_drive.coulomb": 0.10,
+             "lugre_load.coulomb": 0.10}
+
+
+def _moved(scenario, moves):
+    plant = scenario.plant
+    top, discs = {}, {}
+    for name, factor in moves.items():
+        if "." in name:
+            disc, field = name.split(".")
+            discs.setdefault(disc, {})[field] = getattr(getattr(plant, disc), field) * factor
+        else:
+            top[name] = getattr(plant, name) * factor
+    for disc, fields in discs.items():
+        top[disc] = dataclasses.replace(getattr(plant, disc), **fields)
+    return dataclasses.replace(scenario, plant=dataclasses.replace(plant, **top))
+
+
+def _value(scenario, name):
+    obj = scenario.plant
+    for part in name.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+@pytest.fixture(scope="module")
+def loop(tmp_path_factory):
+    """excite -> synthetic machine -> calibrate, once for the module."""
+    root = tmp_path_factory.mktemp("calibration")
+    prior_file = root / "prior.toml"
+    prior_file.write_text(PRIOR)
+    assert main(["excite", "--scenario", str(prior_file), "--out", str(root / "excite")]) == 0
+    prior = load_scenario(prior_file)
+    truth = _moved(prior, MOVES)
+    tau = np.loadtxt(root / "excite" / "excitation.csv", delimiter=",", skiprows=1)[:, 1]
+    log = root / "machine.csv"
+    synthetic_log(truth, tau, noise_counts=NOISE_COUNTS, seed=7, out=log)
+    out = root / "calibrated"
+    assert main(["calibrate", str(log), "--scenario", str(prior_file), "--out", str(out)]) == 0
+    doc = json.loads((out / "calibration.json").read_text())
+    return {"root": root, "prior": prior, "truth": truth, "log": log, "out": out, "doc": doc,
+            "prior_file": prior_file}
+
+
+def test_excite_writes_a_named_profile_within_the_limit(loop):
+    folder = loop["root"] / "excite"
+    data = np.loadtxt(folder / "excitation.csv", delimiter=",", skiprows=1)
+    prior = loop["prior"]
+    assert data.shape == (3000, 2)
+    assert np.allclose(np.diff(data[:, 0]), prior.control_period, rtol=0, atol=1e-12)
+    assert np.max(np.abs(data[:, 1])) <= prior.plant.torque_limit
+    text = (folder / "PLAYING.md").read_text()
+    for segment in ("rest", "ramps", "steps", "chirp"):
+        assert f"| {segment} |" in text
+    assert "t,tau,theta_d,theta_l" in text and (folder / "figures" / "excitation.png").is_file()
+    # the chirp's instantaneous frequency sweeps the band, which holds every corner's belt mode
+    profile = excitation_profile(prior.excitation, period=prior.control_period, torque_limit=0.5)
+    chirp = profile.segment_of("chirp")
+    sel = (profile.t >= chirp.start) & (profile.t < chirp.end)
+    crossings = np.flatnonzero(np.diff(np.signbit(profile.tau[sel])))
+    # zero crossings of sin(phi) are pi apart in phase: mean frequency = pi * crossings / length
+    mean_w = math.pi * (crossings.size - 1) / (profile.t[sel][crossings[-1]] - profile.t[sel][crossings[0]])
+    assert mean_w == pytest.approx(sum(prior.excitation.band) / 2, rel=0.03)
+
+
+def test_synthetic_truth_is_recovered_within_its_intervals(loop):
+    doc, truth, prior = loop["doc"], loop["truth"], loop["prior"]
+    assert set(doc["parameters"]) == set(MOVES)
+    for name, p in doc["parameters"].items():
+        true = _value(truth, name)
+        assert p["prior"] == pytest.approx(_value(prior, name))
+        assert p["estimate"] == pytest.approx(true, rel=TOLERANCE[name]), name
+        lo, hi = p["interval_95"]
+        assert lo <= true <= hi, (name, true, lo, hi)
+        assert not p["bound_hit"]
+    # the residual falls to the noise level: Gaussian noise then the encoder's floor
+    floor = math.sqrt(NOISE_COUNTS**2 + 1.0 / 12.0)
+    after, before = doc["residual_rms"]["after"]["counts"], doc["residual_rms"]["before"]["counts"]
+    for angle in ("theta_d", "theta_l"):
+        assert after[angle] == pytest.approx(floor, rel=0.15)
+        assert before[angle] > 5 * floor
+    q = prior.plant.encoder_resolution
+    assert doc["residual_rms"]["after"]["rad"]["both"] == pytest.approx(after["both"] * q)
+    assert doc["log"]["quantized"] is True
+    corr = np.array(doc["correlation"]["matrix"], dtype=float)
+    assert np.allclose(np.diag(corr), 1.0) and np.allclose(corr, corr.T)
+    report = (loop["out"] / "report.md").read_text()
+    assert "95 % interval" in report and "figures/calibration_angles.png" in report
+    for figure in ("calibration_angles.png", "calibration_residuals.png"):
+        assert (loop["out"] / "figures" / figure).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_calibrated_scenario_round_trips_through_reproduce(loop, isolated):
+    scenario_file = loop["out"] / "scenario.toml"
+    calibrated = load_scenario(scenario_file)
+    assert calibrated.calibration.source_log == str(loop["log"].resolve())
+    assert set(calibrated.calibration.fitted) == set(MOVES)
+    for name, p in loop["doc"]["parameters"].items():
+        assert _value(calibrated, name) == p["estimate"]
+    out = loop["root"] / "reproduced"
+    assert main(["reproduce", "--scenario", str(scenario_file), "--out", str(out)]) == 0
+    resolved = load_scenario(out / "scenario.toml")
+    assert resolved == calibrated
+
+
+def test_sandwich_covariance_is_the_toolbox_covariance_for_independent_residuals():
+    from mujoco import sysid
+
+    rng = np.random.default_rng(3)
+    J = rng.normal(size=(2000, 3))
+    r = rng.normal(scale=0.7, size=2000)
+    toolbox, _ = sysid.calculate_intervals([r], J)
+    # the toolbox's s^2 (J^T J)^-1 against the sandwich without lags: equal in expectation;
+    # for this draw within the sampling error of the score's second moment (a few %)
+    ours = sandwich_covariance(J, r, lag=0)
+    assert np.allclose(np.diag(ours), np.diag(toolbox), rtol=0.1)
+    # a residual held for 20 samples (an encoder's count) has ~20 times the variance of the mean
+    held = np.repeat(rng.normal(scale=0.7, size=100), 20)
+    Jc = np.repeat(np.ones((100, 1)), 20, axis=0)
+    naive = sysid.calculate_intervals([held], Jc)[0][0, 0]
+    assert sandwich_covariance(Jc, held, lag=40)[0, 0] > 8 * naive
+
+
+@pytest.fixture(scope="module")
+def closed_loop_log(tmp_path_factory):
+    """A 0.8 s closed-loop step of robust_lq on a machine with a 15 % stiffer belt and 20 % less load
+    damping: the run folder's trajectory CSV, its angles as the encoders read them (0.5 count noise)."""
+    from twin.runs.closed_loop import run_closed_loop
+    from twin.runs.designs import design_one
+    from twin.plant.encoders import quantize
+    from twin.scenario import save_scenario
+    from twin.runs.trajectory import Trajectory
+
+    root = tmp_path_factory.mktemp("closed_loop")
+    prior = dataclasses.replace(scenario_from_dict(tomllib.loads(PRIOR)), duration=0.8)
+    truth = _moved(prior, {"K_L": 1.15, "c_l": 0.8})
+    run = run_closed_loop(scenario=truth, design=design_one(prior, "robust_lq"), plant="twin",
+                          case=truth.box.paper_case())
+    q, rng = prior.plant.encoder_resolution, np.random.default_rng(1)
+    cols = run.columns()
+    for name in ("theta_d", "theta_l"):
+        cols[name] = quantize(cols[name] + rng.normal(0.0, 0.5 * q, len(run)), q)
+    log = root / "trajectories" / "robust_lq__twin__vertex1.csv"
+    log.parent.mkdir()
+    Trajectory.from_columns(cols).write_csv(log)
+    save_scenario(prior, root / "prior.toml")
+    return root, log, truth
+
+
+def test_closed_loop_log_calibrates_and_flags_what_it_does_not_identify(closed_loop_log, capsys):
+    root, log, truth = closed_loop_log
+    out = root / "calibrated"
+    assert main(["calibrate", str(log), "--scenario", str(root / "prior.toml"), "--out", str(out),
+                 "--parameters", "K_L,c_l,backlash"]) == 0
+    printed = capsys.readouterr().out
+    doc = json.loads((out / "calibration.json").read_text())
+    assert doc["log"]["quantized"] is True and doc["log"]["samples"] == 801
+    for name in ("K_L", "c_l"):
+        p = doc["parameters"][name]
+        assert p["identified"] and p["estimate"] == pytest.approx(_value(truth, name), rel=0.03)
+        assert p["interval_95"][0] <= _value(truth, name) <= p["interval_95"][1]
+    # a step never turns back through the gap: where in it the run started and its width trade off
+    backlash = doc["parameters"]["backlash"]
+    assert not backlash["identified"]
+    assert backlash["relative_half_width"] is None or backlash["relative_half_width"] > 0.1
+    assert "**Not identified by this log**" in (out / "report.md").read_text()
+    assert any(line.split()[:2] == ["FAILS", "plant.backlash"] for line in printed.splitlines()), printed
+    assert "belt-twin validate --scenario" in printed
+
+
+def test_a_fit_that_does_not_converge_writes_nothing(closed_loop_log, capsys):
+    root, log, _ = closed_loop_log
+    prior = root / "prior_one_iteration.toml"
+    prior.write_text((root / "prior.toml").read_text().replace("max_iterations = 40", "max_iterations = 1"))
+    out = root / "not_converged"
+    assert main(["calibrate", str(log), "--scenario", str(prior), "--out", str(out), "--parameters", "K_L"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "did not converge" in err and "best residual RMS" in err, err
+    assert not out.exists() and not list(root.glob(".not_converged*"))

@@ -1,0 +1,174 @@
+"""The certificate's numerical tools against closed forms and scipy, and its honesty."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.signal as sig
+
+from controllers.certificate import certify, hinf_norm, l1_norms, lq_cost, step_response, zoh
+from controllers.spec import DesignSpec
+from twin.runs.designs import design_one
+from twin.scenario import Scenario
+
+
+def _sweep(A, B, C, D=None, w=None):
+    """max sigma_max(G(jw)) over a dense logarithmic grid (a lower bound of the norm)."""
+    D = np.zeros((C.shape[0], B.shape[1])) if D is None else D
+    w = np.logspace(-3, 4, 4000) if w is None else w
+    n = A.shape[0]
+    return max(np.linalg.svd(C @ np.linalg.solve(1j * x * np.eye(n) - A, B) + D, compute_uv=False)[0]
+               for x in w)
+
+
+def test_hinf_norm_of_a_first_order_lag_is_its_dc_gain():
+    a = 3.0
+    assert hinf_norm(np.array([[-a]]), np.array([[1.0]]), np.array([[1.0]])) == pytest.approx(1 / a, rel=1e-7)
+
+
+@pytest.mark.parametrize("zeta", [0.05, 0.2, 0.5])
+def test_hinf_norm_of_a_resonance_is_the_resonant_peak(zeta):
+    wn = 40.0
+    A = np.array([[0.0, 1.0], [-wn**2, -2 * zeta * wn]])
+    B = np.array([[0.0], [wn**2]])
+    C = np.array([[1.0, 0.0]])
+    peak = 1.0 / (2 * zeta * math.sqrt(1 - zeta**2))  # |G| at w = wn sqrt(1 - 2 zeta^2)
+    assert hinf_norm(A, B, C) == pytest.approx(peak, rel=1e-6)
+
+
+def test_hinf_norm_of_random_mimo_systems_matches_a_dense_sweep():
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        n = 6
+        A = rng.normal(size=(n, n))
+        A -= (np.linalg.eigvals(A).real.max() + rng.uniform(0.05, 1.0)) * np.eye(n)
+        B, C, D = rng.normal(size=(n, 2)), rng.normal(size=(3, n)), 0.1 * rng.normal(size=(3, 2))
+        norm = hinf_norm(A, B, C, D)
+        sweep = _sweep(A, B, C, D, w=np.concatenate([[0.0], np.logspace(-3, 3, 6000)]))
+        assert sweep <= norm * (1 + 1e-6)
+        assert sweep >= norm * (1 - 1e-3)
+
+
+def test_the_norm_of_an_unstable_system_is_not_trusted():
+    A = np.array([[0.1, 0.0], [0.0, -1.0]])  # finite frequency response, unstable
+    assert hinf_norm(A, np.ones((2, 1)), np.ones((1, 2))) == math.inf
+    assert lq_cost(A, np.eye(2), np.eye(2)) == math.inf
+
+
+def test_zoh_matches_scipy():
+    rng = np.random.default_rng(2)
+    A, B = rng.normal(size=(4, 4)), rng.normal(size=(4, 1))
+    Phi, Gam = zoh(A, B, 1e-3)
+    Ad, Bd, *_ = sig.cont2discrete((A, B, np.eye(4), np.zeros((4, 1))), 1e-3, method="zoh")
+    np.testing.assert_allclose(Phi, Ad, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(Gam, Bd, rtol=1e-10, atol=1e-14)
+
+
+def test_l1_norm_is_the_sum_of_the_impulse_response():
+    rng = np.random.default_rng(4)
+    M = rng.normal(size=(5, 5))
+    M *= 0.995 / np.abs(np.linalg.eigvals(M)).max()
+    N, c = rng.normal(size=(5, 2)), rng.normal(size=5)
+    w, total = N.copy(), np.zeros(2)
+    for _ in range(20000):
+        total += np.abs(c @ w)
+        w = M @ w
+    np.testing.assert_allclose(l1_norms(M, N, c), total, rtol=1e-8)
+    assert np.all(l1_norms(M * 1.02, N, c) == math.inf)
+
+
+@pytest.fixture(scope="module")
+def designs():
+    s = Scenario()
+    return s, {name: design_one(s, name) for name in ("hinf", "hinf_backlash", "robust_lq")}
+
+
+def test_step_response_matches_lsim(designs):
+    s, ds = designs
+    d = ds["hinf_backlash"]
+    m = d.vertices[2]
+    K = d.K[None, :]
+    res = step_response(m, K, reference=s.reference, dt=2.5e-4)
+    t = np.arange(0, 3.0, 2.5e-4)
+    A = m.A + m.B2 @ K
+    _, y, x = sig.lsim((A, m.B1[:, [1]], np.vstack([K, np.eye(5)[[1]]]), np.zeros((2, 1))),
+                       np.full_like(t, s.reference), t)
+    assert res.peak_torque == pytest.approx(np.abs(y[:, 0]).max(), rel=1e-6)
+    assert res.overshoot_pct == pytest.approx(100 * (y[:, 1].max() - s.reference) / s.reference, abs=1e-6)
+
+
+def _certify(d, K, s, **kw):
+    spec = d.spec
+    return certify(K=K, state_names=d.state_names, vertices=d.vertices, grid=(), output=d.output,
+                   bound_name=d.bound_name, bound=d.bound, region=spec.region, sample_time=d.sample_time,
+                   torque_limit=s.plant.torque_limit, reference=s.reference,
+                   encoder_resolution=s.plant.encoder_resolution, bristle_poles=d.bristle_poles,
+                   initial_covariance=getattr(spec, "initial_covariance", None), **kw)
+
+
+@pytest.mark.parametrize("name", ["hinf_backlash", "robust_lq"])
+def test_a_gain_that_destabilizes_a_vertex_is_reported_unstable(designs, name):
+    s, ds = designs
+    d = ds[name]
+    for factor in np.concatenate([np.logspace(0, 3, 61), [-1.0]]):  # robust_lq: vertex4 alone at 15.8
+        K = d.K * factor
+        unstable = [i for i, m in enumerate(d.vertices)
+                    if np.linalg.eigvals(m.A + m.B2 @ K[None, :]).real.max() >= 0]
+        if unstable:
+            break
+    assert unstable, "no scaling of K destabilized a vertex"
+    cert = _certify(d, K, s)
+    assert not cert.ok
+    for i, p in enumerate(cert.vertices):
+        reported = any(f.startswith(f"{p.name}: unstable") for f in cert.failures)
+        assert reported == (i in unstable)
+        if i in unstable:
+            assert p.max_real_part >= 0
+            assert (p.hinf_norm if d.bound_name == "gamma" else p.lq_cost) == math.inf
+
+
+def test_a_gain_that_exceeds_the_torque_limit_is_reported(designs):
+    s, ds = designs
+    d = ds["robust_lq"]
+    cert = _certify(d, d.K, s.__class__(plant=s.plant.__class__(torque_limit=0.1)))
+    assert any("torque limit 0.1 N m" in f for f in cert.failures)
+
+
+def test_norm_never_above_gamma_and_cost_never_above_the_bound(designs):
+    _, ds = designs
+    for name in ("hinf", "hinf_backlash"):
+        d = ds[name]
+        norms = [p.hinf_norm for p in d.certificate.points]
+        assert len(norms) == 4 + DesignSpec().grid_points ** 2
+        assert max(norms) <= d.gamma
+        # the Hamiltonian norm is the frequency response's peak
+        m, K = d.vertices[0], d.K[None, :]
+        C = d.output.C2 + d.output.D2 @ K
+        sweep = _sweep(m.A + m.B2 @ K, m.B1, C, w=np.concatenate([[0.0], np.logspace(-3, 3.5, 3000)]))
+        assert sweep <= norms[0] * (1 + 1e-6) and sweep >= norms[0] * (1 - 1e-3)
+    d = ds["robust_lq"]
+    costs = [p.lq_cost for p in d.certificate.points]
+    assert max(costs) <= d.cost_bound
+    assert max(costs) >= 0.5 * d.cost_bound  # the guarantee is not vacuous
+
+
+def test_lq_cost_is_the_integrated_quadratic_cost():
+    """``trace(Sigma0 P)`` against ``integral trace(Q e^{At} Sigma0 e^{A't}) dt`` (Simpson, no Lyapunov solve)."""
+    from scipy.integrate import simpson
+    from scipy.linalg import expm
+
+    rng = np.random.default_rng(8)
+    A = rng.normal(size=(4, 4))
+    A -= (np.linalg.eigvals(A).real.max() + 0.5) * np.eye(4)  # slowest pole at -0.5
+    R = rng.normal(size=(4, 4))
+    Q, S = R @ R.T, np.diag([1.0, 2.0, 0.5, 0.1])
+    dt, n = 4e-3, 20001  # 80 s: e^{-0.5 * 80} is 4e-18
+    Phi = expm(A * dt)
+    values, Sigma = np.empty(n), S.copy()
+    for k in range(n):
+        values[k] = np.trace(Q @ Sigma)
+        Sigma = Phi @ Sigma @ Phi.T
+    assert lq_cost(A, Q, S) == pytest.approx(float(simpson(values, dx=dt)), rel=1e-7)
+    assert lq_cost(A + 0.6 * np.eye(4), Q, S) == math.inf  # no longer Hurwitz

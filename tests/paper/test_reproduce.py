@@ -1,0 +1,168 @@
+"""``belt-twin reproduce`` and ``simulate``: the run-folder contract, repeatability, the physics of the runs."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from twin.cli import main
+from twin.paper.figures import PAPER_FIGURES
+from twin.paper.reproduce import CASES_FIGURE, MISMATCH_FIGURE, reproduce
+from twin.plant.builder import gap_penetration_bound
+from twin.runs.folder import CONTROLLER_KEYS, VERTEX_KEYS, check_run_folder, read_metrics
+from twin.runs.trajectory import TRAJECTORY_COLUMNS, read_trajectory
+from twin.scenario import Scenario, load_scenario, save_scenario
+from twin.scenario.comparison_settings import ComparisonSettings
+
+# The paper's scenario as embedded (5 s: hinf, the slowest, settles in ~3.7 s).
+DURATION = Scenario().duration
+FIGURES = tuple(f.filename for f in PAPER_FIGURES) + (CASES_FIGURE, MISMATCH_FIGURE)
+
+
+@pytest.fixture(scope="module")
+def home(tmp_path_factory):
+    home = tmp_path_factory.mktemp("home")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("HOME", str(home))
+        yield home
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory, home):
+    out = tmp_path_factory.mktemp("runs") / "paper"
+    # the fair comparison's fronts at two points (their own tests: tests/paper/test_comparison.py)
+    result = reproduce(Scenario(duration=DURATION, comparison=ComparisonSettings(front_points=2)), out)
+    assert result.path == out.resolve() or result.path == out
+    return out, result
+
+
+def test_the_run_folder_holds_the_whole_contract(run_dir):
+    run_dir, _ = run_dir
+    check = check_run_folder(run_dir, required_figures=FIGURES, min_trajectories=24)
+    assert check.ok, check.problems
+    names = sorted(p.name for p in (run_dir / "trajectories").iterdir())
+    expected = sorted(f"{c}__{p}__{k}.csv" for c in ("hinf", "hinf_backlash", "robust_lq")
+                      for p in ("twin", "reduced")
+                      for k in ("vertex1", "vertex2", "vertex3", "vertex4"))
+    assert names == expected  # each case once: the paper's case is vertex1
+    contents = [(run_dir / "trajectories" / n).read_bytes() for n in names]
+    assert len(set(contents)) == len(contents)  # no run written twice
+    header = (run_dir / "trajectories" / names[0]).read_text().splitlines()[0]
+    assert tuple(header.split(",")) == TRAJECTORY_COLUMNS
+    controllers = json.loads((run_dir / "controllers.json").read_text())
+    assert list(controllers) == ["hinf", "hinf_backlash", "robust_lq"]
+    for record in controllers.values():
+        assert set(CONTROLLER_KEYS) <= set(record)
+        assert len(record["vertices"]) == 4 and all(set(VERTEX_KEYS) <= set(v) for v in record["vertices"])
+        assert record["certificate"]["ok"] is True
+    report = (run_dir / "report.md").read_text()
+    for fig in FIGURES:
+        assert f"figures/{fig}" in report
+    verdicts = [line for line in report.splitlines() if line.startswith("- **")
+                and (": holds. Tested: " in line or ": does not hold. Tested: " in line)]
+    assert len(verdicts) == 6  # three claims on two plants
+    assert all("`hinf` on the " in line and "at vertex1 (the paper's case)" in line for line in verdicts)
+    assert "## Fair comparison" in report and (run_dir / "comparison.json").is_file()
+    assert (run_dir / "figures" / "front_iae_torque.png").is_file()
+    assert not [p for p in run_dir.parent.iterdir() if p.name.startswith(".")]  # no leftovers
+
+
+def test_rerunning_the_saved_scenario_gives_identical_metrics(run_dir, tmp_path, home):
+    run_dir, _ = run_dir
+    scenario = load_scenario(run_dir / "scenario.toml")
+    again = reproduce(scenario, tmp_path / "again").path
+    assert (again / "metrics.json").read_bytes() == (run_dir / "metrics.json").read_bytes()
+    assert read_metrics(again / "metrics.json") == read_metrics(run_dir / "metrics.json")
+
+
+def test_every_controller_settles_at_the_papers_case_on_both_plants(run_dir):
+    run_dir, _ = run_dir
+    metrics = read_metrics(run_dir / "metrics.json")
+    for key, m in metrics.items():
+        if key.case == "vertex1":
+            assert m.settled, key
+            assert abs(m.steady_state_error_rad) < 0.02 * Scenario().reference, key
+
+
+def test_torque_within_the_limit_and_backlash_within_the_gap(run_dir):
+    run_dir, _ = run_dir
+    plant = Scenario().plant
+    alpha, limit = plant.backlash, plant.torque_limit
+    tr = plant.transmission
+    for csv in (run_dir / "trajectories").iterdir():
+        traj = read_trajectory(csv)
+        assert np.max(np.abs(traj.tau)) <= limit * (1 + 1e-12), csv.name
+        if "__twin__" in csv.name:
+            impact = float(np.max(np.abs(traj.omega_d)) / tr.g_di + tr.g_il * np.max(np.abs(traj.omega_l)))
+            # contact torque at the idler: at most twice the motor's, reflected (documented margin)
+            bound = gap_penetration_bound(plant=plant, impact_speed=impact, contact_torque=2 * limit * tr.g_di)
+            assert np.max(np.abs(traj.backlash_angle)) <= alpha + bound, csv.name
+            assert np.max(np.abs(traj.backlash_angle)) > 0.9 * alpha, csv.name  # the gap was crossed
+        else:
+            assert np.max(np.abs(traj.backlash_angle)) <= alpha * (1 + 1e-12), csv.name
+
+
+def test_the_terminal_summary_names_verdicts_metrics_and_files(run_dir):
+    from twin.presentation.summary import format_summary
+    from twin.paper.reproduce import reproduce_summary
+
+    run_dir, result = run_dir
+    text = format_summary(reproduce_summary(result))
+    assert "\x1b" not in text
+    lines = text.splitlines()
+    verdicts = [ln for ln in lines if ln.startswith(("  holds ", "  FAILS "))]
+    assert len(verdicts) == len(result.verdicts) == 6
+    for line, v in zip(verdicts, result.verdicts):
+        assert line.split()[0] == ("holds" if v.holds else "FAILS") and line.split()[1] == v.controller
+    table = lines[lines.index("Key metrics at vertex1") + 3:][:6]  # title, header, rule, six rows
+    assert [row.split()[:2] for row in table] == [[c, p] for c in ("hinf", "hinf_backlash", "robust_lq")
+                                                    for p in ("twin", "reduced")]
+    m = result.metrics[next(k for k in result.metrics if k.case == "vertex1" and k.controller == "hinf")]
+    assert f"{m.settling_time_s:.3g}" in table[0]
+    assert any(line.split()[:1] == ["report.md"] for line in lines)
+    assert lines[-1] == f"Next: belt-twin review {result.path}"
+
+
+def test_simulate_writes_one_run(tmp_path, home):
+    scenario = tmp_path / "short.toml"
+    save_scenario(Scenario(duration=1.0), scenario)
+    out = tmp_path / "one"
+    assert main(["simulate", "--scenario", str(scenario), "--controller", "robust_lq",
+                 "--plant", "reduced", "--case", "vertex2", "--out", str(out)]) == 0
+    check = check_run_folder(out, min_figures=0)
+    assert check.ok, check.problems
+    assert [p.name for p in (out / "trajectories").iterdir()] == ["robust_lq__reduced__vertex2.csv"]
+
+
+@pytest.mark.parametrize("args, message", [
+    (["simulate", "--controller", "pid", "--plant", "twin", "--case", "vertex1"],
+     "--controller = 'pid': expected one of hinf, hinf_backlash, robust_lq"),
+    (["simulate", "--controller", "hinf", "--plant", "real", "--case", "vertex1"],
+     "plant = 'real': expected one of twin, reduced"),
+    (["simulate", "--controller", "hinf", "--plant", "twin", "--case", "vertex9"],
+     "--case = 'vertex9': expected one of vertex1, vertex2, vertex3, vertex4"),
+    (["reproduce", "--scenario", "missing.toml"], "scenario = 'missing.toml': expected an existing TOML file"),
+])
+def test_bad_arguments_exit_2_and_leave_nothing(args, message, tmp_path, capsys, monkeypatch, home):
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "out"
+    assert main(args + ["--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def test_bad_scenario_value_and_unwritable_folder_exit_2(tmp_path, capsys, home):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[plant]\nK_L = -1.0\n")
+    out = tmp_path / "out"
+    assert main(["reproduce", "--scenario", str(bad), "--out", str(out)]) == 2
+    assert "plant.K_L = -1.0: expected a finite number > 0" in capsys.readouterr().err
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    assert main(["reproduce", "--out", str(blocker / "run")]) == 2
+    assert "--out" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml", "file"]

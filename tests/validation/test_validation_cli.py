@@ -1,0 +1,185 @@
+"""``belt-twin validate``: the run folder, executor independence, the consistency gate, exit codes, resume."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from checkout import belt_twin_argv, checkout_env
+from twin.cli import main
+from twin.runs.designs import design_all
+from twin.runs.folder import check_run_folder
+from twin.scenario import load_scenario
+from twin.validation.budget import TASK_GROUPS
+from twin.validation.run import VALIDATION_FILE, validate
+
+SAMPLES = 8
+TINY = f"""
+name = "tiny"
+duration = 0.15
+
+[validation.monte_carlo]
+samples = {SAMPLES}
+seed = 3
+chunk_size = 1
+fault_samples = [5]
+"""
+RESULTS = 3 * 4 + len(TASK_GROUPS) + SAMPLES  # consistency pairs, budget groups, samples
+
+
+def _scenario_file(folder: Path, text: str = TINY) -> Path:
+    path = folder / "scenario.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture(scope="module")
+def home(tmp_path_factory):
+    """A temporary HOME for the module (Rerun writes under it); the environment restored after."""
+    home = tmp_path_factory.mktemp("home")
+    saved = {k: os.environ.get(k) for k in ("HOME", "XDG_CACHE_HOME", "XDG_CONFIG_HOME", "XDG_DATA_HOME")}
+    os.environ["HOME"] = str(home)
+    for var in ("XDG_CACHE_HOME", "XDG_CONFIG_HOME", "XDG_DATA_HOME"):
+        os.environ[var] = str(home / var.lower())
+    yield home
+    for k, v in saved.items():
+        if v is None:
+            os.environ.pop(k, None)
+        else:
+            os.environ[k] = v
+
+
+@pytest.fixture(scope="module")
+def runs(home, tmp_path_factory):
+    """The tiny scenario validated with the local pool at 1 and 2 workers and on a Dask local cluster."""
+    folder = tmp_path_factory.mktemp("validate")
+    scenario = load_scenario(_scenario_file(folder))
+    designs = design_all(scenario)
+    out = {}
+    for label, kw in (("local1", dict(workers=1)), ("local2", dict(workers=2)),
+                      ("dask", dict(executor="dask", workers=2))):
+        out[label] = validate(scenario, folder / label, designs=designs, **kw)
+    return out
+
+
+def test_the_run_folder_is_complete(runs):
+    path = runs["local2"].path
+    check = check_run_folder(path, required_files=("scenario.toml", "controllers.json", "metrics.json",
+                                                   "session.rrd", "report.md", VALIDATION_FILE), min_figures=3)
+    assert check.ok, check.problems
+    doc = json.loads((path / VALIDATION_FILE).read_text())
+    assert doc["monte_carlo"]["samples"] == SAMPLES and len(doc["monte_carlo"]["records"]) == SAMPLES
+    assert {e["name"] for e in doc["budget"]["entries"]} >= {"all", "lugre", "physical_backlash", "sampling"}
+    assert "## Verdicts" in (path / "report.md").read_text()
+    assert runs["local2"].computed == RESULTS and runs["local2"].resumed == 0
+
+
+def test_same_seed_same_validation_json_whatever_the_executor(runs):
+    files = {k: (r.path / VALIDATION_FILE).read_bytes() for k, r in runs.items()}
+    assert files["local1"] == files["local2"] == files["dask"]
+    assert len({r.exit_code for r in runs.values()}) == 1
+
+
+def test_consistency_passes_on_the_nominal_scenario(runs):
+    doc = json.loads((runs["local1"].path / VALIDATION_FILE).read_text())
+    assert doc["consistency"]["passed"] and not doc["consistency"]["problems"]
+    verdicts = {v["check"]: v for v in doc["verdicts"] if v["check"].startswith("consistency")}
+    assert verdicts["consistency.linearization"]["holds"] and verdicts["consistency.closed_loop"]["holds"]
+    assert verdicts["consistency.linearization"]["value"] < 1e-3  # measured: 5e-4, the integrator's error
+    assert doc["exit_code"] == (0 if all(v["holds"] for v in doc["verdicts"]) else 1)
+
+
+def test_the_faulty_sample_is_listed_failed_and_the_others_complete(runs):
+    doc = json.loads((runs["local1"].path / VALIDATION_FILE).read_text())
+    failures = doc["monte_carlo"]["summary"]["failures"]
+    diverged = {f["controller"] for f in failures if f["sample"] == 5 and f["status"] == "diverged"}
+    assert diverged == set(doc["controllers"])
+    assert all(f["parameters"]["K_L"] > 1e6 for f in failures if f["sample"] == 5)
+    statuses = {r["index"]: r["controllers"]["robust_lq"]["twin"]["status"] for r in doc["monte_carlo"]["records"]}
+    assert [i for i, s in statuses.items() if s == "diverged"] == [5]
+    assert doc["exit_code"] == 1  # a failed sample exceeds the default failed_fraction = 0
+
+
+def test_a_wrong_reduced_model_fails_the_consistency_with_exit_1(home, tmp_path, capsys):
+    scenario = _scenario_file(tmp_path, TINY + "\n[validation]\nreduced_K_L_scale = 1.05\n")
+    out = tmp_path / "wrong"
+    code = main(["validate", "--scenario", str(scenario), "--out", str(out), "--workers", "2", "--quiet"])
+    assert code == 1
+    doc = json.loads((out / VALIDATION_FILE).read_text())
+    assert not doc["consistency"]["passed"] and doc["budget"] is None and doc["monte_carlo"] is None
+    lin = {v["check"]: v for v in doc["verdicts"]}["consistency.linearization"]
+    assert not lin["holds"] and lin["value"] > 0.02  # a 5 % stiffer belt: A off by ~5 %
+    assert "Not run: the consistency check failed." in (out / "report.md").read_text()
+    printed = capsys.readouterr().out
+    assert printed.startswith("belt-twin validate: a threshold is exceeded (exit code 1)")
+    assert "  FAILS  all  consistency.linearization: " in printed  # one line per verdict
+    assert f"Files in {out}" in printed and "  validation.json  " in printed
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--workers", "0"], "--workers = 0: expected a whole number of workers >= 1"),
+    (["--scheduler", "tcp://127.0.0.1:1"], "--scheduler = 'tcp://127.0.0.1:1': expected no scheduler"),
+    (["--samples", "-1"], "--samples = -1: expected a whole number >= 0"),
+])
+def test_bad_input_is_exit_2_and_leaves_nothing(home, tmp_path, capsys, args, message):
+    out = tmp_path / "out"
+    code = main(["validate", "--scenario", str(_scenario_file(tmp_path)), "--out", str(out), "--quiet", *args])
+    assert code == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_a_bad_validation_setting_is_exit_2(home, tmp_path, capsys):
+    scenario = _scenario_file(tmp_path, TINY.replace("seed = 3", "seed = 3\nbacklash_pct = 150.0"))
+    assert main(["validate", "--scenario", str(scenario), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    assert "validation.monte_carlo.backlash_pct = 150.0: expected a percentage in [0, 100)" in capsys.readouterr().err
+
+
+def _checkpoint(parent: Path, name: str) -> list[Path]:
+    return sorted(parent.glob(f".{name}.validate-*.resume"))
+
+
+def test_a_killed_sweep_resumes_from_its_finished_samples(runs, home, tmp_path):
+    """Killed (SIGTERM) once some samples are checkpointed; the rerun computes only the rest, same result."""
+    scenario = _scenario_file(tmp_path)
+    out = tmp_path / "resumed"
+    cmd = belt_twin_argv("validate", "--scenario", str(scenario), "--out", str(out), "--workers", "2", "--quiet")
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=checkout_env())
+    seen, deadline = 0, time.monotonic() + 240
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            files = _checkpoint(tmp_path, "resumed")
+            if files:
+                seen = files[0].read_text().count('"key": "mc/')
+                if seen >= 2:
+                    break
+            time.sleep(0.01)
+        assert proc.poll() is None, "the run ended before it could be interrupted"
+        proc.send_signal(signal.SIGTERM)
+        proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130
+    assert not out.exists()  # an interrupted run leaves no run folder
+    assert _checkpoint(tmp_path, "resumed")  # but its finished results
+
+    done = subprocess.run(cmd[:-1], capture_output=True, text=True, timeout=300,  # with progress lines
+                          env=checkout_env())
+    assert done.returncode == runs["local1"].exit_code, done.stderr
+    computed, resumed = map(int, re.search(r"(\d+) results computed, (\d+) resumed", done.stdout).groups())
+    assert computed + resumed == RESULTS
+    assert resumed >= 3 * 4 + len(TASK_GROUPS) + seen  # consistency and budget done before the sweep
+    assert computed == SAMPLES - (resumed - 3 * 4 - len(TASK_GROUPS)) and computed > 0
+    counters = re.findall(r"^\[ *(\d+)/(\d+)\]", done.stderr, flags=re.M)
+    assert counters and counters[-1][0] == counters[-1][1]  # the counter ends at [n/n] after a resume
+    assert (out / VALIDATION_FILE).read_bytes() == (runs["local1"].path / VALIDATION_FILE).read_bytes()
+    assert not _checkpoint(tmp_path, "resumed")  # a complete run removes its checkpoint

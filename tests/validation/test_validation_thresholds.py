@@ -1,0 +1,84 @@
+"""Thresholds: the validation section round-trips through TOML; verdicts and the exit code."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+
+import pytest
+
+from twin.errors import ParameterError
+from twin.scenario import Scenario, load_scenario, save_scenario
+from twin.scenario.validation_settings import MonteCarloSettings, Thresholds, ValidationSettings
+from twin.validation.consistency import ConsistencyResult, LinearizationResidual, PairResidual, PairStatus
+from twin.validation.thresholds import (consistency_verdicts, exit_code, failure_verdicts,
+                                        mismatch_verdicts)
+
+
+def test_the_validation_section_round_trips_through_toml(tmp_path):
+    settings = ValidationSettings(reduced_K_L_scale=1.05,
+                                  thresholds=Thresholds(mismatch_max_rad=0.2, failed_fraction=0.1),
+                                  monte_carlo=MonteCarloSettings(samples=7, seed=9, fault_samples=(4, 1)))
+    scenario = dataclasses.replace(Scenario(), validation=settings)
+    save_scenario(scenario, tmp_path / "s.toml")
+    assert "[validation.monte_carlo]" in (tmp_path / "s.toml").read_text()
+    back = load_scenario(tmp_path / "s.toml")
+    assert back == scenario and back.validation.monte_carlo.fault_samples == (1, 4)
+
+
+@pytest.mark.parametrize("field, value, expected", [
+    ("failed_fraction", 1.5, "a fraction in [0, 1]"),
+    ("mismatch_max_rad", 0.0, "a finite number > 0"),
+])
+def test_bad_thresholds_are_refused(field, value, expected):
+    with pytest.raises(ParameterError, match=re.escape(expected)):
+        Thresholds(**{field: value})
+
+
+def _pair(gap, status=PairStatus.COMPARED):
+    return PairResidual(controller="c", case="nominal", status=status, max_gap_rad=gap, rms_gap_rad=gap,
+                        twin_failure=None, reduced_failure=None if status is PairStatus.COMPARED else "x")
+
+
+def _consistency(lin, pairs):
+    return ConsistencyResult(linearization=(LinearizationResidual("nominal", lin, lin, lin),),
+                             closed_loop=tuple(pairs), linearization_tolerance=0.01, gap_tolerance=1e-3)
+
+
+def test_consistency_verdicts_hold_below_and_fail_above_their_tolerances():
+    th = Thresholds()
+    ok = consistency_verdicts(_consistency(5e-4, [_pair(1.5e-4)]), th)
+    assert [v.holds for v in ok] == [True, True] and exit_code(ok) == 0
+    assert exit_code(consistency_verdicts(_consistency(0.011, [_pair(1.5e-4)]), th)) == 1
+    assert exit_code(consistency_verdicts(_consistency(5e-4, [_pair(1.1e-3)]), th)) == 1
+    one = consistency_verdicts(_consistency(5e-4, [_pair(1e-4), _pair(None, PairStatus.ONE_DIVERGED)]), th)
+    assert not one[1].holds and "only one plant diverged" in one[1].detail
+
+
+def _record(status, mismatch):
+    return {"index": 0, "fault": False, "parameters": {},
+            "controllers": {"c": {"twin": {"status": status, "cause": None, "metrics": None},
+                                  "reference": {"status": "ok"},
+                                  "mismatch": None if mismatch is None else {"max_rad": mismatch}}}}
+
+
+def _budget(max_rad):
+    return {"entries": [{"name": "all_same_loop",
+                         "results": {"c": {"nominal": {"on": {"max_rad": max_rad}, "twin_status": "ok"}}}}]}
+
+
+def test_mismatch_and_failure_verdicts():
+    th = Thresholds(mismatch_max_rad=0.1, failed_fraction=0.25)
+    records = [_record("ok", 0.05), _record("ok", 0.07), _record("diverged", None), _record("ok", 0.02)]
+    [m] = mismatch_verdicts(budget=_budget(0.06), records=records, controllers=["c"], thresholds=th)
+    assert m.holds and m.value == 0.07  # the diverged sample has no mismatch; it is a failure
+    [f] = failure_verdicts({"controllers": {"c": {"failed_fraction": 0.25, "failed": 1, "samples": 4,
+                                                   "statuses": {"ok": 3, "diverged": 1}}}}, ["c"], th)
+    assert f.holds and exit_code([m, f]) == 0
+    [m] = mismatch_verdicts(budget=_budget(0.06), records=records + [_record("ok", None)], controllers=["c"],
+                            thresholds=th)
+    assert not m.holds and math.isinf(m.value) and m.to_dict()["unbounded"]  # a twin run nothing predicts
+    [f] = failure_verdicts({"controllers": {"c": {"failed_fraction": 0.5, "failed": 2, "samples": 4,
+                                                   "statuses": {"ok": 2, "diverged": 2}}}}, ["c"], th)
+    assert not f.holds and exit_code([f]) == 1

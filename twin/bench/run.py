@@ -1,0 +1,94 @@
+""":func:`run_bench`: every measurement in one process and one run, the targets checked."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import platform
+import sys
+import time
+
+import mujoco
+import numpy as np
+
+from controllers.design import HINF
+from twin.bench.calibration import bench_calibration
+from twin.bench.closed_loop import ClosedLoopBench, bench_closed_loop
+from twin.bench.monte_carlo import MonteCarloBench, bench_monte_carlo
+from twin.bench.render import bench_render
+from twin.bench.report import BenchReport, Machine, TargetCheck, cpu_model, load_average
+from twin.bench.reproduce import ReproduceBench, bench_reproduce
+from twin.bench.synthesis import bench_synthesis
+from twin.bench.timing import BenchSizes, TARGET_SAMPLES, shorter_scenario
+from twin.errors import ParameterError
+from twin.process.progress import Progress
+from twin.scenario import Scenario
+
+
+def check_targets(*, quick: bool, synthesis, closed_loop: ClosedLoopBench, monte_carlo: MonteCarloBench,
+                  reproduce: ReproduceBench) -> tuple[TargetCheck, ...]:
+    """The issue's targets against the figures (``met = None`` when ``quick``)."""
+
+    def check(name, value, limit, unit):
+        return TargetCheck(name, float(value), float(limit), unit, None if quick else bool(value <= limit))
+
+    checks = [check("twin_over_raw", closed_loop.twin_over_raw, 1.5, "x")]
+    checks += [check(f"synthesis_{s.controller}", s.repeated_s, 0.3, "s") for s in synthesis]
+    checks.append(check(f"monte_carlo_{TARGET_SAMPLES}", monte_carlo.command_projected_s, 60.0, "s"))
+    checks.append(check("reproduce", reproduce.reproduce_s, 60.0, "s"))
+    return tuple(checks)
+
+
+def run_bench(scenario: Scenario | None = None, *, quick: bool = False, workers: int | None = None,
+              progress: Progress | None = None) -> BenchReport:
+    """Every measurement of :mod:`twin.bench`, in one process.
+
+    Parameters
+    ----------
+    scenario
+        The scenario (``Scenario()``, the paper's, by default).
+    quick
+        Small sizes (:meth:`BenchSizes.quick`): every measurement, in well under a minute.
+    workers
+        Worker processes of the all-cores Monte Carlo (every local core by default).
+    progress
+        One step per measurement; silent by default.
+    """
+    scenario = Scenario() if scenario is None else scenario
+    if not isinstance(scenario, Scenario):
+        raise ParameterError("scenario", type(scenario).__name__, "a Scenario")
+    sizes = (BenchSizes.quick if quick else BenchSizes.full)(scenario, workers=workers)
+    progress = progress or Progress(0, enabled=False)
+    progress.total = 6
+    start, load_before = time.perf_counter(), load_average()
+
+    synthesis, designs = bench_synthesis(scenario, repeats=sizes.synthesis_repeats)
+    progress.step("synthesis: " + ", ".join(f"{s.controller} {s.repeated_s:.3f} s" for s in synthesis))
+    run = shorter_scenario(scenario, sizes.duration)
+    design = designs[HINF]
+    closed_loop = bench_closed_loop(run, design, repeats=sizes.repeats)
+    progress.step(f"closed loop: twin {closed_loop.twin_s:.3f} s, raw {closed_loop.raw_step_s:.3f} s, "
+                  f"reduced {closed_loop.reduced_s:.3f} s")
+    monte_carlo = bench_monte_carlo(run, designs, samples=sizes.samples, workers=sizes.workers)
+    progress.step(f"Monte Carlo: {monte_carlo.sweep_all_cores_per_s:.2f} samples/s on {sizes.workers} workers")
+    rep = shorter_scenario(scenario, sizes.reproduce_duration)
+    if quick:  # the fair comparison's fronts at two points, the loop certificate on a 3 x 3 grid
+        rep = dataclasses.replace(rep, comparison=dataclasses.replace(rep.comparison, front_points=2),
+                                  design=dataclasses.replace(rep.design, loop=dataclasses.replace(
+                                      rep.design.loop, grid_points=3)))
+    reproduce = bench_reproduce(rep, workers=sizes.workers)
+    progress.step(f"reproduce: {reproduce.reproduce_s:.2f} s")
+    render = bench_render(scenario, frames=sizes.render_frames, size=sizes.render_size)
+    progress.step(f"render: {render.render_fps:.1f} frames/s")
+    calibration = bench_calibration(scenario, log_s=sizes.calibration_log, names=sizes.calibration_parameters)
+    progress.step(f"calibration: {calibration.fit_s:.1f} s")
+
+    machine = Machine(cores=os.cpu_count() or 1, cpu=cpu_model(), platform=platform.platform(),
+                      python=sys.version.split()[0], mujoco=mujoco.__version__, numpy=np.__version__,
+                      load_before=load_before, load_after=load_average())
+    targets = check_targets(quick=quick, synthesis=synthesis, closed_loop=closed_loop,
+                            monte_carlo=monte_carlo, reproduce=reproduce)
+    return BenchReport(quick=quick, scenario=scenario.name, sizes=sizes, machine=machine,
+                       synthesis=synthesis, closed_loop=closed_loop, monte_carlo=monte_carlo,
+                       reproduce=reproduce, render=render, calibration=calibration, targets=targets,
+                       total_s=time.perf_counter() - start)

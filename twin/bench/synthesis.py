@@ -1,0 +1,44 @@
+"""Synthesis bench: each controller's LMI design and certificate, first call and repeated."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from controllers.design import DESIGNS
+from twin.bench.timing import timed
+from twin.runs.designs import design_one
+from twin.scenario import Scenario
+
+
+@dataclass(frozen=True)
+class SynthesisBench:
+    """One controller's :func:`~twin.runs.designs.design_one`: first call and repeated (s)."""
+
+    controller: str
+    first_s: float  # the first call in this process (wall: synthesis + certificate)
+    repeated_s: float  # best of the repeated calls
+    synthesis_s: float  # Design.synthesis_time of the best repeated call (scaling, LMI solve, residual)
+    certificate_s: float  # repeated_s - synthesis_s: the certificate and the bookkeeping
+    solver_iterations: int  # Clarabel's iterations
+
+
+def bench_synthesis(scenario: Scenario, *, repeats: int) -> tuple[tuple[SynthesisBench, ...], dict]:
+    """Each controller of :data:`controllers.design.DESIGNS`: first call, then ``repeats`` more.
+
+    Returns the measurements and the designs (of the last call), keyed by name.
+    """
+    out, designs = [], {}
+    for name in DESIGNS:
+        first, design = timed(lambda: design_one(scenario, name))
+        best, best_design = math.inf, design
+        for _ in range(repeats):
+            seconds, design = timed(lambda: design_one(scenario, name))
+            if seconds < best:
+                best, best_design = seconds, design
+        out.append(SynthesisBench(controller=name, first_s=first, repeated_s=best,
+                                  synthesis_s=best_design.synthesis_time,
+                                  certificate_s=best - best_design.synthesis_time,
+                                  solver_iterations=int(best_design.solver.iterations)))
+        designs[name] = design
+    return tuple(out), designs

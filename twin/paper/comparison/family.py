@@ -1,0 +1,64 @@
+"""The one-parameter family of each design: ``W_e`` free, every other weight common.
+
+:func:`family_scenario` is the scenario whose ``[design]`` section holds the
+family member ``W_e`` of every design: ``W_x`` from the comparison settings
+(``hinf`` adds ``W_x_friction`` on its bristle states), the common ``W_u``,
+each design's own pole region (and ``robust_lq``'s initial covariance). The
+input bound and the design-model torque check are off: the effort is set on
+the nonlinear plants (:mod:`twin.paper.comparison.matching`), because the design
+model's linearized friction overstates the torque a step needs 10-15 times.
+``K`` is extracted ``comparison.backoff`` (1 %) off the LMI optimum.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from controllers.design import HINF, Design
+from controllers.spec import HinfSpec, LQSpec
+from twin.runs.closed_loop import run_closed_loop
+from twin.runs.designs import design_one
+from twin.runs.metrics import StepMetrics, trajectory_metrics
+from twin.runs.trajectory import Trajectory
+from twin.scenario import Scenario
+from twin.scenario.parameters import InertiaCase
+
+
+def family_spec(scenario: Scenario, name: str, W_e: float) -> HinfSpec | LQSpec:
+    """The family member ``W_e`` of design ``name``."""
+    cmp, own = scenario.comparison, getattr(scenario.design, name)
+    W_x = cmp.W_x + cmp.W_x_friction if name == HINF else cmp.W_x
+    return dataclasses.replace(own, W_x=W_x, W_e=float(W_e), W_u=cmp.W_u)
+
+
+def family_scenario(scenario: Scenario, name: str, W_e: float) -> Scenario:
+    """``scenario`` with design ``name`` replaced by its family member ``W_e`` (other designs as they are)."""
+    spec = dataclasses.replace(scenario.design, torque_margin=0.0, linear_torque_check=False,
+                               backoff=scenario.comparison.backoff, **{name: family_spec(scenario, name, W_e)})
+    return dataclasses.replace(scenario, design=spec)
+
+
+def family_design(scenario: Scenario, name: str, W_e: float, *, strict: bool = True,
+                  certified: bool = True) -> Design:
+    """Design the family member ``W_e`` of ``name``, with both certificates unless ``certified=False``."""
+    return design_one(family_scenario(scenario, name, W_e), name, strict=strict, certified=certified)
+
+
+def effort_effects(scenario: Scenario):
+    """The scenario's effects with exact angles: the runs that measure effort and the fronts.
+
+    With the encoders' counts, a one-count change of an angle is a 0.39 rad/s
+    spike of the backward-difference velocity, 0.05-0.09 N m of torque through
+    the velocity gains: the peak would wobble by 5 % between neighbouring
+    ``W_e`` (measured on ``hinf_backlash`` near ``W_e = 11``) and the map
+    would not be monotone. Everything else (saturation, sampling, the
+    mechanism) is the scenario's.
+    """
+    return dataclasses.replace(scenario.effects, encoder_quantization=False)
+
+
+def step_run(scenario: Scenario, design: Design, plant: str, case: InertiaCase, *,
+             effects=None) -> tuple[Trajectory, StepMetrics]:
+    """The scenario's step on ``plant`` at ``case``: trajectory and metrics."""
+    traj = run_closed_loop(scenario=scenario, design=design, plant=plant, case=case, effects=effects)
+    return traj, trajectory_metrics(traj)

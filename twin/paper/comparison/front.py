@@ -1,0 +1,138 @@
+"""Trade-off fronts and the backlash sensitivity of the matched designs.
+
+**Front.** For each design, its family swept over ``front_points`` values of
+``W_e`` spaced geometrically from ``front_span[0]`` to ``front_span[1]`` times
+the matched ``W_e`` (gentle to saturating), plus the matched point. Each point
+is designed and certified (the design model's certificate and the loop that
+runs); a point whose certificate fails is run and shown as ``uncertified``
+with the first failure, a point the LMIs cannot give is shown as
+``infeasible``, a run that diverges as ``diverged``: none is dropped. Each is
+run on the twin at the paper's case and at the design's worst vertex (the
+vertex where the matched design's IAE is largest), with the scenario's
+effects but exact angles, like the effort matching
+(:func:`~twin.paper.comparison.family.effort_effects`): the peak torque on the
+front is the effort the budget is set on.
+
+**Backlash sensitivity.** The matched design on the twin at the paper's case
+with the gap against the same twin with the gap closed (the slack hinge
+engaged, ``physical_backlash = false``): the IAE increase (rad s and %) and
+the RMS and largest load-angle deviation the gap causes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.design import Design
+from twin.errors import ParameterError
+from twin.paper.comparison.family import effort_effects, family_design, family_scenario, step_run
+from twin.runs.closed_loop import RunDiverged
+from twin.runs.metrics import StepMetrics
+from twin.runs.trajectory import Trajectory
+from twin.scenario import Scenario
+from twin.scenario.parameters import InertiaCase
+
+CERTIFIED, UNCERTIFIED, INFEASIBLE, DIVERGED = "certified", "uncertified", "infeasible", "diverged"
+
+
+def front_weights(scenario: Scenario, W_e: float) -> tuple[float, ...]:
+    """The front's ``W_e`` values (the matched one included), increasing."""
+    cmp = scenario.comparison
+    lo, hi = cmp.front_span
+    values = {float(v) for v in W_e * np.geomspace(lo, hi, cmp.front_points)} | {float(W_e)}
+    return tuple(sorted(values))
+
+
+@dataclass(frozen=True)
+class FrontPoint:
+    """One point of a design's front."""
+
+    W_e: float
+    matched: bool
+    status: str  # certified, uncertified, infeasible, diverged
+    reason: str | None  # why not certified / infeasible / diverged
+    relies_on_friction: bool | None
+    paper_case: StepMetrics | None
+    worst_vertex: StepMetrics | None
+
+    def to_dict(self) -> dict:
+        return {"W_e": self.W_e, "matched": self.matched, "status": self.status, "reason": self.reason,
+                "certified": self.status == CERTIFIED, "relies_on_friction": self.relies_on_friction,
+                "metrics": {"paper_case": None if self.paper_case is None else self.paper_case.to_dict(),
+                            "worst_vertex": None if self.worst_vertex is None else self.worst_vertex.to_dict()}}
+
+
+def certificate_status(design: Design) -> tuple[str, str | None]:
+    """``(status, reason)`` of a design from both its certificates."""
+    failures = list(design.certificate.failures) if design.certificate is not None else ["not certified"]
+    if design.loop_certificate is not None:
+        failures += [f"loop that runs: {f}" for f in design.loop_certificate.failures]
+    return (CERTIFIED, None) if not failures else (UNCERTIFIED, failures[0])
+
+
+def front_point_task(scenario: Scenario, name: str, W_e: float, matched: float,
+                     cases: tuple[InertiaCase, InertiaCase]) -> FrontPoint:
+    """Design, certify and run one front point (a task for any executor)."""
+    try:
+        design = family_design(scenario, name, W_e, strict=False)
+    except ParameterError as err:
+        return FrontPoint(W_e, W_e == matched, INFEASIBLE, err.expected, None, None, None)
+    status, reason = certificate_status(design)
+    run = family_scenario(scenario, name, W_e)
+    metrics = []
+    for case in cases:
+        try:
+            metrics.append(step_run(run, design, "twin", case, effects=effort_effects(scenario))[1])
+        except RunDiverged as err:
+            return FrontPoint(W_e, W_e == matched, DIVERGED, str(err), None, None, None)
+    relies = None if design.loop_certificate is None else design.loop_certificate.relies_on_friction
+    return FrontPoint(W_e, W_e == matched, status, reason, relies, metrics[0], metrics[1])
+
+
+@dataclass(frozen=True)
+class BacklashSensitivity:
+    """What the backlash costs a design on the twin at the paper's case (module docstring)."""
+
+    iae_with_gap: float  # rad s
+    iae_gap_closed: float  # rad s
+    rms_deviation_rad: float  # RMS of theta_l(gap) - theta_l(closed)
+    max_deviation_rad: float
+
+    @property
+    def iae_increase(self) -> float:
+        return self.iae_with_gap - self.iae_gap_closed
+
+    @property
+    def iae_increase_pct(self) -> float:
+        return 100.0 * self.iae_increase / self.iae_gap_closed if self.iae_gap_closed > 0 else math.inf
+
+    def to_dict(self) -> dict:
+        return {"iae_with_gap": self.iae_with_gap, "iae_gap_closed": self.iae_gap_closed,
+                "iae_increase": self.iae_increase, "iae_increase_pct": self.iae_increase_pct,
+                "rms_deviation_rad": self.rms_deviation_rad, "max_deviation_rad": self.max_deviation_rad}
+
+
+def backlash_sensitivity(with_gap: Trajectory, gap_closed: Trajectory, *, iae_with_gap: float,
+                         iae_gap_closed: float) -> BacklashSensitivity:
+    """The sensitivity from the two runs (same sample instants)."""
+    d = np.asarray(with_gap.theta_l) - np.asarray(gap_closed.theta_l)
+    return BacklashSensitivity(iae_with_gap=float(iae_with_gap), iae_gap_closed=float(iae_gap_closed),
+                               rms_deviation_rad=float(np.sqrt(np.mean(d * d))),
+                               max_deviation_rad=float(np.abs(d).max()))
+
+
+def case_run_task(scenario: Scenario, design: Design, case: InertiaCase, gap_closed: bool = False,
+                  exact_angles: bool = False) -> tuple[Trajectory, StepMetrics]:
+    """The matched design's step on the twin at ``case`` (a task for any executor).
+
+    ``gap_closed``: the backlash's slack hinge engaged; ``exact_angles``: no
+    encoder counts (:func:`~twin.paper.comparison.family.effort_effects`, the fronts' runs).
+    """
+    effects = effort_effects(scenario) if exact_angles else scenario.effects
+    if gap_closed:
+        effects = dataclasses.replace(effects, physical_backlash=False)
+    return step_run(scenario, design, "twin", case, effects=effects)

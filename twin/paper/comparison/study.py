@@ -1,0 +1,194 @@
+"""The whole effort-matched comparison, and its ``comparison.json``.
+
+:func:`run_comparison` tunes each design to the budget
+(:mod:`twin.paper.comparison.matching`), runs the matched designs on the twin at
+every case of the scenario (the code's single list,
+:meth:`~twin.scenario.parameters.InertiaBox.cases`), picks each design's worst vertex
+(largest IAE among :meth:`~twin.scenario.parameters.InertiaBox.vertices`), measures the
+backlash sensitivity and sweeps the fronts (:mod:`twin.paper.comparison.front`).
+The tasks are pure functions of their inputs and run on any executor (a
+process pool over the local cores by default, or in the calling process):
+the result does not depend on where they ran.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+from dataclasses import dataclass
+
+from controllers.design import DESIGNS, Design
+from twin.paper.claims import Verdict, backlash_sensitivity_verdict, converges_earlier
+from twin.paper.comparison.front import (BacklashSensitivity, FrontPoint, backlash_sensitivity,
+                                         case_run_task, certificate_status, front_point_task, front_weights)
+from twin.paper.comparison.matching import MatchedDesign, match_design
+from twin.process.progress import Progress
+from twin.runs.metrics import METRIC_KEYS, StepMetrics
+from twin.runs.trajectory import Trajectory
+from twin.scenario import Scenario
+
+COMPARISON_FILE = "comparison.json"
+
+
+@dataclass(frozen=True, eq=False)
+class DesignComparison:
+    """One design at the matched effort."""
+
+    matched: MatchedDesign
+    worst_vertex: str
+    runs: dict[str, tuple[Trajectory, StepMetrics]]  # case name -> the twin run (scenario effects)
+    backlash: BacklashSensitivity
+    front: tuple[FrontPoint, ...]
+
+    @property
+    def design(self) -> Design:
+        return self.matched.design
+
+
+@dataclass(frozen=True, eq=False)
+class Comparison:
+    """The effort-matched comparison of a scenario."""
+
+    scenario: Scenario
+    budget: float  # N m
+    paper_case: str
+    designs: dict[str, DesignComparison]
+
+    def metrics(self, name: str, which: str) -> StepMetrics:
+        """``which`` = ``"paper_case"`` or ``"worst_vertex"`` metrics of design ``name`` (twin)."""
+        d = self.designs[name]
+        return d.runs[self.paper_case if which == "paper_case" else d.worst_vertex][1]
+
+    def to_dict(self) -> dict:
+        """The ``comparison.json`` document."""
+        cmp = self.scenario.comparison
+        out = {
+            "budget_nm": self.budget,
+            "budget_fraction": cmp.budget_fraction,
+            "torque_limit_nm": self.scenario.plant.torque_limit,
+            "paper_case": self.paper_case,
+            "family": {"parameter": "W_e", "W_x": list(cmp.W_x), "W_x_friction": list(cmp.W_x_friction),
+                       "W_u": cmp.W_u, "effort": "peak |tau| of the paper's step on the twin at the paper's "
+                                                 "case, exact angles (no encoder counts)"},
+            "metric_keys": list(METRIC_KEYS),
+            "designs": {},
+            "fronts": {},
+        }
+        for name, d in self.designs.items():
+            m, design = d.matched, d.design
+            status, reason = certificate_status(design)
+            loop = design.loop_certificate
+            out["designs"][name] = {
+                "W_e": m.W_e,
+                "spec": {"W_x": list(design.spec.W_x), "W_e": design.spec.W_e, "W_u": design.spec.W_u},
+                "twin_peak_torque_nm": m.twin_peak,
+                "reduced_peak_torque_nm": m.reduced_peak,
+                "tuning": [e.to_dict() for e in m.evaluations],
+                "worst_vertex": d.worst_vertex,
+                "metrics": {"paper_case": self.metrics(name, "paper_case").to_dict(),
+                            "worst_vertex": self.metrics(name, "worst_vertex").to_dict()},
+                "backlash": d.backlash.to_dict(),
+                "certificate": {
+                    "status": status, "reason": reason,
+                    "design_model_ok": design.certificate.ok,
+                    "bound_name": design.bound_name, "bound": design.bound,
+                    "lyapunov_condition": design.lyapunov_condition,
+                    "loop_ok": loop.ok, "relies_on_friction": loop.relies_on_friction,
+                    "loop_min_decay_rate": loop.min_decay_rate, "loop_radius_bound": loop.radius_bound,
+                    "loop_points": loop.points,
+                    "worst_with_friction": loop.worst(friction=True).spectral_radius,
+                    "worst_without_friction": loop.worst(friction=False).spectral_radius,
+                    "loop_failures": list(loop.failures)},
+            }
+            out["fronts"][name] = [p.to_dict() for p in d.front]
+        out["verdicts"] = [dataclasses.asdict(v) for v in self.verdicts()]
+        return out
+
+    def verdicts(self) -> list[Verdict]:
+        """The paper's claims 1 and 2 judged on the matched designs (twin, paper's case)."""
+        at = {name: self.metrics(name, "paper_case") for name in self.designs}
+        return [converges_earlier(at, plant="twin", case=self.paper_case),
+                backlash_sensitivity_verdict({n: d.backlash.to_dict() for n, d in self.designs.items()},
+                                             plant="twin", case=self.paper_case)]
+
+
+def _executor(workers: int | None):
+    if workers == 1:
+        from twin.validation.executors import InlineExecutor
+
+        return contextlib.nullcontext(InlineExecutor())
+    from twin.validation.executors import open_executor
+
+    return open_executor("local", workers=workers)
+
+
+def run_comparison(scenario: Scenario, *, workers: int | None = 1,
+                   progress: Progress | None = None) -> Comparison:
+    """The effort-matched comparison of ``scenario`` (module docstring).
+
+    Parameters
+    ----------
+    workers
+        ``1`` (default) runs every task in the calling process; ``None`` a
+        process pool over every local core
+        (:func:`twin.validation.executors.open_executor`), or that many
+        worker processes. The result is the same.
+    progress
+        Progress display (its ``total`` is raised by this comparison's steps).
+
+    Raises
+    ------
+    ParameterError
+        ``comparison.<design>``: a design cannot be matched to the budget.
+    """
+    progress = progress or Progress(0, enabled=False)
+    names = DESIGNS
+    cases = scenario.box.cases()
+    paper = scenario.box.paper_case()
+    vertices = scenario.box.vertices()
+    n_front = len(front_weights(scenario, 1.0)) - 1
+    progress.total += len(names) * (1 + len(cases) + 1 + n_front)  # match, case runs, backlash, front
+    with _executor(workers) as ex:
+        matched_f = {name: ex.submit(match_design, scenario, name) for name in names}
+        matched = {}
+        for name in names:
+            matched[name] = matched_f[name].result()
+            progress.step(f"matched {name}: W_e = {matched[name].W_e:.4g}, twin peak "
+                          f"{matched[name].twin_peak:.3g} N m")
+        runs_f = {(name, c.name): ex.submit(case_run_task, scenario, matched[name].design, c)
+                  for name in names for c in cases}
+        closed_f = {name: ex.submit(case_run_task, scenario, matched[name].design, paper, True)
+                    for name in names}
+        runs = {}
+        for key, f in runs_f.items():
+            runs[key] = f.result()
+            progress.step(f"{key[0]} on the twin at {key[1]}")
+        worst = {name: max(vertices, key=lambda c: runs[(name, c.name)][1].iae) for name in names}
+        worst_exact_f = {name: ex.submit(case_run_task, scenario, matched[name].design, worst[name], False, True)
+                         for name in names}
+        front_f = {name: [ex.submit(front_point_task, scenario, name, W, matched[name].W_e, (paper, worst[name]))
+                          for W in front_weights(scenario, matched[name].W_e) if W != matched[name].W_e]
+                   for name in names}
+        backlash = {}
+        for name in names:
+            gap_traj, gap_m = runs[(name, paper.name)]
+            closed_traj, closed_m = closed_f[name].result()
+            backlash[name] = backlash_sensitivity(gap_traj, closed_traj, iae_with_gap=gap_m.iae,
+                                                  iae_gap_closed=closed_m.iae)
+            progress.step(f"{name}: backlash sensitivity")
+        fronts = {}
+        for name in names:
+            points = []
+            for f in front_f[name]:
+                points.append(f.result())
+                progress.step(f"{name}: front at W_e = {points[-1].W_e:.4g}")
+            m = matched[name]
+            status, reason = certificate_status(m.design)
+            points.append(FrontPoint(m.W_e, True, status, reason, m.design.loop_certificate.relies_on_friction,
+                                     m.twin_metrics, worst_exact_f[name].result()[1]))
+            fronts[name] = tuple(sorted(points, key=lambda p: p.W_e))
+    designs = {name: DesignComparison(matched=matched[name], worst_vertex=worst[name].name,
+                                      runs={c.name: runs[(name, c.name)] for c in cases},
+                                      backlash=backlash[name], front=fronts[name]) for name in names}
+    return Comparison(scenario=scenario, budget=matched[names[0]].budget, paper_case=paper.name,
+                      designs=designs)

@@ -1,0 +1,95 @@
+"""``report.md`` of a reproduce run: what ran, the tables, the figures, the verdicts."""
+
+from __future__ import annotations
+
+from typing import Callable, Iterable, Mapping
+
+from twin.paper.claims import Verdict
+from twin.presentation.tables import markdown_table
+from twin.runs.closed_loop import effects_label
+from twin.runs.folder import RunKey
+from twin.runs.metrics import METRIC_KEYS, StepMetrics
+from twin.runs.mismatch import LoadAngleGap
+from twin.scenario import Scenario
+
+
+def controllers_section(controllers: Mapping[str, dict]) -> list[str]:
+    """The designs: objective, certificate, fastest pole, gains."""
+    rows = []
+    for name, c in controllers.items():
+        cert = c["certificate"]
+        fastest = max((p["max_pole_magnitude"] for p in cert["vertices"]), default=None)
+        rows.append((name, c["objective"], c[c["objective"]], c["solver_status"],
+                     "yes" if cert["ok"] else "NO: " + "; ".join(cert["failures"]), fastest,
+                     "[" + ", ".join(f"{k:.4g}" for row in c["K"] for k in row) + "]"))
+    return markdown_table(("controller", "objective", "value", "solver", "certified", "fastest pole (rad/s)", "K"), rows)
+
+
+def metrics_section(metrics: Mapping[RunKey, StepMetrics], cases: Iterable[str], *,
+                    label: Callable[[str], str] = str) -> list[str]:
+    """One table per case: controller x plant rows, the DESIGN metrics as columns."""
+    lines: list[str] = []
+    for case in cases:
+        rows = [(k.controller, k.plant, *m.to_dict().values())
+                for k, m in metrics.items() if k.case == case]
+        lines += ["", f"### {label(case)}", ""] + markdown_table(("controller", "plant", *METRIC_KEYS), rows)
+    return lines
+
+
+def mismatch_section(gaps: Mapping[tuple[str, str], LoadAngleGap]) -> list[str]:
+    """Twin minus reduced: the load-angle gap per controller and case."""
+    rows = [(controller, case, g.rms_rad, g.max_rad, g.settling_time_diff_s,
+             g.steady_state_error_diff_rad, g.limit_cycle_pp_diff_rad)
+            for (controller, case), g in gaps.items()]
+    return markdown_table(("controller", "case", "RMS gap (rad)", "max gap (rad)", "settling diff (s)",
+                   "steady-state error diff (rad)", "limit cycle diff (rad)"), rows)
+
+
+def verdicts_section(verdicts: Iterable[Verdict], *, label: Callable[[str], str] = str) -> list[str]:
+    """One item per claim and plant: the controller judged, the definition tested, the outcome, the numbers."""
+    return [f"- **{v.claim}**: `{v.controller}` on the {v.plant} at {label(v.case)}: "
+            f"{'holds' if v.holds else 'does not hold'}. Tested: {v.definition}. Measured: {v.evidence}."
+            for v in verdicts]
+
+
+def reproduce_report(*, scenario: Scenario, controllers: Mapping[str, dict],
+                     metrics: Mapping[RunKey, StepMetrics], gaps: Mapping[tuple[str, str], LoadAngleGap],
+                     verdicts: Iterable[Verdict], figures: Mapping[str, str], videos: Iterable[str] = (),
+                     cases: Iterable[str], designs: str | None = None, fair: Iterable[str] = ()) -> str:
+    """The whole ``report.md`` (figures referenced by their run-folder paths)."""
+    cases = tuple(cases)
+    sc = scenario
+    lines = [
+        f"# belt-twin reproduce: scenario `{sc.name}`",
+        "",
+        f"Every controller on both plants (the MuJoCo twin and the paper's reduced model) at the "
+        f"cases {', '.join(cases)} ({sc.box.label(sc.box.paper_case().name)}: both inertias at their "
+        f"minimum, the condition of the paper's figures): a {sc.reference:.4g} rad step of the load-disc reference, "
+        f"{sc.duration:g} s, controller sampled every {sc.control_period * 1e3:g} ms "
+        f"(physics step {sc.physics_timestep * 1e3:g} ms). Twin effects on: {effects_label(sc.effects)}. "
+        f"Reduced model: dead zone {'on' if sc.reduced.dead_zone else 'off'}, LuGre {sc.reduced.lugre.value}.",
+        "",
+        "## The paper's claims, measured",
+        "",
+        *([f"The runs are those of {designs}."] if designs else []),
+        "",
+        *verdicts_section(verdicts, label=sc.box.label),
+        "",
+        *fair,
+        "## Controllers",
+        "",
+        *controllers_section(controllers),
+        "",
+        "## Figures",
+        "",
+    ]
+    for title, path in figures.items():
+        lines += [f"![{title}]({path})", ""]
+    if videos:
+        lines += ["## Videos", ""] + [f"- [{v}]({v})" for v in videos] + [""]
+    lines += ["## Step metrics", "", "Settling in the 2 % band; `—`: did not settle within the run.",
+              "`limit_cycle_pp_rad` is the tail's oscillation (a one-way creep counts 0; it shows in "
+              "`tail_drift_rad`).",
+              *metrics_section(metrics, cases, label=sc.box.label), "",
+              "## Model mismatch (twin minus reduced model)", "", *mismatch_section(gaps), ""]
+    return "\n".join(lines)

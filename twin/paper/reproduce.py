@@ -1,0 +1,254 @@
+"""The main job: design the three controllers, run each on both plants at every case,
+write the whole run folder (DESIGN.md, "What a run leaves behind").
+
+Everything is built in a hidden folder beside the target and renamed into place
+at the end (:func:`twin.runs.folder.atomic_run_folder`): a failed or interrupted
+run leaves no partial run folder behind.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Mapping
+
+from twin.paper.claims import Verdict, backlash_sensitivity_verdict, converges_earlier, friction_at_start
+from twin.paper.comparison.study import COMPARISON_FILE
+from twin.paper.figures import PAPER_FIGURES, cases_load_angle_png, mismatch_png, paper_figure_png
+from twin.paper.report import reproduce_report
+from twin.presentation.summary import FileEntry, MetricTable, Summary, VerdictLine, cell
+from twin.process.progress import Progress
+from twin.review import write_session
+from twin.runs.closed_loop import run_closed_loop
+from twin.runs.designs import controllers_json, design_all, design_line
+from twin.runs.folder import (CONTROLLERS_FILE, FIGURE_DIR, METRICS_FILE, PLANTS, REPORT_FILE, SCENARIO_FILE,
+                              SESSION_FILE, TRAJECTORY_DIR, VIDEO_DIR, RunKey, atomic_run_folder)
+from twin.runs.metrics import StepMetrics, trajectory_metrics
+from twin.runs.mismatch import load_angle_gap
+from twin.scenario import Scenario
+
+CASES_FIGURE = "cases_load_angle.png"
+MISMATCH_FILE = "mismatch.json"
+MISMATCH_FIGURE = "mismatch_load_angle.png"
+
+
+@dataclass(frozen=True)
+class ReproduceResult:
+    """Where the run folder went, what it holds, and what the terminal summary shows."""
+
+    path: Path
+    runs: int
+    seconds: float
+    paper_case: str  # the case the paper's figures and verdicts are at
+    verdicts: tuple[Verdict, ...]
+    metrics: Mapping[RunKey, StepMetrics]
+    comparison_seconds: float = 0.0  # of which the fair comparison
+
+
+def run_all(scenario: Scenario, designs, *, progress: Progress, done: Mapping | None = None) -> dict:
+    """Every ``(controller, plant, case)`` trajectory of the scenario, in a stable order.
+
+    ``done`` holds runs already made (the comparison's twin runs of the same
+    designs): they are taken as they are (the runs are deterministic).
+    """
+    done = done or {}
+    trajectories = {}
+    for name, design in designs.items():
+        for case in scenario.box.cases():
+            for plant in PLANTS:
+                progress.restart_clock()
+                key = RunKey(name, plant, case.name)
+                trajectories[key] = done[key] if key in done else run_closed_loop(
+                    scenario=scenario, design=design, plant=plant, case=case)
+                progress.step(f"{name} on the {plant} at {case.name}")
+    return trajectories
+
+
+def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
+              progress: Progress | None = None, designs: Mapping | None = None,
+              workers: int | None = 1) -> ReproduceResult:
+    """Run the whole job for ``scenario`` into the run folder ``out``.
+
+    Parameters
+    ----------
+    scenario
+        The scenario (``Scenario()`` is the paper's).
+    out
+        The run folder to write (replaced if it is an earlier run folder).
+    video
+        Also render each controller's twin run at the paper's case to MP4 (``video/``).
+    progress
+        Progress display; a silent one by default.
+    designs
+        Stored designs to run (``--design``, :func:`twin.runs.stored_designs.load_designs`);
+        by default the effort-matched designs of the fair comparison
+        (``comparison.reproduce_designs = "matched"``) or the hand-weighted ones
+        of ``[design]`` (``"hand"``). The fair comparison runs in every case.
+    workers
+        Worker processes of the comparison (:func:`twin.paper.comparison.study.run_comparison`).
+    """
+    from twin.paper.comparison.folder import write_comparison
+    from twin.paper.comparison.study import run_comparison
+
+    cases = tuple(c.name for c in scenario.box.cases())
+    n_runs = 3 * len(cases) * len(PLANTS)
+    progress = progress or Progress(0, enabled=False)
+    progress.total = 3 + n_runs + (3 if video else 0)
+    with atomic_run_folder(out) as run:
+        run.write_scenario(scenario)
+        t0 = time.perf_counter()
+        comparison = run_comparison(scenario, workers=workers, progress=progress)
+        comparison_seconds = time.perf_counter() - t0
+        twin_runs = {}
+        if designs is not None:
+            source = "stored"
+            for name, d in designs.items():
+                progress.step(f"stored design {name}")
+        elif scenario.comparison.reproduce_designs == "matched":
+            source = "matched"
+            designs = {name: d.design for name, d in comparison.designs.items()}
+            twin_runs = {RunKey(name, "twin", case): traj for name, d in comparison.designs.items()
+                         for case, (traj, _) in d.runs.items()}
+            for name, d in designs.items():
+                progress.step("matched " + design_line(name, d))
+        else:
+            source = "hand"
+            designs = design_all(scenario, on_design=lambda name, d, seconds: progress.step(
+                design_line(name, d), seconds=seconds))
+        run.write_bytes(CONTROLLERS_FILE, controllers_json(designs))
+        controllers = {name: d.to_dict() for name, d in designs.items()}
+
+        trajectories = run_all(scenario, designs, progress=progress, done=twin_runs)
+        metrics = {}
+        for key, traj in trajectories.items():
+            run.write_trajectory(traj, controller=key.controller, plant=key.plant, case=key.case)
+            metrics[key] = trajectory_metrics(traj)
+        run.write_metrics(metrics)
+
+        gaps = {(name, case): load_angle_gap(
+                    trajectories[RunKey(name, "twin", case)], trajectories[RunKey(name, "reduced", case)],
+                    twin_metrics=metrics[RunKey(name, "twin", case)],
+                    reduced_metrics=metrics[RunKey(name, "reduced", case)])
+                for name in designs for case in cases}
+        run.write_json(MISMATCH_FILE, {f"{c}__{case}": g.to_dict() for (c, case), g in gaps.items()})
+
+        figures = {}
+        paper = scenario.box.paper_case().name
+        label = scenario.box.label(paper)
+        by_plant = {(k.controller, k.plant): t for k, t in trajectories.items() if k.case == paper}
+        for spec in PAPER_FIGURES:
+            run.write_figure(spec.filename, paper_figure_png(
+                spec, by_plant, case=label, reference=scenario.reference, alpha=scenario.plant.backlash,
+                torque_limit=scenario.plant.torque_limit))
+            figures[f"{spec.title} ({label})"] = f"{FIGURE_DIR}/{spec.filename}"
+        keyed = {(k.controller, k.plant, k.case): t for k, t in trajectories.items()}
+        labels = {c.name: f"{scenario.box.label(c.name)}\nJ_d* {c.J_d_star:.3g}, J_l {c.J_l:.3g} kg m^2"
+                  for c in scenario.box.cases()}
+        run.write_figure(CASES_FIGURE, cases_load_angle_png(keyed, cases=cases, reference=scenario.reference,
+                                                            labels=labels))
+        figures["Load angle at every case"] = f"{FIGURE_DIR}/{CASES_FIGURE}"
+        run.write_figure(MISMATCH_FIGURE, mismatch_png(keyed, cases=cases))
+        figures["Model mismatch"] = f"{FIGURE_DIR}/{MISMATCH_FIGURE}"
+
+        _, fair = write_comparison(run, comparison)
+
+        verdicts = []
+        sensitivity = backlash_costs(scenario, designs, trajectories, metrics, case=scenario.box.paper_case())
+        for plant in PLANTS:
+            at = {name: metrics[RunKey(name, plant, paper)] for name in designs}
+            verdicts.append(converges_earlier(at, plant=plant, case=paper))
+            verdicts.append(backlash_sensitivity_verdict(sensitivity[plant], plant=plant, case=paper))
+            verdicts.append(friction_at_start({name: trajectories[RunKey(name, plant, paper)] for name in designs},
+                                              plant=plant, case=paper))
+
+        videos = []
+        if video:
+            from twin.render import render_run_videos  # imported only when asked: GL and PyAV
+
+            for name, path in render_run_videos(run=run, scenario=scenario, case=paper,
+                                                trajectories={n: trajectories[RunKey(n, "twin", paper)]
+                                                              for n in designs}):
+                videos.append(path)
+                progress.step(f"rendered {name} at {paper}")
+
+        run.write_text(REPORT_FILE, reproduce_report(
+            scenario=scenario, controllers=controllers, metrics=metrics, gaps=gaps, verdicts=verdicts,
+            figures=figures, videos=videos, cases=cases, designs=DESIGN_SOURCES[source], fair=fair))
+        write_session(run.partial, title=run.final.name)
+        final = run.final
+    return ReproduceResult(path=final, runs=n_runs, seconds=progress.elapsed, paper_case=paper,
+                           verdicts=tuple(verdicts), metrics=metrics, comparison_seconds=comparison_seconds)
+
+
+DESIGN_SOURCES = {
+    "matched": "the effort-matched designs of the fair comparison (`comparison.reproduce_designs = \"matched\"`)",
+    "hand": "the hand-weighted designs of `[design]` (`comparison.reproduce_designs = \"hand\"`; not at equal "
+            "effort: see the fair comparison)",
+    "stored": "stored designs (`--design`)",
+}
+
+
+def backlash_costs(scenario: Scenario, designs: Mapping, trajectories: Mapping[RunKey, object],
+                   metrics: Mapping[RunKey, StepMetrics], *, case) -> dict[str, dict[str, dict]]:
+    """Per plant and design, what the backlash costs the run at ``case``: the same run with the gap closed.
+
+    The twin with its slack hinge engaged (``physical_backlash = false``), the
+    reduced model without its dead zone (``dead_zone = false``):
+    :class:`twin.paper.comparison.front.BacklashSensitivity` as a dict.
+    """
+    from twin.paper.comparison.front import backlash_sensitivity
+
+    closed = {"twin": (scenario, dataclasses.replace(scenario.effects, physical_backlash=False)),
+              "reduced": (dataclasses.replace(scenario, reduced=dataclasses.replace(scenario.reduced,
+                                                                                     dead_zone=False)), None)}
+    out = {}
+    for plant, (sc, effects) in closed.items():
+        out[plant] = {}
+        for name, design in designs.items():
+            key = RunKey(name, plant, case.name)
+            shut = run_closed_loop(scenario=sc, design=design, plant=plant, case=case, effects=effects)
+            out[plant][name] = backlash_sensitivity(trajectories[key], shut, iae_with_gap=metrics[key].iae,
+                                                    iae_gap_closed=trajectory_metrics(shut).iae).to_dict()
+    return out
+
+
+#: The run folder's files as the terminal summary lists them.
+SUMMARY_FILES = (
+    FileEntry(REPORT_FILE, "the verdicts, the tables and the figures"),
+    FileEntry(FIGURE_DIR, "the paper's Figures 5-8, every case, the mismatch"),
+    FileEntry(TRAJECTORY_DIR, "every run at the control rate (columns in the README)"),
+    FileEntry(METRICS_FILE, "step metrics of every run"),
+    FileEntry(MISMATCH_FILE, "twin minus reduced model per controller and case"),
+    FileEntry(CONTROLLERS_FILE, "gains, objectives and certificates"),
+    FileEntry(COMPARISON_FILE, "the fair comparison: matched W_e, metrics, backlash cost, fronts"),
+    FileEntry(SCENARIO_FILE, "every parameter: --scenario gives the same numbers"),
+    FileEntry(VIDEO_DIR, "MP4 of the twin runs"),
+    FileEntry(SESSION_FILE, "the Rerun recording"),
+)
+
+
+def key_metrics_table(metrics: Mapping[RunKey, StepMetrics], *, case: str, title: str) -> MetricTable:
+    """Every controller on both plants at ``case``: the step metrics that decide the verdicts."""
+    rows = tuple((k.controller, k.plant, cell(m.settling_time_s), cell(m.overshoot_pct),
+                  cell(m.steady_state_error_rad), cell(m.limit_cycle_pp_rad), cell(m.peak_torque_nm))
+                 for k, m in metrics.items() if k.case == case)
+    return MetricTable(title=title, header=("controller", "plant", "settling (s)", "overshoot (%)",
+                                            "steady-state error (rad)", "oscillation p-p (rad)",
+                                            "peak torque (N m)"), rows=rows)
+
+
+def verdict_line(v: Verdict) -> VerdictLine:
+    """A claim's verdict as one terminal line: the controller judged, the claim, plant, the numbers."""
+    return VerdictLine(holds=v.holds, subject=v.controller, text=f"{v.claim} ({v.plant}): {v.measured}")
+
+
+def reproduce_summary(result: ReproduceResult, *, label: str | None = None) -> Summary:
+    """The terminal summary of a finished :func:`reproduce` (:mod:`twin.presentation.summary`)."""
+    label = label or result.paper_case
+    return Summary(
+        command="reproduce", headline=f"{result.runs} runs in {result.seconds:.1f} s",
+        folder=result.path, verdicts=tuple(verdict_line(v) for v in result.verdicts),
+        table=key_metrics_table(result.metrics, case=result.paper_case, title=f"Key metrics at {label}"),
+        files=SUMMARY_FILES, next_steps=(f"belt-twin review {result.path}",))

@@ -1,0 +1,121 @@
+"""The three controllers of a scenario: build the design-model matrices, call ``controllers``.
+
+``controllers`` never imports ``twin``; this module is the bridge. It builds
+the design model (:func:`twin.reduced.model.design_model`) at the four
+vertices of the inertia box and on an interior grid (for the certificate),
+hands plain matrices and numbers to :func:`controllers.design.design`, and
+turns a :class:`controllers.errors.ControllerError` into a
+:class:`~twin.errors.ParameterError` naming ``design.<name>`` (exit code 2 on
+the command line).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from collections.abc import Callable
+
+from controllers.augmentation import DesignModel
+from controllers.design import DESIGNS, HINF, Design, design
+from controllers.errors import DesignError, SpecError
+from twin.errors import ParameterError
+from twin.reduced.model import LinearModel, design_model
+from twin.runs.loop_models import loop_certificate
+from twin.scenario import Scenario
+from twin.scenario.parameters import InertiaCase
+
+
+def grid_cases(scenario: Scenario) -> tuple[InertiaCase, ...]:
+    """Interior grid of the inertia box: ``grid_points`` per axis at ``(k + 1)/(grid_points + 1)``."""
+    k = scenario.design.grid_points
+    (dmin, dmax), (lmin, lmax) = scenario.box.J_d_star, scenario.box.J_l
+    fractions = [(i + 1) / (k + 1) for i in range(k)]
+    return tuple(InertiaCase(f"grid_{i + 1}_{j + 1}", dmin + a * (dmax - dmin), lmin + b * (lmax - lmin))
+                 for i, a in enumerate(fractions) for j, b in enumerate(fractions))
+
+
+def _model(m: LinearModel) -> DesignModel:
+    return DesignModel(A=m.A, B1=m.B1, B2=m.B2, C=m.C)
+
+
+def design_one(scenario: Scenario, name: str, *, strict: bool = True, loop: bool = True,
+               certified: bool = True) -> Design:
+    """Synthesize and certify one named controller for ``scenario``.
+
+    The design carries both certificates: the design model's
+    (:mod:`controllers.certificate`) and the loop that runs
+    (:func:`twin.runs.loop_models.loop_certificate`, on the dense grid).
+    ``strict=False`` returns a design whose design-model certificate failed,
+    with that certificate, instead of raising; ``loop=False`` leaves the loop
+    certificate out (``None``), ``certified=False`` both certificates (the
+    gains of a search that certifies only its result).
+
+    Raises
+    ------
+    ParameterError
+        ``design.<name>``: an infeasible or uncertifiable specification, or bad input.
+    """
+    if name not in DESIGNS:
+        raise ParameterError("design", name, "one of " + ", ".join(DESIGNS))
+    plant, friction = scenario.plant, name == HINF
+    vertices = scenario.box.vertices()
+    grid = grid_cases(scenario)
+
+    def models(cases):
+        return [_model(design_model(plant, c.J_d_star, c.J_l, friction_states=friction)) for c in cases]
+
+    try:
+        d = design(
+            name, vertices=models(vertices), grid=models(grid), spec=scenario.design,
+            sample_time=scenario.control_period, torque_limit=plant.torque_limit,
+            reference=scenario.reference, encoder_resolution=plant.encoder_resolution,
+            bristle_poles=(plant.linearization_gain_drive, plant.linearization_gain_load) if friction else None,
+            vertex_names=[c.name for c in vertices], grid_names=[c.name for c in grid],
+            friction_free=[_model(design_model(plant, c.J_d_star, c.J_l, friction_states=False))
+                           for c in vertices] if friction else None, strict=strict, certified=certified)
+        return dataclasses.replace(d, loop_certificate=loop_certificate(scenario, d)) if loop and certified else d
+    except DesignError as err:
+        raise ParameterError(f"design.{name}", "specification",
+                             f"a feasible, certifiable design ({err.reason})") from None
+    except SpecError as err:
+        raise ParameterError(f"design.{name}.{err.name}", err.value, err.expected) from None
+
+
+def design_all(scenario: Scenario, *,
+               on_design: Callable[[str, Design, float], None] | None = None) -> dict[str, Design]:
+    """``hinf``, ``hinf_backlash`` and ``robust_lq`` for ``scenario``, in that order.
+
+    ``on_design(name, design, seconds)`` is called after each design with the
+    time it took (synthesis and certificate), e.g. for a progress line.
+    """
+    designs = {}
+    for name in DESIGNS:
+        start = time.perf_counter()
+        designs[name] = design_one(scenario, name)
+        if on_design is not None:
+            on_design(name, designs[name], time.perf_counter() - start)
+    return designs
+
+
+def design_line(name: str, design: Design) -> str:
+    """``designed hinf: gamma = 6.032``: what a progress line says of a finished design."""
+    return f"designed {name}: {design.bound_name} = {design.bound:.4g}"
+
+
+def _finite_json(value):
+    """``value`` with non-finite floats as the strings ``"inf"``, ``"-inf"``, ``"nan"`` (strict JSON)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    if isinstance(value, dict):
+        return {k: _finite_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite_json(v) for v in value]
+    return value
+
+
+def controllers_json(designs: dict[str, Design]) -> bytes:
+    """The ``controllers.json`` payload: one entry per design (:meth:`Design.to_dict`), strict JSON."""
+    data = {name: _finite_json(d.to_dict()) for name, d in designs.items()}
+    return (json.dumps(data, indent=1, allow_nan=False) + "\n").encode()

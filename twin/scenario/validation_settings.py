@@ -1,0 +1,168 @@
+"""The ``[validation]`` section of a scenario: thresholds, Monte Carlo settings, the reduced model's K_L.
+
+Plain frozen dataclasses (no heavy imports: :mod:`twin.scenario` imports this
+module), saved with every scenario and read back from TOML::
+
+    [validation]
+    reduced_K_L_scale = 1.0
+    integration_floor_rms_rad = 2.2e-05
+
+    [validation.thresholds]
+    linearization_rel_error = 0.01
+    consistency_gap_rad = 0.001
+    mismatch_max_rad = 0.1
+    failed_fraction = 0.0
+
+    [validation.monte_carlo]
+    samples = 100
+    seed = 0
+    backlash_pct = 20.0
+    friction_pct = 20.0
+    stiffness_pct = 10.0
+    chunk_size = 16
+    fault_samples = []
+    fault_K_L_scale = 1000000.0
+    physics_timestep = 0.0002
+    physics_integrator = "implicitfast"
+
+Why the defaults are what they are:
+
+``linearization_rel_error = 0.01``
+    The twin's one-step map is MuJoCo's ``implicitfast`` integrator, not the
+    exact flow, and ``mjd_transitionFD`` differentiates by finite differences:
+    the continuous matrices it implies agree with the analytic ones to about
+    1e-3 at 1e-4 s (measured: README, Model-mismatch validation). 1 % is ten
+    times that floor and ten times below the error of a 10 % wrong K_L.
+``consistency_gap_rad = 1e-3``
+    About 2.5 encoder counts (16000 counts/rev: 3.9e-4 rad); the consistent
+    pair's closed-loop gap is ~1e-4 rad (integrator error on the belt mode).
+``mismatch_max_rad = 0.1``
+    The largest load-angle gap between the twin (every effect on) and the
+    reduced model's prediction that still counts as "the design model predicts
+    the plant": 6 % of the paper's pi/2 step, about five half-gaps alpha.
+``failed_fraction = 0.0``
+    A CI gate: no Monte Carlo sample may fail (diverge, be unstable, or not
+    settle) on the twin.
+``backlash_pct = 20``, ``friction_pct = 20``, ``stiffness_pct = 10``
+    Half-widths of the uniform perturbations, in percent of the nominal value:
+    backlash and friction are the least known numbers (paper: one measured
+    backlash; LuGre levels assumed), belt stiffness is an ECP catalogue value.
+``physics_timestep = 2e-4``, ``physics_integrator = "implicitfast"``
+    The Monte Carlo's own physics step, coarser than the reference runs'
+    (``Scenario.physics_timestep``): chosen by ``belt-twin convergence``,
+    where its largest load-angle error against the fine reference stays
+    below 1 % of ``mismatch_max_rad`` and it flips no sample's verdict on a
+    subset run at the fine step (README, "The physics step").
+``fault_K_L_scale = 1e6``
+    The fault injected into the samples listed in ``fault_samples``: their
+    load belt is made a million times stiffer, far beyond what the 1e-4 s
+    timestep can integrate (``h sqrt(K_L / J) >> 2``), so their twin runs
+    diverge. This is the documented way to exercise the failure path (the
+    failed sample is listed with its parameters and the sweep goes on).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from twin.errors import ParameterError, require_finite, require_positive
+from twin.scenario.integration import Integrator, integrator
+
+
+def _require_fraction(name: str, value: float) -> None:
+    require_finite(name, value)
+    if not 0.0 <= value <= 1.0:
+        raise ParameterError(name, value, "a fraction in [0, 1]")
+
+
+def _require_percent(name: str, value: float) -> None:
+    require_finite(name, value)
+    if not 0.0 <= value < 100.0:
+        raise ParameterError(name, value, "a percentage in [0, 100) (a perturbed value stays > 0)")
+
+
+def _require_count(name: str, value: int, low: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise ParameterError(name, value, f"a whole number >= {low}")
+
+
+@dataclass(frozen=True)
+class Thresholds:
+    """Limits of the validation verdicts (module docstring: why these defaults)."""
+
+    linearization_rel_error: float = 0.01  # consistency: relative error of the twin's A, B2, belt mode
+    consistency_gap_rad: float = 1e-3  # consistency: max |theta_l twin - reduced| in closed loop
+    mismatch_max_rad: float = 0.1  # max |theta_l twin - reduced| with every effect on
+    failed_fraction: float = 0.0  # failed Monte Carlo samples per controller, fraction
+
+    def __post_init__(self):
+        require_positive("linearization_rel_error", self.linearization_rel_error)
+        require_positive("consistency_gap_rad", self.consistency_gap_rad)
+        require_positive("mismatch_max_rad", self.mismatch_max_rad)
+        _require_fraction("failed_fraction", self.failed_fraction)
+
+
+#: Most Monte Carlo samples one validation runs: every sample's record is held in memory (about
+#: 6.5 kB each, 3 kB of validation.json; measured on a 40-sample run), so at most about 0.65 GB.
+MAX_SAMPLES = 100_000
+
+
+@dataclass(frozen=True)
+class MonteCarloSettings:
+    """How the Monte Carlo samples are drawn and run (:mod:`twin.validation.sampling`)."""
+
+    samples: int = 100  # number of perturbed plants (0: no Monte Carlo)
+    seed: int = 0  # root of every sample's random stream
+    backlash_pct: float = 20.0  # half-width of the uniform perturbation of alpha, % of nominal
+    friction_pct: float = 20.0  # ... of each disc's LuGre levels F_c, F_s (one factor per disc)
+    stiffness_pct: float = 10.0  # ... of each belt's stiffness K_L, K_drive_belt (one factor each)
+    chunk_size: int = 16  # samples per executor task (the results do not depend on it)
+    fault_samples: tuple[int, ...] = ()  # sample indices run with the injected fault
+    fault_K_L_scale: float = 1e6  # the fault: K_L times this (the twin's integration diverges)
+    physics_timestep: float = 2e-4  # s, the Monte Carlo's MuJoCo step (belt-twin convergence)
+    physics_integrator: Integrator = Integrator.IMPLICITFAST  # MuJoCo's integrator of the Monte Carlo runs
+
+    def __post_init__(self):
+        _require_count("samples", self.samples, 0)
+        if self.samples > MAX_SAMPLES:
+            raise ParameterError("samples", self.samples, f"a whole number in 0..{MAX_SAMPLES} (the records "
+                                                          "of every sample are held in memory)")
+        _require_count("seed", self.seed, 0)
+        for name in ("backlash_pct", "friction_pct", "stiffness_pct"):
+            _require_percent(name, getattr(self, name))
+        _require_count("chunk_size", self.chunk_size, 1)
+        if not isinstance(self.fault_samples, (tuple, list)):
+            raise ParameterError("fault_samples", self.fault_samples, "a list of sample indices >= 0")
+        for i, index in enumerate(self.fault_samples):
+            _require_count(f"fault_samples[{i}]", index, 0)
+        object.__setattr__(self, "fault_samples", tuple(sorted(set(self.fault_samples))))
+        require_positive("fault_K_L_scale", self.fault_K_L_scale)
+        require_positive("physics_timestep", self.physics_timestep)
+        object.__setattr__(self, "physics_integrator", integrator(self.physics_integrator, "physics_integrator"))
+
+
+@dataclass(frozen=True)
+class ValidationSettings:
+    """Everything ``belt-twin validate`` reads from the scenario.
+
+    ``reduced_K_L_scale`` multiplies the reduced model's belt stiffness, and
+    only the reduced model's: 1 is the consistent pair (the same ``K_L`` as
+    the twin). Any other value gives the reduced model a deliberately wrong
+    parameter, which the consistency check must catch (exit code 1): the way
+    to check the check.
+    """
+
+    reduced_K_L_scale: float = 1.0
+    # rad: RMS load-angle error of the reference-run step (implicitfast, 1e-4 s) against the fine reference,
+    # every controller at the four vertices, exact angles (belt-twin convergence; README "The physics step");
+    # each budget entry says whether it is above it. Re-measure it when changing physics_timestep.
+    integration_floor_rms_rad: float = 2.2e-5
+    thresholds: Thresholds = field(default_factory=Thresholds)
+    monte_carlo: MonteCarloSettings = field(default_factory=MonteCarloSettings)
+
+    def __post_init__(self):
+        require_positive("reduced_K_L_scale", self.reduced_K_L_scale)
+        require_positive("integration_floor_rms_rad", self.integration_floor_rms_rad)
+        for name, cls in (("thresholds", Thresholds), ("monte_carlo", MonteCarloSettings)):
+            if not isinstance(getattr(self, name), cls):
+                raise ParameterError(name, getattr(self, name), f"a {cls.__name__}")
