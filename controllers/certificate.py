@@ -1,5 +1,8 @@
 """An independent certificate of a design, computed without the LMI solver.
 
+Size: the independent checks of one certificate (poles, H-infinity norm by frequency sweep,
+sampled loop, step response, LQ cost) share each point's closed-loop matrices.
+
 For each point of the polytope the caller supplies (the four vertices and an
 interior grid of the inertia box, built by the caller since ``controllers``
 cannot build plant models):

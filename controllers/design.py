@@ -1,5 +1,8 @@
 """The three named designs of the paper (section 4) and their result object.
 
+Size: the Design result with its controllers.json record, and the loop it comes from
+(synthesize, check the step's torque, re-weight, certify).
+
 - ``hinf``: the proposed design. Polytopic H-infinity state feedback on the
   six-state model with the linearized friction states, ``w = [d_alpha, r]``.
 - ``hinf_backlash``: the same on the four-state model (backlash only, no

@@ -1,5 +1,8 @@
 """The sampled runtime controller: ``u_k = K x_hat_k`` held over one sample (zero-order hold).
 
+Size: one class, the runtime law (velocity estimate, bristle observer, integrator, anti-windup),
+and its linear realization, which the certificate checks against it to 1e-9.
+
 At every sample ``k`` (period ``T``) :meth:`RuntimeController.step` takes the
 measured angles, the reference and (optionally) exact velocities, and returns
 the motor torque to hold until the next sample. It builds the states it cannot

@@ -1,5 +1,9 @@
 """Build the MuJoCo twin: load the MJCF, write the parameters by element name, switch effects, compile.
 
+Size: one concept, the MjSpec edit from parameters and effect switches to a compiled model. What
+each effect writes depends on the mechanism the others chose (idler merged or a body, slack
+hinge or dead zone), so the writes stay beside one another; this docstring is their map.
+
 ``assets/belt_drive.xml`` holds the mechanism with nominal numbers; this module is
 where the numbers of :mod:`twin.scenario.parameters` enter the model (one source of
 truth): every value is written into the :class:`mujoco.MjSpec` by element name

@@ -1,5 +1,8 @@
 """The mismatch budget: what each physical effect costs the reduced model's prediction.
 
+Size: the table of entries and twin configurations, the batched tasks that run them and the
+assembly of the budget document share that table; split, each part would import the others.
+
 Starting from the consistent pair (:mod:`twin.validation.consistency`), each
 effect of :class:`~twin.scenario.Effects` is switched on alone on the twin,
 then all together; each entry is the load-angle gap
