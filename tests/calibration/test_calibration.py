@@ -6,7 +6,8 @@ driven open-loop by a 3 s ``excite`` profile, its angles given 0.5 count of
 Gaussian noise and read by the 16000-count encoders (``twin.calibration.synthetic``,
 plain ``mj_step``, not the calibration's rollout). The physics step is 2.5e-4 s
 in prior and truth alike (the twin's step is a scenario parameter) to keep the
-fit short.
+fit short. The static levels and Stribeck velocities are moved and fitted on a
+second log, the ramps of a slow profile (the ``breakaway`` fixture).
 """
 
 from __future__ import annotations
@@ -159,6 +160,67 @@ def test_sandwich_covariance_is_the_toolbox_covariance_for_independent_residuals
     Jc = np.repeat(np.ones((100, 1)), 20, axis=0)
     naive = sysid.calculate_intervals([held], Jc)[0][0, 0]
     assert sandwich_covariance(Jc, held, lag=40)[0, 0] > 8 * naive
+
+
+# The breakaway fixture: static levels and Stribeck velocities. The 3 s profile above hardly shows them
+# (moving all four by 15-30 % changes its readings by 0.6 counts RMS against 0.58 of noise), so they get
+# their own log: the ramps segment alone of a profile whose ramps are slow (one 3.7 s triangle to the
+# default 0.08 N m, near the default 12 s profile's 4.8 s cycle), every other parameter at the truth.
+FRICTION_MOVES = {"lugre_drive.static": 1.3, "lugre_drive.stribeck_velocity": 1.25,
+                  "lugre_load.static": 0.85, "lugre_load.stribeck_velocity": 0.8}
+# The load turns slowly only briefly after each breakaway: its Stribeck velocity is not identified by
+# the ramps (95 % half-width ~18 % of the estimate); the report must say so and still hold the truth.
+NOT_IDENTIFIED = {"lugre_load.stribeck_velocity"}
+
+
+@pytest.fixture(scope="module")
+def breakaway(tmp_path_factory):
+    """The ramps of a slow profile played on the README's synthetic machine (``synthetic.MOVES``: every
+    default parameter moved by 10-30 %), calibrated for the static levels and Stribeck velocities from a
+    prior that has every other parameter at the machine's value."""
+    from twin.calibration import synthetic
+    from twin.scenario import save_scenario
+    from twin.scenario.excitation_settings import ExcitationSettings
+
+    root = tmp_path_factory.mktemp("breakaway")
+    base = scenario_from_dict(tomllib.loads(PRIOR))
+    settings = ExcitationSettings(duration=4.0, ramp_fraction=0.95, step_fraction=0.02)
+    base = dataclasses.replace(base, excitation=settings)
+    assert {name: synthetic.MOVES[name] for name in FRICTION_MOVES} == FRICTION_MOVES
+    prior = _moved(base, {k: v for k, v in synthetic.MOVES.items() if k not in FRICTION_MOVES})
+    truth = _moved(base, synthetic.MOVES)
+    profile = excitation_profile(settings, period=prior.control_period, torque_limit=prior.plant.torque_limit)
+    tau = profile.tau[profile.t < profile.segment_of("ramps").end]
+    log = root / "ramps.csv"
+    synthetic_log(truth, tau, noise_counts=NOISE_COUNTS, seed=7, out=log)
+    save_scenario(prior, root / "prior.toml")
+    out = root / "calibrated"
+    assert main(["calibrate", str(log), "--scenario", str(root / "prior.toml"), "--out", str(out),
+                 "--parameters", ",".join(FRICTION_MOVES)]) == 0
+    return {"prior": prior, "truth": truth, "doc": json.loads((out / "calibration.json").read_text()),
+            "report": (out / "report.md").read_text(), "samples": tau.size}
+
+
+def test_static_levels_and_stribeck_velocities_are_recovered_from_the_ramps(breakaway):
+    doc, truth, prior = breakaway["doc"], breakaway["truth"], breakaway["prior"]
+    assert set(doc["parameters"]) == set(FRICTION_MOVES) and doc["log"]["samples"] == breakaway["samples"]
+    for name, p in doc["parameters"].items():
+        true = _value(truth, name)
+        assert p["prior"] == pytest.approx(_value(prior, name))
+        lo, hi = p["interval_95"]
+        assert lo <= true <= hi, (name, true, lo, hi)
+        assert not p["bound_hit"], name
+        if name in NOT_IDENTIFIED:
+            assert not p["identified"] and p["relative_half_width"] > prior.calibration.interval_fraction, p
+            assert f"`plant.{name}`" in breakaway["report"].split("**Not identified by this log**")[1]
+        else:
+            assert p["identified"], (name, p)
+            assert p["estimate"] == pytest.approx(true, rel=0.10), name
+    floor = math.sqrt(NOISE_COUNTS**2 + 1.0 / 12.0)
+    after, before = doc["residual_rms"]["after"]["counts"], doc["residual_rms"]["before"]["counts"]
+    for angle in ("theta_d", "theta_l"):
+        assert after[angle] == pytest.approx(floor, rel=0.15)
+    assert before["both"] > 2 * floor  # the moves show: 2.2 times the noise level
 
 
 @pytest.fixture(scope="module")
