@@ -100,6 +100,40 @@ def test_linear_realization_is_the_step_code(velocity):
         np.testing.assert_allclose(ctl._p, m, rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.parametrize("velocity", ["estimated", "exact"])
+def test_the_realization_names_its_memory_by_what_the_controller_reports(velocity):
+    """``LinearRealization.memory`` labels the rows of ``A``: the memory built by those names
+    from the controller's public estimates (and the last sample's inputs) advances, through
+    the realization, to the estimates the controller reports after the next sample."""
+    rng = np.random.default_rng(5)
+    ctl = RuntimeController(K=rng.normal(size=7), state_names=NAMES6, sample_time=T, bristle_poles=POLES,
+                            velocity=velocity, velocity_filter_time_constant=2e-3)
+    real = linear_realization(ctl)
+    exact = velocity == "exact"
+    ys = rng.normal(size=(20, len(real.inputs)))
+    kw = lambda y: dict(omega_d=y[3], omega_l=y[4]) if exact else {}  # noqa: E731
+    ctl.step(*ys[0][:3], **kw(ys[0]))
+    for y_last, y in zip(ys[:-1], ys[1:]):
+        theta_d, theta_l, r = y_last[:3]
+        named = {"theta_d_prev": theta_d, "theta_l_prev": theta_l,
+                 "omega_d_hat": ctl.velocity_estimates[0], "omega_l_hat": ctl.velocity_estimates[1],
+                 "z_d_hat": ctl.bristle_estimates[0], "z_l_hat": ctl.bristle_estimates[1],
+                 "q": ctl.integrator, "e_prev": r - theta_l}
+        if exact:
+            named["omega_d_prev"], named["omega_l_prev"] = y_last[3], y_last[4]
+        assert set(real.memory) <= set(named) and len(set(real.memory)) == 8
+        m = np.array([named[name] for name in real.memory])
+        u_real = float((real.C @ m + real.D @ y)[0])
+        after = dict(zip(real.memory, real.A @ m + real.B @ y))
+        u = ctl.step(*y[:3], **kw(y))
+        assert u == pytest.approx(u_real, rel=1e-12, abs=1e-12)
+        assert ctl.bristle_estimates == pytest.approx((after["z_d_hat"], after["z_l_hat"]), rel=1e-12, abs=1e-12)
+        assert ctl.velocity_estimates == pytest.approx((after["omega_d_hat"], after["omega_l_hat"]),
+                                                       rel=1e-12, abs=1e-12)
+        assert ctl.integrator == pytest.approx(after["q"], rel=1e-12, abs=1e-12)
+        assert after["e_prev"] == pytest.approx(y[2] - y[1], rel=1e-12, abs=1e-12)
+
+
 @pytest.mark.parametrize("anti_windup", [True, False])
 def test_anti_windup_bounds_the_integrator_under_long_saturation(anti_windup):
     """A blocked load (angles stuck at 0) and a pi/2 reference for 20 s."""
