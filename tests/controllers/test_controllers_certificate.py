@@ -9,7 +9,7 @@ import pytest
 import scipy.signal as sig
 
 from controllers.certificate import certify, hinf_norm, l1_norms, lq_cost, step_response, zoh
-from controllers.spec import DesignSpec
+from controllers.spec import DesignSpec, PoleRegion
 from twin.runs.designs import design_one
 from twin.scenario import Scenario
 
@@ -172,3 +172,99 @@ def test_lq_cost_is_the_integrated_quadratic_cost():
         Sigma = Phi @ Sigma @ Phi.T
     assert lq_cost(A, Q, S) == pytest.approx(float(simpson(values, dx=dt)), rel=1e-7)
     assert lq_cost(A + 0.6 * np.eye(4), Q, S) == math.inf  # no longer Hurwitz
+
+
+# A two-inertia belt drive written out here (drive J_d, load J_l, belt k, c; load torque d),
+# with the integral of e = r - theta_l appended, and a gain placed by hand: the certificate's
+# checks on a design whose poles are known exactly.
+_J_D, _J_L, _K_BELT, _C_BELT = 2e-4, 8e-4, 4.0, 2e-3
+_NAMES = ("theta_d", "theta_l", "omega_d", "omega_l", "int_e")
+
+
+def _pair(zeta: float, wn: float) -> list[complex]:
+    w = wn * math.sqrt(1 - zeta * zeta)
+    return [complex(-zeta * wn, w), complex(-zeta * wn, -w)]
+
+
+def _two_inertia_design(zeta: float):
+    """``(servo model, K, output)``: slowest-damped pole pair ``zeta`` at 40 rad/s, 0.8 at 60, -20."""
+    from controllers.augmentation import PerformanceOutput, ServoModel
+
+    A = np.zeros((5, 5))
+    A[0, 2] = A[1, 3] = 1.0
+    kd, cd, kl, cl = _K_BELT / _J_D, _C_BELT / _J_D, _K_BELT / _J_L, _C_BELT / _J_L
+    A[2, :4] = [-kd, kd, -cd, cd]
+    A[3, :4] = [kl, -kl, cl, -cl]
+    A[4, 1] = -1.0
+    B1 = np.zeros((5, 2))
+    B1[3, 0], B1[4, 1] = 1 / _J_L, 1.0
+    B2 = np.zeros((5, 1))
+    B2[2, 0] = 1 / _J_D
+    K = -sig.place_poles(A, B2, _pair(zeta, 40.0) + _pair(0.8, 60.0) + [-20.0]).gain_matrix[0]
+    return ServoModel(A=A, B1=B1, B2=B2), K, PerformanceOutput(C2=np.eye(5)[[1, 4]], D2=np.zeros((2, 1)))
+
+
+def _certify_one(m, K, output, *, sample_time, region):
+    return certify(K=K, state_names=_NAMES, vertices=[m], grid=(), output=output, bound_name="gamma",
+                   bound=math.inf, region=region, sample_time=sample_time, torque_limit=1.0, reference=0.1,
+                   encoder_resolution=1e-3, torque_check=False)
+
+
+def _hand_sampled_loop(m, K, T, *, estimated: bool) -> np.ndarray:
+    """The sampled loop of ``u_k = K [x_k, q_k]``, ``q_k = q_{k-1} + T (e_{k-1} + e_k) / 2``,
+    ``e = -theta_l`` (reference 0), the plant held over the period; velocities exact, or the
+    backward difference ``(theta_k - theta_{k-1}) / T``. State ``[x_k, (theta_{k-1},) q_{k-1}, e_{k-1}]``."""
+    from scipy.linalg import expm
+
+    E = expm(np.block([[m.A[:4, :4], m.B2[:4]], [np.zeros((1, 5))]]) * T)
+    Phi, Gam = E[:4, :4], E[:4, 4]
+    Kx, Kq = K[:4], K[4]
+    n = 8 if estimated else 6
+    iq, ie = n - 2, n - 1
+    # rows: e_k and q_k as linear maps of the loop state
+    e_k = np.zeros(n)
+    e_k[1] = -1.0
+    q_k = np.zeros(n)
+    q_k[iq], q_k[ie] = 1.0, T / 2
+    q_k += T / 2 * e_k
+    u_k = Kq * q_k
+    u_k[:2] += Kx[:2]
+    if estimated:
+        for i in (0, 1):  # omega_hat_i = (theta_i,k - theta_i,k-1) / T
+            u_k[i] += Kx[2 + i] / T
+            u_k[4 + i] -= Kx[2 + i] / T
+    else:
+        u_k[2:4] += Kx[2:4]
+    M = np.zeros((n, n))
+    M[:4, :4] = Phi
+    M[:4] += np.outer(Gam, u_k)
+    if estimated:
+        M[4, 0] = M[5, 1] = 1.0
+    M[iq], M[ie] = q_k, e_k
+    return M
+
+
+def test_the_certificate_reports_each_velocity_source_s_own_sampled_loop():
+    """The exact and estimated radii are those of the two loops built by hand, which differ."""
+    m, K, output = _two_inertia_design(0.5)
+    T = 5e-3  # |s| T up to 0.3: the backward difference's lag shows in the spectral radius
+    p = _certify_one(m, K, output, sample_time=T, region=PoleRegion.none()).vertices[0]
+    radius = {est: float(np.abs(np.linalg.eigvals(_hand_sampled_loop(m, K, T, estimated=est))).max())
+              for est in (False, True)}
+    assert abs(radius[True] - radius[False]) > 5e-3  # the two sources are told apart
+    assert p.sampled_spectral_radius == pytest.approx(radius[False], rel=1e-9)
+    assert p.sampled_spectral_radius_estimated == pytest.approx(radius[True], rel=1e-9)
+
+
+def test_the_damping_check_passes_at_the_cone_and_fails_just_inside_it():
+    """Poles placed with damping 0.5: a cone of 0.5 holds them (rounding is forgiven), one of
+    0.5 (1 + 1e-7), a damping below the bound by far more than the tolerance, does not."""
+    m, K, output = _two_inertia_design(0.5)
+    ev = np.linalg.eigvals(m.A + m.B2 @ K[None, :])
+    assert float(np.min(-ev.real / np.abs(ev))) == pytest.approx(0.5, rel=1e-11)  # the placement held
+    T = 1e-3
+    at = _certify_one(m, K, output, sample_time=T, region=PoleRegion(min_damping=0.5))
+    assert at.ok, at.failures
+    assert at.vertices[0].min_damping == pytest.approx(0.5, rel=1e-11)
+    below = _certify_one(m, K, output, sample_time=T, region=PoleRegion(min_damping=0.5 * (1 + 1e-7)))
+    assert len(below.failures) == 1 and below.failures[0].startswith("vertex1: damping 0.5 < min_damping")
