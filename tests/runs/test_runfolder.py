@@ -220,6 +220,38 @@ def test_a_refused_partial_folder_is_a_parameter_error_and_creates_nothing(tmp_p
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("failure", ["run", "parents"])
+def test_a_created_parent_that_cannot_be_removed_does_not_hide_the_failure(tmp_path, monkeypatch, failure):
+    """The parents a run created are removed best-effort: if that removal fails at the OS
+    too, the run's own error still propagates, and nothing but the empty parent is left."""
+    created = tmp_path / "new"
+    real_mkdir = Path.mkdir
+
+    def rmdir_refused(self):
+        raise PermissionError(13, "Permission denied", str(self))
+
+    def mkdir(self, *args, **kwargs):
+        if failure == "parents" and self.name == "deeper":
+            raise OSError(28, "No space left on device", str(self))
+        return real_mkdir(self, *args, **kwargs)
+
+    monkeypatch.setattr(Path, "rmdir", rmdir_refused)  # shutil.rmtree calls os.rmdir, not this
+    monkeypatch.setattr(Path, "mkdir", mkdir)
+    if failure == "run":
+        with pytest.raises(RuntimeError, match="^the run failed$"):
+            with atomic_run_folder(created / "deeper" / "run") as run:
+                run.write_text("notes.txt", "x")
+                raise RuntimeError("the run failed")
+    else:
+        with pytest.raises(ParameterError) as info:
+            with atomic_run_folder(created / "deeper" / "run"):
+                pytest.fail("the body must not run")
+        assert info.value.name == "--out" and "No space left on device" in info.value.expected
+    monkeypatch.undo()
+    left = [p.relative_to(tmp_path).as_posix() for p in sorted(tmp_path.rglob("*"))]
+    assert left == (["new", "new/deeper"] if failure == "run" else ["new"])  # no partial folder
+
+
 def test_paths_outside_the_folder_are_refused(tmp_path):
     with pytest.raises(ParameterError) as info:
         with atomic_run_folder(tmp_path / "r") as run:
