@@ -15,6 +15,7 @@ import dataclasses
 import mujoco
 import numpy as np
 import pytest
+from sweeps import triangle_sweep_torque
 
 from twin.plant.builder import BacklashModel, IdlerModel, build_twin
 from twin.plant.physics import TwinPhysics
@@ -173,10 +174,9 @@ def test_slow_sweep_lost_motion_is_two_alpha_at_the_load():
     x, y = np.empty(n), np.empty(n)
     for k in range(n):
         t = k * h
-        ref, rate = ((speed * t, speed) if t < t1 else
-                     (amplitude - speed * (t - t1), -speed) if t < t2 else
-                     (-amplitude + speed * (t - t2), speed))
-        d.ctrl[ids.ctrl_motor] = 2.0 * (ref - d.qpos[ids.qpos_drive]) + 0.05 * (rate - d.qvel[ids.qvel_drive])
+        d.ctrl[ids.ctrl_motor] = triangle_sweep_torque(t, speed=speed, amplitude=amplitude, t1=t1, t2=t2,
+                                                       angle=d.qpos[ids.qpos_drive],
+                                                       velocity=d.qvel[ids.qvel_drive])
         mujoco.mj_step(m, d, round(h / H))
         x[k], y[k] = d.qpos[ids.qpos_drive] / G_DL, d.qpos[ids.qpos_load]
     assert physics.warnings() == 0

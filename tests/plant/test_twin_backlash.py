@@ -10,6 +10,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from sweeps import triangle_sweep_torque  # noqa: E402
 
 from twin.errors import ParameterError  # noqa: E402
 from twin.plant.builder import BacklashModel, build_twin, gap_penetration_bound  # noqa: E402
@@ -49,10 +50,9 @@ def sweep(effects: Effects, *, case=BOX.paper_case(), speed=0.1, amplitude=0.2) 
     overshoot = slack_speed = contact = 0.0
     for k in range(n):
         t = k * h
-        ref, rate = ((speed * t, speed) if t < t1 else
-                     (amplitude - speed * (t - t1), -speed) if t < t2 else
-                     (-amplitude + speed * (t - t2), speed))
-        d.ctrl[ids.ctrl_motor] = 2.0 * (ref - d.qpos[ids.qpos_drive]) + 0.05 * (rate - d.qvel[ids.qvel_drive])
+        d.ctrl[ids.ctrl_motor] = triangle_sweep_torque(t, speed=speed, amplitude=amplitude, t1=t1, t2=t2,
+                                                       angle=d.qpos[ids.qpos_drive],
+                                                       velocity=d.qvel[ids.qvel_drive])
         mujoco.mj_step(m, d, round(h / H))
         x[k], y[k] = d.qpos[ids.qpos_drive] / G_DL, d.qpos[ids.qpos_load]
         overshoot = max(overshoot, abs(physics.backlash_angle()) - ALPHA)
