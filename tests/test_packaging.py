@@ -62,7 +62,9 @@ def test_wheel_contains_the_packages_and_the_assets(wheel):
             zf.read(next(n for n in names if n.endswith(".dist-info/METADATA"))).decode())
     assert re.search(r"^belt-twin = twin\.cli:main$", entry_points, re.M)
     requires = metadata.get_all("Requires-Dist")
-    assert any(r.replace(" ", "").startswith("mujoco[sysid]>=4.0.1") for r in requires)  # the toolbox: calibrate
+    mujoco = [r.replace(" ", "") for r in requires if r.startswith("mujoco")]
+    assert len(mujoco) == 1 and mujoco[0].startswith("mujoco[sysid]")  # the toolbox: calibrate
+    assert set(mujoco[0].removeprefix("mujoco[sysid]").split(",")) == {">=4.0.1", "<4.2"}  # the pin of pyproject
     assert "test" in metadata.get_all("Provides-Extra")
 
 
