@@ -12,18 +12,22 @@ the operating points the loop actually visits:
 - **rest** (``v = 0``, bristles relaxed): the plant's LuGre is the pre-sliding
   spring ``z' = v``, friction ``sigma0 z + sigma1 v``; the LuGre observer
   likewise integrates the angle increment (``phi = 1``, ``b = T``);
-- **manoeuvre** (steady sliding at the step's speed): ``dz' = b dv - a dz``
-  with ``a = sigma0 |v| / g(v)`` and ``b = |v| g'(v) / g(v)`` (Stribeck slope,
-  about zero well above ``v_s``); the observer's update linearized alike;
+- **sliding** (steady sliding at a speed): ``dz' = b dv - a dz`` with
+  ``a = sigma0 |v| / g(v)`` and ``b = |v| g'(v) / g(v)`` (the Stribeck slope);
+  the observer's update linearized alike. The scenario's certificate uses rest
+  alone (:mod:`twin.runs.loop_models` says why: at the step's speed ``b`` is
+  zero and the loop is the friction-free one; near the Stribeck speed steady
+  sliding is no equilibrium of the position loop);
 - with the paper's eq. 22 filter selected as the observer, the filter itself
   (it is linear) on the plant at either point.
 
 Each is checked on every point the caller gives (the vertices and a dense grid
 of the inertia box), with no computation delay and with a one-sample delay
 (``u_k`` computed from the samples at ``k`` is applied over ``[t_{k+1},
-t_{k+2})``), with the plant's friction and with it removed. The margin: the
+t_{k+2})``), with the plant's friction and with it removed. The bound: the
 sampled spectral radius must not exceed ``exp(-min_decay_rate T)``, a decay
-of at least ``min_decay_rate`` 1/s.
+of at least ``min_decay_rate`` 1/s (a stability test, not a robustness
+margin: those are :mod:`controllers.margins`).
 
 At rest the plant's bristle deflection and the observer's estimate each keep
 a memory of where the disc stuck: ``z - theta`` is conserved (``l' M = l'``,
@@ -37,6 +41,10 @@ fails.
 
 A design that is stable with the friction but not without it is stable only
 because it cancels the friction it models: :attr:`LoopCertificate.relies_on_friction`.
+
+The certificate may carry the loop's robustness margins (disk, gain and
+delay margins at the plant input, :mod:`controllers.margins`), computed for
+final designs only (they cost about as much as the certificate).
 """
 
 from __future__ import annotations
@@ -44,12 +52,16 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from controllers.certificate import zoh
 from controllers.errors import SpecError
 from controllers.runtime import BristleCurve, LinearRealization, RuntimeController, VelocitySource, linear_realization
+
+if TYPE_CHECKING:
+    from controllers.margins import BoxMargins
 
 INVARIANT_TOLERANCE = 1e-10  # singular value of (M - I)', relative, below which l' M = l' is an exact invariant
 SUPPORT_TOLERANCE = 1e-6  # a unit invariant with less than this outside the bristle coordinates is theirs
@@ -118,37 +130,55 @@ def discretize(plant: LoopPlant, sample_time: float) -> tuple[np.ndarray, np.nda
     return zoh(np.asarray(plant.A, dtype=float), np.asarray(plant.B, dtype=float).reshape(-1, 1), sample_time)
 
 
-def loop_matrix(plant: LoopPlant | tuple[np.ndarray, np.ndarray], law: LinearRealization, *,
-                sample_time: float, delay: int) -> np.ndarray:
-    """``M`` of the homogeneous sampled loop (reference and measurement errors zero).
-
-    ``plant`` is a :class:`LoopPlant` or its :func:`discretize` ``(Phi, Gamma)``.
-    ``delay = 0``: ``xi = [x, m]``, ``u_k = C m + D y_k`` held over ``[t_k, t_{k+1})``.
-    ``delay = 1``: ``xi = [x, m, u_prev]``, the torque applied over ``[t_k, t_{k+1})``
-    is the one computed at ``t_{k-1}``.
-    """
-    if delay not in (0, 1):
-        raise SpecError("delay", delay, "0 or 1 sample")
-    Phi, Gam = discretize(plant, sample_time) if isinstance(plant, LoopPlant) else plant
-    n = Phi.shape[0]
+def measured_output(law: LinearRealization, n: int) -> np.ndarray:
+    """``C_y``: the plant's states (``n`` of them) that the law's inputs read (the reference row is 0)."""
     Cy = np.zeros((len(law.inputs), n))
     for i, name in enumerate(law.inputs):
         if name in _MEASURED:
             Cy[i, _MEASURED[name]] = 1.0
+    return Cy
+
+
+def loop_matrix(plant: LoopPlant | tuple[np.ndarray, np.ndarray], law: LinearRealization, *,
+                sample_time: float, delay: int, gain: float = 1.0) -> np.ndarray:
+    """``M`` of the homogeneous sampled loop (reference and measurement errors zero).
+
+    ``plant`` is a :class:`LoopPlant` or its :func:`discretize` ``(Phi, Gamma)``.
+    ``delay = 0``: ``xi = [x, m]``, ``u_k = C m + D y_k`` held over ``[t_k, t_{k+1})``.
+    ``delay = d >= 1``: ``xi = [x, m, u_{k-1}, ..., u_{k-d}]``, the torque applied over
+    ``[t_k, t_{k+1})`` is the one computed at ``t_{k-d}``. ``gain`` multiplies the
+    torque at the plant input (1: the law as it is).
+    """
+    if isinstance(delay, bool) or not isinstance(delay, (int, np.integer)) or delay < 0:
+        raise SpecError("delay", delay, "a whole number of samples >= 0")
+    Phi, Gam = discretize(plant, sample_time) if isinstance(plant, LoopPlant) else plant
+    n = Phi.shape[0]
+    Cy = measured_output(law, n)
     nm = law.A.shape[0]
     size = n + nm + delay
     M = np.zeros((size, size))
     if delay == 0:
-        M[:n, :n] = Phi + Gam @ law.D @ Cy
-        M[:n, n:] = Gam @ law.C
+        M[:n, :n] = Phi + gain * Gam @ law.D @ Cy
+        M[:n, n:] = gain * Gam @ law.C
     else:
         M[:n, :n] = Phi
-        M[:n, n + nm:] = Gam
-        M[n + nm:, :n] = law.D @ Cy
-        M[n + nm:, n:n + nm] = law.C
+        M[:n, size - 1:] = gain * Gam  # u_{k-d}
+        M[n + nm:n + nm + 1, :n] = law.D @ Cy  # u_k
+        M[n + nm:n + nm + 1, n:n + nm] = law.C
+        for j in range(1, delay):  # u_{k-j} moves one slot down
+            M[n + nm + j, n + nm + j - 1] = 1.0
     M[n:n + nm, :n] = law.B @ Cy
     M[n:n + nm, n:n + nm] = law.A
     return M
+
+
+def invariant_support(n: int, observer: str) -> list[int]:
+    """The coordinates of the loop state whose exact invariants are deflated (module docstring).
+
+    ``n`` plant states (6: with bristles); the law's memory follows them.
+    """
+    plant_z = [0, 1, 4, 5] if n == 6 else []  # theta_d, theta_l, z_d, z_l
+    return plant_z + ([n, n + 1, n + 4, n + 5] if observer == "lugre" else [])
 
 
 def deflated_spectral_radius(M: np.ndarray, support: Sequence[int] | None = None) -> tuple[float, int]:
@@ -204,6 +234,7 @@ class LoopCertificate:
     checks: tuple[LoopCheck, ...]
     relies_on_friction: bool
     failures: tuple[str, ...]
+    margins: tuple[BoxMargins, ...] | None = None  # per operating point; None: not computed
 
     @property
     def ok(self) -> bool:
@@ -219,7 +250,22 @@ class LoopCertificate:
                 "sample_time": self.sample_time, "min_decay_rate": self.min_decay_rate,
                 "radius_bound": self.radius_bound, "points": self.points,
                 "relies_on_friction": self.relies_on_friction,
-                "checks": [asdict(c) for c in self.checks]}
+                "checks": [asdict(c) for c in self.checks],
+                "margins": None if self.margins is None else [m.to_dict() for m in self.margins]}
+
+
+def observer_kind(ctl: RuntimeController, bristle_friction: Sequence[BristleCurve] | None) -> str:
+    """``"lugre"``, ``"linear"`` (the eq. 22 filter) or ``"none"`` (a law without bristle states)."""
+    return "none" if ctl.bristle_poles is None else ("lugre" if bristle_friction is not None else "linear")
+
+
+def operating_law(ctl: RuntimeController, bristle_friction: Sequence[BristleCurve] | None,
+                  speeds: tuple[float, float]) -> LinearRealization:
+    """The runtime law's linear realization at an operating point (the LuGre observer linearized there)."""
+    update = None
+    if observer_kind(ctl, bristle_friction) == "lugre":
+        update = tuple(bristle_update(c, v, ctl.sample_time) for c, v in zip(bristle_friction, speeds))
+    return linear_realization(ctl, bristle_update=update)
 
 
 def certify_loop(*, K: Sequence[float], state_names: Sequence[str], sample_time: float,
@@ -255,7 +301,7 @@ def certify_loop(*, K: Sequence[float], state_names: Sequence[str], sample_time:
                             bristle_poles=bristle_poles, velocity=velocity,
                             velocity_filter_time_constant=velocity_filter_time_constant)
     T = ctl.sample_time
-    observer = "none" if ctl.bristle_poles is None else ("lugre" if bristle_friction is not None else "linear")
+    observer = observer_kind(ctl, bristle_friction)
     bound = math.exp(-min_decay_rate * T)
     checks, failures = [], []
     discrete = {}  # id(plant list) -> its points discretized once
@@ -263,10 +309,7 @@ def certify_loop(*, K: Sequence[float], state_names: Sequence[str], sample_time:
     for op in operating_points:
         if op.name not in plants or len(plants[op.name]) != n_points:
             raise SpecError("plants", op.name, f"{n_points} linearized plants at operating point {op.name!r}")
-        update = None
-        if observer == "lugre":
-            update = tuple(bristle_update(c, v, T) for c, v in zip(bristle_friction, op.speeds))
-        law = linear_realization(ctl, bristle_update=update)
+        law = operating_law(ctl, bristle_friction, op.speeds)
         for friction, pool in ((True, plants[op.name]), (False, friction_free)):
             key = id(pool)
             if key not in discrete:
@@ -274,11 +317,8 @@ def certify_loop(*, K: Sequence[float], state_names: Sequence[str], sample_time:
             for delay in delays:
                 worst = (-1.0, "", 0)
                 for name, pd in discrete[key]:
-                    n = pd[0].shape[0]
-                    plant_z = [0, 1, 4, 5] if n == 6 else []  # theta_d, theta_l, z_d, z_l
-                    support = plant_z + ([n, n + 1, n + 4, n + 5] if observer == "lugre" else [])
                     rho, k = deflated_spectral_radius(loop_matrix(pd, law, sample_time=T, delay=delay),
-                                                      support)
+                                                      invariant_support(pd[0].shape[0], observer))
                     if not rho <= worst[0]:
                         worst = (rho, name, k)
                 ok = bool(worst[0] <= bound)

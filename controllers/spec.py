@@ -199,16 +199,12 @@ class LoopCertificateSpec:
         most ``exp(-min_decay_rate T)`` (``1 - 1e-5`` at 1 ms). Small on
         purpose: at rest the integrator works against the bristles'
         pre-sliding stiffness, a creep mode of 0.01-0.06 1/s in every design
-        (README "Certificate of the loop that runs").
-    manoeuvre_load_speed
-        The load's speed at which the loop is linearized in steady sliding,
-        rad/s (the drive's through ``g_dl``): the pi/2 step covered in about
-        one second.
+        (README "Certificate of the loop that runs"). A stability test, not a
+        robustness margin (:mod:`controllers.margins`).
     """
 
     grid_points: int = 11
     min_decay_rate: float = 0.01  # 1/s
-    manoeuvre_load_speed: float = 1.5  # rad/s
 
     def __post_init__(self):
         g = self.grid_points
@@ -217,8 +213,6 @@ class LoopCertificateSpec:
         if _finite("loop.min_decay_rate", self.min_decay_rate) < 0:
             raise SpecError("loop.min_decay_rate", self.min_decay_rate, "a decay rate >= 0 (1/s)")
         object.__setattr__(self, "min_decay_rate", float(self.min_decay_rate))
-        object.__setattr__(self, "manoeuvre_load_speed",
-                           _positive("loop.manoeuvre_load_speed", self.manoeuvre_load_speed))
 
 
 def _hinf_default() -> HinfSpec:

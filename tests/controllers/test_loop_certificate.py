@@ -8,13 +8,20 @@ import numpy as np
 import pytest
 
 from controllers.certificate import zoh
-from controllers.loop_certificate import (LoopPlant, bristle_update, deflated_spectral_radius, loop_matrix,
-                                          sliding_jacobian)
+from controllers.loop_certificate import (LoopPlant, OperatingPoint, bristle_update, certify_loop,
+                                          deflated_spectral_radius, loop_matrix, sliding_jacobian)
 from controllers.runtime import RuntimeController, linear_realization
 from twin.runs.closed_loop import bristle_curves
 from twin.runs.designs import design_one
 from twin.runs.loop_models import linearized_plant, operating_points
 from twin.scenario import Scenario
+
+STEP_LOAD_SPEED = 1.5  # rad/s: the pi/2 step covered in about one second
+
+
+def _step_speeds(sc: Scenario) -> tuple[float, float]:
+    """Steady sliding at the step's speed: (drive, load), the drive's through g_dl."""
+    return sc.plant.transmission.g_dl * STEP_LOAD_SPEED, STEP_LOAD_SPEED
 
 # its module-scoped fixtures are built once: the whole file runs on one xdist worker (pyproject.toml)
 pytestmark = pytest.mark.xdist_group("loop_certificate")
@@ -29,22 +36,22 @@ def hand_hinf():
 def _simulate(plant: LoopPlant, ctl: RuntimeController, x0: np.ndarray, *, delay: int, steps: int):
     """The runtime controller's own step() on the ZOH-discretized linear plant, reference 0."""
     Phi, Gam = zoh(plant.A, plant.B, ctl.sample_time)
-    x, u_prev, states = x0.copy(), 0.0, []
+    x, past, states = x0.copy(), [0.0] * delay, []  # past: u_{k-1}, ..., u_{k-d}
     ctl.reset()
     for k in range(steps):
         u = ctl.step(float(x[0]), float(x[1]), 0.0)
         memory = list(ctl._p)
-        states.append(np.concatenate([x, memory, [u]]))
-        x = Phi @ x + Gam[:, 0] * (u if delay == 0 else u_prev)
-        u_prev = u
+        states.append(np.concatenate([x, memory, [u], past[:-1]]))
+        x = Phi @ x + Gam[:, 0] * (past[-1] if delay else u)
+        past = [u, *past[:-1]]
     return states
 
 
-@pytest.mark.parametrize("delay", [0, 1])
+@pytest.mark.parametrize("delay", [0, 1, 3])
 def test_the_sampled_loop_is_the_runtime_controller_step_by_step(hand_hinf, delay):
     sc = Scenario()
     case = sc.box.vertices()[3]
-    plant = linearized_plant(sc.plant, case, operating_points(sc)[1].speeds)  # sliding at the step's speed
+    plant = linearized_plant(sc.plant, case, _step_speeds(sc))  # sliding at the step's speed
     ctl = hand_hinf.runtime_controller(torque_limit=None)  # eq. 22 filter, estimated velocities
     M = loop_matrix(plant, linear_realization(ctl), sample_time=ctl.sample_time, delay=delay)
     x0 = np.array([0.02, -0.01, 0.3, -0.2, 1e-4, -2e-4])
@@ -53,17 +60,18 @@ def test_the_sampled_loop_is_the_runtime_controller_step_by_step(hand_hinf, dela
     # xi_k = [x_k, memory after step k-1 (, u_{k-1})]; the first memory is the one step() starts from
     ctl.reset()
     ctl._start(x0[0], x0[1], 0.0, None, None)
-    xi = np.concatenate([x0, ctl._p] + ([[0.0]] if delay else []))
+    xi = np.concatenate([x0, ctl._p, np.zeros(delay)])
     for k in range(1, 400):
         xi = M @ xi
-        expect = np.concatenate([sim[k][:n], sim[k - 1][n:n + nm]] + ([[sim[k - 1][-1]]] if delay else []))
+        # [x_k, memory after step k-1, u_{k-1}, ..., u_{k-d}]
+        expect = np.concatenate([sim[k][:n], sim[k - 1][n:n + nm], sim[k - 1][n + nm:n + nm + delay]])
         np.testing.assert_allclose(xi, expect, rtol=0, atol=1e-9 * max(1.0, np.abs(expect).max()))
 
 
 def test_the_lugre_observer_linearization_matches_finite_differences():
     sc = Scenario()
     T = sc.control_period
-    for curve, v in zip(bristle_curves(sc.plant), operating_points(sc)[1].speeds):
+    for curve, v in zip(bristle_curves(sc.plant), _step_speeds(sc)):
         g = curve.coulomb + (curve.static - curve.coulomb) * math.exp(-abs(v / curve.stribeck_velocity) ** 2)
         z0 = g / curve.sigma0  # steady sliding
         h = 1e-6
@@ -101,3 +109,32 @@ def test_a_design_that_cancels_friction_is_flagged(hand_hinf):
     assert rest[(True, 0)].invariants == 4  # plant and observer bristles at rest: z - theta conserved
     # the gain that does it: the drive bristle gain close to the bristle stiffness
     assert hand_hinf.K[4] == pytest.approx(Scenario().plant.lugre_drive.sigma0, rel=0.1)
+
+
+def test_the_certificate_linearizes_at_rest_alone_and_why(hand_hinf):
+    """Sliding at the step's speed is the friction-free loop; at the steepest Stribeck slope it is unstable."""
+    sc = Scenario()
+    assert [op.name for op in operating_points(sc)] == ["rest"]
+    assert all(c.operating_point == "rest" for c in hand_hinf.loop_certificate.checks)
+    f = sc.plant.lugre_load
+    v = f.stribeck_velocity * ((f.stribeck_exponent - 1) / f.stribeck_exponent) ** (1 / f.stribeck_exponent)
+    h = 1e-7  # the load's Stribeck curve g(v) is steepest there: |g'| largest
+    slope = [(abs(_g(f, v + h) - _g(f, v - h)) / (2 * h)) for v in (0.9 * v, v, 1.1 * v)]
+    assert slope[1] > slope[0] and slope[1] > slope[2]
+    g = sc.plant.transmission.g_dl
+    ops = (OperatingPoint("step", _step_speeds(sc)), OperatingPoint("stribeck", (g * v, v)))
+    cases = sc.box.vertices()
+    d = hand_hinf
+    cert = certify_loop(K=d.K, state_names=d.state_names, sample_time=d.sample_time, bristle_poles=d.bristle_poles,
+                        velocity="estimated", velocity_filter_time_constant=d.velocity_filter_time_constant,
+                        bristle_friction=bristle_curves(sc.plant), operating_points=ops,
+                        plants={op.name: [linearized_plant(sc.plant, c, op.speeds) for c in cases] for op in ops},
+                        friction_free=[linearized_plant(sc.plant, c, None) for c in cases], min_decay_rate=0.01,
+                        delays=(0,))
+    radius = {(c.operating_point, c.friction): c.spectral_radius for c in cert.checks}
+    assert radius[("step", True)] == pytest.approx(radius[("step", False)], rel=1e-12)  # nothing to add
+    assert radius[("stribeck", True)] > 1.005  # negative damping: steady sliding there is not held
+
+
+def _g(f, v: float) -> float:
+    return f.coulomb + (f.static - f.coulomb) * math.exp(-abs(v / f.stribeck_velocity) ** f.stribeck_exponent)

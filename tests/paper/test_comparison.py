@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 
 import numpy as np
 import pytest
@@ -71,8 +72,12 @@ def test_certified_matched_designs_hold_on_the_dense_grid(folder):
         assert loop["ok"] and not loop["relies_on_friction"], name
         assert loop["points"] == 121
         checks = {(c["operating_point"], c["friction"], c["delay"]) for c in loop["checks"]}
-        assert checks == {(op, f, d) for op in ("rest", "manoeuvre") for f in (True, False) for d in (0, 1)}
+        assert checks == {("rest", f, d) for f in (True, False) for d in (0, 1)}
         assert all(c["spectral_radius"] <= loop["radius_bound"] for c in loop["checks"])
+        [margins] = loop["margins"]  # the matched designs are final: their margins are computed
+        assert margins["points"] == 121 and not margins["unstable_points"] and margins["delay_test_agrees"]
+        assert margins["tolerated_delay_samples"] == math.ceil(margins["delay_margin_samples"]) - 1 >= 1
+        assert margins["gain_margin"] > 1 and 0 < margins["disk_margin"] < 2
         assert data[name]["certificate"]["ok"] and data[name]["lyapunov_condition"] > 1
     doc = json.loads((folder / "comparison.json").read_text())
     assert all(p["certified"] for p in doc["fronts"]["hinf"])  # no hinf of the family cancels friction
@@ -90,11 +95,6 @@ def test_the_matched_hinf_feeds_back_no_bristle_estimate(folder):
     free = hinf["vertices"][4]
     A = np.array(free["A"])
     assert np.all(A[2:4, 4:6] == 0.0) and A[4, 2] == A[5, 3] == 1.0  # no friction on the discs, bristles kept
-    # without friction the structured law's loop is the mechanical loop alone: the same radius
-    # with and without the (unused) bristle observer, at rest and sliding
-    without = {c["operating_point"]: c["spectral_radius"] for c in hinf["loop_certificate"]["checks"]
-               if not c["friction"] and c["delay"] == 0}
-    assert without["rest"] == pytest.approx(without["manoeuvre"], rel=1e-12)
 
 
 def test_comparison_json_contract(doc, folder):
@@ -119,7 +119,15 @@ def test_comparison_json_contract(doc, folder):
     for v in doc["verdicts"]:
         assert set(v) >= {"claim", "controller", "plant", "case", "definition", "holds", "measured", "evidence"}
     assert (folder / "figures" / "front_iae_torque.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "## Fair comparison" in (folder / "report.md").read_text()
+    report = (folder / "report.md").read_text()
+    assert "## Fair comparison" in report
+    for name, d in doc["designs"].items():  # the margins beside IAE, as comparison.json has them
+        [m] = d["certificate"]["margins"]
+        row = next(line for line in report.splitlines() if line.startswith(f"| {name} |"))
+        cells = [c.strip() for c in row.split("|")[1:-1]]
+        assert cells[4:7] == [f"{m['disk_gain_margin_db']:.3g} / {m['disk_phase_margin_deg']:.3g}",
+                              f"{m['gain_margin']:.3g}",
+                              f"{m['delay_margin_samples']:.3g} ({m['tolerated_delay_samples']} tolerated)"]
     for name in doc["designs"]:
         for case in SMALL.box.cases():
             traj = read_trajectory(folder / "trajectories" / f"{name}__twin__{case.name}.csv")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Callable, Iterable, Mapping
 
 from twin.paper.claims import Verdict
@@ -13,16 +14,38 @@ from twin.runs.mismatch import LoadAngleGap
 from twin.scenario import Scenario
 
 
+MARGIN_HEADER = ("disk margin at the plant input: gain (dB) / phase (deg)", "gain margin (x)",
+                 "delay margin (samples)")
+
+
+def _margin(value) -> float:
+    """A margin read back from JSON: infinite where written as ``null`` or ``"inf"`` (nothing limits it)."""
+    return math.inf if value is None or value == "inf" else float(value)
+
+
+def margin_cells(margins: list[dict] | None) -> tuple[str, str, str]:
+    """The loop's smallest margins over the box (``loop_certificate.margins``), as table cells."""
+    if not margins:
+        return ("not run",) * 3
+    disk = min(margins, key=lambda m: _margin(m["disk_margin"]))
+    delay = min(margins, key=lambda m: _margin(m["delay_margin_samples"]))
+    return (f"{_margin(disk['disk_gain_margin_db']):.3g} / {_margin(disk['disk_phase_margin_deg']):.3g}",
+            f"{min(_margin(m['gain_margin']) for m in margins):.3g}",
+            f"{_margin(delay['delay_margin_samples']):.3g} ({delay['tolerated_delay_samples']} tolerated)")
+
+
 def controllers_section(controllers: Mapping[str, dict]) -> list[str]:
-    """The designs: objective, certificate, fastest pole, gains."""
+    """The designs: objective, certificate, fastest pole, the loop's margins, gains."""
     rows = []
     for name, c in controllers.items():
-        cert = c["certificate"]
+        cert, loop = c["certificate"], c.get("loop_certificate") or {}
         fastest = max((p["max_pole_magnitude"] for p in cert["vertices"]), default=None)
         rows.append((name, c["objective"], c[c["objective"]], c["solver_status"],
                      "yes" if cert["ok"] else "NO: " + "; ".join(cert["failures"]), fastest,
+                     *margin_cells(loop.get("margins")),
                      "[" + ", ".join(f"{k:.4g}" for row in c["K"] for k in row) + "]"))
-    return markdown_table(("controller", "objective", "value", "solver", "certified", "fastest pole (rad/s)", "K"), rows)
+    return markdown_table(("controller", "objective", "value", "solver", "certified", "fastest pole (rad/s)",
+                           *MARGIN_HEADER, "K"), rows)
 
 
 def metrics_section(metrics: Mapping[RunKey, StepMetrics], cases: Iterable[str], *,

@@ -22,7 +22,7 @@ from controllers.design import DESIGNS, HINF, Design, design
 from controllers.errors import DesignError, SpecError
 from twin.errors import ParameterError
 from twin.reduced.model import LinearModel, design_model
-from twin.runs.loop_models import loop_certificate
+from twin.runs.loop_models import loop_certificate, with_margins
 from twin.scenario import Scenario
 from twin.scenario.parameters import InertiaCase
 
@@ -87,13 +87,15 @@ def design_all(scenario: Scenario, *,
                on_design: Callable[[str, Design, float], None] | None = None) -> dict[str, Design]:
     """``hinf``, ``hinf_backlash`` and ``robust_lq`` for ``scenario``, in that order.
 
-    ``on_design(name, design, seconds)`` is called after each design with the
-    time it took (synthesis and certificate), e.g. for a progress line.
+    The final designs: each loop certificate carries the loop's margins
+    (:func:`twin.runs.loop_models.with_margins`). ``on_design(name, design,
+    seconds)`` is called after each design with the time it took (synthesis,
+    certificates and margins), e.g. for a progress line.
     """
     designs = {}
     for name in DESIGNS:
         start = time.perf_counter()
-        designs[name] = design_one(scenario, name)
+        designs[name] = with_margins(scenario, design_one(scenario, name))
         if on_design is not None:
             on_design(name, designs[name], time.perf_counter() - start)
     return designs

@@ -12,6 +12,7 @@ from collections.abc import Mapping
 
 import matplotlib
 
+from twin.paper.report import MARGIN_HEADER, margin_cells
 from twin.presentation.palette import controller_colour
 from twin.presentation.png import png_bytes
 from twin.presentation.tables import markdown_table
@@ -70,15 +71,16 @@ def front_png(doc: Mapping) -> bytes:
 
 
 def matched_table(doc: Mapping) -> list[str]:
-    """Per design: matched W_e, effort, metrics at both cases, backlash cost, certificates."""
+    """Per design: matched W_e, effort, metrics at both cases (the loop's margins beside IAE), backlash, certificates."""
     rows = []
     for name, d in doc["designs"].items():
         pc, wv, b, c = d["metrics"]["paper_case"], d["metrics"]["worst_vertex"], d["backlash"], d["certificate"]
-        rows.append((name, d["W_e"], d["twin_peak_torque_nm"], pc["iae"], pc["settling_time_s"], pc["overshoot_pct"],
+        rows.append((name, d["W_e"], d["twin_peak_torque_nm"], pc["iae"], *margin_cells(c.get("margins")),
+                     pc["settling_time_s"], pc["overshoot_pct"],
                      pc["steady_state_error_rad"], pc["peak_torque_nm"], f"{d['worst_vertex']}: {_fmt(wv['iae'])}",
                      b["iae_increase_pct"], b["rms_deviation_rad"], c["status"],
                      "yes" if c["relies_on_friction"] else "no", c["lyapunov_condition"]))
-    return markdown_table(("design", "W_e", "effort (N m)", "IAE (rad s)", "settling (s)", "overshoot (%)",
+    return markdown_table(("design", "W_e", "effort (N m)", "IAE (rad s)", *MARGIN_HEADER, "settling (s)", "overshoot (%)",
                            "steady-state error (rad)", "peak torque, counts (N m)", "worst vertex: IAE",
                            "backlash: IAE +%", "backlash: RMS dev. (rad)", "certificates",
                            "relies on friction", "cond(X)"), rows, fmt=_fmt)
@@ -132,9 +134,12 @@ def fair_comparison_section(doc: Mapping, *, figure: str) -> list[str]:
         f"![Trade-off fronts]({figure})",
         "",
         "Certificates: the design model's (poles, region, bound, sampled loop, linear step) and the loop that "
-        "runs (the runtime law's velocity estimate, bristle observer and integrator, linearized at rest and "
-        "at the manoeuvre's speed, with and without a one-sample delay and the friction, on the dense grid; "
-        "controllers.json). A point that fails either is shown as uncertified with the first failure.",
+        "runs (the runtime law's velocity estimate, bristle observer and integrator, linearized at rest, "
+        "with and without a one-sample delay and the friction, on the dense grid; controllers.json). A point "
+        "that fails either is shown as uncertified with the first failure. Margins: the smallest over the dense "
+        "grid of the sampled loop that runs, broken at the plant input (python-control): the balanced disk "
+        "margin as simultaneous gain and phase, the gain increase, and the extra samples of delay (with the "
+        "whole samples a direct test tolerates).",
         "",
         *front_table(doc),
         "",

@@ -23,6 +23,7 @@ from twin.paper.comparison.front import (BacklashSensitivity, FrontPoint, backla
                                          case_run_task, certificate_status, front_point_task, front_weights)
 from twin.paper.comparison.matching import MatchedDesign, match_design
 from twin.process.progress import Progress
+from twin.runs.loop_models import with_margins
 from twin.runs.metrics import METRIC_KEYS, StepMetrics
 from twin.runs.trajectory import Trajectory
 from twin.scenario import Scenario
@@ -103,7 +104,8 @@ class Comparison:
                     "loop_points": loop.points,
                     "worst_with_friction": loop.worst(friction=True).spectral_radius,
                     "worst_without_friction": loop.worst(friction=False).spectral_radius,
-                    "loop_failures": list(loop.failures)},
+                    "loop_failures": list(loop.failures),
+                    "margins": None if loop.margins is None else [b.to_dict() for b in loop.margins]},
             }
             out["fronts"][name] = [p.to_dict() for p in d.front]
         out["verdicts"] = [dataclasses.asdict(v) for v in self.verdicts()]
@@ -164,6 +166,7 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
                   for name in names for c in cases}
         closed_f = {name: ex.submit(case_run_task, scenario, matched[name].design, paper, True)
                     for name in names}
+        margins_f = {name: ex.submit(with_margins, scenario, matched[name].design) for name in names}
         runs = {}
         for key, f in runs_f.items():
             runs[key] = f.result()
@@ -192,6 +195,7 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
             points.append(FrontPoint(m.W_e, True, status, reason, m.design.loop_certificate.relies_on_friction,
                                      m.twin_metrics, worst_exact_f[name].result()[1]))
             fronts[name] = tuple(sorted(points, key=lambda p: p.W_e))
+        matched = {name: dataclasses.replace(matched[name], design=margins_f[name].result()) for name in names}
     designs = {name: DesignComparison(matched=matched[name], worst_vertex=worst[name].name,
                                       runs={c.name: runs[(name, c.name)] for c in cases},
                                       backlash=backlash[name], front=fronts[name]) for name in names}
