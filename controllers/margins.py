@@ -219,9 +219,10 @@ def tolerated_delay(plant: tuple[np.ndarray, np.ndarray], law: LinearRealization
 
 @dataclass(frozen=True)
 class BoxMargins:
-    """The smallest margins over the box at one operating point (the plant's friction kept, no delay)."""
+    """The smallest margins over the box at one operating point, with or without the plant's friction (no delay)."""
 
     operating_point: str
+    friction: bool
     points: int
     disk_margin: float
     disk_gain_margin_db: float
@@ -245,7 +246,7 @@ class BoxMargins:
 
 
 def box_margins(law: LinearRealization, observer: str, operating_point: str,
-                plants: Sequence[LoopPlant], sample_time: float) -> BoxMargins:
+                plants: Sequence[LoopPlant], sample_time: float, *, friction: bool = True) -> BoxMargins:
     """:class:`BoxMargins` of ``law`` on ``plants`` (the points of the box) at one operating point.
 
     Every point is screened; the points within :data:`SCREEN_SLACK` of the
@@ -264,8 +265,8 @@ def box_margins(law: LinearRealization, observer: str, operating_point: str,
         screens[p.name] = _screen(loops[p.name][2], T)
     if unstable:
         first = unstable[0]
-        return BoxMargins(operating_point, len(plants), 0.0, 0.0, 0.0, math.nan, first, 1.0, math.nan, first,
-                          0.0, math.nan, first, -1, True, tuple(unstable))
+        return BoxMargins(operating_point, friction, len(plants), 0.0, 0.0, 0.0, math.nan, first, 1.0, math.nan,
+                          first, 0.0, math.nan, first, -1, True, tuple(unstable))
 
     def worst(key, refine):
         low = min(getattr(s, key) for s in screens.values())
@@ -279,7 +280,7 @@ def box_margins(law: LinearRealization, observer: str, operating_point: str,
     pd, support, _ = loops[delay_at]
     below = math.ceil(delay) - 1 if math.isfinite(delay) else 0  # the largest whole number below the margin
     tolerated = tolerated_delay(pd, law, sample_time=T, support=support, up_to=below + 1)
-    return BoxMargins(operating_point=operating_point, points=len(plants), disk_margin=alpha,
+    return BoxMargins(operating_point=operating_point, friction=friction, points=len(plants), disk_margin=alpha,
                       disk_gain_margin_db=dgm, disk_phase_margin_deg=dpm, disk_frequency=w_disk,
                       disk_worst_point=disk_at, gain_margin=gain, gain_frequency=w_gain, gain_worst_point=gain_at,
                       delay_margin_samples=delay, delay_frequency=w_delay, delay_worst_point=delay_at,
@@ -290,16 +291,22 @@ def box_margins(law: LinearRealization, observer: str, operating_point: str,
 def loop_margins(*, K: Sequence[float], state_names: Sequence[str], sample_time: float,
                  bristle_poles: Sequence[float] | None, velocity: VelocitySource | str,
                  velocity_filter_time_constant: float, bristle_friction: Sequence[BristleCurve] | None,
-                 operating_points: Sequence[OperatingPoint],
-                 plants: Mapping[str, Sequence[LoopPlant]]) -> tuple[BoxMargins, ...]:
-    """The margins of the runtime law ``u = K x_hat`` on ``plants`` at every operating point.
+                 operating_points: Sequence[OperatingPoint], plants: Mapping[str, Sequence[LoopPlant]],
+                 friction_free: Sequence[LoopPlant] | None = None) -> tuple[BoxMargins, ...]:
+    """The margins of the runtime law ``u = K x_hat`` at every operating point, with and without the friction.
 
     The arguments are those of :func:`controllers.loop_certificate.certify_loop`
-    (``plants``: per operating point, the plant with its friction, at every point).
+    (``plants``: per operating point, the plant with its friction, at every
+    point; ``friction_free``: the plant without it, ``None``: not checked).
     """
     ctl = RuntimeController(K=K, state_names=state_names, sample_time=sample_time,
                             bristle_poles=bristle_poles, velocity=velocity,
                             velocity_filter_time_constant=velocity_filter_time_constant)
     observer = observer_kind(ctl, bristle_friction)
-    return tuple(box_margins(operating_law(ctl, bristle_friction, op.speeds), observer, op.name,
-                             plants[op.name], ctl.sample_time) for op in operating_points)
+    out = []
+    for op in operating_points:
+        law = operating_law(ctl, bristle_friction, op.speeds)
+        out.append(box_margins(law, observer, op.name, plants[op.name], ctl.sample_time))
+        if friction_free is not None:
+            out.append(box_margins(law, observer, op.name, friction_free, ctl.sample_time, friction=False))
+    return tuple(out)

@@ -28,7 +28,7 @@ pytestmark = pytest.mark.xdist_group("bench")
 
 CLOSED_LOOP = ("twin_s", "build_s", "raw_step_s", "raw_rest_s", "reduced_s", "twin_over_raw",
                "twin_over_raw_rest", "reduced_over_twin", "raw_step_us")
-SYNTHESIS = ("first_s", "repeated_s", "synthesis_s")
+SYNTHESIS = ("first_s", "repeated_s", "synthesis_s", "margins_s")
 MONTE_CARLO = ("one_by_one_s", "one_by_one_per_s", "batched_s", "batched_per_s", "sweep_serial_s",
                "sweep_serial_per_s", "sweep_all_cores_s", "sweep_all_cores_per_s", "projected_s", "stepping_s",
                "stepping_floor_s", "physics_step", "command_s", "command_projected_s")
@@ -180,7 +180,7 @@ def _figures(*, ratio: float, synthesis: float, projected: float, reproduce: flo
                          raw_rest_s=1.0, reduced_s=1.0, twin_over_raw=ratio, twin_over_raw_rest=ratio,
                          reduced_over_twin=1.0, raw_step_us=20.0, replay_exact=True)
     syn = tuple(SynthesisBench(controller=n, first_s=synthesis, repeated_s=synthesis, synthesis_s=synthesis,
-                               certificate_s=0.0, solver_iterations=10) for n in DESIGNS)
+                               certificate_s=0.0, solver_iterations=10, margins_s=synthesis) for n in DESIGNS)
     mc = MonteCarloBench(samples=2, controllers=3, seconds=5.0, workers=2, one_by_one_s=1.0,
                          one_by_one_per_s=2.0, batched_s=1.0, batched_per_s=2.0, sweep_serial_s=1.0,
                          sweep_serial_per_s=2.0, sweep_all_cores_s=1.0, sweep_all_cores_per_s=2.0,

@@ -40,17 +40,18 @@ def lq(small):
     return with_margins(small, design_one(small, "robust_lq"))
 
 
-def _hand_loop(sc: Scenario, design, case) -> control.StateSpace:
+def _hand_loop(sc: Scenario, design, case, *, friction: bool = True) -> control.StateSpace:
     """``L(z)`` built here from the plant's matrices and the gain alone.
 
     The plant at rest with its bristle states removed by hand: on ``z - theta
-    = 0`` (the invariant of the pre-sliding spring) ``z = theta``; its ZOH by
-    ``expm`` of the augmented matrix. The law written out from ``K``: the
-    backward-difference velocities ``(1 - z^-1) / T`` and the trapezoidal
-    integral of ``e = -theta_l``, ``T/2 (1 + z^-1) / (1 - z^-1)``.
+    = 0`` (the invariant of the pre-sliding spring) ``z = theta``; or the plant
+    without friction. Its ZOH by ``expm`` of the augmented matrix. The law
+    written out from ``K``: the backward-difference velocities ``(1 - z^-1) /
+    T`` and the trapezoidal integral of ``e = -theta_l``, ``T/2 (1 + z^-1) /
+    (1 - z^-1)``.
     """
-    p = linearized_plant(sc.plant, case, REST)
-    A = p.A[:4, :4] + p.A[:4, 4:] @ np.eye(2, 4)  # z_d = theta_d, z_l = theta_l
+    p = linearized_plant(sc.plant, case, REST if friction else None)
+    A = p.A[:4, :4] + (p.A[:4, 4:] @ np.eye(2, 4) if friction else 0)  # z_d = theta_d, z_l = theta_l
     B = p.B[:4]
     T = design.sample_time
     E = scipy.linalg.expm(np.block([[A, B], [np.zeros((1, 5))]]) * T)
@@ -97,12 +98,13 @@ def _radius(L: control.StateSpace, *, delay: int = 0, gain: float = 1.0) -> floa
     return float(np.abs(np.linalg.eigvals(closed.A)).max())
 
 
-def test_margins_at_one_point_equal_a_hand_computation(small, lq):
-    box = lq.loop_certificate.margins[0]
+@pytest.mark.parametrize("friction", [True, False])
+def test_margins_at_one_point_equal_a_hand_computation(small, lq, friction):
+    [box] = [b for b in lq.loop_certificate.margins if b.friction is friction]
     case = {c.name: c for c in dense_grid(small)}[box.delay_worst_point]
-    hand = _hand_margins(_hand_loop(small, lq, case), lq.sample_time)
+    hand = _hand_margins(_hand_loop(small, lq, case, friction=friction), lq.sample_time)
     ctl = lq.runtime_controller(torque_limit=None)
-    L = plant_input_loop(discretize(linearized_plant(small.plant, case, REST), lq.sample_time),
+    L = plant_input_loop(discretize(linearized_plant(small.plant, case, REST if friction else None), lq.sample_time),
                          linear_realization(ctl), lq.sample_time)
     ours = point_margins(L, lq.sample_time)
     for key, value in hand.items():
@@ -155,7 +157,7 @@ def test_an_unstable_point_has_no_margin(small):
 
 def test_the_margins_are_in_controllers_json(lq):
     record = lq.to_dict()["loop_certificate"]["margins"]
-    assert len(record) == 1 and record[0]["operating_point"] == "rest"
+    assert [(r["operating_point"], r["friction"]) for r in record] == [("rest", True), ("rest", False)]
     assert set(record[0]) >= {"disk_margin", "disk_gain_margin_db", "disk_phase_margin_deg", "gain_margin",
                               "delay_margin_samples", "tolerated_delay_samples", "delay_worst_point"}
     assert design_one(Scenario(), "robust_lq", loop=False).loop_certificate is None

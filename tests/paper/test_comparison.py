@@ -74,10 +74,12 @@ def test_certified_matched_designs_hold_on_the_dense_grid(folder):
         checks = {(c["operating_point"], c["friction"], c["delay"]) for c in loop["checks"]}
         assert checks == {("rest", f, d) for f in (True, False) for d in (0, 1)}
         assert all(c["spectral_radius"] <= loop["radius_bound"] for c in loop["checks"])
-        [margins] = loop["margins"]  # the matched designs are final: their margins are computed
-        assert margins["points"] == 121 and not margins["unstable_points"] and margins["delay_test_agrees"]
-        assert margins["tolerated_delay_samples"] == math.ceil(margins["delay_margin_samples"]) - 1 >= 1
-        assert margins["gain_margin"] > 1 and 0 < margins["disk_margin"] < 2
+        # the matched designs are final: their margins are computed, with and without the friction
+        assert [m["friction"] for m in loop["margins"]] == [True, False]
+        for m in loop["margins"]:
+            assert m["points"] == 121 and not m["unstable_points"] and m["delay_test_agrees"]
+            assert m["tolerated_delay_samples"] == math.ceil(m["delay_margin_samples"]) - 1 >= 1
+            assert m["gain_margin"] > 1 and 0 < m["disk_margin"] < 2
         assert data[name]["certificate"]["ok"] and data[name]["lyapunov_condition"] > 1
     doc = json.loads((folder / "comparison.json").read_text())
     assert all(p["certified"] for p in doc["fronts"]["hinf"])  # no hinf of the family cancels friction
@@ -121,13 +123,15 @@ def test_comparison_json_contract(doc, folder):
     assert (folder / "figures" / "front_iae_torque.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     report = (folder / "report.md").read_text()
     assert "## Fair comparison" in report
-    for name, d in doc["designs"].items():  # the margins beside IAE, as comparison.json has them
-        [m] = d["certificate"]["margins"]
+    for name, d in doc["designs"].items():  # the smallest margins beside IAE, as comparison.json has them
+        ms = d["certificate"]["margins"]
+        disk = min(ms, key=lambda m: m["disk_margin"])
+        delay = min(ms, key=lambda m: m["delay_margin_samples"])
         row = next(line for line in report.splitlines() if line.startswith(f"| {name} |"))
         cells = [c.strip() for c in row.split("|")[1:-1]]
-        assert cells[4:7] == [f"{m['disk_gain_margin_db']:.3g} / {m['disk_phase_margin_deg']:.3g}",
-                              f"{m['gain_margin']:.3g}",
-                              f"{m['delay_margin_samples']:.3g} ({m['tolerated_delay_samples']} tolerated)"]
+        assert cells[4:7] == [f"{disk['disk_gain_margin_db']:.3g} / {disk['disk_phase_margin_deg']:.3g}",
+                              f"{min(m['gain_margin'] for m in ms):.3g}",
+                              f"{delay['delay_margin_samples']:.3g} ({delay['tolerated_delay_samples']} tolerated)"]
     for name in doc["designs"]:
         for case in SMALL.box.cases():
             traj = read_trajectory(folder / "trajectories" / f"{name}__twin__{case.name}.csv")

@@ -99,7 +99,8 @@ def bench_table(report: BenchReport) -> str:
     rows: list[tuple[str, str, str]] = []
     for s in r.synthesis:
         rows.append((f"synthesis {s.controller}: first / repeated",
-                     f"{s.first_s:.3f} s / {s.repeated_s:.3f} s (LMI {s.synthesis_s:.3f} s)",
+                     f"{s.first_s:.3f} s / {s.repeated_s:.3f} s (LMI {s.synthesis_s:.3f} s; "
+                     f"margins {s.margins_s:.3f} s)",
                      targets[f"synthesis_{s.controller}"]))
     rows += [
         (f"twin closed loop, {cl.seconds:g} s {cl.case} ({cl.physics_steps} steps)",

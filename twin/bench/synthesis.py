@@ -1,4 +1,4 @@
-"""Synthesis bench: each controller's LMI design and certificate, first call and repeated."""
+"""Synthesis bench: each controller's LMI design and certificate, first call and repeated; its loop's margins."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from controllers.design import DESIGNS
 from twin.bench.timing import timed
 from twin.runs.designs import design_one
+from twin.runs.loop_models import with_margins
 from twin.scenario import Scenario
 
 
@@ -21,6 +22,7 @@ class SynthesisBench:
     synthesis_s: float  # Design.synthesis_time of the best repeated call (scaling, LMI solve, residual)
     certificate_s: float  # repeated_s - synthesis_s: the certificate and the bookkeeping
     solver_iterations: int  # Clarabel's iterations
+    margins_s: float  # the loop's margins on the dense grid (with_margins), best of two calls
 
 
 def bench_synthesis(scenario: Scenario, *, repeats: int) -> tuple[tuple[SynthesisBench, ...], dict]:
@@ -39,6 +41,7 @@ def bench_synthesis(scenario: Scenario, *, repeats: int) -> tuple[tuple[Synthesi
         out.append(SynthesisBench(controller=name, first_s=first, repeated_s=best,
                                   synthesis_s=best_design.synthesis_time,
                                   certificate_s=best - best_design.synthesis_time,
-                                  solver_iterations=int(best_design.solver.iterations)))
+                                  solver_iterations=int(best_design.solver.iterations),
+                                  margins_s=min(timed(lambda: with_margins(scenario, design))[0] for _ in range(2))))
         designs[name] = design
     return tuple(out), designs

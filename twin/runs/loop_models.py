@@ -96,20 +96,26 @@ def _runtime_law(scenario: Scenario, design: Design) -> dict:
                 plants={op.name: [linearized_plant(scenario.plant, c, op.speeds) for c in points] for op in ops})
 
 
+def _friction_free(scenario: Scenario) -> list[LoopPlant]:
+    return [linearized_plant(scenario.plant, c, None) for c in dense_grid(scenario)]
+
+
 def loop_certificate(scenario: Scenario, design: Design) -> LoopCertificate:
     """Certify ``design``'s runtime law, as the scenario runs it, on the dense grid."""
-    law = _runtime_law(scenario, design)
-    return certify_loop(**law, friction_free=[linearized_plant(scenario.plant, c, None) for c in dense_grid(scenario)],
+    return certify_loop(**_runtime_law(scenario, design), friction_free=_friction_free(scenario),
                         min_decay_rate=scenario.design.loop.min_decay_rate)
 
 
 def with_margins(scenario: Scenario, design: Design) -> Design:
     """``design`` with its loop certificate carrying the loop's margins on the dense grid.
 
-    The margins are part of the certificate's record: a design without a loop
-    certificate is returned as it is.
+    At rest with the plant's friction (the pre-sliding spring) and without it
+    (for a law that feeds back no bristle estimate, exactly the loop sliding at
+    the step's speed: module docstring). The margins are part of the
+    certificate's record: a design without a loop certificate is returned as it is.
     """
     if design.loop_certificate is None:
         return design
     return dataclasses.replace(design, loop_certificate=dataclasses.replace(
-        design.loop_certificate, margins=loop_margins(**_runtime_law(scenario, design))))
+        design.loop_certificate, margins=loop_margins(**_runtime_law(scenario, design),
+                                                      friction_free=_friction_free(scenario))))
