@@ -140,14 +140,13 @@ def measured_output(law: LinearRealization, n: int) -> np.ndarray:
 
 
 def loop_matrix(plant: LoopPlant | tuple[np.ndarray, np.ndarray], law: LinearRealization, *,
-                sample_time: float, delay: int, gain: float = 1.0) -> np.ndarray:
+                sample_time: float, delay: int) -> np.ndarray:
     """``M`` of the homogeneous sampled loop (reference and measurement errors zero).
 
     ``plant`` is a :class:`LoopPlant` or its :func:`discretize` ``(Phi, Gamma)``.
     ``delay = 0``: ``xi = [x, m]``, ``u_k = C m + D y_k`` held over ``[t_k, t_{k+1})``.
     ``delay = d >= 1``: ``xi = [x, m, u_{k-1}, ..., u_{k-d}]``, the torque applied over
-    ``[t_k, t_{k+1})`` is the one computed at ``t_{k-d}``. ``gain`` multiplies the
-    torque at the plant input (1: the law as it is).
+    ``[t_k, t_{k+1})`` is the one computed at ``t_{k-d}``.
     """
     if isinstance(delay, bool) or not isinstance(delay, (int, np.integer)) or delay < 0:
         raise SpecError("delay", delay, "a whole number of samples >= 0")
@@ -158,11 +157,11 @@ def loop_matrix(plant: LoopPlant | tuple[np.ndarray, np.ndarray], law: LinearRea
     size = n + nm + delay
     M = np.zeros((size, size))
     if delay == 0:
-        M[:n, :n] = Phi + gain * Gam @ law.D @ Cy
-        M[:n, n:] = gain * Gam @ law.C
+        M[:n, :n] = Phi + Gam @ law.D @ Cy
+        M[:n, n:] = Gam @ law.C
     else:
         M[:n, :n] = Phi
-        M[:n, size - 1:] = gain * Gam  # u_{k-d}
+        M[:n, size - 1:] = Gam  # u_{k-d}
         M[n + nm:n + nm + 1, :n] = law.D @ Cy  # u_k
         M[n + nm:n + nm + 1, n:n + nm] = law.C
         for j in range(1, delay):  # u_{k-j} moves one slot down

@@ -265,8 +265,11 @@ def box_margins(law: LinearRealization, observer: str, operating_point: str,
         screens[p.name] = _screen(loops[p.name][2], T)
     if unstable:
         first = unstable[0]
-        return BoxMargins(operating_point, friction, len(plants), 0.0, 0.0, 0.0, math.nan, first, 1.0, math.nan,
-                          first, 0.0, math.nan, first, -1, True, tuple(unstable))
+        return BoxMargins(operating_point=operating_point, friction=friction, points=len(plants), disk_margin=0.0,
+                          disk_gain_margin_db=0.0, disk_phase_margin_deg=0.0, disk_frequency=math.nan,
+                          disk_worst_point=first, gain_margin=1.0, gain_frequency=math.nan, gain_worst_point=first,
+                          delay_margin_samples=0.0, delay_frequency=math.nan, delay_worst_point=first,
+                          tolerated_delay_samples=-1, delay_test_agrees=True, unstable_points=tuple(unstable))
 
     def worst(key, refine):
         low = min(getattr(s, key) for s in screens.values())

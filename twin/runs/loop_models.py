@@ -91,7 +91,8 @@ def _runtime_law(scenario: Scenario, design: Design) -> dict:
     return dict(K=design.K, state_names=design.state_names, sample_time=design.sample_time,
                 bristle_poles=design.bristle_poles, velocity=velocity,
                 velocity_filter_time_constant=design.velocity_filter_time_constant,
-                bristle_friction=bristle_curves(scenario.plant) if scenario.design.bristle_observer == "lugre" else None,
+                bristle_friction=(bristle_curves(scenario.plant) if scenario.design.bristle_observer == "lugre"
+                                  else None),
                 operating_points=ops,
                 plants={op.name: [linearized_plant(scenario.plant, c, op.speeds) for c in points] for op in ops})
 

@@ -71,7 +71,7 @@ def front_png(doc: Mapping) -> bytes:
 
 
 def matched_table(doc: Mapping) -> list[str]:
-    """Per design: matched W_e, effort, metrics at both cases (the loop's margins beside IAE), backlash, certificates."""
+    """Per design: matched W_e, effort, metrics at both cases (the margins beside IAE), backlash, certificates."""
     rows = []
     for name, d in doc["designs"].items():
         pc, wv, b, c = d["metrics"]["paper_case"], d["metrics"]["worst_vertex"], d["backlash"], d["certificate"]
@@ -80,9 +80,9 @@ def matched_table(doc: Mapping) -> list[str]:
                      pc["steady_state_error_rad"], pc["peak_torque_nm"], f"{d['worst_vertex']}: {_fmt(wv['iae'])}",
                      b["iae_increase_pct"], b["rms_deviation_rad"], c["status"],
                      "yes" if c["relies_on_friction"] else "no", c["lyapunov_condition"]))
-    return markdown_table(("design", "W_e", "effort (N m)", "IAE (rad s)", *MARGIN_HEADER, "settling (s)", "overshoot (%)",
-                           "steady-state error (rad)", "peak torque, counts (N m)", "worst vertex: IAE",
-                           "backlash: IAE +%", "backlash: RMS dev. (rad)", "certificates",
+    return markdown_table(("design", "W_e", "effort (N m)", "IAE (rad s)", *MARGIN_HEADER, "settling (s)",
+                           "overshoot (%)", "steady-state error (rad)", "peak torque, counts (N m)",
+                           "worst vertex: IAE", "backlash: IAE +%", "backlash: RMS dev. (rad)", "certificates",
                            "relies on friction", "cond(X)"), rows, fmt=_fmt)
 
 
