@@ -240,8 +240,12 @@ class BoxMargins:
     unstable_points: tuple[str, ...]  # nominal loop unstable: no margin (0, gain margin 1)
 
     def to_dict(self) -> dict:
+        """JSON-ready; a frequency that no crossover sets (an unstable box) is ``None``."""
         out = asdict(self)
         out["unstable_points"] = list(self.unstable_points)
+        for key in ("disk_frequency", "gain_frequency", "delay_frequency"):
+            if not math.isfinite(out[key]):
+                out[key] = None
         return out
 
 

@@ -153,6 +153,7 @@ def test_an_unstable_point_has_no_margin(small):
     box = box_margins(law, "lugre", "rest", plants, T)
     assert box.unstable_points == tuple(p.name for p in plants)
     assert (box.disk_margin, box.gain_margin, box.delay_margin_samples, box.tolerated_delay_samples) == (0, 1, 0, -1)
+    assert box.to_dict()["delay_frequency"] is None  # no crossover sets it: null, not NaN
 
 
 def test_the_margins_are_in_controllers_json(lq):
