@@ -15,6 +15,7 @@ from controllers.loop_certificate import (deflated_spectral_radius, discretize, 
                                           operating_law)
 from controllers.margins import box_margins, plant_input_loop, point_margins
 from controllers.runtime import linear_realization
+from twin.paper.report import margin_cells
 from twin.runs.closed_loop import bristle_curves
 from twin.runs.designs import design_one
 from twin.runs.loop_models import dense_grid, linearized_plant, with_margins
@@ -162,3 +163,15 @@ def test_the_margins_are_in_controllers_json(lq):
     assert set(record[0]) >= {"disk_margin", "disk_gain_margin_db", "disk_phase_margin_deg", "gain_margin",
                               "delay_margin_samples", "tolerated_delay_samples", "delay_worst_point"}
     assert design_one(Scenario(), "robust_lq", loop=False).loop_certificate is None
+
+
+def test_the_report_cells_show_the_smallest_margins_or_why_not(lq):
+    record = lq.to_dict()["loop_certificate"]["margins"]
+    disk = min(record, key=lambda m: m["disk_margin"])
+    delay = min(record, key=lambda m: m["delay_margin_samples"])
+    assert margin_cells(record) == (f"{disk['disk_gain_margin_db']:.3g} / {disk['disk_phase_margin_deg']:.3g}",
+                                    f"{min(m['gain_margin'] for m in record):.3g}",
+                                    f"{delay['delay_margin_samples']:.3g} ({delay['tolerated_delay_samples']} tolerated)")
+    assert margin_cells(None) == ("not run",) * 3
+    record[1]["unstable_points"] = ["box_1_1"]
+    assert margin_cells(record) == ("none: unstable without friction",) * 3

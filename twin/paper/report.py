@@ -27,6 +27,10 @@ def margin_cells(margins: list[dict] | None) -> tuple[str, str, str]:
     """The loop's smallest margins over the box (``loop_certificate.margins``), as table cells."""
     if not margins:
         return ("not run",) * 3
+    unstable = [m for m in margins if m["unstable_points"]]
+    if unstable:  # no margin: the nominal loop is unstable somewhere
+        where = " and ".join(f"{'with' if m['friction'] else 'without'} friction" for m in unstable)
+        return (f"none: unstable {where}",) * 3
     disk = min(margins, key=lambda m: _margin(m["disk_margin"]))
     delay = min(margins, key=lambda m: _margin(m["delay_margin_samples"]))
     return (f"{_margin(disk['disk_gain_margin_db']):.3g} / {_margin(disk['disk_phase_margin_deg']):.3g}",
