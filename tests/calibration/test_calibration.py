@@ -127,6 +127,11 @@ def test_synthetic_truth_is_recovered_within_its_intervals(loop):
     for angle in ("theta_d", "theta_l"):
         assert after[angle] == pytest.approx(floor, rel=0.15)
         assert before[angle] > 5 * floor
+        # the model is right: the adequacy test says so, its floor the noise level
+        judged = doc["adequacy"]["angles"][angle]
+        assert judged["holds"] and judged["floor_counts"] == pytest.approx(floor, rel=0.08), judged
+        assert judged["rms_ratio"] < 1.1 and judged["p_value"] > doc["adequacy"]["alpha"], judged
+    assert doc["adequacy"]["model_explains_log"] is True and all(p["identified"] for p in doc["parameters"].values())
     q = prior.plant.encoder_resolution
     assert doc["residual_rms"]["after"]["rad"]["both"] == pytest.approx(after["both"] * q)
     assert doc["log"]["quantized"] is True
@@ -189,7 +194,7 @@ NOT_IDENTIFIED = {"lugre_load.stribeck_velocity"}
 
 @pytest.fixture(scope="module")
 def breakaway(tmp_path_factory):
-    """The ramps of a slow profile played on the README's synthetic machine (``synthetic.MOVES``: every
+    """The ramps of a slow profile played on docs/calibration.md's synthetic machine (``synthetic.MOVES``: every
     default parameter moved by 10-30 %), calibrated for the static levels and Stribeck velocities from a
     prior that has every other parameter at the machine's value."""
     from twin.calibration import synthetic
@@ -282,7 +287,11 @@ def test_closed_loop_log_calibrates_and_flags_what_it_does_not_identify(closed_l
     assert not backlash["identified"]
     assert backlash["relative_half_width"] is None or backlash["relative_half_width"] > 0.1
     assert "**Not identified by this log**" in (out / "report.md").read_text()
-    assert any(line.split()[:2] == ["FAILS", "plant.backlash"] for line in printed.splitlines()), printed
+    # not identified is information, not a failed check: FAILS is for the model's adequacy only
+    assert any(line.split()[:4] == ["info", "plant.backlash", "not", "identified:"]
+               for line in printed.splitlines()), printed
+    assert any(line.split()[:2] == ["holds", "model"] for line in printed.splitlines()), printed
+    assert doc["adequacy"]["model_explains_log"] is True
     assert "belt-twin validate --scenario" in printed
 
 

@@ -40,7 +40,7 @@ def polish_fit(residual_fn, params, x: np.ndarray, lower, upper) -> tuple[np.nda
     MuJoCo's optimizer differentiates forward at a small step; near the optimum
     the rollout's event-driven roughness (stick-slip transitions, impacts)
     makes that Jacobian a poor guide and it stops early ("insufficient
-    reduction"): on the README's 12 s synthetic log, 55 counts^2 above the
+    reduction"): on docs/calibration.md's 12 s synthetic log, 55 counts^2 above the
     truth's residual. Each step here solves the linearized problem on the
     central Jacobian (step :data:`INTERVAL_STEP`), halves it until the residual
     falls (at most three times) and stops when it does not, or after

@@ -7,12 +7,18 @@
                        bounds [lo, hi], bound_hit, relative_half_width, identified}}
     correlation {names, matrix}            (null where a variance is infinite)
     residual_rms {before, after} x {rad, counts} x {theta_d, theta_l, both}; quantization_floor_counts
+    adequacy {model_explains_log, message, rms_limit, colour_limit, lags, alpha,
+              angles {theta_d, theta_l} x {rms_counts, floor_counts, reading_noise_counts, rms_ratio,
+                                           ljung_box, p_value, holds}}
     nuisance {start_in_gap, drive_zero, load_zero} x {estimate, half_width_95, unit}
     fit {toolbox, optimizer, iterations, stop_reason, polish_steps, rollouts, seconds, horizons,
          correlation_lag_samples}
 
-A parameter is *identified* when its 95 % half-width is at most
-``calibration.interval_fraction`` of its estimate and it is not on a bound.
+A parameter is *identified* when the model explains the log
+(:mod:`twin.calibration.adequacy`: the residual at the log's noise floor, and
+white), its 95 % half-width is at most ``calibration.interval_fraction`` of its
+estimate and it is not on a bound. A fit whose model does not explain the log
+is a *misfit*: none of its parameters is identified.
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from twin.calibration.adequacy import Adequacy, adequacy
 from twin.calibration.fit import HORIZONS, OFFSETS, CalibrationFit
 from twin.calibration.parameters import scenario_path, unit_of
 from twin.calibration.rollout import quantization_floor
@@ -34,12 +41,19 @@ ANGLES_FIGURE, RESIDUALS_FIGURE = "calibration_angles.png", "calibration_residua
 ANGLE_NAMES = ("theta_d", "theta_l", "both")
 
 
+def fit_adequacy(fit: CalibrationFit) -> Adequacy:
+    """Whether the calibrated twin explains the log (:mod:`twin.calibration.adequacy`)."""
+    return adequacy(fit.log.angles, fit.predicted_fit, resolution=fit.parameters.prior.plant.encoder_resolution,
+                    quantized=fit.log.quantized)
+
+
 def identified(fit: CalibrationFit) -> np.ndarray:
-    """Per parameter: interval within ``interval_fraction`` of the estimate, and no bound hit."""
+    """Per parameter: the model explains the log, the interval is within ``interval_fraction`` of the
+    estimate, and no bound is hit."""
     fraction = fit.parameters.prior.calibration.interval_fraction
     with np.errstate(invalid="ignore", divide="ignore"):
         rel = fit.half_widths / np.abs(fit.values)
-    return np.isfinite(rel) & (rel <= fraction) & ~fit.bound_hit
+    return np.isfinite(rel) & (rel <= fraction) & ~fit.bound_hit & fit_adequacy(fit).ok
 
 
 def calibrated_scenario(fit: CalibrationFit, *, source_log: str) -> Scenario:
@@ -87,6 +101,7 @@ def calibration_document(fit: CalibrationFit, *, source_log: str) -> dict:
         "correlation": {"names": list(pmap.names), "matrix": corr},
         "residual_rms": {"before": _rms_block(fit, fit.predicted_prior), "after": _rms_block(fit, fit.predicted_fit),
                          "quantization_floor_counts": quantization_floor(q) / q if log.quantized else 0.0},
+        "adequacy": fit_adequacy(fit).document(),
         "nuisance": {name: {"estimate": float(v), "half_width_95": _finite_or_none(float(h)), "unit": unit}
                      for name, v, h, unit in zip(OFFSETS, fit.offsets, fit.offset_half_widths,
                                                  ("fraction of the half gap", "rad", "rad"))},
@@ -123,21 +138,28 @@ def report_markdown(fit: CalibrationFit, doc: dict, *, scenario_file: str) -> st
              f"Log `{doc['source_log']}`: {doc['log']['samples']} samples over {doc['log']['duration_s']:.3f} s "
              f"at {1e3 * doc['log']['period_s']:g} ms, angles "
              f"{'read in encoder counts' if doc['log']['quantized'] else 'exact (not whole encoder counts)'}; "
-             f"inertia case `{doc['case']}`. Calibrated scenario: `{scenario_file}` "
-             f"(`belt-twin validate --scenario {scenario_file}`).", "",
+             f"inertia case `{doc['case']}`. " + (
+                 f"Calibrated scenario: `{scenario_file}` (`belt-twin validate --scenario {scenario_file}`)."
+                 if doc["adequacy"]["model_explains_log"] else "No calibrated scenario: the fit is a misfit."), "",
              f"Fit: MuJoCo's system-identification toolbox (`mujoco.sysid`), {doc['fit']['optimizer']}, "
              f"{doc['fit']['iterations']} iterations over the horizons {doc['fit']['horizons']} of the log, "
              f"{doc['fit']['rollouts']} twin rollouts, {doc['fit']['seconds']:.1f} s; the optimizer stopped: "
-             f"{doc['fit']['stop_reason']} Then {doc['fit']['polish_steps']} Gauss-Newton steps on the "
+             f"{doc['fit']['stop_reason']} Then {doc['fit']['polish_steps']} Gauss-Newton "
+             f"step{'' if doc['fit']['polish_steps'] == 1 else 's'} on the "
              f"central-difference Jacobian.", "",
+             *_adequacy_lines(doc["adequacy"]),
              "## Parameters", "",
              *markdown_table(["parameter", "unit", "prior", "estimate", "95 % interval", "half-width / estimate",
                               "bound hit", "identified"], rows, fmt=_fmt), "",
-             f"Identified: 95 % half-width at most {fraction:g} of the estimate "
+             f"Identified: the model explains the log (above), the 95 % half-width is at most {fraction:g} "
+             f"of the estimate "
              f"(`calibration.interval_fraction`) and not on a bound of the search range "
              f"(prior / {pmap.prior.calibration.bound_factor:g} to prior x {pmap.prior.calibration.bound_factor:g}).",
              ""]
-    if flagged:
+    if not doc["adequacy"]["model_explains_log"]:
+        lines += ["**No parameter is identified**: the model does not explain the log (above), so its "
+                  "intervals, which assume it does, say nothing; no calibrated scenario is written.", ""]
+    elif flagged:
         lines += ["**Not identified by this log** (the calibrated scenario carries the fitted value; "
                   "treat it as unknown): " + ", ".join(f"`{scenario_path(n)}`" for n in flagged) + ".", ""]
     else:
@@ -159,6 +181,21 @@ def report_markdown(fit: CalibrationFit, doc: dict, *, scenario_file: str) -> st
               f"![measured, prior and calibrated angles](figures/{ANGLES_FIGURE})", "",
               f"![residuals](figures/{RESIDUALS_FIGURE})", ""]
     return "\n".join(lines)
+
+
+def _adequacy_lines(block: dict) -> list[str]:
+    """The report's model-adequacy section: the verdict, then each angle's residual against its floor."""
+    head = ("The model explains the log" if block["model_explains_log"]
+            else "**Misfit: the model does not explain the log**")
+    rows = [[name, a["rms_counts"], a["floor_counts"], a["rms_ratio"], a["ljung_box"], a["p_value"],
+             "holds" if a["holds"] else "FAILS"] for name, a in block["angles"].items()]
+    return ["## Model adequacy", "", f"{head}: {block['message'].split(': ', 1)[1]}.", "",
+            *markdown_table(["angle", "residual RMS (counts)", "noise floor (counts)", "ratio",
+                             f"Ljung-Box Q ({block['lags']} lags)", "p-value", "verdict"], rows, fmt=_fmt), "",
+            f"Noise floor: the larger of the quantization floor (q / sqrt(12)) and the readings' own noise "
+            f"(from their second difference). The model explains the log when the residual RMS is at most "
+            f"{block['rms_limit']:g} x the floor and, above {block['colour_limit']:g} x the floor, white "
+            f"(Ljung-Box p-value at least {block['alpha']:g}); see docs/calibration.md.", ""]
 
 
 def angles_png(fit: CalibrationFit) -> bytes:

@@ -5,7 +5,7 @@ The known twin (the "truth") is stepped by plain ``mj_step`` on
 torque held over each control period; at each sample instant its exact
 angles get Gaussian noise of ``noise_counts`` counts (standard deviation)
 and are then read by the scenario's encoders (``floor(theta / q) q``). This
-is what a calibration is tested against and what the README's example runs.
+is what a calibration is tested against and what docs/calibration.md's example runs.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from twin.scenario import Scenario
 
 
 # A documented synthetic machine: each parameter ``calibrate`` fits by default moved from the prior by 10-30 %
-# (static levels kept above the Coulomb levels), as the README's example and the bench use it.
+# (static levels kept above the Coulomb levels), as docs/calibration.md's example and the bench use it.
 MOVES = {"K_L": 1.2, "c_belt": 0.75, "backlash": 1.25, "c_d": 1.15, "c_l": 0.85,
          "lugre_drive.coulomb": 1.2, "lugre_drive.static": 1.3, "lugre_drive.stribeck_velocity": 1.25,
          "lugre_load.coulomb": 0.8, "lugre_load.static": 0.85, "lugre_load.stribeck_velocity": 0.8}

@@ -6,9 +6,16 @@ is a log): an open-loop log of ``belt-twin excite``'s profile or a closed-loop
 run. Writes a folder (atomically): ``scenario.toml`` (the prior with the fitted
 values, marked with the source log; every command takes it as ``--scenario``),
 ``calibration.json``, ``report.md`` (flags the parameters the log does not
-identify) and ``figures/``. A bad log is refused with one line naming the
-column and the row (exit 2); a fit that does not converge says so with its
-best residual (exit 1); neither writes anything.
+identify) and ``figures/``. Before any parameter is called identified, the
+fit's residual is tested against the log's noise floor and for whiteness
+(docs/calibration.md): a model that does not explain the log is a misfit,
+none of its parameters identified, and exits 1 (the folder holds the report
+and figures, no ``scenario.toml``).
+
+Exit codes: 0 done, the model explains the log; 1 a check failed: a misfit,
+or a fit that does not converge (said with its best residual, nothing
+written); 2 a bad log (one line naming the column and the row, nothing
+written) or a bad argument.
 """
 
 from __future__ import annotations
@@ -17,7 +24,8 @@ from twin.commands import add_scenario_argument, scenario_from_args
 
 
 def register(sub) -> None:
-    p = sub.add_parser("calibrate", help="fit the twin's parameters to a measured log", description=__doc__)
+    p = sub.add_parser("calibrate", help="fit the twin's parameters to a measured log",
+                       description=__doc__)
     p.add_argument("log", metavar="LOG", help="CSV with t, tau, theta_d, theta_l (SI units)")
     add_scenario_argument(p)
     p.add_argument("--out", metavar="DIR", required=True, help="folder to write")
@@ -57,7 +65,9 @@ def run(args) -> int:
             fit = fit_log(prior, log, case=case, names=names)
             source = str(Path(log.path).resolve())
             doc = calibration_document(fit, source_log=source)
-            run.write_scenario(calibrated_scenario(fit, source_log=source))
+            explained = doc["adequacy"]["model_explains_log"]
+            if explained:  # a misfit's values are no calibration
+                run.write_scenario(calibrated_scenario(fit, source_log=source))
             run.write_json(JSON_FILE, doc)
             run.write_figure(ANGLES_FIGURE, angles_png(fit))
             run.write_figure(RESIDUALS_FIGURE, residuals_png(fit))
@@ -67,35 +77,43 @@ def run(args) -> int:
         print(f"belt-twin calibrate: {err}", file=sys.stderr)
         return 1
     print_summary(calibration_summary(doc, final))
-    return 0
+    return 0 if explained else 1
 
 
 def calibration_summary(doc: dict, folder):
-    """The terminal summary (:mod:`twin.presentation.summary`): each parameter identified or not, the fitted values
-    with their intervals, the residual before and after, the files."""
+    """The terminal summary (:mod:`twin.presentation.summary`): whether the model explains the log, each
+    parameter identified or not, the fitted values with their intervals, the residual before and after,
+    the files."""
     from twin.presentation.summary import FileEntry, MetricTable, Summary, VerdictLine, cell
 
-    verdicts, rows = [], []
+    adequacy = doc["adequacy"]
+    explained = adequacy["model_explains_log"]
+    verdicts, rows = [VerdictLine(holds=explained, subject="model", text=adequacy["message"])], []
     for p in doc["parameters"].values():
         rel = p["relative_half_width"]
-        why = "on a bound of its search range" if p["bound_hit"] else (
-            "no finite interval" if rel is None else f"95 % half-width {100 * rel:.2g} % of the estimate")
-        verdicts.append(VerdictLine(holds=p["identified"], subject=p["scenario_key"],
+        why = "the model does not explain the log" if not explained else (
+            "on a bound of its search range" if p["bound_hit"] else (
+                "no finite interval" if rel is None else f"95 % half-width {100 * rel:.2g} % of the estimate"))
+        # identified is a finding (holds); not identified is information, not a failed check
+        verdicts.append(VerdictLine(holds=True if p["identified"] else None, subject=p["scenario_key"],
                                     text=("identified: " if p["identified"] else "not identified: ") + why))
         h = p["half_width_95"]
         rows.append((p["scenario_key"], cell(p["prior"], 4), cell(p["estimate"], 5),
                      "inf" if h is None else cell(h, 3), p["unit"]))
     before, after = doc["residual_rms"]["before"]["counts"], doc["residual_rms"]["after"]["counts"]
-    headline = (f"{len(rows)} parameters fitted to {doc['source_log']} ({doc['log']['samples']} samples) in "
-                f"{doc['fit']['seconds']:.1f} s; residual RMS (theta_d, theta_l) {cell(before['theta_d'])}, "
-                f"{cell(before['theta_l'])} -> {cell(after['theta_d'])}, {cell(after['theta_l'])} counts "
+    fitted = f"{len(rows)} parameter{'' if len(rows) == 1 else 's'} fitted"
+    headline = (f"{fitted} to {doc['source_log']} ({doc['log']['samples']} samples) in "
+                f"{doc['fit']['seconds']:.1f} s{'' if explained else ': MISFIT'}; residual RMS (theta_d, theta_l) "
+                f"{cell(before['theta_d'])}, {cell(before['theta_l'])} -> {cell(after['theta_d'])}, "
+                f"{cell(after['theta_l'])} counts "
                 f"(quantization floor {cell(doc['residual_rms']['quantization_floor_counts'])})")
     files = (FileEntry("scenario.toml", "the prior with the fitted values: --scenario for every command"),
-             FileEntry("calibration.json", "estimates, 95 % intervals, correlations, residuals"),
-             FileEntry("report.md", "the table and the parameters the log does not identify"),
+             FileEntry("calibration.json", "estimates, 95 % intervals, correlations, residuals, adequacy"),
+             FileEntry("report.md", "the adequacy test, the table and the parameters the log does not identify"),
              FileEntry("figures", "measured vs prior vs calibrated angles, residuals"))
     return Summary(command="calibrate", headline=headline, folder=folder, verdicts=tuple(verdicts),
                    table=MetricTable(title="Fitted values", header=("parameter", "prior", "estimate",
                                                                     "95 % half-width", "unit"),
                                      rows=tuple(rows)),
-                   files=files, next_steps=(f"belt-twin validate --scenario {folder}/scenario.toml",))
+                   files=files,
+                   next_steps=(f"belt-twin validate --scenario {folder}/scenario.toml",) if explained else ())
