@@ -68,7 +68,7 @@ def test_quick_bench_exits_0_writes_the_json_and_prints_the_table(quick):
                  "Monte Carlo one by one", "Monte Carlo batched", "Monte Carlo sweep, one process",
                  "Monte Carlo sweep, all cores", f"belt-twin validate --samples {TARGET_SAMPLES}, projected",
                  "its C stepping alone at", "share of the one-process sweep outside C",
-                 "of which Rerun logging", "rendering", "calibration: 1 parameters",
+                 "of which Rerun logging", "rendering", "calibration: 1 parameter,",
                  "one rollout of the log"):
         assert line in proc.stdout
     for name in DESIGNS:

@@ -137,7 +137,8 @@ def bench_table(report: BenchReport) -> str:
         ("  of which Rerun logging", f"{rp.session_s:.2f} s ({100 * rp.session_share:.1f} %)", ""),
         (f"rendering {rd.width}x{rd.height} ({rd.backend})",
          f"{rd.render_fps:.1f} frames/s, {rd.video_fps:.1f} with encoding", ""),
-        (f"calibration: {cb.parameters} parameters, {cb.log_s:g} s log ({cb.physics_steps} steps a rollout)",
+        (f"calibration: {cb.parameters} parameter{'' if cb.parameters == 1 else 's'}, {cb.log_s:g} s log "
+         f"({cb.physics_steps} steps a rollout)",
          f"{cb.fit_s:.1f} s ({cb.iterations} iterations, {cb.rollouts} rollouts)",
          f"worst error {cb.worst_error_pct:.2g} %, truth in {cb.truth_in_interval}/{cb.parameters} intervals"),
         ("  one rollout of the log", f"{cb.rollout_s:.3f} s (fit / rollouts {cb.fit_over_rollouts:.2f} x)",

@@ -10,7 +10,7 @@ the encoder's quantization), as large as that and white. For each angle:
   noise, estimated from the readings' second difference (:func:`reading_noise`:
   for white reading error of variance ``s^2`` its variance is ``6 s^2``; the
   motion's own second difference, the acceleration times ``T^2``, adds to it,
-  so it errs high, never low, for white noise);
+  so for white noise it errs high rather than low);
 - the **RMS ratio**: the residual's RMS over the floor. Above
   :data:`RMS_LIMIT` the model does not explain the log, whatever the colour;
 - the **colour**: the Ljung-Box statistic over :data:`LAGS` lags
