@@ -24,8 +24,7 @@ from twin.commands import add_scenario_argument, scenario_from_args
 
 
 def register(sub) -> None:
-    p = sub.add_parser("calibrate", help="fit the twin's parameters to a measured log",
-                       description=__doc__)
+    p = sub.add_parser("calibrate", help="fit the twin's parameters to a measured log", description=__doc__)
     p.add_argument("log", metavar="LOG", help="CSV with t, tau, theta_d, theta_l (SI units)")
     add_scenario_argument(p)
     p.add_argument("--out", metavar="DIR", required=True, help="folder to write")
