@@ -130,6 +130,15 @@ class Design:
         """``gamma`` or ``cost_bound``, whichever this design certifies."""
         return self.gamma if self.bound_name == "gamma" else self.cost_bound
 
+    @property
+    def certified(self) -> bool:
+        """Every certificate holds: the design model's and the loop's (friction removed included).
+
+        A certificate that was not computed (``None``) does not hold.
+        """
+        return (self.certificate is not None and self.certificate.ok
+                and self.loop_certificate is not None and self.loop_certificate.ok)
+
     def runtime_controller(self, *, torque_limit: float | None,
                            velocity: VelocitySource | str = VelocitySource.ESTIMATED,
                            sample_time: float | None = None,
@@ -175,6 +184,7 @@ class Design:
             "velocity_filter_time_constant": self.velocity_filter_time_constant,
             "spec": asdict(self.spec),
             "W_u_requested": self.W_u_requested,
+            "certified": self.certified,
             "certificate": self.certificate.to_dict(),
             "lyapunov_condition": self.lyapunov_condition,
             "loop_certificate": None if self.loop_certificate is None else self.loop_certificate.to_dict(),

@@ -35,8 +35,24 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
 
 
 def add_design_argument(parser: argparse.ArgumentParser) -> None:
-    """``--design DIR/controllers.json``: run stored designs instead of designing (:mod:`twin.runs.stored_designs`)."""
+    """``--design DIR/controllers.json`` and ``--allow-uncertified`` (:mod:`twin.runs.stored_designs`)."""
     parser.add_argument("--design", metavar="FILE", default=None,
                         help="run the designs of this controllers.json (written by design, compare or "
                              "reproduce) instead of designing; its state names and sample time must fit "
-                             "the scenario")
+                             "the scenario, and its loop certificate is recomputed from its gains")
+    parser.add_argument("--allow-uncertified", action="store_true",
+                        help="run a stored design whose recomputed loop certificate fails (or disagrees with "
+                             "the stored one) instead of refusing it; every output flags it as not certified")
+
+
+def designs_from_args(args: argparse.Namespace, scenario: Scenario, names=None, *, on_design=None):
+    """The design set the command runs (:func:`twin.paper.design_set.resolve_designs`; docs/designs.md).
+
+    ``--design`` and ``--allow-uncertified`` where the command has them; else the
+    scenario's ``[comparison] reproduce_designs`` (matched or hand).
+    """
+    from controllers.design import DESIGNS
+    from twin.paper.design_set import resolve_designs
+
+    return resolve_designs(scenario, DESIGNS if names is None else names, stored=getattr(args, "design", None),
+                           allow_uncertified=getattr(args, "allow_uncertified", False), on_design=on_design)

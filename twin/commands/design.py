@@ -1,5 +1,13 @@
 """``belt-twin design``: synthesize and certify the three controllers, write them to a folder.
 
+The designs are the scenario's design set (docs/designs.md): by default the
+effort-matched ones of the fair comparison (``[comparison] reproduce_designs
+= "matched"``), the hand-weighted ``[design]`` ones with ``reproduce_designs
+= "hand"``. Each design's certificates are printed, each check with ``holds``
+or ``FAILS``, then the overall word: ``certified`` only if every check holds
+(the design model's certificate and the loop certificate with and without the
+friction), else ``NOT CERTIFIED``.
+
 Writes ``DIR/controllers.json`` (per controller: ``state_names``, ``K``,
 ``sample_time``, ``gamma`` or ``cost_bound``, ``solver_status``, the
 ``certificate`` and the design-model ``vertices`` ``A, B1, B2, C2, D2``) and
@@ -12,7 +20,7 @@ nothing behind.
 
 from __future__ import annotations
 
-from twin.commands import add_scenario_argument, scenario_from_args
+from twin.commands import add_scenario_argument, designs_from_args, scenario_from_args
 
 
 def register(sub) -> None:
@@ -25,17 +33,24 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from twin.runs.designs import controllers_json, design_all  # cvxpy and Clarabel: imported when used
+    from twin.runs.design_set import CERTIFIED_WORDS, OUTCOME, CHECK_WORDS  # light
+    from twin.runs.designs import controllers_json  # cvxpy and Clarabel: imported when used
     from twin.runs.folder import CONTROLLERS_FILE, SCENARIO_FILE, atomic_run_folder
 
     scenario = scenario_from_args(args)
     with atomic_run_folder(args.out) as run:
-        designs = design_all(scenario)
-        run.write_bytes(CONTROLLERS_FILE, controllers_json(designs))
+        designs = designs_from_args(args, scenario)
+        run.write_bytes(CONTROLLERS_FILE, controllers_json(designs.designs))
         run.write_scenario(scenario)
         final = run.final
-    for name, d in designs.items():
-        print(f"{name}: {d.bound_name} = {d.bound:.6g}, solver {d.solver.status}, "
-              f"synthesis {d.synthesis_time:.3f} s, certificate ok")
+    print(designs.lines()[0])
+    for name, d in designs.designs.items():
+        print(f"{name}: W_e = {d.spec.W_e:.4g}, {d.bound_name} = {d.bound:.6g}, solver {d.solver.status}, "
+              f"synthesis {d.synthesis_time:.3f} s")
+        for c in designs.checks[name]:
+            print(f"  {OUTCOME[c.holds]:<7}  {CHECK_WORDS[c.name]}: {c.detail}")
+        failed = [CHECK_WORDS[c.name] for c in designs.failed_checks(name)]
+        print(f"  {name}: {CERTIFIED_WORDS[designs.certified(name)]}"
+              + (f" ({', '.join(failed)}: {OUTCOME[False] if all(c.holds is False for c in designs.failed_checks(name)) else 'not all run'})" if failed else ""))
     print(f"wrote {final / CONTROLLERS_FILE} and {final / SCENARIO_FILE}")
     return 0

@@ -1,7 +1,8 @@
 """``belt-twin reproduce``: the main job on the embedded defaults (the paper's scenario).
 
 Designs ``hinf``, ``hinf_backlash`` and ``robust_lq`` at equal effort (the fair
-comparison, ``belt-twin compare``; ``--design`` runs stored designs), runs each on the twin and
+comparison, ``belt-twin compare``; the scenario's design set, docs/designs.md;
+``--design`` runs stored designs, their loop certificates recomputed), runs each on the twin and
 on the reduced model at the four vertices of the inertia polytope (``vertex1``,
 both inertias at their minimum, is the paper's case), prints the verdicts, the
 key metrics and where the files went, and writes the run folder: scenario, controllers, metrics, trajectories, the
@@ -10,7 +11,7 @@ paper's Figures 5-8, the mismatch figures, ``report.md`` and ``session.rrd``.
 
 from __future__ import annotations
 
-from twin.commands import add_design_argument, add_scenario_argument, scenario_from_args
+from twin.commands import add_design_argument, add_scenario_argument, designs_from_args, scenario_from_args
 from twin.errors import ParameterError
 
 
@@ -35,11 +36,9 @@ def run(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise ParameterError("--workers", args.workers, "a whole number of workers >= 1")
     scenario = scenario_from_args(args)
-    designs = None
-    if args.design is not None:
-        from twin.runs.stored_designs import load_designs
-
-        designs = load_designs(args.design, scenario)
+    designs = None  # the scenario's: resolved from the comparison reproduce runs (twin.paper.design_set)
+    if args.design is not None:  # checked (loop certificate recomputed) before anything runs
+        designs = designs_from_args(args, scenario)
     result = reproduce(scenario, args.out, video=args.video, progress=Progress(0, enabled=not args.quiet),
                        designs=designs, workers=args.workers)
     print_summary(reproduce_summary(result, label=scenario.box.label(result.paper_case)))

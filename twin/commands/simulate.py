@@ -1,15 +1,19 @@
 """``belt-twin simulate``: one controller on one plant at one case, into a run folder.
 
-The controller is designed from the scenario's ``[design]`` weights, or read
+The controller is the scenario's design set's (docs/designs.md): by default
+the effort-matched design of the fair comparison, the hand-weighted
+``[design]`` one with ``[comparison] reproduce_designs = "hand"``, or read
 from ``--design DIR/controllers.json`` (written by ``design``, ``compare`` or
-``reproduce``; its state names and sample time must fit the scenario).
-Writes ``scenario.toml``, ``controllers.json`` (the one design), ``metrics.json``,
-the trajectory CSV, ``report.md`` and ``session.rrd``, atomically.
+``reproduce``; its state names and sample time must fit the scenario, its loop
+certificate is recomputed: a loop that is not certified is refused unless
+``--allow-uncertified``). Writes ``scenario.toml``, ``controllers.json`` (the
+one design), ``metrics.json`` (with the design set), the trajectory CSV,
+``report.md`` and ``session.rrd``, atomically.
 """
 
 from __future__ import annotations
 
-from twin.commands import add_design_argument, add_scenario_argument, scenario_from_args
+from twin.commands import add_design_argument, add_scenario_argument, designs_from_args, scenario_from_args
 from twin.errors import ParameterError
 
 
@@ -27,7 +31,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from twin.runs.closed_loop import plant_kind, run_closed_loop
-    from twin.runs.designs import DESIGNS, controllers_json, design_one
+    from twin.runs.designs import DESIGNS, controllers_json
     from twin.runs.metrics import METRIC_KEYS, trajectory_metrics
     from twin.paper.report import metrics_section
     from twin.review import write_session
@@ -46,25 +50,23 @@ def run(args) -> int:
         raise ParameterError("--case", err.value, err.expected) from None
     key = RunKey(args.controller, plant.value, case.name)
     out = f"runs/{key.stem}" if args.out is None else args.out  # --out "": refused, not the default
-    stored = None
-    if args.design is not None:
-        from twin.runs.stored_designs import load_designs
-
-        stored = load_designs(args.design, scenario, names=[args.controller])[args.controller]
+    designs = designs_from_args(args, scenario, [args.controller])  # refused before the folder is made
     with atomic_run_folder(out) as run:
         run.write_scenario(scenario)
-        design = design_one(scenario, args.controller) if stored is None else stored
-        run.write_bytes(CONTROLLERS_FILE, controllers_json({args.controller: design}))
+        design = designs.designs[args.controller]
+        run.write_bytes(CONTROLLERS_FILE, controllers_json(designs.designs))
         traj = run_closed_loop(scenario=scenario, design=design, plant=plant, case=case)
         run.write_trajectory(traj, controller=key.controller, plant=key.plant, case=key.case)
         metrics = {key: trajectory_metrics(traj)}
-        run.write_metrics(metrics)
+        run.write_metrics(metrics, designs)
         run.write_text(REPORT_FILE, "\n".join(
-            [f"# belt-twin simulate: {args.controller} on the {plant.value} at {case.name}", ""]
-            + metrics_section(metrics, [case.name])[1:]) + "\n")
+            [f"# belt-twin simulate: {args.controller} on the {plant.value} at {case.name}", "",
+             *designs.report_section()] + metrics_section(metrics, [case.name])[1:]) + "\n")
         write_session(run.partial, title=run.final.name)
         final = run.final
     m = metrics[key]
+    for line in designs.lines():
+        print(line)
     print(", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}"
                     for k, v in zip(METRIC_KEYS, m.to_dict().values())))
     print(f"wrote {final}")

@@ -1,7 +1,9 @@
 """``belt-twin validate``: how far the reduced model is from the twin, which effect costs what,
 and whether the controllers hold over the uncertainty; a CI gate.
 
-Writes a run folder (``validation.json``, ``report.md``, figures, trajectories,
+Runs the scenario's design set (docs/designs.md: by default the
+effort-matched designs; ``--design`` stored ones). Writes a run folder
+(``validation.json``, ``report.md``, figures, trajectories,
 ``session.rrd``) and exits 0 when every threshold of the scenario's
 ``[validation.thresholds]`` holds, 1 when one is exceeded (or the twin and
 the reduced model are not consistent), 2 on bad input. An interrupted run
@@ -11,7 +13,7 @@ again with the same scenario.
 
 from __future__ import annotations
 
-from twin.commands import add_design_argument, add_scenario_argument, scenario_from_args
+from twin.commands import add_design_argument, add_scenario_argument, designs_from_args, scenario_from_args
 from twin.validation.executors import ExecutorKind  # light: concurrent.futures and multiprocessing only
 
 
@@ -43,15 +45,12 @@ def run(args) -> int:
     from twin.validation.summary import validation_summary
 
     scenario = with_overrides(scenario_from_args(args), samples=args.samples, seed=args.seed)
-    designs = None
-    if args.design is not None:
-        from twin.runs.stored_designs import load_designs
-
-        designs = load_designs(args.design, scenario)
     progress = Progress(0, enabled=not args.quiet)
+    designs = designs_from_args(args, scenario, on_design=lambda name, d, seconds: progress.note(
+        f"{name}: designed ({seconds:.2f} s)"))
     # SIGTERM is answered like Ctrl-C by twin.cli for every command (twin.process.interrupts)
     result = validate(scenario, args.out, executor=args.executor, workers=args.workers,
                       scheduler=args.scheduler, progress=progress, designs=designs)
     print_summary(validation_summary(path=result.path, seconds=result.seconds, computed=result.computed,
-                                     resumed=result.resumed, document=result.document))
+                                     resumed=result.resumed, document=result.document, designs=designs))
     return result.exit_code

@@ -55,8 +55,9 @@ def verdicts_section(verdicts: Iterable[Verdict], *, label: Callable[[str], str]
 def reproduce_report(*, scenario: Scenario, controllers: Mapping[str, dict],
                      metrics: Mapping[RunKey, StepMetrics], gaps: Mapping[tuple[str, str], LoadAngleGap],
                      verdicts: Iterable[Verdict], figures: Mapping[str, str], videos: Iterable[str] = (),
-                     cases: Iterable[str], designs: str | None = None, fair: Iterable[str] = ()) -> str:
-    """The whole ``report.md`` (figures referenced by their run-folder paths)."""
+                     cases: Iterable[str], designs: Iterable[str] = (), fair: Iterable[str] = ()) -> str:
+    """The whole ``report.md`` (figures referenced by their run-folder paths); ``designs`` the design
+    set's section (:meth:`twin.runs.design_set.DesignSet.report_section`), before the claims."""
     cases = tuple(cases)
     sc = scenario
     lines = [
@@ -69,9 +70,8 @@ def reproduce_report(*, scenario: Scenario, controllers: Mapping[str, dict],
         f"(physics step {sc.physics_timestep * 1e3:g} ms). Twin effects on: {effects_label(sc.effects)}. "
         f"Reduced model: dead zone {'on' if sc.reduced.dead_zone else 'off'}, LuGre {sc.reduced.lugre.value}.",
         "",
+        *designs,
         "## The paper's claims, measured",
-        "",
-        *([f"The runs are those of {designs}."] if designs else []),
         "",
         *verdicts_section(verdicts, label=sc.box.label),
         "",

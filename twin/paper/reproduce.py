@@ -22,7 +22,9 @@ from twin.presentation.summary import FileEntry, MetricTable, Summary, VerdictLi
 from twin.process.progress import Progress
 from twin.review import write_session
 from twin.runs.closed_loop import run_closed_loop
-from twin.runs.designs import controllers_json, design_all, design_line
+from twin.paper.design_set import resolve_designs
+from twin.runs.design_set import DesignSet
+from twin.runs.designs import controllers_json
 from twin.runs.folder import (CONTROLLERS_FILE, FIGURE_DIR, METRICS_FILE, PLANTS, REPORT_FILE, SCENARIO_FILE,
                               SESSION_FILE, TRAJECTORY_DIR, VIDEO_DIR, RunKey, atomic_run_folder)
 from twin.runs.metrics import StepMetrics, trajectory_metrics
@@ -45,6 +47,7 @@ class ReproduceResult:
     verdicts: tuple[Verdict, ...]
     metrics: Mapping[RunKey, StepMetrics]
     comparison_seconds: float = 0.0  # of which the fair comparison
+    designs: DesignSet | None = None  # the design set that ran
 
 
 def run_all(scenario: Scenario, designs, *, progress: Progress, done: Mapping | None = None) -> dict:
@@ -82,10 +85,12 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
     progress
         Progress display; a silent one by default.
     designs
-        Stored designs to run (``--design``, :func:`twin.runs.stored_designs.load_designs`);
-        by default the effort-matched designs of the fair comparison
-        (``comparison.reproduce_designs = "matched"``) or the hand-weighted ones
-        of ``[design]`` (``"hand"``). The fair comparison runs in every case.
+        The design set to run (:class:`~twin.runs.design_set.DesignSet`, e.g.
+        stored designs, ``--design``); by default the scenario's
+        (:func:`twin.paper.design_set.resolve_designs`: the effort-matched
+        designs of the fair comparison run here, or the hand-weighted ones of
+        ``[design]`` with ``comparison.reproduce_designs = "hand"``). The fair
+        comparison runs in every case.
     workers
         Worker processes of the comparison (:func:`twin.paper.comparison.study.run_comparison`).
     """
@@ -102,21 +107,13 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
         comparison = run_comparison(scenario, workers=workers, progress=progress)
         comparison_seconds = time.perf_counter() - t0
         twin_runs = {}
-        if designs is not None:
-            source = "stored"
-            for name, d in designs.items():
-                progress.step(f"stored design {name}")
-        elif scenario.comparison.reproduce_designs == "matched":
-            source = "matched"
-            designs = {name: d.design for name, d in comparison.designs.items()}
-            twin_runs = {RunKey(name, "twin", case): traj for name, d in comparison.designs.items()
-                         for case, (traj, _) in d.runs.items()}
-            for name, d in designs.items():
-                progress.step("matched " + design_line(name, d))
-        else:
-            source = "hand"
-            designs = design_all(scenario, on_design=lambda name, d, seconds: progress.step(
-                design_line(name, d), seconds=seconds))
+        if designs is None:
+            designs = resolve_designs(scenario, comparison=comparison)
+        design_set, designs = designs, dict(designs.designs)
+        twin_runs = {RunKey(name, "twin", case): traj for name, d in comparison.designs.items()
+                     if designs.get(name) is d.design for case, (traj, _) in d.runs.items()}
+        for name in designs:
+            progress.step(design_set.design_line(name))
         run.write_bytes(CONTROLLERS_FILE, controllers_json(designs))
         controllers = {name: d.to_dict() for name, d in designs.items()}
 
@@ -125,7 +122,7 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
         for key, traj in trajectories.items():
             run.write_trajectory(traj, controller=key.controller, plant=key.plant, case=key.case)
             metrics[key] = trajectory_metrics(traj)
-        run.write_metrics(metrics)
+        run.write_metrics(metrics, design_set)
 
         gaps = {(name, case): load_angle_gap(
                     trajectories[RunKey(name, "twin", case)], trajectories[RunKey(name, "reduced", case)],
@@ -175,19 +172,12 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
 
         run.write_text(REPORT_FILE, reproduce_report(
             scenario=scenario, controllers=controllers, metrics=metrics, gaps=gaps, verdicts=verdicts,
-            figures=figures, videos=videos, cases=cases, designs=DESIGN_SOURCES[source], fair=fair))
+            figures=figures, videos=videos, cases=cases, designs=design_set.report_section(), fair=fair))
         write_session(run.partial, title=run.final.name)
         final = run.final
     return ReproduceResult(path=final, runs=n_runs, seconds=progress.elapsed, paper_case=paper,
-                           verdicts=tuple(verdicts), metrics=metrics, comparison_seconds=comparison_seconds)
-
-
-DESIGN_SOURCES = {
-    "matched": "the effort-matched designs of the fair comparison (`comparison.reproduce_designs = \"matched\"`)",
-    "hand": "the hand-weighted designs of `[design]` (`comparison.reproduce_designs = \"hand\"`; not at equal "
-            "effort: see the fair comparison)",
-    "stored": "stored designs (`--design`)",
-}
+                           verdicts=tuple(verdicts), metrics=metrics, comparison_seconds=comparison_seconds,
+                           designs=design_set)
 
 
 def backlash_costs(scenario: Scenario, designs: Mapping, trajectories: Mapping[RunKey, object],
@@ -249,6 +239,6 @@ def reproduce_summary(result: ReproduceResult, *, label: str | None = None) -> S
     label = label or result.paper_case
     return Summary(
         command="reproduce", headline=f"{result.runs} runs in {result.seconds:.1f} s",
-        folder=result.path, verdicts=tuple(verdict_line(v) for v in result.verdicts),
+        designs=() if result.designs is None else result.designs.lines(), folder=result.path, verdicts=tuple(verdict_line(v) for v in result.verdicts),
         table=key_metrics_table(result.metrics, case=result.paper_case, title=f"Key metrics at {label}"),
         files=SUMMARY_FILES, next_steps=(f"belt-twin review {result.path}",))

@@ -4,7 +4,11 @@ Every command that writes a run folder (``reproduce``, ``validate``,
 ``compare``, ``calibrate``, ...) ends with the same three blocks on stdout,
 after its progress lines (which go to stderr):
 
-1. the verdicts, one line each: ``holds`` / ``FAILS`` (or ``info``), then the
+0. the designs that ran, where the command runs designs: the design set
+   (matched, hand or stored), then one line per design with its ``W_e`` and
+   whether it is certified (the checks that do not hold named);
+1. the verdicts, one line each: ``holds`` / ``FAILS`` (``not run`` for a
+   check that did not run, ``info`` for a measurement), then the
    controller or subject judged, then what was tested and the measured number;
 2. the key metrics, one aligned text table;
 3. where the files went: the run folder, then one line per file or folder of
@@ -34,15 +38,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
-#: How a verdict line starts, by outcome (``None``: a measurement, no pass/fail).
-OUTCOME_WORDS = {True: "holds", False: "FAILS", None: "info"}
+#: How a verdict line starts, by outcome (``None``: a measurement, no pass/fail; ``NOT_RUN``: did not run).
+NOT_RUN = "not run"
+OUTCOME_WORDS = {True: "holds", False: "FAILS", None: "info", NOT_RUN: "not run"}
 
 
 @dataclass(frozen=True)
 class VerdictLine:
     """One verdict: whether it holds, whom it judges, what was tested and measured (one line)."""
 
-    holds: bool | None
+    holds: bool | None | str  # True, False, None (a measurement) or NOT_RUN
     subject: str  # the controller judged, or "all"
     text: str  # the definition tested and the measured number, short
 
@@ -71,6 +76,7 @@ class Summary:
     command: str  # "reproduce", "validate", ...
     headline: str  # what ran, e.g. "24 runs in 8.8 s"
     folder: str | Path  # the run folder written
+    designs: tuple[str, ...] = ()  # the design set's lines (twin.runs.design_set.DesignSet.lines)
     verdicts: tuple[VerdictLine, ...] = ()
     table: MetricTable | None = None
     files: tuple[FileEntry, ...] = ()
@@ -130,6 +136,8 @@ def format_summary(summary: Summary) -> str:
     """The summary as text (no colour, no control characters), ending in a newline."""
     folder = Path(summary.folder)
     lines = [f"belt-twin {summary.command}: {summary.headline}"]
+    if summary.designs:
+        lines += ["", "Designs"] + [f"  {line}" for line in summary.designs]
     if summary.verdicts:
         lines += ["", "Verdicts"]
         width = max(len(OUTCOME_WORDS[v.holds]) for v in summary.verdicts)

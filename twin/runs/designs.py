@@ -15,7 +15,7 @@ import dataclasses
 import json
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 from controllers.augmentation import DesignModel
 from controllers.design import DESIGNS, HINF, Design, design
@@ -83,15 +83,15 @@ def design_one(scenario: Scenario, name: str, *, strict: bool = True, loop: bool
         raise ParameterError(f"design.{name}.{err.name}", err.value, err.expected) from None
 
 
-def design_all(scenario: Scenario, *,
+def design_all(scenario: Scenario, names: Sequence[str] = DESIGNS, *,
                on_design: Callable[[str, Design, float], None] | None = None) -> dict[str, Design]:
-    """``hinf``, ``hinf_backlash`` and ``robust_lq`` for ``scenario``, in that order.
+    """``hinf``, ``hinf_backlash`` and ``robust_lq`` (or ``names``) for ``scenario``, in that order.
 
     ``on_design(name, design, seconds)`` is called after each design with the
     time it took (synthesis and certificate), e.g. for a progress line.
     """
     designs = {}
-    for name in DESIGNS:
+    for name in names:
         start = time.perf_counter()
         designs[name] = design_one(scenario, name)
         if on_design is not None:

@@ -8,6 +8,15 @@ those of the named design, the sample time the scenario's control period, a
 friction design's bristle poles the scenario's linearization gains; anything
 else is refused with one line naming the file, the design and the field (exit
 code 2 on the command line).
+
+The stored certificates are checked, not trusted: the loop certificate is
+recomputed from the stored gains and settings
+(:func:`twin.runs.loop_models.loop_certificate`). A design whose loop, with
+the plant's friction, is not certified stable is refused (the design, the
+check, the spectral radius), and so is a stored loop certificate that
+disagrees with the recomputed one; ``allow_uncertified`` (``--allow-uncertified``)
+runs either, flagged as not certified (:mod:`twin.runs.design_set`). The
+design-model certificate is the stored one (said so wherever it is shown).
 """
 
 from __future__ import annotations
@@ -23,11 +32,23 @@ import numpy as np
 from controllers.augmentation import servo_state_names
 from controllers.design import DESIGNS, HINF, runtime_controller_from_dict
 from controllers.errors import SpecError
+from controllers.loop_certificate import LoopCertificate
 from controllers.runtime import FRICTION_NAMES, RIGID_NAMES, BristleCurve, RuntimeController, VelocitySource
 from twin.errors import ParameterError
+from twin.runs.loop_models import loop_certificate
 from twin.scenario import Scenario
 
 DESIGN_OPTION = "--design"
+ALLOW_OPTION = "--allow-uncertified"
+RADIUS_RTOL = 1e-6  # a stored spectral radius this close to the recomputed one agrees with it
+
+
+@dataclass(frozen=True)
+class StoredCertificate:
+    """The design-model certificate as the file records it (``ok`` and its failures; not recomputed)."""
+
+    ok: bool
+    failures: tuple[str, ...]
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,6 +57,29 @@ class StoredDesign:
 
     name: str
     entry: dict
+    loop_certificate: LoopCertificate | None = None  # recomputed from the stored gains
+    disagreement: str | None = None  # how the stored loop certificate disagrees with the recomputed one
+    stored = True
+
+    @property
+    def certificate(self) -> StoredCertificate | None:
+        cert = self.entry.get("certificate")
+        if not isinstance(cert, dict) or not isinstance(cert.get("ok"), bool):
+            return None
+        return StoredCertificate(cert["ok"], tuple(str(f) for f in cert.get("failures", ())))
+
+    @property
+    def spec(self) -> dict:
+        return self.entry.get("spec") or {}
+
+    @property
+    def bristle_poles(self) -> tuple[float, float] | None:
+        poles = self.entry.get("bristle_poles")
+        return None if poles is None else tuple(float(p) for p in poles)
+
+    @property
+    def velocity_filter_time_constant(self) -> float:
+        return float(self.entry.get("velocity_filter_time_constant", 0.0))
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -67,16 +111,72 @@ class StoredDesign:
                                             bristle_friction=bristle_friction)
 
     def to_dict(self) -> dict:
-        """The entry as it was read (written back unchanged)."""
-        return self.entry
+        """The entry as it was read, its loop certificate and ``certified`` the recomputed ones."""
+        if self.loop_certificate is None:
+            return self.entry
+        cert = self.certificate
+        return {**self.entry, "certified": bool(cert is not None and cert.ok and self.loop_certificate.ok
+                                                and self.disagreement is None),
+                "loop_certificate": self.loop_certificate.to_dict()}
+
+
+def _disagreement(stored, recomputed: LoopCertificate) -> str | None:
+    """How the stored loop certificate ``stored`` (a dict or ``None``) differs from ``recomputed``."""
+    if stored is None:
+        return None
+    if not isinstance(stored, dict) or stored.get("ok") is not recomputed.ok:
+        got = stored.get("ok") if isinstance(stored, dict) else stored
+        return f"the file says ok = {got}, the recomputed certificate ok = {recomputed.ok}"
+    same = all(stored.get(k) == v for k, v in (("points", recomputed.points), ("velocity", recomputed.velocity),
+                                               ("min_decay_rate", recomputed.min_decay_rate)))
+    if not same:
+        return None  # made with other settings: only its verdict is comparable
+    radii = {(c.get("observer"), c.get("operating_point"), c.get("friction"), c.get("delay")): c.get("spectral_radius")
+             for c in stored.get("checks", ()) if isinstance(c, dict)}
+    for c in recomputed.checks:
+        got = radii.get((c.observer, c.operating_point, c.friction, c.delay))
+        if not isinstance(got, (int, float)) or not math.isclose(got, c.spectral_radius, rel_tol=RADIUS_RTOL):
+            return (f"the file's spectral radius {got} ({'with' if c.friction else 'without'} friction at "
+                    f"{c.operating_point}, delay {c.delay}), recomputed {c.spectral_radius:.6g}")
+    return None
+
+
+def checked(path, design: StoredDesign, scenario: Scenario, *, allow_uncertified: bool) -> StoredDesign:
+    """``design`` with its loop certificate recomputed; refused if its loop is not certified stable.
+
+    Raises
+    ------
+    ParameterError
+        ``--design FILE: NAME.loop_certificate``: the loop with the plant's
+        friction fails its bound (the check and the spectral radius), or the
+        stored certificate disagrees with the recomputed one; not raised with
+        ``allow_uncertified``.
+    """
+    loop = loop_certificate(scenario, design)
+    out = StoredDesign(design.name, design.entry, loop, _disagreement(design.entry.get("loop_certificate"), loop))
+    if allow_uncertified:
+        return out
+    failing = [c for c in loop.checks if c.friction and not c.ok]
+    if failing:
+        worst = max(failing, key=lambda c: c.spectral_radius)
+        raise _refuse(path, f"{design.name}.loop_certificate",
+                      f"sampled spectral radius {worst.spectral_radius:.6g} at {worst.worst_point}",
+                      f"a loop certified stable with the plant's friction (at {worst.operating_point}, delay "
+                      f"{worst.delay}: the radius must be <= {loop.radius_bound:.6g}, recomputed from the stored "
+                      f"gains); {ALLOW_OPTION} runs it flagged as not certified")
+    if out.disagreement is not None:
+        raise _refuse(path, f"{design.name}.loop_certificate", "the stored certificate",
+                      f"the certificate recomputed from the stored gains ({out.disagreement}); "
+                      f"{ALLOW_OPTION} runs it flagged as not certified")
+    return out
 
 
 def _refuse(path, field: str, value, expected: str) -> ParameterError:
     return ParameterError(f"{DESIGN_OPTION} {path}: {field}", value, expected)
 
 
-def load_designs(path: str | Path, scenario: Scenario, *,
-                 names: Sequence[str] | None = None) -> dict[str, StoredDesign]:
+def load_designs(path: str | Path, scenario: Scenario, *, names: Sequence[str] | None = None,
+                 allow_uncertified: bool = False) -> dict[str, StoredDesign]:
     """The designs of ``path`` (a ``controllers.json``), checked against ``scenario``.
 
     Parameters
@@ -84,12 +184,16 @@ def load_designs(path: str | Path, scenario: Scenario, *,
     names
         The designs needed (all of :data:`~controllers.design.DESIGNS` by
         default); each must be in the file.
+    allow_uncertified
+        Run a design whose recomputed loop certificate fails, or disagrees
+        with the stored one (:func:`checked`), instead of refusing it.
 
     Raises
     ------
     ParameterError
         A missing or unreadable file, a missing design, or state names, sample
-        time or bristle poles that do not fit the scenario.
+        time or bristle poles that do not fit the scenario; a loop that is
+        not certified (:func:`checked`).
     """
     path = Path(path)
     try:
@@ -127,5 +231,5 @@ def load_designs(path: str | Path, scenario: Scenario, *,
             design.runtime_controller(torque_limit=None)  # the gains and the rest, checked by the law itself
         except SpecError as err:
             raise _refuse(path, f"{name}.{err.name}", err.value, err.expected) from None
-        out[name] = design
+        out[name] = checked(path, design, scenario, allow_uncertified=allow_uncertified)
     return out

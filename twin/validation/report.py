@@ -38,9 +38,9 @@ def _max_abs(values):
 
 
 def verdict_section(verdicts: Sequence[Mapping]) -> list[str]:
-    rows = [(v["check"], v["subject"], math.inf if v["unbounded"] else v["value"], v["limit"], v["holds"],
+    rows = [(v["check"], v["subject"], math.inf if v["unbounded"] else v["value"], v["limit"], v["outcome"],
              v["detail"]) for v in verdicts]
-    return _table(("check", "subject", "value", "limit", "holds", "detail"), rows)
+    return _table(("check", "subject", "value", "limit", "outcome", "detail"), rows)
 
 
 def consistency_section(c: Mapping) -> list[str]:
@@ -150,17 +150,21 @@ def monte_carlo_section(mc: Mapping, scenario: Scenario, controllers: Sequence[s
     return lines + [""]
 
 
-def validation_report(*, scenario: Scenario, document: Mapping, figures: Mapping[str, str]) -> str:
-    """The whole ``report.md``; ``figures`` maps a figure's role (``budget``, ...) to its path."""
+def validation_report(*, scenario: Scenario, document: Mapping, figures: Mapping[str, str],
+                      designs: Sequence[str] = ()) -> str:
+    """The whole ``report.md``; ``figures`` maps a figure's role (``budget``, ...) to its path;
+    ``designs`` the design set's section (:meth:`twin.runs.design_set.DesignSet.report_section`)."""
     controllers = document["controllers"]
     passed = document["passed"]
+    not_run = document.get("not_run") or []
     lines = [f"# belt-twin validate: scenario `{scenario.name}`", "",
-             f"**{'PASS' if passed else 'FAIL'}** (exit code {document['exit_code']}). "
+             f"**{'PASS' if passed else 'FAIL'}** (exit code {document['exit_code']})"
+             + (f"; not run: {', '.join(not_run)}" if not_run else "") + ". "
              f"{scenario.duration:g} s runs of a {scenario.reference:.4g} rad step, controller every "
              f"{scenario.control_period * 1e3:g} ms, physics step {scenario.physics_timestep * 1e3:g} ms; "
              f"controllers {', '.join(controllers)}; the reduced model's K_L x "
              f"{scenario.validation.reduced_K_L_scale:g}.", "",
-             "## Verdicts", "", *verdict_section(document["verdicts"]), "",
+             *designs, "## Verdicts", "", *verdict_section(document["verdicts"]), "",
              "## 1. Consistency: the twin with every effect off is the reduced linear model", "",
              *consistency_section(document["consistency"]), ""]
     if document["budget"] is None:
@@ -172,7 +176,10 @@ def validation_report(*, scenario: Scenario, document: Mapping, figures: Mapping
                   "## 3. Monte Carlo", ""]
         figs = [(t, figures[k]) for k, t in (("mismatch", "Monte Carlo mismatch"),
                                               ("samples", "Monte Carlo samples")) if k in figures]
-        lines += monte_carlo_section(document["monte_carlo"], scenario, controllers, figs)
+        if document["monte_carlo"]["samples"]:
+            lines += monte_carlo_section(document["monte_carlo"], scenario, controllers, figs)
+        else:
+            lines += ["Not run: 0 samples (`validation.monte_carlo.samples`, `--samples`).", ""]
     lines += ["## Reproduce", "", "```sh",
               "belt-twin validate --scenario scenario.toml   # samples, seed and thresholds are in it",
               "```", "",

@@ -13,14 +13,17 @@ The run folder (built atomically, :func:`twin.runs.folder.atomic_run_folder`)::
     metrics.json        the step metrics of those trajectories
     session.rrd         the Rerun recording of the folder (twin.review.write_session)
 
-``validation.json``: ``format``, ``scenario``, ``controllers``, ``cases``,
+``validation.json``: ``format``, ``scenario``, ``design_set``
+(:meth:`twin.runs.design_set.DesignSet.to_dict`: the source, each design's
+``W_e``, whether it is certified), ``controllers``, ``cases``,
 ``passed``, ``exit_code``, ``thresholds``, ``verdicts``
 (:mod:`twin.validation.thresholds`), ``consistency``
 (:mod:`twin.validation.consistency`), ``budget``
 (:func:`twin.validation.budget.assemble`) and ``monte_carlo`` (``samples``,
 ``seed``, ``summary`` of :func:`twin.validation.montecarlo.summarize` and
 ``records``, one per sample); ``budget`` and ``monte_carlo`` are ``null``
-when the consistency check fails. Nothing in it depends on the executor,
+when the consistency check fails (their verdicts then say "not run", as the
+Monte Carlo's do with no samples). Nothing in it depends on the executor,
 the number of workers, the chunking or the wall clock.
 
 Every task (a consistency pair, a budget configuration, a chunk of samples)
@@ -43,7 +46,8 @@ from pathlib import Path
 from twin.errors import ParameterError
 from twin.process.progress import Progress
 from twin.review import write_session
-from twin.runs.designs import controllers_json, design_all, design_line
+from twin.runs.design_set import DesignSet
+from twin.runs.designs import controllers_json
 from twin.runs.folder import (CONTROLLERS_FILE, FIGURE_DIR, REPORT_FILE, VALIDATION_FILE, RunKey,
                               atomic_run_folder)
 from twin.runs.metrics import trajectory_metrics
@@ -61,7 +65,8 @@ from twin.validation.montecarlo import chunk_tasks, sample_key, summarize
 from twin.validation.reference import predict_batch
 from twin.validation.report import validation_report
 from twin.validation.sweep import SweepCounts, Task, run_tasks
-from twin.validation.thresholds import consistency_verdicts, exit_code, failure_verdicts, mismatch_verdicts
+from twin.validation.thresholds import (consistency_verdicts, exit_code, failure_verdicts, mismatch_verdicts,
+                                       not_run_verdicts)
 
 FORMAT = "belt-twin validation 1"
 
@@ -175,7 +180,7 @@ def _no_empty_checkpoint(opened: list[Checkpoint]):
 
 def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | str = ExecutorKind.LOCAL,
              workers: int | None = None, scheduler: str | None = None,
-             progress: Progress | None = None, designs: dict | None = None) -> ValidationResult:
+             progress: Progress | None = None, designs: DesignSet) -> ValidationResult:
     """Validate ``scenario`` into the run folder ``out`` (module docstring).
 
     Parameters
@@ -190,8 +195,9 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
     progress
         Progress display; silent by default.
     designs
-        The controllers, as :func:`twin.runs.designs.design_all` makes them for
-        ``scenario`` (default: designed here).
+        The design set to validate (:func:`twin.paper.design_set.resolve_designs`
+        resolves it for a command; :func:`twin.runs.design_set.hand_designs` makes
+        the hand-weighted one). Validation never chooses designs itself.
 
     Returns
     -------
@@ -213,10 +219,7 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
     opened: list[Checkpoint] = []  # the run's checkpoint, once made
     with atomic_run_folder(out) as run, _no_empty_checkpoint(opened):
         run.write_scenario(scenario)
-        if designs is None:  # before the count of the tasks is known: plain lines
-            designs = design_all(scenario, on_design=lambda name, d, seconds: progress.note(
-                f"{design_line(name, d)} ({seconds:.2f} s)"))
-        designs = dict(designs)
+        design_set, designs = designs, dict(designs.designs)
         names = list(designs)
         payload = controllers_json(designs)
         run.write_bytes(CONTROLLERS_FILE, payload)
@@ -258,9 +261,13 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
                 verdicts += mismatch_verdicts(budget=budget_doc, records=records, controllers=names, thresholds=th)
                 verdicts += failure_verdicts(summary, names, th)
                 mc_doc = {"samples": mc.samples, "seed": mc.seed, "summary": summary, "records": records}
+            else:
+                verdicts += not_run_verdicts(names, scenario.validation.thresholds, "the consistency check failed")
         code = exit_code(verdicts)
-        document = {"format": FORMAT, "scenario": scenario.name, "controllers": names,
+        document = {"format": FORMAT, "scenario": scenario.name, "design_set": design_set.to_dict(),
+                    "controllers": names,
                     "cases": [c.name for c in cases], "passed": code == 0, "exit_code": code,
+                    "not_run": sorted({v.check for v in verdicts if v.holds is None}),
                     "thresholds": asdict(scenario.validation.thresholds),
                     "verdicts": [v.to_dict() for v in verdicts], "consistency": consistency.to_dict(),
                     "budget": budget_doc, "monte_carlo": mc_doc}
@@ -279,8 +286,9 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
         for key, traj in folder.items():
             run.write_trajectory(traj, controller=key.controller, plant=key.plant, case=key.case)
             metrics[key] = trajectory_metrics(traj)
-        run.write_metrics(metrics)
-        run.write_text(REPORT_FILE, validation_report(scenario=scenario, document=document, figures=figures))
+        run.write_metrics(metrics, design_set)
+        run.write_text(REPORT_FILE, validation_report(scenario=scenario, document=document, figures=figures,
+                                                      designs=design_set.report_section()))
         write_session(run.partial, title=run.final.name)
         final = run.final
     checkpoint.remove()

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
-from twin.presentation.summary import FileEntry, MetricTable, Summary, VerdictLine, cell
+from twin.presentation.summary import NOT_RUN, FileEntry, MetricTable, Summary, VerdictLine, cell
 from twin.runs.folder import (CONTROLLERS_FILE, FIGURE_DIR, METRICS_FILE, REPORT_FILE, SCENARIO_FILE,
                               SESSION_FILE, TRAJECTORY_DIR)
 
@@ -24,6 +24,8 @@ SUMMARY_FILES = (
 
 def verdict_line(v: Mapping) -> VerdictLine:
     """One threshold verdict of ``validation.json`` as a terminal line."""
+    if v["holds"] is None:
+        return VerdictLine(holds=NOT_RUN, subject=v["subject"], text=f"{v['check']}: {v['detail']}")
     value = "unbounded" if v["unbounded"] else cell(v["value"])
     relation = "<=" if v["holds"] else ">"
     return VerdictLine(holds=v["holds"], subject=v["subject"],
@@ -45,19 +47,28 @@ def key_table(document: Mapping) -> MetricTable | None:
         rms = budget["mean_rms_rad"].get(dominant, {}).get(name) if dominant else None
         s = mc["summary"]["controllers"][name]
         rows.append((name, dominant or "-", cell(rms if rms is None or math.isfinite(rms) else None),
-                     f"{s['statuses']['ok']}/{s['samples']}",
+                     f"{s['statuses']['ok']}/{s['samples']}" if s["samples"] else NOT_RUN,
                      _median_max(s["mismatch"].get("max_rad"))))
     return MetricTable(title="Key numbers", header=(
         "controller", "dominant effect", "its mean RMS gap (rad)", "samples ok",
         "mismatch max: median / worst (rad)"), rows=tuple(rows))
 
 
-def validation_summary(*, path, seconds: float, computed: int, resumed: int, document: Mapping) -> Summary:
-    """The summary of a finished validation whose ``validation.json`` is ``document``."""
-    verdict = "every threshold holds" if document["passed"] else "a threshold is exceeded"
+def validation_summary(*, path, seconds: float, computed: int, resumed: int, document: Mapping,
+                       designs=None) -> Summary:
+    """The summary of a finished validation whose ``validation.json`` is ``document``;
+    ``designs`` the :class:`~twin.runs.design_set.DesignSet` it ran."""
+    not_run = document.get("not_run") or []
+    if not document["passed"]:
+        verdict = "a threshold is exceeded"
+    elif not_run:
+        verdict = f"every threshold that ran holds, not run: {', '.join(not_run)}"
+    else:
+        verdict = "every threshold holds"
     return Summary(
         command="validate",
         headline=f"{verdict} (exit code {document['exit_code']}); {seconds:.1f} s, "
                  f"{computed} results computed, {resumed} resumed",
+        designs=() if designs is None else designs.lines(),
         folder=path, verdicts=tuple(verdict_line(v) for v in document["verdicts"]),
         table=key_table(document), files=SUMMARY_FILES, next_steps=(f"belt-twin review {path}",))

@@ -20,10 +20,14 @@ documented defaults there). One verdict per check:
     Fraction of the Monte Carlo samples whose twin run is not ``ok``, against
     ``failed_fraction``.
 
-Exit code (usable as a CI gate): 0 every verdict holds, 1 one does not;
-bad input is exit code 2 before any verdict (:class:`~twin.errors.ParameterError`).
-When the consistency fails, the budget and the Monte Carlo sweep are not run:
-their verdicts are absent and the exit code is 1.
+A check that did not run is "not run" (``holds`` is ``None``), never "holds":
+the Monte Carlo with no samples (``--samples 0``), and, when the consistency
+fails, the budget and the Monte Carlo sweep (``mismatch.max`` and
+``monte_carlo.failed`` of every controller; the exit code is then 1).
+
+Exit code (usable as a CI gate): 0 no verdict fails (every check that ran
+holds; the summary names those not run), 1 one fails; bad input is exit code
+2 before any verdict (:class:`~twin.errors.ParameterError`).
 """
 
 from __future__ import annotations
@@ -37,6 +41,7 @@ from twin.validation.consistency import ConsistencyResult
 from twin.validation.montecarlo import worst_mismatch
 
 EXIT_OK, EXIT_EXCEEDED = 0, 1
+NOT_RUN = "not run"
 
 
 @dataclass(frozen=True)
@@ -47,14 +52,25 @@ class Verdict:
     subject: str  # a controller name, or "all"
     value: float | None
     limit: float
-    holds: bool
+    holds: bool | None  # None: not run
     detail: str
+
+    @property
+    def outcome(self) -> str:
+        return {True: "holds", False: "FAILS", None: NOT_RUN}[self.holds]
 
     def to_dict(self) -> dict:
         return {"check": self.check, "subject": self.subject,
                 "value": None if self.value is None or not math.isfinite(self.value) else self.value,
                 "unbounded": self.value is not None and math.isinf(self.value),
-                "limit": self.limit, "holds": self.holds, "detail": self.detail}
+                "limit": self.limit, "holds": self.holds, "outcome": self.outcome, "detail": self.detail}
+
+
+def not_run_verdicts(controllers: Sequence[str], thresholds: Thresholds, why: str) -> list[Verdict]:
+    """``mismatch.max`` and ``monte_carlo.failed`` per controller, not run for the reason ``why``."""
+    return [Verdict(check, name, None, limit, None, f"not run: {why}")
+            for check, limit in (("mismatch.max", thresholds.mismatch_max_rad),
+                                 ("monte_carlo.failed", thresholds.failed_fraction)) for name in controllers]
 
 
 def consistency_verdicts(result: ConsistencyResult, thresholds: Thresholds) -> list[Verdict]:
@@ -100,6 +116,10 @@ def failure_verdicts(summary: Mapping, controllers: Sequence[str], thresholds: T
     out = []
     for name in controllers:
         s = summary["controllers"][name]
+        if not s["samples"]:
+            out.append(Verdict("monte_carlo.failed", name, None, thresholds.failed_fraction, None,
+                               "not run: 0 samples (validation.monte_carlo.samples, --samples)"))
+            continue
         frac = s["failed_fraction"]
         counts = ", ".join(f"{k} {v}" for k, v in s["statuses"].items() if v)
         out.append(Verdict("monte_carlo.failed", name, frac, thresholds.failed_fraction,
@@ -109,5 +129,5 @@ def failure_verdicts(summary: Mapping, controllers: Sequence[str], thresholds: T
 
 
 def exit_code(verdicts: Sequence[Verdict]) -> int:
-    """0 when every verdict holds, 1 otherwise."""
-    return EXIT_OK if all(v.holds for v in verdicts) else EXIT_EXCEEDED
+    """0 when no verdict fails (those not run do not hold, nor fail), 1 otherwise."""
+    return EXIT_OK if all(v.holds is not False for v in verdicts) else EXIT_EXCEEDED

@@ -11,6 +11,8 @@ from twin.paper.comparison.presentation import (FRONT_FIGURE, compare_summary, f
 from twin.paper.comparison.study import COMPARISON_FILE, Comparison, run_comparison
 from twin.paper.report import metrics_section
 from twin.process.progress import Progress
+from twin.paper.design_set import resolve_designs
+from twin.runs.design_set import MATCHED, DesignSet
 from twin.runs.designs import controllers_json
 from twin.runs.folder import (CONTROLLERS_FILE, FIGURE_DIR, REPORT_FILE, RunFolderWriter, RunKey,
                               atomic_run_folder)
@@ -32,6 +34,7 @@ class CompareResult:
     path: Path
     document: dict
     seconds: float
+    designs: DesignSet  # the matched designs
 
 
 def compare(scenario: Scenario, out: str | Path, *, workers: int | None = 1,
@@ -47,24 +50,25 @@ def compare(scenario: Scenario, out: str | Path, *, workers: int | None = 1,
     with atomic_run_folder(out) as run:
         run.write_scenario(scenario)
         comparison = run_comparison(scenario, workers=workers, progress=progress)
-        designs = {name: d.design for name, d in comparison.designs.items()}
-        run.write_bytes(CONTROLLERS_FILE, controllers_json(designs))
+        design_set = resolve_designs(scenario, comparison=comparison, source=MATCHED)
+        run.write_bytes(CONTROLLERS_FILE, controllers_json(design_set.designs))
         metrics = {}
         for name, d in comparison.designs.items():
             for case, (traj, m) in d.runs.items():
                 key = RunKey(name, "twin", case)
                 run.write_trajectory(traj, controller=name, plant="twin", case=case)
                 metrics[key] = m
-        run.write_metrics(metrics)
+        run.write_metrics(metrics, design_set)
         doc, section = write_comparison(run, comparison)
         cases = tuple(c.name for c in scenario.box.cases())
         run.write_text(REPORT_FILE, "\n".join(
-            [f"# belt-twin compare: scenario `{scenario.name}`", "", *section,
+            [f"# belt-twin compare: scenario `{scenario.name}`", "", *design_set.report_section(), *section,
              "## Step metrics of the matched designs (twin)", "", *metrics_section(metrics, cases)[1:], ""]))
         final = run.final
-    return CompareResult(path=final, document=doc, seconds=time.perf_counter() - t0)
+    return CompareResult(path=final, document=doc, seconds=time.perf_counter() - t0, designs=design_set)
 
 
 def summary(result: CompareResult):
     """The terminal summary of a finished :func:`compare` (:mod:`twin.presentation.summary`)."""
-    return compare_summary(result.document, folder=result.path, seconds=result.seconds)
+    return compare_summary(result.document, folder=result.path, seconds=result.seconds,
+                           designs=result.designs.lines())

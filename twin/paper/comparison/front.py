@@ -31,6 +31,7 @@ from controllers.design import Design
 from twin.errors import ParameterError
 from twin.paper.comparison.family import effort_effects, family_design, family_scenario, step_run
 from twin.runs.closed_loop import RunDiverged
+from twin.runs.design_set import design_checks
 from twin.runs.metrics import StepMetrics
 from twin.runs.trajectory import Trajectory
 from twin.scenario import Scenario
@@ -67,11 +68,9 @@ class FrontPoint:
 
 
 def certificate_status(design: Design) -> tuple[str, str | None]:
-    """``(status, reason)`` of a design from both its certificates."""
-    failures = list(design.certificate.failures) if design.certificate is not None else ["not certified"]
-    if design.loop_certificate is not None:
-        failures += [f"loop that runs: {f}" for f in design.loop_certificate.failures]
-    return (CERTIFIED, None) if not failures else (UNCERTIFIED, failures[0])
+    """``(status, reason)`` of a design from all its certificates (:func:`twin.runs.design_set.design_checks`)."""
+    failed = [c for c in design_checks(design) if c.holds is not True]
+    return (CERTIFIED, None) if not failed else (UNCERTIFIED, failed[0].line)
 
 
 def front_point_task(scenario: Scenario, name: str, W_e: float, matched: float,

@@ -142,7 +142,7 @@ def fair_comparison_section(doc: Mapping, *, figure: str) -> list[str]:
     return lines
 
 
-def compare_summary(doc: Mapping, *, folder, seconds: float):
+def compare_summary(doc: Mapping, *, folder, seconds: float, designs: tuple[str, ...] = ()):
     """The terminal summary of ``belt-twin compare`` (:mod:`twin.presentation.summary`): verdicts, the matched designs, files."""
     from twin.presentation.summary import FileEntry, MetricTable, Summary, VerdictLine, cell
 
@@ -165,6 +165,7 @@ def compare_summary(doc: Mapping, *, folder, seconds: float):
              FileEntry("metrics.json", "their step metrics"),
              FileEntry("scenario.toml", "every parameter: --scenario gives the same numbers"))
     return Summary(command="compare", headline=f"3 designs matched and swept in {seconds:.1f} s", folder=folder,
+                   designs=designs,
                    verdicts=verdicts, table=table, files=files,
                    next_steps=(f"belt-twin simulate --controller robust_lq --plant twin --case {doc['paper_case']} "
                                f"--design {folder}/controllers.json",))

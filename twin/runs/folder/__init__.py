@@ -8,7 +8,7 @@ from twin.runs.folder.layout import (PLANTS, FOLDER_MODE, RUN_MARKER, SCENARIO_F
                                      METRICS_FILE, SESSION_FILE, REPORT_FILE, TRAJECTORY_DIR, FIGURE_DIR,
                                      VIDEO_DIR, RUN_FOLDER_FILES, CONTROLLER_KEYS, VERTEX_KEYS,
                                      VALIDATION_FILE, RUN_OWNED, PNG_SIGNATURE, RRD_SIGNATURE, RunKey)
-from twin.runs.folder.jsonio import json_ready, json_bytes, metrics_document, read_metrics
+from twin.runs.folder.jsonio import DESIGN_SET_KEY, json_ready, json_bytes, metrics_document, read_metrics
 from twin.runs.folder.writer import RunFolderWriter, written_entries, remove_stale_partials, atomic_run_folder
 from twin.runs.folder.check import RunFolderCheck, check_run_folder
 
@@ -16,6 +16,6 @@ __all__ = [
     "PLANTS", "FOLDER_MODE", "RUN_MARKER", "SCENARIO_FILE", "CONTROLLERS_FILE", "METRICS_FILE",
     "SESSION_FILE", "REPORT_FILE", "TRAJECTORY_DIR", "FIGURE_DIR", "VIDEO_DIR", "RUN_FOLDER_FILES",
     "CONTROLLER_KEYS", "VERTEX_KEYS", "VALIDATION_FILE", "RUN_OWNED", "PNG_SIGNATURE", "RRD_SIGNATURE",
-    "RunKey", "json_ready", "json_bytes", "metrics_document", "read_metrics", "RunFolderWriter",
+    "RunKey", "DESIGN_SET_KEY", "json_ready", "json_bytes", "metrics_document", "read_metrics", "RunFolderWriter",
     "written_entries", "remove_stale_partials", "atomic_run_folder", "RunFolderCheck", "check_run_folder",
 ]

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Iterable
 
 from twin.errors import ParameterError
-from twin.runs.folder.jsonio import reject_json_constant
+from twin.runs.folder.jsonio import DESIGN_SET_KEY, reject_json_constant
 from twin.runs.folder.layout import (CONTROLLERS_FILE, CONTROLLER_KEYS, FIGURE_DIR, METRICS_FILE,
                                      PARTIAL_NAME, PNG_SIGNATURE, RRD_SIGNATURE, RUN_FOLDER_FILES,
                                      RUN_MARKER, RunKey, SCENARIO_FILE, SESSION_FILE, TRAJECTORY_DIR,
@@ -96,6 +96,10 @@ def _check_metrics(data, problems: list[str]) -> set[RunKey]:
         problems.append(f"{METRICS_FILE}: expected {layout}")
         return keys
     for controller, plants in data.items():
+        if controller == DESIGN_SET_KEY:
+            if not isinstance(plants.get("source"), str) or not isinstance(plants.get("designs"), dict):
+                problems.append(f"{METRICS_FILE}: {DESIGN_SET_KEY}: expected its source and designs")
+            continue
         for plant, cases in plants.items():
             for case, values in cases.items():
                 where = f"{METRICS_FILE}: {controller}/{plant}/{case}"

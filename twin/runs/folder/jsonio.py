@@ -3,7 +3,10 @@
 Layout (insertion order kept, non-finite floats as ``null``):
 
 - ``metrics.json``: ``{controller: {plant: {case: {metric: value}}}}`` with
-  the keys of :data:`twin.runs.metrics.METRIC_KEYS` (:func:`metrics_document`);
+  the keys of :data:`twin.runs.metrics.METRIC_KEYS` (:func:`metrics_document`),
+  and first, where the writer names them, the designs that ran under
+  :data:`DESIGN_SET_KEY` (:meth:`twin.runs.design_set.DesignSet.to_dict`:
+  the source, each design's ``W_e`` and whether it is certified);
 - ``controllers.json``: ``{controller: {...}}`` with at least
   :data:`~twin.runs.folder.layout.CONTROLLER_KEYS`, ``vertices`` a list of
   objects with at least :data:`~twin.runs.folder.layout.VERTEX_KEYS`.
@@ -71,9 +74,16 @@ def reject_json_constant(name: str):
     raise ValueError(f"{name} is not JSON (write null)")
 
 
-def metrics_document(metrics: Mapping[RunKey, StepMetrics]) -> dict:
-    """The ``metrics.json`` object ``{controller: {plant: {case: metrics}}}``, in insertion order."""
-    doc: dict = {}
+DESIGN_SET_KEY = "design_set"  # metrics.json's entry naming the designs that ran (not a controller)
+
+
+def metrics_document(metrics: Mapping[RunKey, StepMetrics], design_set=None) -> dict:
+    """The ``metrics.json`` object ``{controller: {plant: {case: metrics}}}``, in insertion order.
+
+    ``design_set`` (a :class:`~twin.runs.design_set.DesignSet` or its dict) comes first,
+    under :data:`DESIGN_SET_KEY`.
+    """
+    doc: dict = {} if design_set is None else {DESIGN_SET_KEY: json_ready(design_set)}
     for key, m in metrics.items():
         doc.setdefault(key.controller, {}).setdefault(key.plant, {})[key.case] = m.to_dict()
     return doc
@@ -96,6 +106,8 @@ def read_metrics(path: str | Path) -> dict[RunKey, StepMetrics]:
     out = {}
     try:
         for controller, plants in data.items():
+            if controller == DESIGN_SET_KEY:
+                continue
             for plant, cases in plants.items():
                 for case, values in cases.items():
                     m = StepMetrics.from_dict(values)

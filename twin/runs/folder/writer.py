@@ -86,9 +86,9 @@ class RunFolderWriter:
         trajectory.write_csv(path)
         return path
 
-    def write_metrics(self, metrics: Mapping[RunKey, StepMetrics]) -> Path:
-        """Write ``metrics.json`` as :func:`metrics_document` ``(metrics)``."""
-        return self.write_json(METRICS_FILE, metrics_document(metrics))
+    def write_metrics(self, metrics: Mapping[RunKey, StepMetrics], design_set=None) -> Path:
+        """Write ``metrics.json`` as :func:`metrics_document` ``(metrics, design_set)``."""
+        return self.write_json(METRICS_FILE, metrics_document(metrics, design_set))
 
     def write_figure(self, filename: str, png: bytes) -> Path:
         """Write PNG bytes to ``figures/<filename>``; refuses anything that is not a PNG."""

@@ -1,0 +1,78 @@
+"""The one resolver of the designs a command runs: matched, hand-weighted or stored (docs/designs.md).
+
+Every command that runs designs (``design``, ``simulate``, ``validate``,
+``reproduce``, ``compare``) calls :func:`resolve_designs` and runs the
+:class:`~twin.runs.design_set.DesignSet` it returns; the parts below this
+layer (``twin.validation``, ``twin.runs``) are handed the set and never
+choose designs themselves. It sits here, in the studies' layer, because the
+matched designs come from the effort matching of the fair comparison
+(:mod:`twin.paper.comparison.matching`).
+
+The matched designs are matched again on every call (about 1-2 s of
+reduced-model and twin runs per design on a quiet core, measured with
+:func:`~twin.paper.comparison.matching.match_design` on the paper's
+scenario): no stored weight is trusted.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from controllers.design import DESIGNS
+from twin.runs.design_set import HAND, MATCHED, STORED, DesignSet, hand_designs
+from twin.scenario import Scenario
+
+
+def resolve_designs(scenario: Scenario, names: Sequence[str] = DESIGNS, *, stored: str | Path | None = None,
+                    allow_uncertified: bool = False, comparison=None, source: str | None = None,
+                    on_design: Callable[[str, object, float], None] | None = None) -> DesignSet:
+    """The designs ``names`` a command runs for ``scenario``.
+
+    Parameters
+    ----------
+    stored
+        ``--design FILE``: the designs of that ``controllers.json``, their loop
+        certificates recomputed (:func:`twin.runs.stored_designs.load_designs`).
+        Otherwise the scenario's ``[comparison] reproduce_designs``: ``"matched"``
+        (the effort-matched designs) or ``"hand"`` (the ``[design]`` weights).
+    allow_uncertified
+        ``--allow-uncertified``: a stored design whose loop is not certified
+        runs (flagged) instead of being refused.
+    comparison
+        A :class:`~twin.paper.comparison.study.Comparison` already run on
+        ``scenario``: its matched designs are taken instead of matching again.
+    source
+        ``"matched"`` or ``"hand"`` instead of the scenario's choice (``compare``:
+        its designs are the matched ones by definition).
+    on_design
+        ``on_design(name, design, seconds)`` after each design is made.
+
+    Raises
+    ------
+    ParameterError
+        Bad input: a stored file that does not fit or whose loop is refused,
+        a specification that cannot be designed, a budget that cannot be matched.
+    """
+    if stored is not None:
+        from twin.runs.stored_designs import load_designs
+
+        designs = load_designs(stored, scenario, names=names, allow_uncertified=allow_uncertified)
+        return DesignSet(STORED, designs, origin=str(stored), allow_uncertified=allow_uncertified)
+    if (source or scenario.comparison.reproduce_designs) == HAND:
+        return dataclasses.replace(hand_designs(scenario, names, on_design=on_design),
+                                   allow_uncertified=allow_uncertified)
+    designs = {}
+    for name in names:
+        start = time.perf_counter()
+        if comparison is not None:
+            designs[name] = comparison.designs[name].design
+        else:
+            from twin.paper.comparison.matching import match_design
+
+            designs[name] = match_design(scenario, name).design
+        if on_design is not None:
+            on_design(name, designs[name], time.perf_counter() - start)
+    return DesignSet(MATCHED, designs, allow_uncertified=allow_uncertified)
