@@ -61,3 +61,68 @@ def test_a_design_that_does_not_fit_the_scenario_exits_2(stored, tmp_path, isola
 def test_a_missing_design_file_exits_2(stored, tmp_path, isolated, capsys):
     assert _simulate(stored, tmp_path / "run", "--design", str(tmp_path / "none.json")) == 2
     assert "--design" in capsys.readouterr().err
+
+
+def _flipped(stored, tmp_path, **changes):
+    """The stored controllers.json with hinf's integrator gain negated (and ``changes`` to its entry)."""
+    data = json.loads((stored / "controllers.json").read_text())
+    hinf = data["hinf"]
+    i = hinf["state_names"].index("int_e")
+    hinf["K"][0][i] = -hinf["K"][0][i]
+    hinf.update(changes)
+    path = tmp_path / "flipped.json"
+    path.write_text(json.dumps(data))
+    return path
+
+
+def test_a_flipped_integrator_is_refused_naming_the_design_and_the_radius(stored, tmp_path, isolated, capsys):
+    flipped = _flipped(stored, tmp_path)
+    assert json.loads(flipped.read_text())["hinf"]["loop_certificate"]["ok"]  # the file still says certified
+    out = tmp_path / "run"
+    assert _simulate(stored, out, "--design", str(flipped)) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "hinf.loop_certificate" in err and "spectral radius" in err
+    radius = float(err.split("sampled spectral radius ")[1].split(" ")[0])
+    assert radius > 1.0  # unstable, not merely short of the margin
+    assert "--allow-uncertified" in err and not out.exists()
+    assert main(["reproduce", "--scenario", str(stored / "scenario.toml"), "--design", str(flipped),
+                 "--out", str(tmp_path / "paper"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "hinf.loop_certificate" in err and f"sampled spectral radius {radius:.6g}" in err
+    assert not (tmp_path / "paper").exists()
+
+
+def test_allow_uncertified_runs_it_flagged_in_the_summary_and_metrics(stored, tmp_path, isolated, capsys):
+    flipped = _flipped(stored, tmp_path)
+    out = tmp_path / "run"
+    assert _simulate(stored, out, "--design", str(flipped), "--allow-uncertified") == 0
+    printed = capsys.readouterr().out
+    assert "design set: stored (--allow-uncertified)" in printed
+    assert "hinf: W_e = " in printed and "NOT CERTIFIED: loop certificate with friction FAILS" in printed
+    metrics = json.loads((out / "metrics.json").read_text())
+    flags = metrics["design_set"]
+    assert flags["source"] == "stored" and flags["allow_uncertified"] and not flags["certified"]
+    checks = {c["check"]: c["holds"] for c in flags["designs"]["hinf"]["checks"]}
+    assert checks == {"design_model": True, "loop_with_friction": False, "loop_without_friction": False,
+                      "stored_loop_certificate": False}
+    written = json.loads((out / "controllers.json").read_text())["hinf"]
+    assert not written["certified"] and not written["loop_certificate"]["ok"]  # the recomputed, not the file's
+    assert "NOT CERTIFIED" in (out / "report.md").read_text()
+
+
+def test_a_stored_certificate_that_disagrees_with_the_gains_is_its_own_error(stored, tmp_path, isolated, capsys):
+    data = json.loads((stored / "controllers.json").read_text())
+    data["hinf"]["loop_certificate"]["ok"] = False  # the gains are certified; the file says otherwise
+    bad = tmp_path / "controllers.json"
+    bad.write_text(json.dumps(data))
+    assert _simulate(stored, tmp_path / "run", "--design", str(bad)) == 2
+    err = capsys.readouterr().err
+    assert "hinf.loop_certificate" in err and "recomputed" in err and "ok = False" in err
+    # a stored radius off by more than the tolerance is a disagreement too; within it, agreement
+    from twin.runs.stored_designs import RADIUS_RTOL
+    for scale, code in ((1 + 10 * RADIUS_RTOL, 2), (1 + RADIUS_RTOL / 10, 0)):
+        data = json.loads((stored / "controllers.json").read_text())
+        data["hinf"]["loop_certificate"]["checks"][0]["spectral_radius"] *= scale
+        bad.write_text(json.dumps(data))
+        assert _simulate(stored, tmp_path / f"run{code}", "--design", str(bad)) == code
+    assert "spectral radius" in capsys.readouterr().err

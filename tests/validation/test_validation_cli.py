@@ -15,7 +15,7 @@ import pytest
 
 from checkout import belt_twin_argv, checkout_env
 from twin.cli import main
-from twin.runs.designs import design_all
+from twin.runs.design_set import hand_designs
 from twin.runs.folder import check_run_folder
 from twin.scenario import load_scenario
 from twin.validation.budget import TASK_GROUPS
@@ -26,9 +26,13 @@ from twin.validation.run import VALIDATION_FILE, validate
 pytestmark = pytest.mark.xdist_group("validation_cli")
 
 SAMPLES = 8
-TINY = f"""
+MATCHED = """
 name = "tiny"
 duration = 0.15
+"""
+TINY = MATCHED + f"""
+[comparison]
+reproduce_designs = "hand"
 
 [validation.monte_carlo]
 samples = {SAMPLES}
@@ -66,7 +70,7 @@ def runs(home, tmp_path_factory):
     """The tiny scenario validated with the local pool at 1 and 2 workers and on a Dask local cluster."""
     folder = tmp_path_factory.mktemp("validate")
     scenario = load_scenario(_scenario_file(folder))
-    designs = design_all(scenario)
+    designs = hand_designs(scenario)  # what the command runs for this scenario: the hand-weighted set
     out = {}
     for label, kw in (("local1", dict(workers=1)), ("local2", dict(workers=2)),
                       ("dask", dict(executor="dask", workers=2))):
@@ -84,6 +88,12 @@ def test_the_run_folder_is_complete(runs):
     assert {e["name"] for e in doc["budget"]["entries"]} >= {"all", "lugre", "physical_backlash", "sampling"}
     assert "## Verdicts" in (path / "report.md").read_text()
     assert runs["local2"].computed == RESULTS and runs["local2"].resumed == 0
+    controllers = json.loads((path / "controllers.json").read_text())
+    assert doc["design_set"]["source"] == "hand"  # the scenario says so
+    assert {n: d["W_e"] for n, d in doc["design_set"]["designs"].items()} == {
+        n: e["spec"]["W_e"] for n, e in controllers.items()}
+    assert doc["design_set"]["designs"]["hinf"]["certified"] is False  # the hand hinf relies on friction
+    assert json.loads((path / "metrics.json").read_text())["design_set"] == doc["design_set"]
 
 
 def test_same_seed_same_validation_json_whatever_the_executor(runs):
@@ -114,7 +124,8 @@ def test_the_faulty_sample_is_listed_failed_and_the_others_complete(runs):
 
 @pytest.mark.xdist_group("wrong_reduced_model")  # not of `runs`: free to go to the other worker
 def test_a_wrong_reduced_model_fails_the_consistency_with_exit_1(home, tmp_path, capsys):
-    scenario = _scenario_file(tmp_path, TINY + "\n[validation]\nreduced_K_L_scale = 1.05\n")
+    """On the matched designs (the default design set); the sections it skips are "not run"."""
+    scenario = _scenario_file(tmp_path, MATCHED + "\n[validation]\nreduced_K_L_scale = 1.05\n")
     out = tmp_path / "wrong"
     code = main(["validate", "--scenario", str(scenario), "--out", str(out), "--workers", "2", "--quiet"])
     assert code == 1
@@ -125,7 +136,16 @@ def test_a_wrong_reduced_model_fails_the_consistency_with_exit_1(home, tmp_path,
     assert "Not run: the consistency check failed." in (out / "report.md").read_text()
     printed = capsys.readouterr().out
     assert printed.startswith("belt-twin validate: a threshold is exceeded (exit code 1)")
-    assert "  FAILS  all  consistency.linearization: " in printed  # one line per verdict
+    assert re.search(r"^  FAILS +all +consistency\.linearization: ", printed, flags=re.M)  # one line per verdict
+    skipped = [v for v in doc["verdicts"] if v["check"] in ("mismatch.max", "monte_carlo.failed")]
+    assert len(skipped) == 2 * 3 and all(v["holds"] is None and v["outcome"] == "not run" for v in skipped)
+    assert re.search(r"^  not run +hinf +monte_carlo\.failed: not run: the consistency check failed", printed,
+                     flags=re.M)
+    controllers = json.loads((out / "controllers.json").read_text())
+    assert doc["design_set"]["source"] == "matched" and doc["design_set"]["certified"]
+    for name, d in doc["design_set"]["designs"].items():
+        assert d["W_e"] == controllers[name]["spec"]["W_e"] != 4.0  # matched, not the hand weight
+    assert "design set: matched" in printed and "hinf: W_e = " in printed
     assert f"Files in {out}" in printed and "  validation.json  " in printed
 
 
@@ -140,6 +160,23 @@ def test_bad_input_is_exit_2_and_leaves_nothing(home, tmp_path, capsys, args, me
     assert code == 2
     assert message in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_no_samples_is_a_monte_carlo_not_run_never_holds(home, tmp_path, capsys):
+    out = tmp_path / "none"
+    code = main(["validate", "--scenario", str(_scenario_file(tmp_path)), "--samples", "0", "--out", str(out),
+                 "--workers", "2", "--quiet"])
+    doc = json.loads((out / VALIDATION_FILE).read_text())
+    mc = [v for v in doc["verdicts"] if v["check"] == "monte_carlo.failed"]
+    assert len(mc) == 3 and all(v["holds"] is None and v["outcome"] == "not run" for v in mc)
+    assert doc["not_run"] == ["monte_carlo.failed"]
+    assert code == doc["exit_code"] == (0 if all(v["holds"] is not False for v in doc["verdicts"]) else 1)
+    printed = capsys.readouterr().out
+    assert not re.search(r"^  holds +\S+ +monte_carlo\.failed", printed, flags=re.M)
+    assert re.search(r"^  not run +hinf +monte_carlo\.failed: not run: 0 samples", printed, flags=re.M)
+    if code == 0:  # the headline says what did not run
+        assert "every threshold that ran holds, not run: monte_carlo.failed" in printed.splitlines()[0]
+    assert "Not run: 0 samples" in (out / "report.md").read_text()
 
 
 def test_a_bad_validation_setting_is_exit_2(home, tmp_path, capsys):

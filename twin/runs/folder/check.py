@@ -92,7 +92,8 @@ def _check_metrics(data, problems: list[str]) -> set[RunKey]:
     keys: set[RunKey] = set()
     layout = "{controller: {plant: {case: {" + ", ".join(METRIC_KEYS) + "}}}}"
     if not isinstance(data, dict) or not all(
-            isinstance(p, dict) and all(isinstance(c, dict) for c in p.values()) for p in data.values()):
+            isinstance(p, dict) and (k == DESIGN_SET_KEY or all(isinstance(c, dict) for c in p.values()))
+            for k, p in data.items()):
         problems.append(f"{METRICS_FILE}: expected {layout}")
         return keys
     for controller, plants in data.items():
