@@ -160,3 +160,19 @@ def test_a_map_that_is_not_monotone_stops_the_search_naming_the_points():
         _check_monotone("hinf", falling)
     assert err.value.name == "comparison.hinf" and "8 ->" in str(err.value) and "9 ->" in str(err.value)
     assert "not monotone" in str(err.value)
+
+
+def test_simulate_runs_the_matched_design_bit_for_bit(folder, tmp_path, isolated, capsys):
+    """Without --design, simulate resolves the same matched design the comparison ran (docs/designs.md)."""
+    out = tmp_path / "sim"
+    assert main(["simulate", "--scenario", str(folder / "scenario.toml"), "--controller", "hinf", "--plant", "twin",
+                 "--case", "vertex2", "--out", str(out)]) == 0
+    again = read_trajectory(out / "trajectories" / "hinf__twin__vertex2.csv")
+    matched = read_trajectory(folder / "trajectories" / "hinf__twin__vertex2.csv")
+    np.testing.assert_array_equal(again.as_array(), matched.as_array())
+    W_e = json.loads((folder / "comparison.json").read_text())["designs"]["hinf"]["W_e"]
+    named = json.loads((out / "metrics.json").read_text())["design_set"]
+    assert named["source"] == "matched" and named["designs"]["hinf"]["W_e"] == W_e != SMALL.design.hinf.W_e
+    compared = json.loads((folder / "metrics.json").read_text())["design_set"]
+    assert named["designs"]["hinf"] == compared["designs"]["hinf"]  # the same record as compare's
+    assert f"hinf: W_e = {W_e:.4g}, certified" in capsys.readouterr().out

@@ -62,7 +62,11 @@ def test_the_run_folder_holds_the_whole_contract(run_dir):
         assert len(record["vertices"]) == (8 if name == "hinf" else 4)
         assert all(set(VERTEX_KEYS) <= set(v) for v in record["vertices"])
         assert record["certificate"]["ok"] is True
+    named = json.loads((run_dir / "metrics.json").read_text())["design_set"]  # the design set that ran
+    assert named["source"] == "matched" and named["certified"]
+    assert {n: d["W_e"] for n, d in named["designs"].items()} == {n: r["spec"]["W_e"] for n, r in controllers.items()}
     report = (run_dir / "report.md").read_text()
+    assert "## Designs" in report and "Design set `matched`" in report
     for fig in FIGURES:
         assert f"figures/{fig}" in report
     verdicts = [line for line in report.splitlines() if line.startswith("- **")
