@@ -25,6 +25,11 @@ definition it tests and gives the measured numbers.
    ``WORK_SHARE`` (90 %) of it is dissipated within the first
    ``START_FRACTION`` (20 %) of the run. The instant that share is reached
    (``t90``) is the measured number.
+
+A claim the runs cannot test is *not run* (``holds`` is ``None``), never
+"holds": claim 2 when the gap costs no design anything (no backlash: the runs
+with and without it are the same), claim 3 when a disc's friction does no
+work (no friction to occur).
 """
 
 from __future__ import annotations
@@ -51,7 +56,7 @@ class Verdict:
     plant: str
     case: str
     definition: str  # what was tested, in words
-    holds: bool
+    holds: bool | None  # None: not run (the runs cannot test the claim)
     measured: str  # the deciding numbers, short (the terminal's line)
     evidence: str  # every number, with the other controllers for context (the report)
 
@@ -90,12 +95,14 @@ def backlash_sensitivity_verdict(sensitivity: Mapping[str, Mapping], *, plant: s
     others = {n: b for n, b in sensitivity.items() if n != JUDGED}
     holds = all(h["rms_deviation_rad"] <= b["rms_deviation_rad"] and h["iae_increase"] <= b["iae_increase"]
                 for b in others.values())
+    tested = any(b["max_deviation_rad"] > 0 for b in sensitivity.values())  # the gap changes some run
     return Verdict(
         "the influence of the backlash is suppressed", JUDGED, plant, case,
         "the gap's cost (the plant with the gap against it closed), RMS load-angle deviation and IAE "
         "increase, the smallest of the three designs",
-        bool(holds),
-        f"RMS deviation {h['rms_deviation_rad']:.3g} rad, IAE +{h['iae_increase_pct']:.2f} %",
+        bool(holds) if tested else None,
+        ("" if tested else "not run: the gap changes no run; ")
+        + f"RMS deviation {h['rms_deviation_rad']:.3g} rad, IAE +{h['iae_increase_pct']:.2f} %",
         "; ".join(f"{n}: RMS deviation {b['rms_deviation_rad']:.3g} rad, IAE +{b['iae_increase_pct']:.2f} %"
                   for n, b in sensitivity.items()),
     )
@@ -131,8 +138,9 @@ def friction_at_start(trajectories: Mapping[str, Trajectory], *, plant: str, cas
         "friction occurs at start", JUDGED, plant, case,
         f"{100 * WORK_SHARE:g} % of the energy each disc's friction dissipates (integral |F omega| dt) "
         f"is dissipated in the first {100 * START_FRACTION:g} % of the run (t <= {end:.2f} s)",
-        bool(td <= end and tl <= end),
-        f"t90 drive {td:.2f} s, load {tl:.2f} s (limit {end:.2f} s)",
+        bool(td <= end and tl <= end) if wd > 0 and wl > 0 else None,
+        ("" if wd > 0 and wl > 0 else f"not run: the friction does no work (drive {wd:.3g} J, load {wl:.3g} J); ")
+        + f"t90 drive {td:.2f} s, load {tl:.2f} s (limit {end:.2f} s)",
         f"hinf: {100 * WORK_SHARE:g} % of the friction work done by t = {td:.3f} s on the drive "
         f"({wd:.3g} J in all) and t = {tl:.3f} s on the load ({wl:.3g} J); {others or 'no other controller'}",
     )

@@ -48,7 +48,8 @@ def mismatch_section(gaps: Mapping[tuple[str, str], LoadAngleGap]) -> list[str]:
 def verdicts_section(verdicts: Iterable[Verdict], *, label: Callable[[str], str] = str) -> list[str]:
     """One item per claim and plant: the controller judged, the definition tested, the outcome, the numbers."""
     return [f"- **{v.claim}**: `{v.controller}` on the {v.plant} at {label(v.case)}: "
-            f"{'holds' if v.holds else 'does not hold'}. Tested: {v.definition}. Measured: {v.evidence}."
+            f"{ {True: 'holds', False: 'does not hold', None: 'not run'}[v.holds]}. Tested: {v.definition}. "
+            f"Measured: {v.evidence}."
             for v in verdicts]
 
 

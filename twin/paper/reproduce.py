@@ -18,7 +18,7 @@ from twin.paper.claims import Verdict, backlash_sensitivity_verdict, converges_e
 from twin.paper.comparison.study import COMPARISON_FILE
 from twin.paper.figures import PAPER_FIGURES, cases_load_angle_png, mismatch_png, paper_figure_png
 from twin.paper.report import reproduce_report
-from twin.presentation.summary import FileEntry, MetricTable, Summary, VerdictLine, cell
+from twin.presentation.summary import NOT_RUN, FileEntry, MetricTable, Summary, VerdictLine, cell
 from twin.process.progress import Progress
 from twin.review import write_session
 from twin.runs.closed_loop import run_closed_loop
@@ -231,7 +231,8 @@ def key_metrics_table(metrics: Mapping[RunKey, StepMetrics], *, case: str, title
 
 def verdict_line(v: Verdict) -> VerdictLine:
     """A claim's verdict as one terminal line: the controller judged, the claim, plant, the numbers."""
-    return VerdictLine(holds=v.holds, subject=v.controller, text=f"{v.claim} ({v.plant}): {v.measured}")
+    return VerdictLine(holds=NOT_RUN if v.holds is None else v.holds, subject=v.controller,
+                       text=f"{v.claim} ({v.plant}): {v.measured}")
 
 
 def reproduce_summary(result: ReproduceResult, *, label: str | None = None) -> Summary:

@@ -144,7 +144,7 @@ def fair_comparison_section(doc: Mapping, *, figure: str) -> list[str]:
 
 def compare_summary(doc: Mapping, *, folder, seconds: float, designs: tuple[str, ...] = ()):
     """The terminal summary of ``belt-twin compare`` (:mod:`twin.presentation.summary`): verdicts, the matched designs, files."""
-    from twin.presentation.summary import FileEntry, MetricTable, Summary, VerdictLine, cell
+    from twin.presentation.summary import NOT_RUN, FileEntry, MetricTable, Summary, VerdictLine, cell
 
     rows = []
     for name, d in doc["designs"].items():
@@ -155,7 +155,8 @@ def compare_summary(doc: Mapping, *, folder, seconds: float, designs: tuple[str,
     table = MetricTable(title=f"Matched designs: effort {doc['budget_nm']:.3g} N m on the twin at {doc['paper_case']}",
                         header=("design", "W_e", "effort (N m)", "IAE (rad s)", "settling (s)", "overshoot (%)",
                                 "backlash IAE", "certificates"), rows=tuple(rows))
-    verdicts = tuple(VerdictLine(holds=v["holds"], subject=v["controller"], text=f"{v['claim']}: {v['measured']}")
+    verdicts = tuple(VerdictLine(holds=NOT_RUN if v["holds"] is None else v["holds"], subject=v["controller"],
+                                 text=f"{v['claim']}: {v['measured']}")
                      for v in doc["verdicts"])
     files = (FileEntry("report.md", "the fair comparison: tables, front figure"),
              FileEntry("comparison.json", "budget, matched weights, metrics, backlash cost, certificates, fronts"),
