@@ -170,6 +170,10 @@ def test_the_controllers_check_refuses_an_empty_or_non_object_file():
      ["metrics.json: hinf/paper/nominal: plant = 'paper': expected one of twin, reduced"]),
     ({"hinf": {"twin": ["nominal"]}}, [f"metrics.json: expected {{controller: {{plant: {{case: {{{METRICS}}}}}}}}}"]),
     ([], [f"metrics.json: expected {{controller: {{plant: {{case: {{{METRICS}}}}}}}}}"]),
+    ({"design_set": {"source": "matched", "designs": {"hinf": {"W_e": 1.0, "certified": True}}},
+      "hinf": {"twin": {"nominal": GOOD_METRICS}}}, []),  # the designs that ran: not a controller
+    ({"design_set": {"designs": {}}, "hinf": {"twin": {"nominal": GOOD_METRICS}}},
+     ["metrics.json: design_set: expected its source and designs"]),
 ])
 def test_the_metrics_check_lists_each_problem(data, problems):
     found: list[str] = []
@@ -332,3 +336,16 @@ def test_the_replaced_run_is_moved_aside_under_a_name_this_process_owns(tmp_path
     left = [p.name for p in tmp_path.iterdir() if p.name != "run"]
     assert len(left) == 1
     assert left[0].startswith(f".run.{os.getpid()}-") and left[0].endswith(".old")
+
+
+def test_metrics_name_the_design_set_first_and_read_back_as_runs_only(tmp_path):
+    from twin.runs.folder import DESIGN_SET_KEY, metrics_document, read_metrics
+
+    metrics = {RunKey("hinf", "twin", "vertex1"): StepMetrics(**GOOD_METRICS)}
+    named = {"source": "hand", "designs": {"hinf": {"W_e": 1.5, "certified": False}}}
+    doc = metrics_document(metrics, named)
+    assert list(doc) == [DESIGN_SET_KEY, "hinf"] and doc[DESIGN_SET_KEY] == named
+    path = tmp_path / "metrics.json"
+    path.write_text(json.dumps(doc))
+    assert read_metrics(path) == metrics
+    assert list(metrics_document(metrics)) == ["hinf"]  # no set named: the plain layout

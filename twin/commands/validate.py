@@ -41,10 +41,13 @@ def register(sub) -> None:
 def run(args) -> int:
     from twin.process.progress import Progress
     from twin.presentation.summary import print_summary
-    from twin.validation.run import validate, with_overrides  # the physics stack: imported when used
+    from twin.validation.executors import check_executor
+    from twin.validation.run import check_scenario, validate, with_overrides  # the physics stack: when used
     from twin.validation.summary import validation_summary
 
     scenario = with_overrides(scenario_from_args(args), samples=args.samples, seed=args.seed)
+    check_scenario(scenario)  # bad input first: before the designs are made
+    check_executor(args.executor, workers=args.workers, scheduler=args.scheduler)
     progress = Progress(0, enabled=not args.quiet)
     designs = designs_from_args(args, scenario, on_design=lambda name, d, seconds: progress.note(
         f"{name}: designed ({seconds:.2f} s)"))
