@@ -126,3 +126,20 @@ def test_a_stored_certificate_that_disagrees_with_the_gains_is_its_own_error(sto
         bad.write_text(json.dumps(data))
         assert _simulate(stored, tmp_path / f"run{code}", "--design", str(bad)) == code
     assert "spectral radius" in capsys.readouterr().err
+
+
+def test_reproduce_flags_an_allowed_uncertified_design_in_its_summary(stored, tmp_path):
+    """The summary reproduce prints for a stored set run with --allow-uncertified (the run itself: simulate's)."""
+    from twin.paper.design_set import resolve_designs
+    from twin.paper.reproduce import ReproduceResult, reproduce_summary
+    from twin.presentation.summary import format_summary
+    from twin.scenario import load_scenario
+
+    scenario = load_scenario(stored / "scenario.toml")
+    designs = resolve_designs(scenario, stored=_flipped(stored, tmp_path), allow_uncertified=True)
+    assert designs.uncertified == ["hinf"]  # the others' gains are untouched
+    text = format_summary(reproduce_summary(ReproduceResult(
+        path=tmp_path, runs=0, seconds=0.0, paper_case="vertex1", verdicts=(), metrics={}, designs=designs)))
+    assert "design set: stored (--allow-uncertified)" in text and "hinf: W_e = " in text
+    assert "NOT CERTIFIED: loop certificate with friction FAILS" in text
+    assert "hinf_backlash: W_e = " in text and ", certified" in text

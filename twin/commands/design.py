@@ -33,7 +33,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from twin.runs.design_set import CERTIFIED_WORDS, OUTCOME, CHECK_WORDS  # light
+    from twin.runs.design_set import CERTIFIED_WORDS, CHECK_WORDS, OUTCOME  # light
     from twin.runs.designs import controllers_json  # cvxpy and Clarabel: imported when used
     from twin.runs.folder import CONTROLLERS_FILE, SCENARIO_FILE, atomic_run_folder
 
@@ -49,8 +49,7 @@ def run(args) -> int:
               f"synthesis {d.synthesis_time:.3f} s")
         for c in designs.checks[name]:
             print(f"  {OUTCOME[c.holds]:<7}  {CHECK_WORDS[c.name]}: {c.detail}")
-        failed = [CHECK_WORDS[c.name] for c in designs.failed_checks(name)]
-        print(f"  {name}: {CERTIFIED_WORDS[designs.certified(name)]}"
-              + (f" ({', '.join(failed)}: {OUTCOME[False] if all(c.holds is False for c in designs.failed_checks(name)) else 'not all run'})" if failed else ""))
+        failed = "; ".join(f"{CHECK_WORDS[c.name]}: {OUTCOME[c.holds]}" for c in designs.failed_checks(name))
+        print(f"  {name}: {CERTIFIED_WORDS[designs.certified(name)]}" + (f" ({failed})" if failed else ""))
     print(f"wrote {final / CONTROLLERS_FILE} and {final / SCENARIO_FILE}")
     return 0

@@ -99,11 +99,6 @@ def design_all(scenario: Scenario, names: Sequence[str] = DESIGNS, *,
     return designs
 
 
-def design_line(name: str, design: Design) -> str:
-    """``designed hinf: gamma = 6.032``: what a progress line says of a finished design."""
-    return f"designed {name}: {design.bound_name} = {design.bound:.4g}"
-
-
 def _finite_json(value):
     """``value`` with non-finite floats as the strings ``"inf"``, ``"-inf"``, ``"nan"`` (strict JSON)."""
     if isinstance(value, float) and not math.isfinite(value):
