@@ -143,3 +143,21 @@ def test_reproduce_flags_an_allowed_uncertified_design_in_its_summary(stored, tm
     assert "design set: stored (--allow-uncertified)" in text and "hinf: W_e = " in text
     assert "NOT CERTIFIED: loop certificate with friction FAILS" in text
     assert "hinf_backlash: W_e = " in text and ", certified" in text
+
+
+def test_a_loop_failure_outside_the_spectral_checks_still_uncertifies(stored, tmp_path):
+    """``certified`` is the loop certificate's own ``ok`` too, not only the radii split by friction."""
+    import dataclasses as dc
+
+    from twin.paper.design_set import resolve_designs
+    from twin.runs.design_set import DesignSet, design_checks
+    from twin.scenario import load_scenario
+
+    designs = resolve_designs(load_scenario(stored / "scenario.toml"), ["robust_lq"],
+                              stored=stored / "controllers.json")
+    d = designs.designs["robust_lq"]
+    assert designs.certified("robust_lq") and len(design_checks(d)) == 4
+    failing = dc.replace(d, loop_certificate=dc.replace(d.loop_certificate, failures=("a margin check",)))
+    checks = design_checks(failing)
+    assert [c.holds for c in checks] == [True, True, True, False, True] and checks[3].detail == "a margin check"
+    assert DesignSet("stored", {"robust_lq": failing}).uncertified == ["robust_lq"]

@@ -35,10 +35,11 @@ SOURCE_WORDS = {
     STORED: "stored designs (--design {file})",
 }
 DESIGN_MODEL, LOOP_WITH_FRICTION, LOOP_WITHOUT_FRICTION = "design_model", "loop_with_friction", "loop_without_friction"
-STORED_LOOP = "stored_loop_certificate"
+STORED_LOOP, LOOP_OTHER = "stored_loop_certificate", "loop_other"
 CHECK_WORDS = {DESIGN_MODEL: "design-model certificate", LOOP_WITH_FRICTION: "loop certificate with friction",
                LOOP_WITHOUT_FRICTION: "loop certificate with the friction removed",
-               STORED_LOOP: "stored loop certificate agrees with the recomputed one"}
+               STORED_LOOP: "stored loop certificate agrees with the recomputed one",
+               LOOP_OTHER: "loop certificate, its other checks"}
 OUTCOME = {True: "holds", False: "FAILS", None: "not run"}
 CERTIFIED_WORDS = {True: "certified", False: "NOT CERTIFIED"}
 
@@ -87,7 +88,10 @@ def design_checks(design) -> tuple[DesignCheck, ...]:
         where = " (as stored, not recomputed)" if stored else ""
         model = DesignCheck(DESIGN_MODEL, bool(cert.ok),
                             (cert.failures[0] if cert.failures else "every check") + where)
-    checks = (model, _loop_check(design.loop_certificate, True), _loop_check(design.loop_certificate, False))
+    loop = design.loop_certificate
+    checks = (model, _loop_check(loop, True), _loop_check(loop, False))
+    if loop is not None and not loop.ok and all(c.holds for c in checks[1:]):  # a failure of no spectral check
+        checks = (*checks, DesignCheck(LOOP_OTHER, False, loop.failures[0]))
     if not stored:
         return checks
     why = design.disagreement
