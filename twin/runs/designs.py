@@ -15,7 +15,7 @@ import dataclasses
 import json
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 from controllers.augmentation import DesignModel
 from controllers.design import DESIGNS, HINF, Design, design
@@ -83,9 +83,9 @@ def design_one(scenario: Scenario, name: str, *, strict: bool = True, loop: bool
         raise ParameterError(f"design.{name}.{err.name}", err.value, err.expected) from None
 
 
-def design_all(scenario: Scenario, *,
+def design_all(scenario: Scenario, names: Sequence[str] = DESIGNS, *,
                on_design: Callable[[str, Design, float], None] | None = None) -> dict[str, Design]:
-    """``hinf``, ``hinf_backlash`` and ``robust_lq`` for ``scenario``, in that order.
+    """``hinf``, ``hinf_backlash`` and ``robust_lq`` (or ``names``) for ``scenario``, in that order.
 
     The final designs: each loop certificate carries the loop's margins
     (:func:`twin.runs.loop_models.with_margins`). ``on_design(name, design,
@@ -93,17 +93,12 @@ def design_all(scenario: Scenario, *,
     certificates and margins), e.g. for a progress line.
     """
     designs = {}
-    for name in DESIGNS:
+    for name in names:
         start = time.perf_counter()
         designs[name] = with_margins(scenario, design_one(scenario, name))
         if on_design is not None:
             on_design(name, designs[name], time.perf_counter() - start)
     return designs
-
-
-def design_line(name: str, design: Design) -> str:
-    """``designed hinf: gamma = 6.032``: what a progress line says of a finished design."""
-    return f"designed {name}: {design.bound_name} = {design.bound:.4g}"
 
 
 def _finite_json(value):

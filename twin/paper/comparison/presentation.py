@@ -147,9 +147,9 @@ def fair_comparison_section(doc: Mapping, *, figure: str) -> list[str]:
     return lines
 
 
-def compare_summary(doc: Mapping, *, folder, seconds: float):
+def compare_summary(doc: Mapping, *, folder, seconds: float, designs: tuple[str, ...] = ()):
     """The terminal summary of ``belt-twin compare`` (:mod:`twin.presentation.summary`): verdicts, the matched designs, files."""
-    from twin.presentation.summary import FileEntry, MetricTable, Summary, VerdictLine, cell
+    from twin.presentation.summary import NOT_RUN, FileEntry, MetricTable, Summary, VerdictLine, cell
 
     rows = []
     for name, d in doc["designs"].items():
@@ -160,7 +160,8 @@ def compare_summary(doc: Mapping, *, folder, seconds: float):
     table = MetricTable(title=f"Matched designs: effort {doc['budget_nm']:.3g} N m on the twin at {doc['paper_case']}",
                         header=("design", "W_e", "effort (N m)", "IAE (rad s)", "settling (s)", "overshoot (%)",
                                 "backlash IAE", "certificates"), rows=tuple(rows))
-    verdicts = tuple(VerdictLine(holds=v["holds"], subject=v["controller"], text=f"{v['claim']}: {v['measured']}")
+    verdicts = tuple(VerdictLine(holds=NOT_RUN if v["holds"] is None else v["holds"], subject=v["controller"],
+                                 text=f"{v['claim']}: {v['measured']}")
                      for v in doc["verdicts"])
     files = (FileEntry("report.md", "the fair comparison: tables, front figure"),
              FileEntry("comparison.json", "budget, matched weights, metrics, backlash cost, certificates, fronts"),
@@ -170,6 +171,7 @@ def compare_summary(doc: Mapping, *, folder, seconds: float):
              FileEntry("metrics.json", "their step metrics"),
              FileEntry("scenario.toml", "every parameter: --scenario gives the same numbers"))
     return Summary(command="compare", headline=f"3 designs matched and swept in {seconds:.1f} s", folder=folder,
+                   designs=designs,
                    verdicts=verdicts, table=table, files=files,
                    next_steps=(f"belt-twin simulate --controller robust_lq --plant twin --case {doc['paper_case']} "
                                f"--design {folder}/controllers.json",))
