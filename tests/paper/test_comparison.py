@@ -127,7 +127,8 @@ def test_comparison_json_contract(doc, folder):
         ms = d["certificate"]["margins"]
         disk = min(ms, key=lambda m: m["disk_margin"])
         delay = min(ms, key=lambda m: m["delay_margin_samples"])
-        row = next(line for line in report.splitlines() if line.startswith(f"| {name} |"))
+        fair = report.split("## Fair comparison", 1)[1]  # its table, not the Designs table above it
+        row = next(line for line in fair.splitlines() if line.startswith(f"| {name} |"))
         cells = [c.strip() for c in row.split("|")[1:-1]]
         assert cells[4:7] == [f"{disk['disk_gain_margin_db']:.3g} / {disk['disk_phase_margin_deg']:.3g}",
                               f"{min(m['gain_margin'] for m in ms):.3g}",
