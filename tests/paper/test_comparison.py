@@ -160,3 +160,122 @@ def test_a_map_that_is_not_monotone_stops_the_search_naming_the_points():
         _check_monotone("hinf", falling)
     assert err.value.name == "comparison.hinf" and "8 ->" in str(err.value) and "9 ->" in str(err.value)
     assert "not monotone" in str(err.value)
+
+
+def _left_rectangles(traj) -> float:
+    """``integral tau^2 dt`` of the zero-order-held torque, recomputed here from the CSV's columns."""
+    t, tau = np.asarray(traj.t), np.asarray(traj.tau)
+    return float(sum(tau[k] ** 2 * (t[k + 1] - t[k]) for k in range(len(t) - 1)))
+
+
+def test_the_effort_runs_are_in_the_folder_and_peak_at_the_budget(doc, folder):
+    budget = doc["budget_nm"]
+    for name, d in doc["designs"].items():
+        for which in ("paper_case", "worst_vertex"):
+            case = d["effort"][which]["case"]
+            exact = read_trajectory(folder / "effort" / f"{name}__twin__{case}.csv")
+            counts = read_trajectory(folder / "trajectories" / f"{name}__twin__{case}.csv")
+            for traj, angles in ((exact, "exact_angles"), (counts, "encoder_counts")):
+                e = d["effort"][which][angles]
+                assert float(np.abs(traj.tau).max()) == pytest.approx(e["peak_torque_nm"], rel=1e-12)
+                n_at_limit = int(np.sum(np.abs(traj.tau) >= SMALL.plant.torque_limit * (1 - 1e-9)))
+                assert e["saturated_samples"] == n_at_limit and e["saturated"] == (n_at_limit > 0)
+        # the effort run at the paper's case is the run the budget was matched on
+        exact = read_trajectory(folder / "effort" / f"{name}__twin__{doc['paper_case']}.csv")
+        peak = float(np.abs(exact.tau).max())
+        assert peak == pytest.approx(budget, rel=0.03), name
+        assert peak == pytest.approx(d["twin_peak_torque_nm"], rel=1e-12), name
+        # the judged metrics are the effort run's
+        assert d["metrics"]["paper_case"]["peak_torque_nm"] == pytest.approx(peak, rel=1e-12)
+        assert d["metrics"]["paper_case"]["iae"] != d["metrics_encoder_counts"]["paper_case"]["iae"]
+
+
+def test_the_stored_effort_run_is_the_stored_design_with_exact_angles(folder):
+    from twin.paper.comparison.front import case_run_task
+    from twin.runs.stored_designs import load_designs
+
+    design = load_designs(folder / "controllers.json", SMALL)["hinf_backlash"]
+    again, _ = case_run_task(SMALL, design, SMALL.box.paper_case(), exact_angles=True)
+    stored = read_trajectory(folder / "effort" / f"hinf_backlash__twin__{SMALL.box.paper_case().name}.csv")
+    np.testing.assert_array_equal(again.as_array(), stored.as_array())
+
+
+def test_the_torque_energy_is_the_zero_order_hold_integral_of_the_csv(doc, folder):
+    from twin.paper.comparison.effort import torque_energy
+
+    for name, d in doc["designs"].items():
+        case = doc["paper_case"]
+        for sub, angles in (("effort", "exact_angles"), ("trajectories", "encoder_counts")):
+            traj = read_trajectory(folder / sub / f"{name}__twin__{case}.csv")
+            energy = d["effort"]["paper_case"][angles]["torque_energy_n2m2s"]
+            assert energy == pytest.approx(_left_rectangles(traj), rel=1e-12), (name, angles)
+            # the trapezoid rule would count half of the last sample (never applied) and half of the first:
+            # off by (tau_n^2 - tau_0^2) dt / 2, well outside the tolerance above (the run ends holding a torque)
+            tau, dt = np.asarray(traj.tau), float(traj.t[1] - traj.t[0])
+            trapezoid = float(np.trapezoid(tau ** 2, np.asarray(traj.t)))
+            assert trapezoid - energy == pytest.approx((tau[-1] ** 2 - tau[0] ** 2) * dt / 2, rel=1e-6, abs=1e-15)
+    # an oracle by hand: 0.3 N m held for 2 ms, then 0 -> 0.3^2 * 2e-3; the last sample is never applied
+    t, tau = [0.0, 1e-3, 2e-3, 3e-3], [0.3, 0.3, 0.0, 0.4]
+    assert torque_energy(t, tau) == pytest.approx(0.09 * 2e-3, rel=1e-15)
+    assert float(np.trapezoid(np.square(tau), t)) == pytest.approx(0.09 * 1.5e-3 + 0.08e-3, rel=1e-12)  # not it
+
+
+def test_a_run_at_the_limit_is_saturated_and_one_just_under_it_is_not():
+    from twin.paper.comparison.effort import SATURATION_RTOL, run_effort
+    from twin.runs.trajectory import TRAJECTORY_COLUMNS, Trajectory
+
+    limit = 0.5
+
+    def run(peak):
+        cols = {c: np.zeros(3) for c in TRAJECTORY_COLUMNS}
+        cols["t"], cols["tau"] = np.array([0.0, 1e-3, 2e-3]), np.array([0.1, -peak, 0.2])
+        return run_effort(Trajectory(**cols), limit)
+
+    assert run(limit).saturated and run(limit).saturated_samples == 1  # clipped: the limit itself
+    assert run(limit * (1 - SATURATION_RTOL / 2)).saturated  # the clip's rounding
+    assert not run(limit * (1 - 2 * SATURATION_RTOL)).saturated  # just under the limit
+    assert not run(limit * (1 - 1e-3)).saturated and run(limit * (1 - 1e-3)).peak_torque_nm == limit * (1 - 1e-3)
+
+
+def test_saturated_front_points_are_marked_and_the_worst_vertex_is_labelled(doc, folder):
+    limit, budget = doc["torque_limit_nm"], doc["budget_nm"]
+    assert doc["saturation"]["rtol"] == 1e-9
+    marked = 0
+    for name, front in doc["fronts"].items():
+        for p in front:
+            for where in ("paper_case", "worst_vertex"):
+                e = p["effort"][where]
+                assert p["saturated"][where] == e["saturated"] == (e["peak_torque_nm"] >= limit * (1 - 1e-9))
+                assert e["peak_torque_nm"] == p["metrics"][where]["peak_torque_nm"]
+                marked += p["saturated"][where]
+        first = doc["designs"][name]["saturates_from_W_e"]
+        for where in ("paper_case", "worst_vertex"):
+            sat = [p["W_e"] for p in front if p["saturated"][where]]
+            assert first[where] == (min(sat) if sat else None)
+    assert marked > 0  # the fronts reach the limit (W_e up to 3x the matched one)
+    # the label, recomputed from the worst vertex's effort runs
+    equal = all(not d["effort"]["worst_vertex"]["exact_angles"]["saturated"]
+                and abs(d["effort"]["worst_vertex"]["exact_angles"]["peak_torque_nm"] / budget - 1)
+                <= SMALL.comparison.acceptance for d in doc["designs"].values())
+    assert doc["worst_vertex_comparison"] == ("at equal effort" if equal else "not at equal effort")
+    report = (folder / "report.md").read_text()
+    assert f"The worst-vertex comparison is **{doc['worst_vertex_comparison']}**" in report
+    rows = [ln for ln in report.splitlines() if ln.startswith("| hinf_backlash |") and "certified" in ln]
+    assert sum("saturated" in ln for ln in rows) >= 1
+    assert all(v["definition"].endswith("Judged on the effort runs (exact angles), at equal effort.")
+               for v in doc["verdicts"])
+
+
+def test_the_folder_check_asks_for_the_effort_runs(folder, tmp_path):
+    import shutil
+
+    from twin.runs.folder import check_run_folder
+
+    files = ("scenario.toml", "controllers.json", "metrics.json", "report.md")
+    assert check_run_folder(folder, required_files=files).ok
+    copy = tmp_path / "copy"
+    shutil.copytree(folder, copy)
+    (copy / "effort" / f"robust_lq__twin__{SMALL.box.paper_case().name}.csv").unlink()
+    problems = check_run_folder(copy, required_files=files).problems
+    assert problems == (f"effort/: no effort run robust_lq__twin__{SMALL.box.paper_case().name}.csv "
+                        f"of comparison.json",)

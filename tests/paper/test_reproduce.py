@@ -74,6 +74,24 @@ def test_the_run_folder_holds_the_whole_contract(run_dir):
     assert not [p for p in run_dir.parent.iterdir() if p.name.startswith(".")]  # no leftovers
 
 
+def test_the_effort_runs_are_in_the_run_folder_at_the_budget(run_dir):
+    run_dir, _ = run_dir
+    doc = json.loads((run_dir / "comparison.json").read_text())
+    budget = Scenario().comparison.budget_fraction * Scenario().plant.torque_limit
+    names = sorted(p.name for p in (run_dir / "effort").iterdir())
+    assert names == sorted(f"{c}__twin__{k}.csv" for c in ("hinf", "hinf_backlash", "robust_lq")
+                           for k in ("vertex1", "vertex2", "vertex3", "vertex4"))
+    for name, d in doc["designs"].items():
+        traj = read_trajectory(run_dir / "effort" / f"{name}__twin__vertex1.csv")
+        assert float(np.abs(traj.tau).max()) == pytest.approx(budget, rel=0.03), name
+        assert d["effort"]["paper_case"]["exact_angles"]["peak_torque_nm"] == float(np.abs(traj.tau).max())
+        # the runs the paper's claims are judged on read the encoder counts: their peak is recorded beside
+        counts = read_trajectory(run_dir / "trajectories" / f"{name}__twin__vertex1.csv")
+        assert d["effort"]["paper_case"]["encoder_counts"]["peak_torque_nm"] == float(np.abs(counts.tau).max())
+    report = (run_dir / "report.md").read_text()
+    assert "these runs read the encoder counts and peak at `hinf`" in report and "not at equal effort" in report
+
+
 def test_rerunning_the_saved_scenario_gives_identical_metrics(run_dir, tmp_path, home):
     run_dir, _ = run_dir
     scenario = load_scenario(run_dir / "scenario.toml")

@@ -15,7 +15,6 @@ from pathlib import Path
 from typing import Mapping
 
 from twin.paper.claims import Verdict, backlash_sensitivity_verdict, converges_earlier, friction_at_start
-from twin.paper.comparison.study import COMPARISON_FILE
 from twin.paper.figures import PAPER_FIGURES, cases_load_angle_png, mismatch_png, paper_figure_png
 from twin.paper.report import reproduce_report
 from twin.presentation.summary import FileEntry, MetricTable, Summary, VerdictLine, cell
@@ -23,8 +22,8 @@ from twin.process.progress import Progress
 from twin.review import write_session
 from twin.runs.closed_loop import run_closed_loop
 from twin.runs.designs import controllers_json, design_all, design_line
-from twin.runs.folder import (CONTROLLERS_FILE, FIGURE_DIR, METRICS_FILE, PLANTS, REPORT_FILE, SCENARIO_FILE,
-                              SESSION_FILE, TRAJECTORY_DIR, VIDEO_DIR, RunKey, atomic_run_folder)
+from twin.runs.folder import (COMPARISON_FILE, CONTROLLERS_FILE, EFFORT_DIR, FIGURE_DIR, METRICS_FILE, PLANTS,
+                              REPORT_FILE, SCENARIO_FILE, SESSION_FILE, TRAJECTORY_DIR, VIDEO_DIR, RunKey, atomic_run_folder)
 from twin.runs.metrics import StepMetrics, trajectory_metrics
 from twin.runs.mismatch import load_angle_gap
 from twin.scenario import Scenario
@@ -90,6 +89,7 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
         Worker processes of the comparison (:func:`twin.paper.comparison.study.run_comparison`).
     """
     from twin.paper.comparison.folder import write_comparison
+    from twin.paper.comparison.presentation import counts_effort_note
     from twin.paper.comparison.study import run_comparison
 
     cases = tuple(c.name for c in scenario.box.cases())
@@ -152,7 +152,8 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
         run.write_figure(MISMATCH_FIGURE, mismatch_png(keyed, cases=cases))
         figures["Model mismatch"] = f"{FIGURE_DIR}/{MISMATCH_FIGURE}"
 
-        _, fair = write_comparison(run, comparison)
+        doc, fair = write_comparison(run, comparison)
+        designs_text = DESIGN_SOURCES[source] + (f". {counts_effort_note(doc)}" if source == "matched" else "")
 
         verdicts = []
         sensitivity = backlash_costs(scenario, designs, trajectories, metrics, case=scenario.box.paper_case())
@@ -175,7 +176,7 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
 
         run.write_text(REPORT_FILE, reproduce_report(
             scenario=scenario, controllers=controllers, metrics=metrics, gaps=gaps, verdicts=verdicts,
-            figures=figures, videos=videos, cases=cases, designs=DESIGN_SOURCES[source], fair=fair))
+            figures=figures, videos=videos, cases=cases, designs=designs_text, fair=fair))
         write_session(run.partial, title=run.final.name)
         final = run.final
     return ReproduceResult(path=final, runs=n_runs, seconds=progress.elapsed, paper_case=paper,
@@ -222,7 +223,8 @@ SUMMARY_FILES = (
     FileEntry(METRICS_FILE, "step metrics of every run"),
     FileEntry(MISMATCH_FILE, "twin minus reduced model per controller and case"),
     FileEntry(CONTROLLERS_FILE, "gains, objectives and certificates"),
-    FileEntry(COMPARISON_FILE, "the fair comparison: matched W_e, metrics, backlash cost, fronts"),
+    FileEntry(COMPARISON_FILE, "the fair comparison: matched W_e, effort, metrics, backlash cost, fronts"),
+    FileEntry(EFFORT_DIR, "the fair comparison's effort runs (twin, exact angles)"),
     FileEntry(SCENARIO_FILE, "every parameter: --scenario gives the same numbers"),
     FileEntry(VIDEO_DIR, "MP4 of the twin runs"),
     FileEntry(SESSION_FILE, "the Rerun recording"),

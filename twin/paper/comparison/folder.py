@@ -8,18 +8,22 @@ from pathlib import Path
 
 from twin.paper.comparison.presentation import (FRONT_FIGURE, compare_summary, fair_comparison_section,
                                                 front_png)
-from twin.paper.comparison.study import COMPARISON_FILE, Comparison, run_comparison
+from twin.paper.comparison.study import Comparison, run_comparison
 from twin.paper.report import metrics_section
 from twin.process.progress import Progress
 from twin.runs.designs import controllers_json
-from twin.runs.folder import (CONTROLLERS_FILE, FIGURE_DIR, REPORT_FILE, RunFolderWriter, RunKey,
-                              atomic_run_folder)
+from twin.runs.folder import (COMPARISON_FILE, CONTROLLERS_FILE, EFFORT_DIR, FIGURE_DIR, REPORT_FILE,
+                              RunFolderWriter, RunKey, atomic_run_folder)
 from twin.scenario import Scenario
 
 
 def write_comparison(run: RunFolderWriter, comparison: Comparison) -> tuple[dict, list[str]]:
-    """``comparison.json`` and ``figures/front_iae_torque.png``; the document and the report section."""
+    """``comparison.json``, the effort runs (``effort/<design>__twin__<case>.csv``, exact angles) and
+    ``figures/front_iae_torque.png``; the document and the report section."""
     doc = comparison.to_dict()
+    for name, d in comparison.designs.items():
+        for case, (traj, _) in d.effort_runs.items():
+            traj.write_csv(run.path_for(f"{EFFORT_DIR}/{RunKey(name, 'twin', case).stem}.csv"))
     run.write_json(COMPARISON_FILE, doc)
     run.write_figure(FRONT_FIGURE, front_png(doc))
     return doc, fair_comparison_section(doc, figure=f"{FIGURE_DIR}/{FRONT_FIGURE}")
@@ -40,8 +44,9 @@ def compare(scenario: Scenario, out: str | Path, *, workers: int | None = 1,
 
     Writes ``scenario.toml``, ``controllers.json`` (the matched designs,
     readable by ``--design``), ``comparison.json``, ``metrics.json``, the
-    twin trajectories of the matched designs at every case, the front figure
-    and ``report.md``; atomically.
+    twin trajectories of the matched designs at every case (encoder counts) and
+    their effort runs (``effort/``, exact angles), the front figure and
+    ``report.md``; atomically.
     """
     t0 = time.perf_counter()
     with atomic_run_folder(out) as run:

@@ -11,7 +11,10 @@ run on the twin at the paper's case and at the design's worst vertex (the
 vertex where the matched design's IAE is largest), with the scenario's
 effects but exact angles, like the effort matching
 (:func:`~twin.paper.comparison.family.effort_effects`): the peak torque on the
-front is the effort the budget is set on.
+front is the effort the budget is set on. Each run's
+:class:`~twin.paper.comparison.effort.Effort` (peak, ``integral tau^2 dt``,
+samples at the limit) is kept: a point whose run reaches the torque limit is
+*saturated* there, and its peak measures no effort.
 
 **Backlash sensitivity.** The matched design on the twin at the paper's case
 with the gap against the same twin with the gap closed (the slack hinge
@@ -29,6 +32,7 @@ import numpy as np
 
 from controllers.design import Design
 from twin.errors import ParameterError
+from twin.paper.comparison.effort import Effort, run_effort
 from twin.paper.comparison.family import effort_effects, family_design, family_scenario, step_run
 from twin.runs.closed_loop import RunDiverged
 from twin.runs.metrics import StepMetrics
@@ -58,12 +62,17 @@ class FrontPoint:
     relies_on_friction: bool | None
     paper_case: StepMetrics | None
     worst_vertex: StepMetrics | None
+    paper_case_effort: Effort | None = None
+    worst_vertex_effort: Effort | None = None
 
     def to_dict(self) -> dict:
+        efforts = {"paper_case": self.paper_case_effort, "worst_vertex": self.worst_vertex_effort}
         return {"W_e": self.W_e, "matched": self.matched, "status": self.status, "reason": self.reason,
                 "certified": self.status == CERTIFIED, "relies_on_friction": self.relies_on_friction,
+                "saturated": {k: None if e is None else e.saturated for k, e in efforts.items()},
                 "metrics": {"paper_case": None if self.paper_case is None else self.paper_case.to_dict(),
-                            "worst_vertex": None if self.worst_vertex is None else self.worst_vertex.to_dict()}}
+                            "worst_vertex": None if self.worst_vertex is None else self.worst_vertex.to_dict()},
+                "effort": {k: None if e is None else e.to_dict() for k, e in efforts.items()}}
 
 
 def certificate_status(design: Design) -> tuple[str, str | None]:
@@ -83,14 +92,16 @@ def front_point_task(scenario: Scenario, name: str, W_e: float, matched: float,
         return FrontPoint(W_e, W_e == matched, INFEASIBLE, err.expected, None, None, None)
     status, reason = certificate_status(design)
     run = family_scenario(scenario, name, W_e)
-    metrics = []
+    metrics, efforts = [], []
     for case in cases:
         try:
-            metrics.append(step_run(run, design, "twin", case, effects=effort_effects(scenario))[1])
+            traj, m = step_run(run, design, "twin", case, effects=effort_effects(scenario))
         except RunDiverged as err:
             return FrontPoint(W_e, W_e == matched, DIVERGED, str(err), None, None, None)
+        metrics.append(m)
+        efforts.append(run_effort(traj, scenario.plant.torque_limit))
     relies = None if design.loop_certificate is None else design.loop_certificate.relies_on_friction
-    return FrontPoint(W_e, W_e == matched, status, reason, relies, metrics[0], metrics[1])
+    return FrontPoint(W_e, W_e == matched, status, reason, relies, metrics[0], metrics[1], efforts[0], efforts[1])
 
 
 @dataclass(frozen=True)

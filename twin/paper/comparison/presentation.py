@@ -33,14 +33,24 @@ def _fmt(value) -> str:
     return str(value)
 
 
+def _saturation_label(doc: Mapping, name: str, where: str) -> str:
+    W = doc["designs"][name].get("saturates_from_W_e", {}).get(where)
+    return "" if W is None else f", saturates from W_e {W:.3g}"
+
+
 def front_png(doc: Mapping) -> bytes:
     """IAE against peak torque, one curve per design, at the paper's case and the worst vertex.
 
     Certified points are filled, uncertified ones open, the matched point a
-    star; the budget is a vertical line, the torque limit a dotted one.
+    star; a saturated point (its run reached the torque limit: its peak
+    measures no effort) is a cross on the limit, joined to the rest by a dashed
+    segment where saturation begins (each legend names the ``W_e`` it begins at);
+    the budget is a vertical dashed line, the limit a dotted one with the
+    saturated band shaded beyond it.
     """
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), sharey=True)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.6), sharey=True)
     names = list(doc["fronts"])
+    limit = doc["torque_limit_nm"]
     for ax, where in zip(axes, WHERE):
         for i, name in enumerate(names):
             colour = controller_colour(name, i)
@@ -49,37 +59,54 @@ def front_png(doc: Mapping) -> bytes:
             if not pts:
                 continue
             label = name if where == "paper_case" else f"{name} ({doc['designs'][name]['worst_vertex']})"
-            ax.plot([x for x, _, _ in pts], [y for _, y, _ in pts], "-", color=colour, linewidth=1.2, label=label)
+            free = [(x, y) for x, y, p in pts if not p["saturated"][where]]
+            sat = [(x, y) for x, y, p in pts if p["saturated"][where]]
+            ax.plot([x for x, _ in free], [y for _, y in free], "-", color=colour, linewidth=1.2,
+                    label=label + _saturation_label(doc, name, where))
+            if free and sat:  # where saturation begins
+                ax.plot([free[-1][0], sat[0][0]], [free[-1][1], sat[0][1]], "--", color=colour, linewidth=1.0)
             for x, y, p in pts:
+                if p["saturated"][where]:
+                    ax.plot(x, y, "X", color=colour, markersize=13, markeredgecolor="black", zorder=5)
                 if p["matched"]:
-                    ax.plot(x, y, "*", color=colour, markersize=13, markeredgecolor="black", zorder=5)
-                else:
+                    ax.plot(x, y, "*", color=colour, markersize=11 if p["saturated"][where] else 13,
+                            markeredgecolor="black", zorder=6)
+                elif not p["saturated"][where]:
                     ax.plot(x, y, "o", color=colour, markersize=6,
                             markerfacecolor=colour if p["certified"] else "white", zorder=4)
         ax.axvline(doc["budget_nm"], color="black", linestyle="--", linewidth=1.0)
-        ax.axvline(doc["torque_limit_nm"], color="grey", linestyle=":", linewidth=1.0)
+        ax.axvline(limit, color="grey", linestyle=":", linewidth=1.0)
+        ax.axvspan(limit, limit * 1.03, color="red", alpha=0.12, label="saturated: at the limit, no effort measured")
         ax.set_xlabel("effort: peak torque on the twin, exact angles (N m)")
-        ax.set_title(f"twin at the {WHERE[where]}")
+        title = f"twin at the {WHERE[where]}"
+        if where == "worst_vertex":
+            title += f": {doc.get('worst_vertex_comparison', 'not at equal effort')}"
+        ax.set_title(title)
         ax.set_yscale("log")
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=7)
     axes[0].set_ylabel("IAE (rad s)")
-    fig.suptitle(f"Trade-off fronts: W_e swept, budget {doc['budget_nm']:.3g} N m (dashed), "
-                 f"limit (dotted); star: matched, open: not certified", fontsize=10)
+    fig.suptitle(f"Trade-off fronts: W_e swept, budget {doc['budget_nm']:.3g} N m (dashed), limit (dotted); "
+                 f"star: matched, open: not certified, cross: saturated", fontsize=10)
     return png_bytes(fig)
 
 
 def matched_table(doc: Mapping) -> list[str]:
-    """Per design: matched W_e, effort, metrics at both cases, backlash cost, certificates."""
+    """Per design: matched W_e, effort (both runs), metrics of the effort runs at both cases, backlash, certificates."""
     rows = []
     for name, d in doc["designs"].items():
         pc, wv, b, c = d["metrics"]["paper_case"], d["metrics"]["worst_vertex"], d["backlash"], d["certificate"]
-        rows.append((name, d["W_e"], d["twin_peak_torque_nm"], pc["iae"], pc["settling_time_s"], pc["overshoot_pct"],
-                     pc["steady_state_error_rad"], pc["peak_torque_nm"], f"{d['worst_vertex']}: {_fmt(wv['iae'])}",
+        exact, counts = d["effort"]["paper_case"]["exact_angles"], d["effort"]["paper_case"]["encoder_counts"]
+        sat = lambda e: " (saturated)" if e["saturated"] else ""  # noqa: E731
+        rows.append((name, d["W_e"], f"{_fmt(exact['peak_torque_nm'])}{sat(exact)}",
+                     f"{_fmt(counts['peak_torque_nm'])}{sat(counts)}", exact["torque_energy_n2m2s"],
+                     counts["torque_energy_n2m2s"], pc["iae"], pc["settling_time_s"], pc["overshoot_pct"],
+                     pc["steady_state_error_rad"], f"{d['worst_vertex']}: {_fmt(wv['iae'])}",
                      b["iae_increase_pct"], b["rms_deviation_rad"], c["status"],
                      "yes" if c["relies_on_friction"] else "no", c["lyapunov_condition"]))
-    return markdown_table(("design", "W_e", "effort (N m)", "IAE (rad s)", "settling (s)", "overshoot (%)",
-                           "steady-state error (rad)", "peak torque, counts (N m)", "worst vertex: IAE",
+    return markdown_table(("design", "W_e", "peak, exact angles (N m)", "peak, encoder counts (N m)",
+                           "energy, exact (N^2 m^2 s)", "energy, counts (N^2 m^2 s)", "IAE (rad s)",
+                           "settling (s)", "overshoot (%)", "steady-state error (rad)", "worst vertex: IAE",
                            "backlash: IAE +%", "backlash: RMS dev. (rad)", "certificates",
                            "relies on friction", "cond(X)"), rows, fmt=_fmt)
 
@@ -91,15 +118,18 @@ def front_table(doc: Mapping) -> list[str]:
         for p in points:
             pc, wv = p["metrics"]["paper_case"], p["metrics"]["worst_vertex"]
             get = (lambda m, k: None if m is None else m[k])  # noqa: E731
+            sat = p["saturated"]
             rows.append((name, p["W_e"], "matched" if p["matched"] else "", p["status"],
+                         {True: "saturated", False: "", None: "—"}[sat["paper_case"]],
                          get(pc, "peak_torque_nm"), get(pc, "iae"), get(pc, "settling_time_s"),
                          get(pc, "overshoot_pct"), get(pc, "steady_state_error_rad"),
+                         {True: "saturated", False: "", None: "—"}[sat["worst_vertex"]],
                          get(wv, "peak_torque_nm"), get(wv, "iae"), get(wv, "settling_time_s"),
                          get(wv, "overshoot_pct"), get(wv, "steady_state_error_rad"),
                          "" if p["reason"] is None else p["reason"]))
-    return markdown_table(("design", "W_e", "", "status", "peak (N m)", "IAE", "settling (s)", "overshoot (%)",
-                           "sse (rad)", "worst: peak", "worst: IAE", "worst: settling", "worst: overshoot",
-                           "worst: sse", "why not certified"), rows, fmt=_fmt)
+    return markdown_table(("design", "W_e", "", "status", "", "peak (N m)", "IAE", "settling (s)",
+                           "overshoot (%)", "sse (rad)", "worst:", "worst: peak", "worst: IAE", "worst: settling",
+                           "worst: overshoot", "worst: sse", "why not certified"), rows, fmt=_fmt)
 
 
 def _hinf_law(fam: Mapping) -> str:
@@ -110,6 +140,23 @@ def _hinf_law(fam: Mapping) -> str:
     if fam.get("hinf_friction_free_vertices", False):
         parts.append("designed on the polytope from no friction to the linearized one")
     return "; `hinf`: " + ", ".join(parts) if parts else ""
+
+
+def equal_effort_verdicts(doc: Mapping) -> list[str]:
+    """The comparison's verdicts, one item each (judged on the effort runs)."""
+    return [f"- {v['claim']} (`{v['controller']}`, {v['plant']} at {v['case']}, effort runs): "
+            f"{'**holds**' if v['holds'] else '**does not hold**'}. Tested: {v['definition']} "
+            f"Measured: {v['evidence']}." for v in doc["verdicts"]]
+
+
+def counts_effort_note(doc: Mapping) -> str:
+    """The encoder-count runs' peaks, per design, with the word: they are not at equal effort."""
+    peaks = ", ".join(f"`{n}` {_fmt(e['peak_torque_nm'])} N m" + (" (saturated)" if e["saturated"] else "")
+                      for n, e in ((n, d["effort"]["paper_case"]["encoder_counts"])
+                                   for n, d in doc["designs"].items()))
+    return (f"Their effort was matched on the twin with exact angles (`effort/`); these runs read the encoder "
+            f"counts and peak at {peaks} at {doc['paper_case']} (budget {doc['budget_nm']:.3g} N m): not at equal "
+            f"effort. The verdicts at equal effort are the fair comparison's, below")
 
 
 def fair_comparison_section(doc: Mapping, *, figure: str) -> list[str]:
@@ -123,13 +170,27 @@ def fair_comparison_section(doc: Mapping, *, figure: str) -> list[str]:
         f"`W_u` = {fam['W_u']:g}; each design's own pole region{_hinf_law(fam)}) whose effort, the {fam['effort']}, is "
         f"{doc['budget_nm']:.3g} N m ({doc['budget_fraction']:g} of the {doc['torque_limit_nm']:g} N m limit): "
         f"`W_e` found by a bracketed root search on the nonlinear reduced model and confirmed on the twin. "
-        f"Metrics below are on the twin with every effect on (encoder counts included, so the peak torque "
-        f"carries the counts' velocity spikes), at the paper's case `{doc['paper_case']}` and at each "
-        f"design's worst vertex (largest IAE). Backlash: the same twin with the gap closed.",
+        f"Everything below is judged on {fam.get('judged_on', 'the effort runs')}: at the paper's case "
+        f"`{doc['paper_case']}` and at each design's worst vertex (largest IAE); backlash: the same twin "
+        f"with the gap closed. The same designs with encoder counts (`trajectories/`) peak higher: a "
+        f"one-count step is a velocity spike the law turns into a torque spike; both peaks and the torque "
+        f"energy ({doc.get('torque_energy', 'integral of tau^2 dt')}) are given. A run is saturated when "
+        f"{doc.get('saturation', {}).get('rule', 'it reaches the limit')} (rtol "
+        f"{doc.get('saturation', {}).get('rtol', 0):g}): its peak is the limit and measures no effort.",
         "",
         *matched_table(doc),
         "",
+        "Verdicts at equal effort:",
+        "",
+        *equal_effort_verdicts(doc),
+        "",
         f"![Trade-off fronts]({figure})",
+        "",
+        f"The worst-vertex comparison is **{doc.get('worst_vertex_comparison', 'not at equal effort')}**: the "
+        f"budget is set at the paper's case; at the worst vertex the effort runs peak at "
+        + ", ".join(f"`{n}` {_fmt(d['effort']['worst_vertex']['exact_angles']['peak_torque_nm'])} N m"
+                    + (" (saturated)" if d["effort"]["worst_vertex"]["exact_angles"]["saturated"] else "")
+                    for n, d in doc["designs"].items()) + ".",
         "",
         "Certificates: the design model's (poles, region, bound, sampled loop, linear step) and the loop that "
         "runs (the runtime law's velocity estimate, bristle observer and integrator, linearized at rest and "
@@ -149,19 +210,22 @@ def compare_summary(doc: Mapping, *, folder, seconds: float):
     rows = []
     for name, d in doc["designs"].items():
         pc, b, c = d["metrics"]["paper_case"], d["backlash"], d["certificate"]
-        rows.append((name, cell(d["W_e"], 4), cell(d["twin_peak_torque_nm"]), cell(pc["iae"]),
+        counts = d["effort"]["paper_case"]["encoder_counts"]
+        rows.append((name, cell(d["W_e"], 4), cell(d["twin_peak_torque_nm"]),
+                     cell(counts["peak_torque_nm"]) + (" sat." if counts["saturated"] else ""), cell(pc["iae"]),
                      cell(pc["settling_time_s"]), cell(pc["overshoot_pct"]), f"+{b['iae_increase_pct']:.1f} %",
                      c["status"] + (", relies on friction" if c["relies_on_friction"] else "")))
     table = MetricTable(title=f"Matched designs: effort {doc['budget_nm']:.3g} N m on the twin at {doc['paper_case']}",
-                        header=("design", "W_e", "effort (N m)", "IAE (rad s)", "settling (s)", "overshoot (%)",
-                                "backlash IAE", "certificates"), rows=tuple(rows))
+                        header=("design", "W_e", "effort (N m)", "counts peak", "IAE (rad s)", "settling (s)",
+                                "overshoot (%)", "backlash IAE", "certificates"), rows=tuple(rows))
     verdicts = tuple(VerdictLine(holds=v["holds"], subject=v["controller"], text=f"{v['claim']}: {v['measured']}")
                      for v in doc["verdicts"])
     files = (FileEntry("report.md", "the fair comparison: tables, front figure"),
              FileEntry("comparison.json", "budget, matched weights, metrics, backlash cost, certificates, fronts"),
              FileEntry("controllers.json", "the matched designs (--design reads them)"),
              FileEntry("figures", "front_iae_torque.png: IAE against effort"),
-             FileEntry("trajectories", "the matched designs on the twin at every case"),
+             FileEntry("trajectories", "the matched designs on the twin at every case (encoder counts)"),
+             FileEntry("effort", "the effort runs the comparison is judged on (exact angles)"),
              FileEntry("metrics.json", "their step metrics"),
              FileEntry("scenario.toml", "every parameter: --scenario gives the same numbers"))
     return Summary(command="compare", headline=f"3 designs matched and swept in {seconds:.1f} s", folder=folder,

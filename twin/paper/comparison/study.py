@@ -3,9 +3,21 @@
 :func:`run_comparison` tunes each design to the budget
 (:mod:`twin.paper.comparison.matching`), runs the matched designs on the twin at
 every case of the scenario (the code's single list,
-:meth:`~twin.scenario.parameters.InertiaBox.cases`), picks each design's worst vertex
-(largest IAE among :meth:`~twin.scenario.parameters.InertiaBox.vertices`), measures the
-backlash sensitivity and sweeps the fronts (:mod:`twin.paper.comparison.front`).
+:meth:`~twin.scenario.parameters.InertiaBox.cases`) twice: the **effort runs**, with
+exact angles like the matching (:func:`~twin.paper.comparison.family.effort_effects`),
+and the runs with every effect of the scenario (encoder counts included). Everything
+the comparison judges is judged on the effort runs, the runs whose effort was matched:
+each design's worst vertex (largest IAE among
+:meth:`~twin.scenario.parameters.InertiaBox.vertices`), the metrics, the backlash
+sensitivity (against the same exact-angle twin with the gap closed), the verdicts
+and the fronts (:mod:`twin.paper.comparison.front`). The encoder-count runs are kept
+beside them with their own effort: a one-count step of an angle is a velocity
+spike the law turns into a torque spike, so their peak is the counts' noise on top
+of the effort (``docs/comparison.md``).
+
+The worst-vertex comparison is at equal effort only if every design's effort run
+there peaks within ``acceptance`` of the budget without saturating; otherwise it is
+labelled "not at equal effort" (the budget is set at the paper's case).
 The tasks are pure functions of their inputs and run on any executor (a
 process pool over the local cores by default, or in the calling process):
 the result does not depend on where they ran.
@@ -19,6 +31,7 @@ from dataclasses import dataclass
 
 from controllers.design import DESIGNS, HINF, Design
 from twin.paper.claims import Verdict, backlash_sensitivity_verdict, converges_earlier
+from twin.paper.comparison.effort import SATURATION_RTOL, Effort, run_effort
 from twin.paper.comparison.front import (BacklashSensitivity, FrontPoint, backlash_sensitivity,
                                          case_run_task, certificate_status, front_point_task, front_weights)
 from twin.paper.comparison.matching import MatchedDesign, match_design
@@ -27,7 +40,6 @@ from twin.runs.metrics import METRIC_KEYS, StepMetrics
 from twin.runs.trajectory import Trajectory
 from twin.scenario import Scenario
 
-COMPARISON_FILE = "comparison.json"
 
 
 @dataclass(frozen=True, eq=False)
@@ -37,8 +49,14 @@ class DesignComparison:
     matched: MatchedDesign
     worst_vertex: str
     runs: dict[str, tuple[Trajectory, StepMetrics]]  # case name -> the twin run (scenario effects)
+    effort_runs: dict[str, tuple[Trajectory, StepMetrics]]  # case name -> the twin run, exact angles
     backlash: BacklashSensitivity
     front: tuple[FrontPoint, ...]
+
+    def effort(self, case: str, torque_limit: float, *, exact_angles: bool = True) -> Effort:
+        """The :class:`Effort` of the twin run at ``case``: the effort run, or the encoder-count run."""
+        traj = (self.effort_runs if exact_angles else self.runs)[case][0]
+        return run_effort(traj, torque_limit)
 
     @property
     def design(self) -> Design:
@@ -54,10 +72,29 @@ class Comparison:
     paper_case: str
     designs: dict[str, DesignComparison]
 
-    def metrics(self, name: str, which: str) -> StepMetrics:
-        """``which`` = ``"paper_case"`` or ``"worst_vertex"`` metrics of design ``name`` (twin)."""
+    def case_of(self, name: str, which: str) -> str:
+        """The case ``which`` (``"paper_case"`` or ``"worst_vertex"``) names for design ``name``."""
+        return self.paper_case if which == "paper_case" else self.designs[name].worst_vertex
+
+    def metrics(self, name: str, which: str, *, exact_angles: bool = True) -> StepMetrics:
+        """``which`` = ``"paper_case"`` or ``"worst_vertex"`` metrics of design ``name`` (twin):
+        of the effort run (judged), or of the encoder-count run."""
         d = self.designs[name]
-        return d.runs[self.paper_case if which == "paper_case" else d.worst_vertex][1]
+        return (d.effort_runs if exact_angles else d.runs)[self.case_of(name, which)][1]
+
+    def efforts(self, name: str) -> dict:
+        """Per case (paper's, worst vertex) the effort of both runs, exact angles and encoder counts."""
+        d, limit = self.designs[name], self.scenario.plant.torque_limit
+        return {which: {"case": self.case_of(name, which),
+                        **{angles: d.effort(self.case_of(name, which), limit, exact_angles=exact).to_dict()
+                           for angles, exact in (("exact_angles", True), ("encoder_counts", False))}}
+                for which in ("paper_case", "worst_vertex")}
+
+    def worst_vertex_at_equal_effort(self) -> bool:
+        """Every design's effort run at its worst vertex within ``acceptance`` of the budget, unsaturated."""
+        limit, tol = self.scenario.plant.torque_limit, self.scenario.comparison.acceptance
+        runs = [d.effort(d.worst_vertex, limit) for d in self.designs.values()]
+        return all(not e.saturated and abs(e.peak_torque_nm / self.budget - 1) <= tol for e in runs)
 
     def to_dict(self) -> dict:
         """The ``comparison.json`` document."""
@@ -70,9 +107,16 @@ class Comparison:
             "family": {"parameter": "W_e", "W_x": list(cmp.W_x), "W_x_friction": list(cmp.W_x_friction),
                        "W_u": cmp.W_u, "effort": "peak |tau| of the paper's step on the twin at the paper's "
                                                  "case, exact angles (no encoder counts)",
+                       "judged_on": "the effort runs: the twin with exact angles (effort/), the runs whose "
+                                    "effort was matched",
                        "hinf_bristle_feedback": cmp.bristle_feedback,
                        "hinf_friction_free_vertices": cmp.friction_free_vertices},
             "metric_keys": list(METRIC_KEYS),
+            "saturation": {"rule": "at least one sample with |tau| >= torque_limit * (1 - rtol)",
+                           "rtol": SATURATION_RTOL},
+            "torque_energy": "integral of tau^2 dt over the run, zero-order hold (left rectangles), N^2 m^2 s",
+            "worst_vertex_comparison": ("at equal effort" if self.worst_vertex_at_equal_effort()
+                                        else "not at equal effort"),
             "designs": {},
             "fronts": {},
         }
@@ -90,8 +134,11 @@ class Comparison:
                 "reduced_peak_torque_nm": m.reduced_peak,
                 "tuning": [e.to_dict() for e in m.evaluations],
                 "worst_vertex": d.worst_vertex,
+                "effort": self.efforts(name),
                 "metrics": {"paper_case": self.metrics(name, "paper_case").to_dict(),
                             "worst_vertex": self.metrics(name, "worst_vertex").to_dict()},
+                "metrics_encoder_counts": {w: self.metrics(name, w, exact_angles=False).to_dict()
+                                           for w in ("paper_case", "worst_vertex")},
                 "backlash": d.backlash.to_dict(),
                 "certificate": {
                     "status": status, "reason": reason,
@@ -106,15 +153,20 @@ class Comparison:
                     "loop_failures": list(loop.failures)},
             }
             out["fronts"][name] = [p.to_dict() for p in d.front]
+            out["designs"][name]["saturates_from_W_e"] = {
+                w: min((p.W_e for p in d.front if p.to_dict()["saturated"][w]), default=None)
+                for w in ("paper_case", "worst_vertex")}
         out["verdicts"] = [dataclasses.asdict(v) for v in self.verdicts()]
         return out
 
     def verdicts(self) -> list[Verdict]:
-        """The paper's claims 1 and 2 judged on the matched designs (twin, paper's case)."""
+        """The paper's claims 1 and 2 judged on the matched designs' effort runs (twin, exact angles, paper's case)."""
         at = {name: self.metrics(name, "paper_case") for name in self.designs}
-        return [converges_earlier(at, plant="twin", case=self.paper_case),
-                backlash_sensitivity_verdict({n: d.backlash.to_dict() for n, d in self.designs.items()},
-                                             plant="twin", case=self.paper_case)]
+        judged = [converges_earlier(at, plant="twin", case=self.paper_case),
+                  backlash_sensitivity_verdict({n: d.backlash.to_dict() for n, d in self.designs.items()},
+                                               plant="twin", case=self.paper_case)]
+        return [dataclasses.replace(v, definition=f"{v.definition} Judged on the effort runs (exact angles), "
+                                                  f"at equal effort.") for v in judged]
 
 
 def _executor(workers: int | None):
@@ -152,7 +204,7 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
     paper = scenario.box.paper_case()
     vertices = scenario.box.vertices()
     n_front = len(front_weights(scenario, 1.0)) - 1
-    progress.total += len(names) * (1 + len(cases) + 1 + n_front)  # match, case runs, backlash, front
+    progress.total += len(names) * (2 * len(cases) + 1 + n_front)  # match, case runs, backlash, front
     with _executor(workers) as ex:
         matched_f = {name: ex.submit(match_design, scenario, name) for name in names}
         matched = {}
@@ -160,23 +212,25 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
             matched[name] = matched_f[name].result()
             progress.step(f"matched {name}: W_e = {matched[name].W_e:.4g}, twin peak "
                           f"{matched[name].twin_peak:.3g} N m")
-        runs_f = {(name, c.name): ex.submit(case_run_task, scenario, matched[name].design, c)
-                  for name in names for c in cases}
-        closed_f = {name: ex.submit(case_run_task, scenario, matched[name].design, paper, True)
+        # the effort run at the paper's case is the matching's accepted twin run (the same loop)
+        runs_f = {(name, c.name, exact): ex.submit(case_run_task, scenario, matched[name].design, c, False, exact)
+                  for name in names for c in cases for exact in (True, False)
+                  if not (exact and c.name == paper.name)}
+        closed_f = {name: ex.submit(case_run_task, scenario, matched[name].design, paper, True, True)
                     for name in names}
         runs = {}
-        for key, f in runs_f.items():
-            runs[key] = f.result()
-            progress.step(f"{key[0]} on the twin at {key[1]}")
-        worst = {name: max(vertices, key=lambda c: runs[(name, c.name)][1].iae) for name in names}
-        worst_exact_f = {name: ex.submit(case_run_task, scenario, matched[name].design, worst[name], False, True)
-                         for name in names}
+        effort_runs = {(name, paper.name): (matched[name].twin_trajectory, matched[name].twin_metrics)
+                       for name in names}
+        for (name, case, exact), f in runs_f.items():
+            (effort_runs if exact else runs)[(name, case)] = f.result()
+            progress.step(f"{name} on the twin at {case}" + (", exact angles" if exact else ""))
+        worst = {name: max(vertices, key=lambda c: effort_runs[(name, c.name)][1].iae) for name in names}
         front_f = {name: [ex.submit(front_point_task, scenario, name, W, matched[name].W_e, (paper, worst[name]))
                           for W in front_weights(scenario, matched[name].W_e) if W != matched[name].W_e]
                    for name in names}
         backlash = {}
         for name in names:
-            gap_traj, gap_m = runs[(name, paper.name)]
+            gap_traj, gap_m = effort_runs[(name, paper.name)]
             closed_traj, closed_m = closed_f[name].result()
             backlash[name] = backlash_sensitivity(gap_traj, closed_traj, iae_with_gap=gap_m.iae,
                                                   iae_gap_closed=closed_m.iae)
@@ -189,11 +243,14 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
                 progress.step(f"{name}: front at W_e = {points[-1].W_e:.4g}")
             m = matched[name]
             status, reason = certificate_status(m.design)
+            (pc_traj, pc_m), (wv_traj, wv_m) = effort_runs[(name, paper.name)], effort_runs[(name, worst[name].name)]
+            limit = scenario.plant.torque_limit
             points.append(FrontPoint(m.W_e, True, status, reason, m.design.loop_certificate.relies_on_friction,
-                                     m.twin_metrics, worst_exact_f[name].result()[1]))
+                                     pc_m, wv_m, run_effort(pc_traj, limit), run_effort(wv_traj, limit)))
             fronts[name] = tuple(sorted(points, key=lambda p: p.W_e))
     designs = {name: DesignComparison(matched=matched[name], worst_vertex=worst[name].name,
                                       runs={c.name: runs[(name, c.name)] for c in cases},
+                                      effort_runs={c.name: effort_runs[(name, c.name)] for c in cases},
                                       backlash=backlash[name], front=fronts[name]) for name in names}
     return Comparison(scenario=scenario, budget=matched[names[0]].budget, paper_case=paper.name,
                       designs=designs)

@@ -5,8 +5,8 @@ Its modules' public names are re-exported: ``from twin.runs.folder import atomic
 """
 
 from twin.runs.folder.layout import (PLANTS, FOLDER_MODE, RUN_MARKER, SCENARIO_FILE, CONTROLLERS_FILE,
-                                     METRICS_FILE, SESSION_FILE, REPORT_FILE, TRAJECTORY_DIR, FIGURE_DIR,
-                                     VIDEO_DIR, RUN_FOLDER_FILES, CONTROLLER_KEYS, VERTEX_KEYS,
+                                     METRICS_FILE, SESSION_FILE, REPORT_FILE, TRAJECTORY_DIR, COMPARISON_FILE,
+                                     EFFORT_DIR, FIGURE_DIR, VIDEO_DIR, RUN_FOLDER_FILES, CONTROLLER_KEYS, VERTEX_KEYS,
                                      VALIDATION_FILE, RUN_OWNED, PNG_SIGNATURE, RRD_SIGNATURE, RunKey)
 from twin.runs.folder.jsonio import json_ready, json_bytes, metrics_document, read_metrics
 from twin.runs.folder.writer import RunFolderWriter, written_entries, remove_stale_partials, atomic_run_folder
@@ -14,7 +14,8 @@ from twin.runs.folder.check import RunFolderCheck, check_run_folder
 
 __all__ = [
     "PLANTS", "FOLDER_MODE", "RUN_MARKER", "SCENARIO_FILE", "CONTROLLERS_FILE", "METRICS_FILE",
-    "SESSION_FILE", "REPORT_FILE", "TRAJECTORY_DIR", "FIGURE_DIR", "VIDEO_DIR", "RUN_FOLDER_FILES",
+    "SESSION_FILE", "REPORT_FILE", "TRAJECTORY_DIR", "COMPARISON_FILE", "EFFORT_DIR", "FIGURE_DIR", "VIDEO_DIR",
+    "RUN_FOLDER_FILES",
     "CONTROLLER_KEYS", "VERTEX_KEYS", "VALIDATION_FILE", "RUN_OWNED", "PNG_SIGNATURE", "RRD_SIGNATURE",
     "RunKey", "json_ready", "json_bytes", "metrics_document", "read_metrics", "RunFolderWriter",
     "written_entries", "remove_stale_partials", "atomic_run_folder", "RunFolderCheck", "check_run_folder",

@@ -14,8 +14,8 @@ from typing import Iterable
 
 from twin.errors import ParameterError
 from twin.runs.folder.jsonio import reject_json_constant
-from twin.runs.folder.layout import (CONTROLLERS_FILE, CONTROLLER_KEYS, FIGURE_DIR, METRICS_FILE,
-                                     PARTIAL_NAME, PNG_SIGNATURE, RRD_SIGNATURE, RUN_FOLDER_FILES,
+from twin.runs.folder.layout import (COMPARISON_FILE, CONTROLLERS_FILE, CONTROLLER_KEYS, EFFORT_DIR, FIGURE_DIR,
+                                     METRICS_FILE, PARTIAL_NAME, PNG_SIGNATURE, RRD_SIGNATURE, RUN_FOLDER_FILES,
                                      RUN_MARKER, RunKey, SCENARIO_FILE, SESSION_FILE, TRAJECTORY_DIR,
                                      VERTEX_KEYS)
 from twin.runs.metrics import METRIC_KEYS
@@ -113,6 +113,51 @@ def _check_metrics(data, problems: list[str]) -> set[RunKey]:
     return keys
 
 
+def _check_trajectories(root: Path, folder: str, problems: list[str]) -> set[RunKey]:
+    """The runs of ``root/folder/*.csv``: names, columns, finite values (problems appended)."""
+    runs = set()
+    tdir = root / folder
+    files = sorted(tdir.iterdir()) if tdir.is_dir() else []
+    for f in files:
+        where = f"{folder}/{f.name}"
+        if f.name.startswith(".") and PARTIAL_NAME.match(f.name):
+            continue  # reported as a leftover
+        if f.suffix != ".csv" or not f.is_file():
+            problems.append(f"{where}: not a trajectory CSV")
+            continue
+        try:
+            key = RunKey.from_stem(f.stem)
+        except ParameterError as err:
+            problems.append(f"{where}: {err}")
+            continue
+        runs.add(key)
+        header = f.open(encoding="utf-8", errors="replace").readline().strip()
+        if tuple(header.split(",")) != TRAJECTORY_COLUMNS:
+            problems.append(f"{where}: columns {header!r}, expected {','.join(TRAJECTORY_COLUMNS)}")
+            continue
+        try:
+            if not read_trajectory(f).finite():
+                problems.append(f"{where}: non-finite values")
+        except ParameterError as err:
+            problems.append(f"{where}: {err.expected}")
+    return runs
+
+
+def _check_effort_runs(root: Path, problems: list[str]) -> None:
+    """``effort/``: every design of ``comparison.json`` has its effort runs at the paper's case and
+    its worst vertex (trajectories like the others)."""
+    runs = _check_trajectories(root, EFFORT_DIR, problems)
+    doc = _load_json(root / COMPARISON_FILE, problems)
+    if not isinstance(doc, dict) or not isinstance(doc.get("designs"), dict):
+        problems.append(f"{COMPARISON_FILE}: no designs")
+        return
+    for name, d in doc["designs"].items():
+        cases = {doc.get("paper_case"), d.get("worst_vertex") if isinstance(d, dict) else None}
+        for case in sorted(c for c in cases if isinstance(c, str)):
+            if RunKey(name, "twin", case) not in runs:
+                problems.append(f"{EFFORT_DIR}/: no effort run {name}__twin__{case}.csv of {COMPARISON_FILE}")
+
+
 def check_run_folder(path: str | Path, *, required_files: Iterable[str] = RUN_FOLDER_FILES,
                      required_figures: Iterable[str] = (), min_trajectories: int = 1,
                      min_figures: int = 1) -> RunFolderCheck:
@@ -139,7 +184,9 @@ def check_run_folder(path: str | Path, *, required_files: Iterable[str] = RUN_FO
         every trajectory is named ``<controller>__<plant>__<case>.csv``, has
         exactly :data:`~twin.runs.trajectory.TRAJECTORY_COLUMNS` and finite values;
         metrics and trajectories name the same runs and only controllers of
-        ``controllers.json``; figures are PNG; the recording starts like an
+        ``controllers.json``; with a ``comparison.json``, ``effort/`` holds the
+        effort runs of each of its designs at the paper's case and its worst
+        vertex, checked like the trajectories; figures are PNG; the recording starts like an
         ``.rrd``; no partial or temporary file is left.
     """
     root = Path(path)
@@ -171,31 +218,9 @@ def check_run_folder(path: str | Path, *, required_files: Iterable[str] = RUN_FO
         data = _load_json(root / METRICS_FILE, problems)
         metric_keys = _check_metrics(data, problems) if data is not None else set()
 
-    runs = set()
-    tdir = root / TRAJECTORY_DIR
-    files = sorted(tdir.iterdir()) if tdir.is_dir() else []
-    for f in files:
-        where = f"{TRAJECTORY_DIR}/{f.name}"
-        if f.name.startswith(".") and PARTIAL_NAME.match(f.name):
-            continue  # reported as a leftover
-        if f.suffix != ".csv" or not f.is_file():
-            problems.append(f"{where}: not a trajectory CSV")
-            continue
-        try:
-            key = RunKey.from_stem(f.stem)
-        except ParameterError as err:
-            problems.append(f"{where}: {err}")
-            continue
-        runs.add(key)
-        header = f.open(encoding="utf-8", errors="replace").readline().strip()
-        if tuple(header.split(",")) != TRAJECTORY_COLUMNS:
-            problems.append(f"{where}: columns {header!r}, expected {','.join(TRAJECTORY_COLUMNS)}")
-            continue
-        try:
-            if not read_trajectory(f).finite():
-                problems.append(f"{where}: non-finite values")
-        except ParameterError as err:
-            problems.append(f"{where}: {err.expected}")
+    runs = _check_trajectories(root, TRAJECTORY_DIR, problems)
+    if (root / COMPARISON_FILE).is_file():
+        _check_effort_runs(root, problems)
     if len(runs) < min_trajectories:
         problems.append(f"{TRAJECTORY_DIR}/: {len(runs)} trajectories, expected at least {min_trajectories}")
     if metric_keys is not None:

@@ -18,6 +18,8 @@ METRICS_FILE = "metrics.json"
 SESSION_FILE = "session.rrd"
 REPORT_FILE = "report.md"
 TRAJECTORY_DIR = "trajectories"
+COMPARISON_FILE = "comparison.json"  # reproduce, compare: the effort-matched comparison (twin.paper.comparison)
+EFFORT_DIR = "effort"  # the comparison's effort runs: <controller>__twin__<case>.csv, exact angles
 FIGURE_DIR = "figures"
 VIDEO_DIR = "video"  # <controller>__twin__<case>.mp4, rendered by twin.render, logged by twin.review
 #: Files of a complete run folder (``reproduce``), besides trajectories and figures.
