@@ -260,8 +260,15 @@ def test_saturated_front_points_are_marked_and_the_worst_vertex_is_labelled(doc,
     assert doc["worst_vertex_comparison"] == ("at equal effort" if equal else "not at equal effort")
     report = (folder / "report.md").read_text()
     assert f"The worst-vertex comparison is **{doc['worst_vertex_comparison']}**" in report
-    rows = [ln for ln in report.splitlines() if ln.startswith("| hinf_backlash |") and "certified" in ln]
-    assert sum("saturated" in ln for ln in rows) >= 1
+    header = next(ln for ln in report.splitlines() if ln.startswith("| design | W_e |  | status |"))
+    columns = [c.strip() for c in header.strip("|").split("|")]
+    at_limit, worst_at_limit = columns.index("at the limit"), columns.index("worst: at the limit")
+    for name, front in doc["fronts"].items():
+        rows = [[c.strip() for c in ln.strip("|").split("|")] for ln in report.splitlines()
+                if ln.startswith(f"| {name} |")]
+        rows = [r for r in rows if len(r) == len(columns)]  # the front table's rows
+        assert [r[at_limit] == "saturated" for r in rows] == [p["saturated"]["paper_case"] for p in front]
+        assert [r[worst_at_limit] == "saturated" for r in rows] == [p["saturated"]["worst_vertex"] for p in front]
     assert all(v["definition"].endswith("Judged on the effort runs (exact angles), at equal effort.")
                for v in doc["verdicts"])
 

@@ -127,8 +127,8 @@ def front_table(doc: Mapping) -> list[str]:
                          get(wv, "peak_torque_nm"), get(wv, "iae"), get(wv, "settling_time_s"),
                          get(wv, "overshoot_pct"), get(wv, "steady_state_error_rad"),
                          "" if p["reason"] is None else p["reason"]))
-    return markdown_table(("design", "W_e", "", "status", "", "peak (N m)", "IAE", "settling (s)",
-                           "overshoot (%)", "sse (rad)", "worst:", "worst: peak", "worst: IAE", "worst: settling",
+    return markdown_table(("design", "W_e", "", "status", "at the limit", "peak (N m)", "IAE", "settling (s)",
+                           "overshoot (%)", "sse (rad)", "worst: at the limit", "worst: peak", "worst: IAE", "worst: settling",
                            "worst: overshoot", "worst: sse", "why not certified"), rows, fmt=_fmt)
 
 

@@ -41,7 +41,6 @@ from twin.runs.trajectory import Trajectory
 from twin.scenario import Scenario
 
 
-
 @dataclass(frozen=True, eq=False)
 class DesignComparison:
     """One design at the matched effort."""
