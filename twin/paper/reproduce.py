@@ -23,7 +23,8 @@ from twin.review import write_session
 from twin.runs.closed_loop import run_closed_loop
 from twin.runs.designs import controllers_json, design_all, design_line
 from twin.runs.folder import (COMPARISON_FILE, CONTROLLERS_FILE, EFFORT_DIR, FIGURE_DIR, METRICS_FILE, PLANTS,
-                              REPORT_FILE, SCENARIO_FILE, SESSION_FILE, TRAJECTORY_DIR, VIDEO_DIR, RunKey, atomic_run_folder)
+                              REPORT_FILE, SCENARIO_FILE, SESSION_FILE, TRAJECTORY_DIR, VIDEO_DIR, RunKey,
+                              atomic_run_folder)
 from twin.runs.metrics import StepMetrics, trajectory_metrics
 from twin.runs.mismatch import load_angle_gap
 from twin.scenario import Scenario

@@ -34,7 +34,7 @@ def _fmt(value) -> str:
 
 
 def _saturation_label(doc: Mapping, name: str, where: str) -> str:
-    W = doc["designs"][name].get("saturates_from_W_e", {}).get(where)
+    W = doc["designs"][name]["saturates_from_W_e"][where]
     return "" if W is None else f", saturates from W_e {W:.3g}"
 
 
@@ -80,7 +80,7 @@ def front_png(doc: Mapping) -> bytes:
         ax.set_xlabel("effort: peak torque on the twin, exact angles (N m)")
         title = f"twin at the {WHERE[where]}"
         if where == "worst_vertex":
-            title += f": {doc.get('worst_vertex_comparison', 'not at equal effort')}"
+            title += f": {doc['worst_vertex_comparison']}"
         ax.set_title(title)
         ax.set_yscale("log")
         ax.grid(True, which="both", alpha=0.3)
@@ -128,8 +128,8 @@ def front_table(doc: Mapping) -> list[str]:
                          get(wv, "overshoot_pct"), get(wv, "steady_state_error_rad"),
                          "" if p["reason"] is None else p["reason"]))
     return markdown_table(("design", "W_e", "", "status", "at the limit", "peak (N m)", "IAE", "settling (s)",
-                           "overshoot (%)", "sse (rad)", "worst: at the limit", "worst: peak", "worst: IAE", "worst: settling",
-                           "worst: overshoot", "worst: sse", "why not certified"), rows, fmt=_fmt)
+                           "overshoot (%)", "sse (rad)", "worst: at the limit", "worst: peak", "worst: IAE",
+                           "worst: settling", "worst: overshoot", "worst: sse", "why not certified"), rows, fmt=_fmt)
 
 
 def _hinf_law(fam: Mapping) -> str:
@@ -170,13 +170,13 @@ def fair_comparison_section(doc: Mapping, *, figure: str) -> list[str]:
         f"`W_u` = {fam['W_u']:g}; each design's own pole region{_hinf_law(fam)}) whose effort, the {fam['effort']}, is "
         f"{doc['budget_nm']:.3g} N m ({doc['budget_fraction']:g} of the {doc['torque_limit_nm']:g} N m limit): "
         f"`W_e` found by a bracketed root search on the nonlinear reduced model and confirmed on the twin. "
-        f"Everything below is judged on {fam.get('judged_on', 'the effort runs')}: at the paper's case "
+        f"Everything below is judged on {fam['judged_on']}: at the paper's case "
         f"`{doc['paper_case']}` and at each design's worst vertex (largest IAE); backlash: the same twin "
         f"with the gap closed. The same designs with encoder counts (`trajectories/`) peak higher: a "
         f"one-count step is a velocity spike the law turns into a torque spike; both peaks and the torque "
-        f"energy ({doc.get('torque_energy', 'integral of tau^2 dt')}) are given. A run is saturated when "
-        f"{doc.get('saturation', {}).get('rule', 'it reaches the limit')} (rtol "
-        f"{doc.get('saturation', {}).get('rtol', 0):g}): its peak is the limit and measures no effort.",
+        f"energy ({doc['torque_energy']}) are given. A run is saturated when "
+        f"{doc['saturation']['rule']} (rtol "
+        f"{doc['saturation']['rtol']:g}): its peak is the limit and measures no effort.",
         "",
         *matched_table(doc),
         "",
@@ -186,7 +186,7 @@ def fair_comparison_section(doc: Mapping, *, figure: str) -> list[str]:
         "",
         f"![Trade-off fronts]({figure})",
         "",
-        f"The worst-vertex comparison is **{doc.get('worst_vertex_comparison', 'not at equal effort')}**: the "
+        f"The worst-vertex comparison is **{doc['worst_vertex_comparison']}**: the "
         f"budget is set at the paper's case; at the worst vertex the effort runs peak at "
         + ", ".join(f"`{n}` {_fmt(d['effort']['worst_vertex']['exact_angles']['peak_torque_nm'])} N m"
                     + (" (saturated)" if d["effort"]["worst_vertex"]["exact_angles"]["saturated"] else "")
