@@ -286,3 +286,16 @@ def test_the_folder_check_asks_for_the_effort_runs(folder, tmp_path):
     problems = check_run_folder(copy, required_files=files).problems
     assert problems == (f"effort/: no effort run robust_lq__twin__{SMALL.box.paper_case().name}.csv "
                         f"of comparison.json",)
+
+
+def test_the_compare_summary_shows_both_peaks(doc, folder):
+    from twin.paper.comparison.presentation import compare_summary
+    from twin.presentation.summary import format_summary
+
+    lines = format_summary(compare_summary(doc, folder=folder, seconds=1.0)).splitlines()
+    assert "counts peak" in next(ln for ln in lines if ln.strip().startswith("design "))
+    for name, d in doc["designs"].items():
+        row = next(ln.split() for ln in lines if ln.split()[:1] == [name])
+        counts = d["effort"]["paper_case"]["encoder_counts"]
+        assert row[3] == f"{counts['peak_torque_nm']:.3g}" and (row[4] == "sat.") == counts["saturated"], row
+    assert any(ln.split()[:1] == ["effort/"] for ln in lines)  # the effort runs' folder is listed
