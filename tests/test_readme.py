@@ -87,7 +87,7 @@ def test_every_link_resolves_inside_the_repository(document):
             continue
         path = (document.parent / target.split("#")[0]).resolve()
         assert path.is_relative_to(ROOT) and path.exists(), f"{document.name}: {target}"
-    assert "shared/" not in text and "DESIGN.md" not in text  # not in a clone
+    # nothing outside a clone is cited: tests/test_standalone.py reads every tracked file
 
 
 def test_gitignore_covers_what_the_commands_write_by_default():

@@ -1,4 +1,4 @@
-"""Faults of issue 14, one test per item: each reproduces what a user did and checks the answer.
+"""Faults users met, one test per fault: each reproduces what a user did and checks the answer.
 
 1 divergence, 2 bounded computation, 3 run folders keep the user's files, 4 ``review --check``
 compares values, 5 SIGTERM and stale partials, 6 ``review``'s viewer ends with it, 7 checkpoints
@@ -83,7 +83,7 @@ def _children(pid: int) -> list[int]:
 def test_1_a_diverging_run_is_one_line_exit_3_naming_the_first_warning_and_its_joint(isolated, capsys,
                                                                                       monkeypatch):
     _, cwd = isolated
-    # The builder refuses a step that cannot resolve the drive-belt mode (twin.scenario.integration, issue 13):
+    # The builder refuses a step that cannot resolve the drive-belt mode (twin.scenario.integration):
     # with that check bypassed the stiff belt reaches MuJoCo, whose divergence is what is reported here.
     monkeypatch.setattr("twin.plant.builder.check_step", lambda **kw: None)
     (cwd / "s.toml").write_text("[plant]\nK_drive_belt = 1e9\n")  # h sqrt(K/J_idler) >> 2

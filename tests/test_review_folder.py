@@ -1,4 +1,4 @@
-"""A small synthetic run folder that follows DESIGN.md's contract, for the review tests.
+"""A small synthetic run folder that follows the run folder's contract (docs/run-folder.md), for the review tests.
 
 Written with the run-folder writer (:mod:`twin.runs.folder`) so that it is the
 contract exactly. The trajectories come from the reduced model's nonlinear

@@ -81,7 +81,7 @@ def test_belt_and_friction_torques_balance_the_load_disc(name):
 
 
 def test_the_merged_drive_obeys_the_reduced_equation():
-    """Merged idler: J_d* w_d' = tau - c_d w_d - F_d - T / g_dl (DESIGN.md, drive equation)."""
+    """Merged idler: J_d* w_d' = tau - c_d w_d - F_d - T / g_dl (docs/model.md, drive equation)."""
     p = stepped(MECHANISMS["dead-zone"])
     assert p.twin.idler is IdlerModel.MERGED
     lhs = CASE.J_d_star * p.data.qacc[p.ids.qvel_drive]

@@ -1,4 +1,4 @@
-"""The run folder's refusals and checks, message by message (DESIGN.md: one clear line naming
+"""The run folder's refusals and checks, message by message (one clear line naming
 the parameter, the value and what was expected; every problem of a folder listed).
 
 Found by mutation testing (``mutmut``, README "Mutation testing"): the other run-folder tests

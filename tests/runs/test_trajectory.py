@@ -16,7 +16,7 @@ from twin.errors import ParameterError
 from twin.runs.trajectory import TRAJECTORY_COLUMNS, Trajectory, read_trajectory
 
 DESIGN_COLUMNS = ("t, ref, theta_d, theta_l, omega_d, omega_l, tau, "
-                  "backlash_angle, friction_d, friction_l")  # DESIGN.md, verbatim
+                  "backlash_angle, friction_d, friction_l")  # docs/run-folder.md, verbatim
 
 
 def _random_trajectory(n: int, seed: int) -> Trajectory:

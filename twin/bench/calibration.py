@@ -1,4 +1,4 @@
-"""Calibration bench: one ``calibrate`` of a synthetic log, timed (issue 15)."""
+"""Calibration bench: one ``calibrate`` of a synthetic log, timed."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """The main job: design the three controllers, run each on both plants at every case,
-write the whole run folder (DESIGN.md, "What a run leaves behind").
+write the whole run folder (docs/run-folder.md).
 
 Everything is built in a hidden folder beside the target and renamed into place
 at the end (:func:`twin.runs.folder.atomic_run_folder`): a failed or interrupted

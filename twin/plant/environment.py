@@ -28,7 +28,7 @@ from twin.plant.encoders import quantize
 from twin.plant.physics import TwinPhysics
 from twin.scenario import Effects, Scenario
 
-SETTLING_BAND = 0.02  # fraction of the reference step (DESIGN.md metrics: 2 % band)
+SETTLING_BAND = 0.02  # fraction of the reference step (the metrics' 2 % band, twin.runs.metrics)
 _VALUE_AT_MARGIN = 0.1  # reward one reference step away from the reference
 
 

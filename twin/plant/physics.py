@@ -12,7 +12,7 @@ handles and the addresses::
     mujoco.mj_step(m, d, nstep=substeps)
     theta_l = d.qpos[physics.ids.qpos_load]
 
-Sign conventions are those of the reduced model (DESIGN.md): friction torques
+Sign conventions are those of the reduced model (docs/model.md): friction torques
 ``F_d``, ``F_l`` oppose the motion (``J w' = ... - F``), the belt torque ``T`` at
 the load drives it (``J_l w_l' = T - ...``), ``backlash_angle`` is the position
 inside the gap in load-side rad (``+alpha`` when the drive pushes the load forward).

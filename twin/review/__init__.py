@@ -2,7 +2,7 @@
 
 May use ``runs`` and everything below it and ``presentation``; Rerun is imported here only.
 
-:func:`write_session` reads a run folder (DESIGN.md, *What a run leaves
+:func:`write_session` reads a run folder (docs/run-folder.md, *What a run leaves
 behind*) and writes ``session.rrd`` (application id ``belt_twin``) with its
 default blueprint inside, plus the same blueprint as ``session.rbl`` beside
 it. :func:`inspect_session` reads a recording back with

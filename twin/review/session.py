@@ -62,7 +62,7 @@ def write_session(run_dir: str | Path, *, out: str | Path | None = None,
     Parameters
     ----------
     run_dir
-        A run folder (DESIGN.md): ``scenario.toml`` and ``trajectories/*.csv``
+        A run folder (docs/run-folder.md): ``scenario.toml`` and ``trajectories/*.csv``
         at least; ``controllers.json``, ``metrics.json``, ``figures/*.png``,
         ``report.md`` and ``video/*.mp4`` are used when present.
     out

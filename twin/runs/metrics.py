@@ -1,4 +1,4 @@
-"""Step-response metrics of one run (DESIGN.md, ``metrics.json``).
+"""Step-response metrics of one run (docs/run-folder.md, ``metrics.json``).
 
 The response is the load-disc angle ``theta_l(t)`` to a step of the reference
 from the initial angle ``y0 = theta_l[0]`` to ``r`` at ``t[0]``; the step size
@@ -48,13 +48,13 @@ import numpy as np
 
 from twin.errors import ParameterError
 
-SETTLING_BAND = 0.02  # fraction of the step size (the 2 % band of DESIGN.md)
+SETTLING_BAND = 0.02  # fraction of the step size (the 2 % band)
 TAIL_FRACTION = 0.2  # last 20 % of the record for the steady state and the limit cycle
 
 
 @dataclass(frozen=True)
 class StepMetrics:
-    """The DESIGN.md metrics of one ``controller x plant x case`` run (module docstring)."""
+    """The step metrics of one ``controller x plant x case`` run (module docstring)."""
 
     settling_time_s: float | None  # s after the step; None: not settled within the record
     overshoot_pct: float  # % of the step size

@@ -1,6 +1,6 @@
 """One run's sampled signals: the ``trajectories/*.csv`` of the run-folder contract.
 
-Columns, in this order (DESIGN.md, What a run leaves behind):
+Columns, in this order (docs/run-folder.md):
 
 =================  ======  ====================================================
 ``t``              s       sample instant, strictly increasing

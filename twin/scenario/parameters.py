@@ -2,7 +2,7 @@
 
 Every field carries its unit and its source in ``metadata``. Sources:
 
-- *paper*: ``shared/paper/belt-drive-robust-control.md``;
+- *paper*: *Robust Control of Belt Drive System with Backlash and Friction* (docs/model.md);
 - *ECP 220*: the ECP Model 220 industrial plant emulator lab template
   (``plant_220.m``, reproduced in several public course repositories);
 - *assumed*: no published value was found; the value is a documented choice.
@@ -94,7 +94,7 @@ def _load_lugre() -> LuGre:
 
 @dataclass(frozen=True)
 class PlantParams:
-    """The belt-drive servo's nominal parameters (DESIGN.md, Nominal parameters).
+    """The belt-drive servo's nominal parameters (docs/model.md).
 
     The inertias of the two discs are not here: they vary over the
     :class:`InertiaBox` and each run picks an :class:`InertiaCase`.

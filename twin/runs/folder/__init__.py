@@ -1,4 +1,4 @@
-"""The run folder of DESIGN.md (*What a run leaves behind*): layout, JSON files, the atomic
+"""The run folder of docs/run-folder.md: layout, JSON files, the atomic
 writer, the contract check. May use ``twin.scenario`` and ``twin.runs``' trajectory and metrics.
 
 Its modules' public names are re-exported: ``from twin.runs.folder import atomic_run_folder``.

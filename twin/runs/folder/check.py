@@ -166,7 +166,7 @@ def _check_effort_runs(root: Path, problems: list[str]) -> None:
 def check_run_folder(path: str | Path, *, required_files: Iterable[str] = RUN_FOLDER_FILES,
                      required_figures: Iterable[str] = (), min_trajectories: int = 1,
                      min_figures: int = 1) -> RunFolderCheck:
-    """Check a run folder against the DESIGN.md contract; every problem is listed.
+    """Check a run folder against its contract (docs/run-folder.md); every problem is listed.
 
     Parameters
     ----------

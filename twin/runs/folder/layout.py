@@ -1,4 +1,4 @@
-"""The run folder's layout (DESIGN.md, *What a run leaves behind*): its file names, the
+"""The run folder's layout (docs/run-folder.md): its file names, the
 keys its JSON files carry, and :class:`RunKey`, the ``controller x plant x case`` of a run.
 """
 
@@ -24,7 +24,7 @@ FIGURE_DIR = "figures"
 VIDEO_DIR = "video"  # <controller>__twin__<case>.mp4, rendered by twin.render, logged by twin.review
 #: Files of a complete run folder (``reproduce``), besides trajectories and figures.
 RUN_FOLDER_FILES = (SCENARIO_FILE, CONTROLLERS_FILE, METRICS_FILE, SESSION_FILE, REPORT_FILE)
-#: Keys every controller record of ``controllers.json`` has (DESIGN.md).
+#: Keys every controller record of ``controllers.json`` has (docs/run-folder.md).
 CONTROLLER_KEYS = ("state_names", "K", "sample_time", "objective", "solver_status", "certificate",
                    "vertices")
 #: Keys every design-model vertex of a controller record has.
