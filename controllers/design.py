@@ -35,6 +35,7 @@ from controllers.errors import DesignError, SpecError
 from controllers.hinf import synthesize_hinf
 from controllers.lmi import SolverReport
 from controllers.loop_certificate import LoopCertificate
+from controllers.refined import SynthesisRecord, apply_options
 from controllers.robust_lq import synthesize_robust_lq
 from controllers.runtime import FRICTION_NAMES, RIGID_NAMES, BristleCurve, RuntimeController, VelocitySource
 from controllers.spec import DesignSpec, HinfSpec, LQSpec
@@ -101,6 +102,11 @@ class Design:
     loop_certificate
         The certificate of the loop that runs
         (:mod:`controllers.loop_certificate`), when the caller computed it.
+    synthesis_record
+        What the synthesis options (``lyapunov``, ``refine``) did: the LMI
+        gain's and the final gain's bound and true worst case on the vertices
+        and the dense grid (:class:`~controllers.refined.SynthesisRecord`);
+        ``None`` without a dense grid.
     """
 
     name: str
@@ -124,6 +130,7 @@ class Design:
     reference: float
     lyapunov_condition: float | None = None
     loop_certificate: LoopCertificate | None = None
+    synthesis_record: SynthesisRecord | None = None
 
     @property
     def bound(self) -> float:
@@ -178,6 +185,7 @@ class Design:
             "certificate": self.certificate.to_dict(),
             "lyapunov_condition": self.lyapunov_condition,
             "loop_certificate": None if self.loop_certificate is None else self.loop_certificate.to_dict(),
+            "synthesis": None if self.synthesis_record is None else self.synthesis_record.to_dict(),
             "vertices": [{"name": p.name, "A": m.A.tolist(), "B1": m.B1.tolist(), "B2": m.B2.tolist(),
                           "C2": C2, "D2": D2}
                          for p, m in zip(self.certificate.vertices, self.vertices)],
@@ -298,12 +306,13 @@ def _design(*, name: str, spec: HinfSpec | LQSpec, design_spec: DesignSpec, fric
             bristle_poles: Sequence[float] | None, vertex_names: Sequence[str] | None,
             grid_names: Sequence[str] | None,
             friction_free: Sequence[DesignModel] | None = None, strict: bool = True,
-            certified: bool = True) -> Design:
+            certified: bool = True, dense_grid: Sequence[DesignModel] = ()) -> Design:
     names = (*RIGID_NAMES, *FRICTION_NAMES) if friction else RIGID_NAMES
     if not vertices:
         raise SpecError("vertices", vertices, "at least one design-model vertex")
     _check_models(name, vertices, len(names), "vertices")
     _check_models(name, grid, len(names), "grid")
+    _check_models(name, dense_grid, len(names), "dense_grid")
     T = _check_number("sample_time", sample_time)
     limit = _check_number("torque_limit", torque_limit)
     r = _check_number("reference", reference, positive=False)
@@ -340,8 +349,19 @@ def _design(*, name: str, spec: HinfSpec | LQSpec, design_spec: DesignSpec, fric
         bound_name, gamma, cost = "cost_bound", None, sol.cost_bound
     else:
         bound_name, gamma, cost = "gamma", sol.gamma, None
+    K, record = sol.K, None
+    if dense_grid and (certified or spec.refine or spec.lyapunov != "common"):
+        K, bound, record = apply_options(
+            spec=spec, vertices=servo, dense=[servo_model(m) for m in dense_grid], output=output, K=sol.K,
+            bound=gamma if cost is None else cost, scaling=sol.scaling, sample_time=T,
+            fed_back=None if isinstance(spec, LQSpec) else fed_back_states(x_names, spec),
+            margin=design_spec.lmi_margin, tolerance=design_spec.solver_tolerance, design=name,
+            certified=certified)
+        gamma, cost = (None, bound) if isinstance(spec, LQSpec) else (bound, None)
+    elif spec.refine or spec.lyapunov != "common":
+        raise SpecError("dense_grid", (), f"the grid of the true worst case for {name}'s synthesis options")
     synthesis_time = time.perf_counter() - t0
-    K = np.array(sol.K[0], dtype=float)
+    K = np.array(np.atleast_2d(K)[0], dtype=float)
     K.setflags(write=False)
     d = 1.0 / np.sqrt(np.diag(sol.X))
     lyapunov_condition = float(np.linalg.cond(d[:, None] * sol.X * d[None, :]))  # X at unit diagonal
@@ -350,7 +370,8 @@ def _design(*, name: str, spec: HinfSpec | LQSpec, design_spec: DesignSpec, fric
         cost_bound=cost, solver=sol.report, lmi_residual=sol.residual, synthesis_time=synthesis_time,
         vertices=servo, output=output, bristle_poles=poles,
         velocity_filter_time_constant=design_spec.velocity_filter_time_constant, spec=spec,
-        W_u_requested=W_u_asked, torque_limit=limit, reference=r, lyapunov_condition=lyapunov_condition)
+        W_u_requested=W_u_asked, torque_limit=limit, reference=r, lyapunov_condition=lyapunov_condition,
+        synthesis_record=record)
     if not certified:  # a gain for a search, never returned to a user
         return designed(certificate=None)
     cert = certify(K=K, state_names=x_names, vertices=servo, grid=servo_grid, output=output,
@@ -376,7 +397,7 @@ def design(name: str, *, vertices: Sequence[DesignModel], grid: Sequence[DesignM
            encoder_resolution: float, bristle_poles: Sequence[float] | None = None,
            vertex_names: Sequence[str] | None = None, grid_names: Sequence[str] | None = None,
            friction_free: Sequence[DesignModel] | None = None, strict: bool = True,
-           certified: bool = True) -> Design:
+           certified: bool = True, dense_grid: Sequence[DesignModel] = ()) -> Design:
     """Synthesize and certify the named design.
 
     Parameters
@@ -417,6 +438,12 @@ def design(name: str, *, vertices: Sequence[DesignModel], grid: Sequence[DesignM
         ``False``: synthesis only, ``certificate`` is ``None`` (the gains of a
         search, e.g. the effort matching's root search, which certifies only
         its result).
+    dense_grid
+        Points of the inertia box (the loop certificate's dense grid) on
+        which, with the vertices, the true worst case of the objective is
+        taken: required by the synthesis options ``lyapunov = "vertex"`` and
+        ``refine`` (:mod:`controllers.refined`); given, the design records its
+        tightness (:attr:`Design.synthesis_record`).
 
     Raises
     ------
@@ -434,4 +461,4 @@ def design(name: str, *, vertices: Sequence[DesignModel], grid: Sequence[DesignM
                    bristle_poles=bristle_poles if name == HINF else None,
                    vertex_names=vertex_names, grid_names=grid_names,
                    friction_free=friction_free if name == HINF else None, strict=strict,
-                   certified=certified)
+                   certified=certified, dense_grid=dense_grid)

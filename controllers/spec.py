@@ -1,5 +1,9 @@
 """Design specifications: weights, pole region and numerical margins.
 
+Size: one frozen dataclass per concept of a design's specification (region, the two
+design kinds, the loop certificate, the whole spec) and their checks, kept together so
+that a scenario's ``[design]`` section maps onto one module.
+
 One frozen dataclass per concept, each checked on construction
 (:class:`~controllers.errors.SpecError` names the field). A scenario carries a
 :class:`DesignSpec` so that the weights are saved with every run.
@@ -63,6 +67,19 @@ def _weights(name: str, value) -> tuple[float, ...]:
         if isinstance(w, bool) or not isinstance(w, (int, float)) or not math.isfinite(w) or w <= 0:
             raise SpecError(name, tuple(value), f"weights that are finite numbers > 0 (entry {i} is {w!r})")
     return tuple(float(w) for w in value)
+
+
+LYAPUNOV_OPTIONS = ("common", "vertex")
+
+
+def _synthesis_options(spec) -> None:
+    if spec.lyapunov not in LYAPUNOV_OPTIONS:
+        raise SpecError("lyapunov", spec.lyapunov, "one of " + ", ".join(LYAPUNOV_OPTIONS))
+    if not isinstance(spec.refine, bool):
+        raise SpecError("refine", spec.refine, "true or false")
+    if spec.lyapunov == "vertex" and getattr(spec.region, "min_damping", 0.0) > 0:
+        raise SpecError("region.min_damping", spec.region.min_damping,
+                        "0 with lyapunov = \"vertex\" (the damping cone needs the common X)")
 
 
 #: Largest ``DesignSpec.grid_points``: the certificate's work grows with its square.
@@ -134,6 +151,11 @@ class HinfSpec:
         design holds from no friction to the linearized one (the model is affine
         in its scale); with ``bristle_feedback = False`` it is then stable
         without friction by construction.
+    lyapunov, refine
+        The synthesis options (:mod:`controllers.refined`): ``"common"`` (the
+        paper's one Lyapunov matrix) or ``"vertex"`` (one per vertex, dilated
+        LMIs); ``refine`` minimizes the true worst case over the vertices and
+        the dense grid from the LMI gain.
     """
 
     W_x: tuple[float, ...] = (0.1, 0.1, 0.01, 0.01)  # per state of x, in the design's order
@@ -142,8 +164,11 @@ class HinfSpec:
     region: PoleRegion = field(default_factory=PoleRegion)
     bristle_feedback: bool = True
     friction_free_vertices: bool = False
+    lyapunov: str = "common"
+    refine: bool = False
 
     def __post_init__(self):
+        _synthesis_options(self)
         object.__setattr__(self, "W_x", _weights("W_x", self.W_x))
         object.__setattr__(self, "W_e", _positive("W_e", self.W_e))
         object.__setattr__(self, "W_u", _positive("W_u", self.W_u))
@@ -161,7 +186,8 @@ class LQSpec:
     Cost ``J = integral(z' z) dt`` with ``z = [W_x x; W_e q; W_u u]``; the bound
     minimized is on ``E[J] = trace(P Sigma0)`` for initial states of covariance
     ``Sigma0 = diag(initial_covariance)`` (per state of ``x_e = [x, int e]``,
-    SI units squared), uniformly over the polytope.
+    SI units squared), uniformly over the polytope. ``lyapunov`` and
+    ``refine``: the synthesis options, as for :class:`HinfSpec`.
     """
 
     W_x: tuple[float, ...] = (0.1, 0.1, 0.01, 0.01)
@@ -169,8 +195,11 @@ class LQSpec:
     W_u: float = 1.0
     initial_covariance: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 1.0)
     region: PoleRegion = field(default_factory=PoleRegion)
+    lyapunov: str = "common"
+    refine: bool = False
 
     def __post_init__(self):
+        _synthesis_options(self)
         object.__setattr__(self, "W_x", _weights("W_x", self.W_x))
         object.__setattr__(self, "W_e", _positive("W_e", self.W_e))
         object.__setattr__(self, "W_u", _positive("W_u", self.W_u))

@@ -22,7 +22,7 @@ from controllers.design import DESIGNS, HINF, Design, design
 from controllers.errors import DesignError, SpecError
 from twin.errors import ParameterError
 from twin.reduced.model import LinearModel, design_model
-from twin.runs.loop_models import loop_certificate
+from twin.runs.loop_models import dense_grid, loop_certificate
 from twin.scenario import Scenario
 from twin.scenario.parameters import InertiaCase
 
@@ -74,7 +74,8 @@ def design_one(scenario: Scenario, name: str, *, strict: bool = True, loop: bool
             bristle_poles=(plant.linearization_gain_drive, plant.linearization_gain_load) if friction else None,
             vertex_names=[c.name for c in vertices], grid_names=[c.name for c in grid],
             friction_free=[_model(design_model(plant, c.J_d_star, c.J_l, friction_states=False))
-                           for c in vertices] if friction else None, strict=strict, certified=certified)
+                           for c in vertices] if friction else None, strict=strict, certified=certified,
+            dense_grid=models(dense_grid(scenario)))
         return dataclasses.replace(d, loop_certificate=loop_certificate(scenario, d)) if loop and certified else d
     except DesignError as err:
         raise ParameterError(f"design.{name}", "specification",

@@ -1,0 +1,220 @@
+"""Refinement of an LMI gain on the true objective: the worst case over the box's points.
+
+The LMI bound is an upper bound; the objective a design stands for is the
+*true* worst case over the polytope: ``max_i ||T_zw,i||_inf`` of the closed
+loops ``(A_i + B2_i K, B1_i, C2 + D2 K)`` (H-infinity designs), or
+``max_i trace(Sigma0 P_i)`` with ``A_cl,i' P_i + P_i A_cl,i + C_cl' C_cl = 0``
+(guaranteed-cost LQ), over the vertices and the dense grid the caller gives.
+:func:`refine` minimizes that max from the LMI gain by a local nonsmooth
+method, keeping the law's structure (the zero entries of ``K`` stay zero)
+and the pole region at every point:
+
+- the max is written as an epigraph, ``min t`` subject to ``t >= f_i(K)``
+  for the points of an active set (the vertices and the worst grid points),
+  and the region as ``Re lambda <= -a``, ``|lambda|^2 <= r^2`` for every
+  closed-loop eigenvalue there; scipy's SLSQP solves it with exact gradients:
+  of a norm, ``d sigma = Re(u^H dT(j w*) v)`` from the singular vectors at
+  the peak frequency ``w*``; of the cost, ``2 (D2' C_cl + B2' P) L`` with
+  ``L`` the closed loop's Gramian of ``Sigma0``; of an eigenvalue, ``w^H B2 dK v / (w^H v)``;
+- after each solve every point is evaluated; a grid point worse than the
+  active set's max joins it and the problem is solved again;
+- the result is accepted only if its true max over every point is below the
+  start's and the region holds at every point; otherwise the start is kept.
+  A refinement never ends worse than its start.
+
+Everything runs in the scaled coordinates of :mod:`controllers.scaling`
+(the norm is invariant, the cost is ``T0`` times the scaled one).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+from scipy.optimize import minimize, minimize_scalar
+
+from controllers.augmentation import PerformanceOutput, ServoModel
+from controllers.certificate import hinf_norm, is_hurwitz
+from controllers.scaling import Scaling
+from controllers.spec import PoleRegion
+
+ACTIVE_GRID_POINTS = 4  # worst grid points that join the vertices in the first active set
+MAX_ROUNDS = 3  # solves, each adding the grid points worse than the active set's max
+MAX_ITERATIONS = 60  # SLSQP iterations per solve
+REGION_INSET = 1e-3  # the refined poles keep this fraction inside the region (a strict LMI certificate needs room)
+
+
+def _peak(A, B, C, value: float) -> float:
+    """The frequency where ``sigma_max(C (jw - A)^-1 B)`` reaches ``value`` (``hinf_norm``'s)."""
+    n = A.shape[0]
+    g = value * (1.0 - 1e-6)
+    H = np.block([[A, B @ B.T / g], [-C.T @ C / g, -A.T]])
+    ev = np.linalg.eigvals(H)
+    tol = 1e-6 * max(1.0, float(np.abs(ev).max()))
+    w = np.sort(np.abs(ev[(np.abs(ev.real) <= tol) & (ev.imag >= 0)].imag))
+    sig = lambda x: -float(np.linalg.svd(C @ np.linalg.solve(1j * x * np.eye(n) - A, B), compute_uv=False)[0])
+    cands = [0.0] + list(w) + [0.5 * (a + b) for a, b in zip(w[:-1], w[1:])]
+    best = min(cands, key=sig)
+    if best > 0:
+        r = minimize_scalar(sig, bounds=(0.5 * best, 2.0 * best), method="bounded", options={"xatol": 1e-9 * best})
+        if r.fun < sig(best):
+            best = float(r.x)
+    return float(best)
+
+
+def hinf_value_and_gradient(m: ServoModel, output: PerformanceOutput, K: np.ndarray):
+    """``||T_zw||_inf`` of ``u = K x`` on ``m`` and its gradient in ``K`` (1 x n); ``inf`` if unstable."""
+    A, C = m.A + m.B2 @ K, output.C2 + output.D2 @ K
+    value = hinf_norm(A, m.B1, C)
+    if not math.isfinite(value):
+        return value, np.zeros_like(K)
+    w = _peak(A, m.B1, C, value)
+    n = A.shape[0]
+    Phi = np.linalg.inv(1j * w * np.eye(n) - A)
+    U, _, Vh = np.linalg.svd(C @ Phi @ m.B1)
+    u, v = U[:, 0], Vh[0].conj()
+    x = Phi @ m.B1 @ v
+    a = u.conj() @ output.D2 + (u.conj() @ C @ Phi) @ m.B2
+    return value, np.real(a[0] * x)[None, :]
+
+
+def lq_value_and_gradient(m: ServoModel, output: PerformanceOutput, K: np.ndarray, covariance: np.ndarray):
+    """``trace(Sigma0 P)`` of ``u = K x`` on ``m`` and its gradient in ``K``; ``inf`` if unstable."""
+    A, C = m.A + m.B2 @ K, output.C2 + output.D2 @ K
+    if not is_hurwitz(A):
+        return math.inf, np.zeros_like(K)
+    P = sla.solve_continuous_lyapunov(A.T, -C.T @ C)
+    L = sla.solve_continuous_lyapunov(A, -covariance)
+    return float(np.trace(covariance @ P)), 2.0 * (output.D2.T @ C + m.B2.T @ P) @ L
+
+
+def region_margins(A: np.ndarray, region: PoleRegion, radius: float, time_unit: float,
+                   inset: float = REGION_INSET) -> np.ndarray:
+    """``-a - Re(lambda)`` and ``r^2 - |lambda|^2`` (and the cone's) for every eigenvalue: all >= 0 in the region.
+
+    The region is shrunk by ``inset`` (decay ``a (1 + inset)``, radius ``r (1 - inset)``).
+    """
+    lam = np.linalg.eigvals(A)
+    out = [-region.min_decay_rate * (1.0 + inset) * time_unit - lam.real]
+    r = radius * time_unit * (1.0 - inset)
+    if math.isfinite(r):
+        out.append(r * r - np.abs(lam) ** 2)
+    if region.min_damping > 0:
+        out.append(-lam.real * math.sqrt(1 - region.min_damping ** 2) - region.min_damping * np.abs(lam.imag))
+    return np.concatenate(out)
+
+
+def _region_jacobian(m: ServoModel, K: np.ndarray, region: PoleRegion, radius: float, time_unit: float,
+                     free: np.ndarray) -> np.ndarray:
+    A = m.A + m.B2 @ K
+    lam, W, V = sla.eig(A, left=True, right=True)
+    rows_re, rows_abs, rows_cone = [], [], []
+    for j in range(len(lam)):
+        v, w = V[:, j], W[:, j]
+        dlam = (w.conj() @ m.B2)[0] * v / (w.conj() @ v)  # d lambda / d K (per entry of K)
+        rows_re.append(-dlam.real)
+        rows_abs.append(-2.0 * np.real(np.conj(lam[j]) * dlam))
+        if region.min_damping > 0:
+            s, c = math.sqrt(1 - region.min_damping ** 2), region.min_damping
+            rows_cone.append(-dlam.real * s - c * np.sign(lam[j].imag) * dlam.imag)
+    rows = rows_re + (rows_abs if math.isfinite(radius * time_unit) else []) + rows_cone
+    return np.array(rows)[:, free]
+
+
+@dataclass(frozen=True, eq=False)
+class Refinement:
+    """The result of :func:`refine`: gains (physical) and the true worst case before and after."""
+
+    K_start: np.ndarray
+    K: np.ndarray
+    start_worst: float
+    worst: float
+    worst_point: int  # index into the points of the worst case of K
+    accepted: bool  # False: the refinement did not improve and K is K_start
+    rounds: int
+    iterations: int
+
+    @property
+    def improvement(self) -> float:
+        """``1 - worst / start_worst``: the fraction the refinement took off the true worst case."""
+        return 1.0 - self.worst / self.start_worst
+
+
+def refine(*, points: Sequence[ServoModel], n_vertices: int, output: PerformanceOutput, K0: np.ndarray,
+           scaling: Scaling, region: PoleRegion, sample_time: float, fed_back: Sequence[bool] | None = None,
+           initial_covariance: Sequence[float] | None = None) -> Refinement:
+    """Minimize the true worst case over ``points`` (the first ``n_vertices`` are the vertices) from ``K0``.
+
+    ``initial_covariance`` given: the LQ cost (``robust_lq``); else the
+    H-infinity norm. The gains are physical (``u = K x_e``).
+    """
+    sc = scaling
+    pts = [sc.servo(m) for m in points]
+    out = sc.output(output)
+    radius = region.radius(sample_time)
+    lq = initial_covariance is not None
+    cov = None
+    if lq:
+        cov = sc.inverse @ np.diag(np.asarray(initial_covariance, dtype=float)) @ sc.inverse.T
+    unit = sc.time if lq else 1.0
+    n = pts[0].n_states
+    free = np.ones(n, dtype=bool) if fed_back is None else np.asarray(fed_back, dtype=bool)
+    K0_hat = np.atleast_2d(np.asarray(K0, dtype=float)) @ sc.state / sc.input
+    K0_hat = np.where(free[None, :], K0_hat, 0.0)
+
+    def gain(p):
+        K = np.zeros((1, n))
+        K[0, free] = p
+        return K
+
+    def f(i, K):
+        return (lq_value_and_gradient(pts[i], out, K, cov) if lq else hinf_value_and_gradient(pts[i], out, K))
+
+    def evaluate_all(K):
+        return np.array([f(i, K)[0] for i in range(len(pts))])
+
+    def in_region(K):
+        return all(region_margins(m.A + m.B2 @ K, region, radius, sc.time).min() >= 0 for m in pts)
+
+    start = evaluate_all(K0_hat)
+    start_worst = float(start.max())
+    scale = start_worst
+    grid_order = np.argsort(-start[n_vertices:]) + n_vertices
+    active = list(range(n_vertices)) + [int(i) for i in grid_order[:ACTIVE_GRID_POINTS]]
+    best_K, best_all = K0_hat, start
+    rounds = iterations = 0
+    for rounds in range(1, MAX_ROUNDS + 1):
+        x0 = np.concatenate([best_K[0, free], [best_all[active].max() / scale]])
+        cons = [{"type": "ineq",
+                 "fun": lambda x, i=i: x[-1] - f(i, gain(x[:-1]))[0] / scale,
+                 "jac": lambda x, i=i: np.concatenate([-f(i, gain(x[:-1]))[1][0, free] / scale, [1.0]])}
+                for i in active]
+        cons += [{"type": "ineq",
+                  "fun": lambda x, i=i: region_margins(pts[i].A + pts[i].B2 @ gain(x[:-1]), region, radius, sc.time),
+                  "jac": lambda x, i=i: np.hstack([_region_jacobian(pts[i], gain(x[:-1]), region, radius, sc.time,
+                                                                     free), np.zeros((len(region_margins(
+                                                                         pts[i].A, region, radius, sc.time)), 1))])}
+                 for i in active]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            res = minimize(lambda x: x[-1], x0, jac=lambda x: np.r_[np.zeros(len(x) - 1), 1.0],
+                           constraints=cons, method="SLSQP", options={"maxiter": MAX_ITERATIONS, "ftol": 1e-9})
+        iterations += int(res.nit)
+        K = gain(res.x[:-1])
+        if not np.all(np.isfinite(K)):
+            break
+        values = evaluate_all(K)
+        if values.max() < best_all.max() and in_region(K):
+            best_K, best_all = K, values
+        worse = [i for i in np.argsort(-values) if i not in active and values[i] > values[active].max()]
+        if not worse:
+            break
+        active += [int(i) for i in worse[:ACTIVE_GRID_POINTS]]
+    accepted = bool(best_all.max() < start_worst)
+    return Refinement(K_start=sc.gain(K0_hat), K=sc.gain(best_K), start_worst=unit * start_worst,
+                      worst=unit * float(best_all.max()), worst_point=int(np.argmax(best_all)),
+                      accepted=accepted, rounds=rounds, iterations=iterations)

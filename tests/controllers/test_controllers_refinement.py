@@ -1,0 +1,145 @@
+"""Vertex-dependent Lyapunov synthesis, refinement on the true worst case, and the certified bound.
+
+Independent oracles: the H-infinity norm by a dense frequency sweep (numpy) and by
+python-control's singular-value response against the Hamiltonian test of :func:`controllers.certificate.hinf_norm`;
+the gradients of the norm and of the LQ cost against central differences.
+Cost: about 15 s, the module fixtures (five designs on the paper's scenario, two refined with
+their partitioned certificate), shared by every test here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import control
+import numpy as np
+import pytest
+
+from controllers.certificate import hinf_norm
+from controllers.errors import SpecError
+from controllers.refinement import hinf_value_and_gradient, lq_value_and_gradient, region_margins
+from controllers.spec import HinfSpec, LQSpec, PoleRegion
+from controllers.vertex_lmi import sub_box
+from twin.runs.designs import design_one
+from twin.scenario import Scenario
+
+pytestmark = pytest.mark.xdist_group("controllers_refinement")
+
+
+def _with(scenario: Scenario, **options) -> Scenario:
+    ds = scenario.design
+    ds = dataclasses.replace(ds, torque_margin=0.0, linear_torque_check=False, **{
+        n: dataclasses.replace(getattr(ds, n), **options) for n in ("hinf_backlash", "robust_lq")})
+    return dataclasses.replace(scenario, design=ds)
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return Scenario()
+
+
+@pytest.fixture(scope="module")
+def refined(paper):
+    s = _with(paper, lyapunov="vertex", refine=True)
+    return {n: design_one(s, n, loop=False) for n in ("hinf_backlash", "robust_lq")}
+
+
+@pytest.fixture(scope="module")
+def common(paper):
+    return {n: design_one(paper, n, loop=False) for n in ("hinf", "hinf_backlash", "robust_lq")}
+
+
+def _points(d):
+    from twin.reduced.model import design_model
+    from twin.runs.loop_models import dense_grid
+    from controllers.augmentation import DesignModel, servo_model
+    s = Scenario()
+    grid = [design_model(s.plant, c.J_d_star, c.J_l, friction_states=d.name == "hinf") for c in dense_grid(s)]
+    return [*d.vertices, *(servo_model(DesignModel(m.A, m.B1, m.B2, m.C)) for m in grid)]
+
+
+def test_common_lyapunov_reproduces_the_papers_synthesis(common):
+    assert common["hinf"].spec.lyapunov == "common" and not common["hinf"].spec.refine
+    assert common["hinf"].gamma == pytest.approx(6.0325, abs=5e-5)
+    assert common["hinf_backlash"].gamma == pytest.approx(6.3803, abs=5e-5)
+    assert common["robust_lq"].cost_bound == pytest.approx(4.8260, abs=5e-4)
+    for d in common.values():  # the record states the LMI's conservatism on its own gain
+        r = d.synthesis_record
+        assert r.bound == d.bound and r.lmi_bound == d.bound and r.worst <= r.bound
+        assert r.points == len(d.vertices) + 121
+
+
+def test_refined_hinf_bound_is_certified_within_1_10_of_the_true_worst_case(refined, common):
+    d = refined["hinf_backlash"]
+    r = d.synthesis_record
+    assert r.refinement_accepted and r.lyapunov == "vertex"
+    assert 1.0 <= r.tightness <= 1.10, r.to_dict()
+    assert r.worst <= r.lmi_worst  # never worse than its LMI start
+    assert r.lmi_bound < common["hinf_backlash"].gamma  # the vertex-dependent LMI beats the common X
+    # every grid point: the Hamiltonian norm below the certified bound, the region kept
+    K = d.K[None]
+    pts = _points(d)
+    norms = [hinf_norm(m.A + m.B2 @ K, m.B1, d.output.C2 + d.output.D2 @ K) for m in pts]
+    assert max(norms) == pytest.approx(r.worst, rel=1e-9) and max(norms) <= d.gamma
+    radius = d.spec.region.radius(d.sample_time)
+    assert all(region_margins(m.A + m.B2 @ K, d.spec.region, radius, 1.0, inset=0.0).min() >= 0 for m in pts)
+    assert d.certificate.ok
+
+
+def test_the_worst_norm_agrees_with_a_frequency_sweep_and_python_control(refined):
+    d = refined["hinf_backlash"]
+    K = d.K[None]
+    pts = _points(d)
+    worst = max(pts, key=lambda m: hinf_norm(m.A + m.B2 @ K, m.B1, d.output.C2 + d.output.D2 @ K))
+    A, B, C = worst.A + worst.B2 @ K, worst.B1, d.output.C2 + d.output.D2 @ K
+    value = hinf_norm(A, B, C)
+    w = np.logspace(-3, 4, 4000)
+    sweep = max(np.linalg.svd(C @ np.linalg.solve(1j * x * np.eye(len(A)) - A, B), compute_uv=False)[0] for x in w)
+    assert sweep <= value * (1 + 1e-6) and sweep >= 0.995 * value
+    # python-control's own frequency response (its norm() breaks on a non-square D in 0.10.2), at the
+    # sweep's frequencies and densely around the sweep's peak
+    sys = control.ss(A, B, C, np.zeros((C.shape[0], B.shape[1])))
+    peak = w[np.argmax([np.linalg.svd(C @ np.linalg.solve(1j * x * np.eye(len(A)) - A, B), compute_uv=False)[0]
+                        for x in w])]
+    sv = control.singular_values_response(sys, np.linspace(0.9 * peak, 1.1 * peak, 4001)).magnitude
+    assert sv.max() == pytest.approx(value, rel=1e-5)
+
+
+def test_refined_lq_cost_never_rises_and_its_bound_holds(refined, common):
+    r = refined["robust_lq"].synthesis_record
+    assert r.objective == "lq_cost" and r.worst <= r.lmi_worst
+    assert r.worst <= r.bound <= 1.01 * r.worst
+    assert r.bound < common["robust_lq"].cost_bound
+
+
+def test_gradients_equal_central_differences(common):
+    for d, lq in ((common["hinf_backlash"], False), (common["robust_lq"], True)):
+        m, K = d.vertices[0], d.K[None].copy()
+        cov = np.diag(d.spec.initial_covariance) if lq else None
+        f = (lambda K: lq_value_and_gradient(m, d.output, K, cov)) if lq else \
+            (lambda K: hinf_value_and_gradient(m, d.output, K))
+        value, grad = f(K)
+        for j in range(K.shape[1]):
+            h = 1e-6 * max(1.0, abs(K[0, j]))
+            E = np.zeros_like(K)
+            E[0, j] = h
+            fd = (f(K + E)[0] - f(K - E)[0]) / (2 * h)
+            assert grad[0, j] == pytest.approx(fd, rel=2e-3, abs=1e-6 * abs(value))
+
+
+def test_sub_box_interpolates_the_vertices(common):
+    V = common["hinf_backlash"].vertices
+    whole = sub_box(V, (0.0, 0.0), (1.0, 1.0))
+    for a, b in zip(whole, V):
+        np.testing.assert_allclose(a.A, b.A, rtol=1e-14)
+    centre = sub_box(V, (0.5, 0.5), (0.5, 0.5))[0]
+    np.testing.assert_allclose(centre.A, np.mean([m.A for m in V], axis=0), rtol=1e-12)
+
+
+@pytest.mark.parametrize("field, value", [("lyapunov", "diagonal"), ("refine", "yes")])
+def test_synthesis_options_are_checked(field, value):
+    for cls in (HinfSpec, LQSpec):
+        with pytest.raises(SpecError, match=field):
+            cls(**{field: value})
+    with pytest.raises(SpecError, match="min_damping"):
+        HinfSpec(lyapunov="vertex", region=PoleRegion(min_damping=0.3))
