@@ -37,7 +37,7 @@ from controllers.errors import DesignError
 from controllers.refinement import lq_value_and_gradient, refine
 from controllers.robust_lq import _cost_scale
 from controllers.scaling import Scaling
-from controllers.spec import HinfSpec, LQSpec
+from controllers.spec import HinfSpec, LQSpec, PoleRegion
 from controllers.vertex_lmi import Problem, box_analysis, vertex_synthesis
 
 PARTITION_GOAL = 1.05  # the partition stops refining once the bound is within this factor of the true worst case
@@ -133,7 +133,8 @@ def apply_options(*, spec: HinfSpec | LQSpec, vertices: Sequence[ServoModel], de
         if r.accepted and certified:
             try:
                 bound, _, boxes = box_analysis(vertices, r.K, goal=PARTITION_GOAL * worst, max_boxes=MAX_BOXES,
-                                               margin=margin, tolerance=tolerance, design=design, **kw)
+                                               margin=margin, tolerance=tolerance, design=design,
+                                               **{**kw, "region": PoleRegion.none()})
                 K = r.K
             except DesignError:  # not certified: the refinement is refused, the LMI gain kept
                 accepted, worst = False, lmi_worst

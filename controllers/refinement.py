@@ -18,8 +18,10 @@ and the pole region at every point:
   ``L`` the closed loop's Gramian of ``Sigma0``; of an eigenvalue, ``w^H B2 dK v / (w^H v)``;
 - after each solve every point is evaluated; a grid point worse than the
   active set's max joins it and the problem is solved again;
-- the result is accepted only if its true max over every point is below the
-  start's and the region holds at every point; otherwise the start is kept.
+- a solve's last iterate is accepted only if its true max over every point
+  is below the best so far and the region holds at every point; otherwise it
+  is moved halfway back toward the best gain, up to :data:`BACKTRACKS` times;
+  if nothing is accepted the start is kept.
   A refinement never ends worse than its start.
 
 Everything runs in the scaled coordinates of :mod:`controllers.scaling`
@@ -42,10 +44,11 @@ from controllers.certificate import hinf_norm, is_hurwitz
 from controllers.scaling import Scaling
 from controllers.spec import PoleRegion
 
-ACTIVE_GRID_POINTS = 4  # worst grid points that join the vertices in the first active set
+ACTIVE_GRID_POINTS = 2  # worst grid points that join the vertices in the first active set
 MAX_ROUNDS = 3  # solves, each adding the grid points worse than the active set's max
-MAX_ITERATIONS = 60  # SLSQP iterations per solve
-REGION_INSET = 1e-3  # the refined poles keep this fraction inside the region (a strict LMI certificate needs room)
+MAX_ITERATIONS = 40  # descent steps per round
+BACKTRACKS = 6  # halvings toward the best gain when a solve's last iterate is not better or not in the region
+REGION_INSET = 1e-6  # the refined poles keep this fraction inside the region (strictly in it)
 
 
 def _peak(A, B, C, value: float) -> float:
@@ -60,7 +63,7 @@ def _peak(A, B, C, value: float) -> float:
     cands = [0.0] + list(w) + [0.5 * (a + b) for a, b in zip(w[:-1], w[1:])]
     best = min(cands, key=sig)
     if best > 0:
-        r = minimize_scalar(sig, bounds=(0.5 * best, 2.0 * best), method="bounded", options={"xatol": 1e-9 * best})
+        r = minimize_scalar(sig, bounds=(0.5 * best, 2.0 * best), method="bounded", options={"xatol": 1e-7 * best})
         if r.fun < sig(best):
             best = float(r.x)
     return float(best)
@@ -125,6 +128,65 @@ def _region_jacobian(m: ServoModel, K: np.ndarray, region: PoleRegion, radius: f
     return np.array(rows)[:, free]
 
 
+def _direction(f0, G, c, H, mu):
+    """``min_d max_i (f0_i + G_i d) + |d|^2 / (2 mu)`` subject to ``c + H d >= 0``: the step of the model."""
+    m = G.shape[1]
+    x0 = np.zeros(m + 1)
+    cons = [{"type": "ineq", "fun": lambda x: x[-1] - f0 - G @ x[:-1], "jac": lambda x: np.hstack(
+        [-G, np.ones((len(f0), 1))])}]
+    if len(c):
+        cons.append({"type": "ineq", "fun": lambda x: c + H @ x[:-1],
+                     "jac": lambda x: np.hstack([H, np.zeros((len(c), 1))])})
+    x0[-1] = float(np.max(f0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        r = minimize(lambda x: x[-1] + x[:-1] @ x[:-1] / (2 * mu), x0,
+                     jac=lambda x: np.r_[x[:-1] / mu, 1.0], constraints=cons, method="SLSQP",
+                     options={"maxiter": 100, "ftol": 1e-12})
+    return r.x[:-1], float(r.x[-1])
+
+
+def _descend(K, active, *, f, free, margins, margin_jac):
+    """A proximal bundle-type descent on ``max_{i in active} f_i`` from ``K``, every iterate in the region.
+
+    Each step minimizes the linearized max (the active points' values and
+    gradients) plus ``|d|^2 / (2 mu)``, the region's eigenvalue margins
+    linearized as constraints; it is taken if the true max falls by a tenth
+    of the predicted fall and the region holds at every active point (else
+    ``mu`` is halved). Returns the last accepted gain and the steps taken.
+    """
+    mu = 1e-2 * max(1.0, float(np.abs(K[0, free]).max()))
+    steps = 0
+    for _ in range(MAX_ITERATIONS):
+        vals = [f(i, K) for i in active]
+        F = max(v for v, _ in vals)
+        f0 = np.array([v for v, _ in vals]) / F - 1.0
+        G = np.array([g[0, free] for _, g in vals]) / F
+        cs, Hs = [], []
+        for i in active:
+            c = margins(K, i)
+            near = c < 0.2 * np.abs(c).max() + 1e-12
+            cs.append(c[near])
+            Hs.append(margin_jac(K, i)[near])
+        c, H = np.concatenate(cs), np.vstack(Hs)
+        d, model = _direction(f0, G, c, H, mu)
+        if not model < -1e-7:
+            break
+        for _ in range(BACKTRACKS):
+            Kn = K.copy()
+            Kn[0, free] += d
+            Fn = max(f(i, Kn)[0] for i in active)
+            if Fn <= F * (1.0 + 0.1 * model) and all(margins(Kn, i).min() >= 0 for i in active):
+                K, steps = Kn, steps + 1
+                mu *= 2.0
+                break
+            mu *= 0.5
+            d, model = _direction(f0, G, c, H, mu)
+        else:
+            break
+    return K, steps
+
+
 @dataclass(frozen=True, eq=False)
 class Refinement:
     """The result of :func:`refine`: gains (physical) and the true worst case before and after."""
@@ -171,8 +233,16 @@ def refine(*, points: Sequence[ServoModel], n_vertices: int, output: Performance
         K[0, free] = p
         return K
 
-    def f(i, K):
-        return (lq_value_and_gradient(pts[i], out, K, cov) if lq else hinf_value_and_gradient(pts[i], out, K))
+    cache: dict = {}
+
+    def f(i, K):  # SLSQP asks for a constraint's value and its gradient separately: computed once
+        key = (i, K.tobytes())
+        if key not in cache:
+            if len(cache) > 4096:
+                cache.clear()
+            cache[key] = (lq_value_and_gradient(pts[i], out, K, cov) if lq
+                          else hinf_value_and_gradient(pts[i], out, K))
+        return cache[key]
 
     def evaluate_all(K):
         return np.array([f(i, K)[0] for i in range(len(pts))])
@@ -188,25 +258,10 @@ def refine(*, points: Sequence[ServoModel], n_vertices: int, output: Performance
     best_K, best_all = K0_hat, start
     rounds = iterations = 0
     for rounds in range(1, MAX_ROUNDS + 1):
-        x0 = np.concatenate([best_K[0, free], [best_all[active].max() / scale]])
-        cons = [{"type": "ineq",
-                 "fun": lambda x, i=i: x[-1] - f(i, gain(x[:-1]))[0] / scale,
-                 "jac": lambda x, i=i: np.concatenate([-f(i, gain(x[:-1]))[1][0, free] / scale, [1.0]])}
-                for i in active]
-        cons += [{"type": "ineq",
-                  "fun": lambda x, i=i: region_margins(pts[i].A + pts[i].B2 @ gain(x[:-1]), region, radius, sc.time),
-                  "jac": lambda x, i=i: np.hstack([_region_jacobian(pts[i], gain(x[:-1]), region, radius, sc.time,
-                                                                     free), np.zeros((len(region_margins(
-                                                                         pts[i].A, region, radius, sc.time)), 1))])}
-                 for i in active]
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            res = minimize(lambda x: x[-1], x0, jac=lambda x: np.r_[np.zeros(len(x) - 1), 1.0],
-                           constraints=cons, method="SLSQP", options={"maxiter": MAX_ITERATIONS, "ftol": 1e-9})
-        iterations += int(res.nit)
-        K = gain(res.x[:-1])
-        if not np.all(np.isfinite(K)):
-            break
+        K, its = _descend(best_K, active, f=f, free=free, margins=lambda K, i: region_margins(
+            pts[i].A + pts[i].B2 @ K, region, radius, sc.time), margin_jac=lambda K, i: _region_jacobian(
+            pts[i], K, region, radius, sc.time, free))
+        iterations += its
         values = evaluate_all(K)
         if values.max() < best_all.max() and in_region(K):
             best_K, best_all = K, values

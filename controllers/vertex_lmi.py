@@ -232,14 +232,9 @@ class Problem:
         return decision(n, nw, len(self.models), self.regions, lq=self.lq, gain=gain, fed_back=self.fed_back)
 
 
-def _solve(problem: Problem, dec: Decision, *, K, slacks, margin: float, tolerance: float, design: str, what: str,
-           fixed_bound: float | None = None):
+def _solve(problem: Problem, dec: Decision, *, K, slacks, margin: float, tolerance: float, design: str, what: str):
     items = problem._lmis(K=K, slacks=slacks, P=problem._P(dec), bound=dec["bound"])
-    objective = dec["bound"]
-    if fixed_bound is not None:  # a feasibility problem at a fixed bound: an interior point
-        items.append(("bound fixed", dec["bound"] - fixed_bound))
-        objective = None
-    v, report = solve_lmis(decision=dec, objective=objective, lmis=items, margin=margin, tolerance=tolerance)
+    v, report = solve_lmis(decision=dec, objective=dec["bound"], lmis=items, margin=margin, tolerance=tolerance)
     if not report.optimal:
         raise DesignError(design, f"{what}: {failure(report)}")
     return v
@@ -273,10 +268,10 @@ def analyse(problem: Problem, K: np.ndarray, *, margin: float, tolerance: float,
     dec = problem._decision("fixed")
     slack_names = ("perf", *problem.regions)
     what = "vertex-dependent analysis"
-    fixed = None
+    retry = False
     for attempt in (1, 2):
         v = _solve(problem, dec, K=K_hat, slacks={c: dec[f"F_{c}"] for c in slack_names},
-                   margin=margin, tolerance=tolerance, design=design,
+                   margin=margin * RETRY_MARGIN if retry else margin, tolerance=tolerance, design=design,
                    what=what)
         slacks = {c: dec.value(f"F_{c}", v) for c in slack_names}
         b = float(dec.value("bound", v)[0, 0]) * (1.0 + rtol)
@@ -286,7 +281,7 @@ def analyse(problem: Problem, K: np.ndarray, *, margin: float, tolerance: float,
         except DesignError:
             if attempt == 2:
                 raise
-            fixed = True  # the optimum is on the boundary of an LMI: solve again with a wider margin
+            retry = True  # the optimum is on the boundary of an LMI: solve again with a wider margin
     return VertexBound(K=np.atleast_2d(np.asarray(K, dtype=float)), bound=problem.physical_bound(b),
                        residual=residual, slacks=slacks)
 
