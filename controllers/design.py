@@ -349,6 +349,7 @@ def _design(*, name: str, spec: HinfSpec | LQSpec, design_spec: DesignSpec, fric
         bound_name, gamma, cost = "cost_bound", None, sol.cost_bound
     else:
         bound_name, gamma, cost = "gamma", sol.gamma, None
+    synthesis_time = time.perf_counter() - t0  # the LMI synthesis alone (with the input bound's re-solves)
     K, record = sol.K, None
     if dense_grid and (certified or spec.refine or spec.lyapunov != "common"):
         K, bound, record = apply_options(
@@ -360,7 +361,6 @@ def _design(*, name: str, spec: HinfSpec | LQSpec, design_spec: DesignSpec, fric
         gamma, cost = (None, bound) if isinstance(spec, LQSpec) else (bound, None)
     elif spec.refine or spec.lyapunov != "common":
         raise SpecError("dense_grid", (), f"the grid of the true worst case for {name}'s synthesis options")
-    synthesis_time = time.perf_counter() - t0
     K = np.array(np.atleast_2d(K)[0], dtype=float)
     K.setflags(write=False)
     d = 1.0 / np.sqrt(np.diag(sol.X))

@@ -169,9 +169,14 @@ def test_targets_are_listed_and_not_judged_on_quick_sizes(quick):
     _, out, _ = quick
     targets = json.loads(out.read_text())["targets"]
     assert sorted(targets) == sorted(["twin_over_raw", f"monte_carlo_{TARGET_SAMPLES}", "reproduce",
-                                      *(f"synthesis_{n}" for n in DESIGNS)])
+                                      *(f"synthesis_{n}" for n in DESIGNS),
+                                      *(f"refinement_{n}" for n in DESIGNS)])
     assert all(t["met"] is None for t in targets.values())
     assert targets["twin_over_raw"]["limit"] == 1.5 and targets["reproduce"]["limit"] == 60.0
+    assert all(targets[f"synthesis_{n}"]["limit"] == 0.3 and targets[f"refinement_{n}"]["limit"] == 3.0
+               for n in DESIGNS)
+    synthesis = json.loads(out.read_text())["synthesis"]
+    assert all(1.0 <= synthesis[n]["refined_tightness"] <= 1.10 for n in DESIGNS)
 
 
 def _figures(*, ratio: float, synthesis: float, projected: float, reproduce: float) -> dict:

@@ -143,3 +143,35 @@ def test_synthesis_options_are_checked(field, value):
             cls(**{field: value})
     with pytest.raises(SpecError, match="min_damping"):
         HinfSpec(lyapunov="vertex", region=PoleRegion(min_damping=0.3))
+
+
+def test_cross_objective_table_scores_each_gain_on_each_objective(common):
+    from controllers.cross_objective import cross_objectives, embed_gain
+    from twin.runs.designs import dense_servo_models
+
+    s = Scenario()
+    names = ("hinf", "hinf_backlash", "robust_lq")
+    table = cross_objectives({n: common[n] for n in names}, {n: dense_servo_models(s, n) for n in names})
+    for n in names:  # the diagonal is each design's own true worst case
+        assert table.values[n][n] == pytest.approx(common[n].synthesis_record.worst, rel=1e-12)
+        best = min(v for v in table.values[n].values() if v is not None)
+        assert table.own_gap(n) == pytest.approx(table.values[n][n] / best - 1.0, rel=1e-12)
+        assert table.to_dict()["own_is_best"][n] == (table.best(n) == n)
+    # robust_lq's gain on hinf_backlash's objective, by hand: the same states, hinf_norm on every point
+    d, K = common["hinf_backlash"], common["robust_lq"].K[None]
+    pts = _points(d)
+    want = max(hinf_norm(m.A + m.B2 @ K, m.B1, d.output.C2 + d.output.D2 @ K) for m in pts)
+    assert table.values["hinf_backlash"]["robust_lq"] == pytest.approx(want, rel=1e-12)
+    # the paper's hinf feeds back the bristle estimates: not scorable on the four-state models
+    assert table.values["robust_lq"]["hinf"] is None
+    six = embed_gain([1.0, 2.0, 3.0], ("theta_d", "omega_d", "int_e"), ("theta_d", "omega_d", "z_d", "int_e"))
+    np.testing.assert_array_equal(six, [[1.0, 2.0, 0.0, 3.0]])
+
+
+def test_comparison_synthesis_setting_is_checked():
+    from twin.errors import ParameterError
+    from twin.scenario.comparison_settings import ComparisonSettings
+
+    assert ComparisonSettings().synthesis == "lmi"
+    with pytest.raises(ParameterError, match="comparison.synthesis"):
+        ComparisonSettings(synthesis="best")

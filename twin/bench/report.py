@@ -101,6 +101,9 @@ def bench_table(report: BenchReport) -> str:
         rows.append((f"synthesis {s.controller}: first / repeated",
                      f"{s.first_s:.3f} s / {s.repeated_s:.3f} s (LMI {s.synthesis_s:.3f} s)",
                      targets[f"synthesis_{s.controller}"]))
+        rows.append((f"refinement {s.controller} (with its certificate)",
+                     f"{s.refinement_s:.3f} s (bound / true worst case {s.refined_tightness:.4f})",
+                     targets[f"refinement_{s.controller}"]))
     rows += [
         (f"twin closed loop, {cl.seconds:g} s {cl.case} ({cl.physics_steps} steps)",
          f"{cl.twin_s:.3f} s (model build {cl.build_s:.3f} s)", ""),

@@ -33,7 +33,8 @@ def check_targets(*, quick: bool, synthesis, closed_loop: ClosedLoopBench, monte
         return TargetCheck(name, float(value), float(limit), unit, None if quick else bool(value <= limit))
 
     checks = [check("twin_over_raw", closed_loop.twin_over_raw, 1.5, "x")]
-    checks += [check(f"synthesis_{s.controller}", s.repeated_s, 0.3, "s") for s in synthesis]
+    checks += [check(f"synthesis_{s.controller}", s.synthesis_s, 0.3, "s") for s in synthesis]
+    checks += [check(f"refinement_{s.controller}", s.refinement_s, 3.0, "s") for s in synthesis]
     checks.append(check(f"monte_carlo_{TARGET_SAMPLES}", monte_carlo.command_projected_s, 60.0, "s"))
     checks.append(check("reproduce", reproduce.reproduce_s, 60.0, "s"))
     return tuple(checks)

@@ -1,7 +1,8 @@
-"""Synthesis bench: each controller's LMI design and certificate, first call and repeated."""
+"""Synthesis bench: each controller's LMI design and certificate, first call and repeated; its refinement."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -21,6 +22,21 @@ class SynthesisBench:
     synthesis_s: float  # Design.synthesis_time of the best repeated call (scaling, LMI solve, residual)
     certificate_s: float  # repeated_s - synthesis_s: the certificate and the bookkeeping
     solver_iterations: int  # Clarabel's iterations
+    refinement_s: float  # the refined design (refine = true): refinement and its partitioned certificate
+    refined_tightness: float  # its certified bound / true worst case on the vertices and the dense grid
+
+
+def _refined(scenario: Scenario) -> Scenario:
+    """``scenario`` with every design refined (the design-model torque check off: refinement may spend more)."""
+    ds = scenario.design
+    ds = dataclasses.replace(ds, torque_margin=0.0, linear_torque_check=False,
+                             **{n: dataclasses.replace(getattr(ds, n), refine=True) for n in DESIGNS})
+    return dataclasses.replace(scenario, design=ds)
+
+
+def _refinement(scenario: Scenario, name: str) -> dict:
+    r = design_one(scenario, name, loop=False).synthesis_record
+    return {"refinement_s": r.refinement_time_s, "refined_tightness": r.tightness}
 
 
 def bench_synthesis(scenario: Scenario, *, repeats: int) -> tuple[tuple[SynthesisBench, ...], dict]:
@@ -29,6 +45,7 @@ def bench_synthesis(scenario: Scenario, *, repeats: int) -> tuple[tuple[Synthesi
     Returns the measurements and the designs (of the last call), keyed by name.
     """
     out, designs = [], {}
+    refined = _refined(scenario)
     for name in DESIGNS:
         first, design = timed(lambda: design_one(scenario, name))
         best, best_design = math.inf, design
@@ -39,6 +56,7 @@ def bench_synthesis(scenario: Scenario, *, repeats: int) -> tuple[tuple[Synthesi
         out.append(SynthesisBench(controller=name, first_s=first, repeated_s=best,
                                   synthesis_s=best_design.synthesis_time,
                                   certificate_s=best - best_design.synthesis_time,
-                                  solver_iterations=int(best_design.solver.iterations)))
+                                  solver_iterations=int(best_design.solver.iterations),
+                                  **_refinement(refined, name)))
         designs[name] = design
     return tuple(out), designs

@@ -84,6 +84,14 @@ def design_one(scenario: Scenario, name: str, *, strict: bool = True, loop: bool
         raise ParameterError(f"design.{name}.{err.name}", err.value, err.expected) from None
 
 
+def dense_servo_models(scenario: Scenario, name: str) -> list:
+    """The servo-augmented design models of ``name`` on the loop certificate's dense grid (the true worst case's points)."""
+    from controllers.augmentation import servo_model
+
+    return [servo_model(_model(design_model(scenario.plant, c.J_d_star, c.J_l, friction_states=name == HINF)))
+            for c in dense_grid(scenario)]
+
+
 def design_all(scenario: Scenario, *,
                on_design: Callable[[str, Design, float], None] | None = None) -> dict[str, Design]:
     """``hinf``, ``hinf_backlash`` and ``robust_lq`` for ``scenario``, in that order.

@@ -21,6 +21,7 @@ Plain frozen dataclass (no heavy imports: :mod:`twin.scenario` imports it)::
     backoff = 0.01
     bristle_feedback = false
     friction_free_vertices = true
+    synthesis = "lmi"
 
 What "matched" means: each design is one member of a one-parameter family,
 the tracking weight ``W_e`` free and every other weight common to the three
@@ -48,6 +49,15 @@ the twin at the paper's case peaks at ``budget_fraction`` of the torque limit.
   friction to the linearized one: stable without friction by construction.
   ``bristle_feedback = true`` is the paper's full-state law, which cancels the
   friction it models (flagged by the loop certificate as relying on it).
+- ``synthesis``: how each family member's gain is made. ``"lmi"``
+  (default): the paper's common-``X`` LMI gain; ``"refined"``: that gain
+  refined on the true worst-case objective over the vertices and the loop
+  certificate's dense grid, its bound certified by vertex-dependent Lyapunov
+  matrices on a partition of the box (:mod:`controllers.refined`). Each is
+  matched to the budget on its own. On the paper's scenario the refined
+  family's effort map is not smooth enough in ``W_e`` for the twin
+  confirmation (the local refinement ends in different optima for
+  neighbouring ``W_e``; docs/controllers.md), so ``"lmi"`` stays the default.
 - ``front_points``, ``front_span``: the trade-off front sweeps ``W_e`` over
   ``front_points`` values spaced geometrically from ``front_span[0]`` to
   ``front_span[1]`` times the matched ``W_e`` (plus the matched point).
@@ -58,6 +68,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from twin.errors import ParameterError, require_positive
+
+SYNTHESES = ("lmi", "refined")
 
 REPRODUCE_DESIGNS = ("matched", "hand")
 
@@ -97,6 +109,7 @@ class ComparisonSettings:
     backoff: float = 0.01  # K extracted 1 % off the LMI optimum (DesignSpec.backoff)
     bristle_feedback: bool = False  # hinf's family: no feedback of the bristle estimates (HinfSpec)
     friction_free_vertices: bool = True  # hinf's family: the polytope from no friction to the linearized one
+    synthesis: str = "lmi"  # "lmi" | "refined": the family's gains (controllers.refined)
 
     def __post_init__(self):
         p = "comparison"
@@ -134,6 +147,8 @@ class ComparisonSettings:
         for name in ("bristle_feedback", "friction_free_vertices"):
             if not isinstance(getattr(self, name), bool):
                 raise ParameterError(f"{p}.{name}", getattr(self, name), "true or false")
+        if self.synthesis not in SYNTHESES:
+            raise ParameterError(f"{p}.synthesis", self.synthesis, "one of " + ", ".join(SYNTHESES))
         _whole(f"{p}.max_evaluations", self.max_evaluations, 2)
         _whole(f"{p}.twin_confirmations", self.twin_confirmations, 1)
         _whole(f"{p}.front_points", self.front_points, 2)

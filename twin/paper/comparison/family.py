@@ -11,7 +11,9 @@ linearized one: it cannot rely on cancelling the friction). The
 input bound and the design-model torque check are off: the effort is set on
 the nonlinear plants (:mod:`twin.paper.comparison.matching`), because the design
 model's linearized friction overstates the torque a step needs 10-15 times.
-``K`` is extracted ``comparison.backoff`` (1 %) off the LMI optimum.
+``K`` is extracted ``comparison.backoff`` (1 %) off the LMI optimum, then,
+with ``comparison.synthesis = "refined"`` (default), refined on the true
+worst case of the design's own objective (:mod:`controllers.refined`).
 """
 
 from __future__ import annotations
@@ -31,11 +33,12 @@ from twin.scenario.parameters import InertiaCase
 def family_spec(scenario: Scenario, name: str, W_e: float) -> HinfSpec | LQSpec:
     """The family member ``W_e`` of design ``name``."""
     cmp, own = scenario.comparison, getattr(scenario.design, name)
+    options = dict(lyapunov="common", refine=cmp.synthesis == "refined")
     if name != HINF:
-        return dataclasses.replace(own, W_x=cmp.W_x, W_e=float(W_e), W_u=cmp.W_u)
+        return dataclasses.replace(own, W_x=cmp.W_x, W_e=float(W_e), W_u=cmp.W_u, **options)
     return dataclasses.replace(own, W_x=cmp.W_x + cmp.W_x_friction, W_e=float(W_e), W_u=cmp.W_u,
                                bristle_feedback=cmp.bristle_feedback,
-                               friction_free_vertices=cmp.friction_free_vertices)
+                               friction_free_vertices=cmp.friction_free_vertices, **options)
 
 
 def family_scenario(scenario: Scenario, name: str, W_e: float) -> Scenario:

@@ -102,6 +102,33 @@ def front_table(doc: Mapping) -> list[str]:
                            "worst: sse", "why not certified"), rows, fmt=_fmt)
 
 
+def tightness_table(doc: Mapping) -> list[str]:
+    """Per design: the certified bound, the true worst case on the vertices and the dense grid, their ratio."""
+    rows = []
+    for name, d in doc["designs"].items():
+        r = d.get("synthesis")
+        if r is None:
+            continue
+        rows.append((name, f"{r['lyapunov']}{', refined' if r['refined'] else ''}", r["objective"],
+                     r["lmi_bound"], r["lmi_true_worst_case"], r["certified_bound"], r["true_worst_case"],
+                     r["tightness"], r["points"]))
+    return markdown_table(("design", "synthesis", "objective", "LMI bound", "LMI gain: true worst case",
+                           "certified bound", "true worst case", "bound / worst", "points"), rows, fmt=_fmt)
+
+
+def cross_objective_table(doc: Mapping) -> list[str]:
+    """Every design's gain (columns) on every design's objective (rows); the own gain's gap to the best."""
+    cross = doc.get("cross_objectives")
+    if cross is None:
+        return []
+    gains = list(next(iter(cross["values"].values())))
+    rows = [(f"{o} objective", *(row[g] for g in gains), cross["best"][o],
+             "yes" if cross["own_is_best"][o] else f"no: +{100 * cross['own_gap'][o]:.1f} %")
+            for o, row in cross["values"].items()]
+    return markdown_table(("objective", *(f"`{g}` gain" for g in gains), "best gain", "own gain best"),
+                          rows, fmt=_fmt)
+
+
 def _hinf_law(fam: Mapping) -> str:
     """How the family's ``hinf`` law is structured, in words (empty for the paper's full-state law alone)."""
     parts = []
@@ -137,6 +164,17 @@ def fair_comparison_section(doc: Mapping, *, figure: str) -> list[str]:
         "controllers.json). A point that fails either is shown as uncertified with the first failure.",
         "",
         *front_table(doc),
+        "",
+        "Tightness: each design's certified bound against the true worst case of its own objective (the "
+        "H-infinity norm of its performance channel, or its LQ cost) over its vertices and the loop "
+        "certificate's dense grid (controllers.json `synthesis`).",
+        "",
+        *tightness_table(doc),
+        "",
+        "Each design on every design's objective (true worst case over that design's points; a gain maps "
+        "onto the objective's states by name, a state it does not feed back gets 0):",
+        "",
+        *cross_objective_table(doc),
         "",
     ]
     return lines

@@ -17,12 +17,14 @@ import contextlib
 import dataclasses
 from dataclasses import dataclass
 
+from controllers.cross_objective import CrossObjectives, cross_objectives
 from controllers.design import DESIGNS, HINF, Design
 from twin.paper.claims import Verdict, backlash_sensitivity_verdict, converges_earlier
 from twin.paper.comparison.front import (BacklashSensitivity, FrontPoint, backlash_sensitivity,
                                          case_run_task, certificate_status, front_point_task, front_weights)
 from twin.paper.comparison.matching import MatchedDesign, match_design
 from twin.process.progress import Progress
+from twin.runs.designs import dense_servo_models
 from twin.runs.metrics import METRIC_KEYS, StepMetrics
 from twin.runs.trajectory import Trajectory
 from twin.scenario import Scenario
@@ -53,6 +55,7 @@ class Comparison:
     budget: float  # N m
     paper_case: str
     designs: dict[str, DesignComparison]
+    cross_objectives: CrossObjectives | None = None  # every matched gain on every design's objective
 
     def metrics(self, name: str, which: str) -> StepMetrics:
         """``which`` = ``"paper_case"`` or ``"worst_vertex"`` metrics of design ``name`` (twin)."""
@@ -93,6 +96,7 @@ class Comparison:
                 "metrics": {"paper_case": self.metrics(name, "paper_case").to_dict(),
                             "worst_vertex": self.metrics(name, "worst_vertex").to_dict()},
                 "backlash": d.backlash.to_dict(),
+                "synthesis": None if design.synthesis_record is None else design.synthesis_record.to_dict(),
                 "certificate": {
                     "status": status, "reason": reason,
                     "design_model_ok": design.certificate.ok,
@@ -106,6 +110,8 @@ class Comparison:
                     "loop_failures": list(loop.failures)},
             }
             out["fronts"][name] = [p.to_dict() for p in d.front]
+        if self.cross_objectives is not None:
+            out["cross_objectives"] = self.cross_objectives.to_dict()
         out["verdicts"] = [dataclasses.asdict(v) for v in self.verdicts()]
         return out
 
@@ -195,5 +201,7 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
     designs = {name: DesignComparison(matched=matched[name], worst_vertex=worst[name].name,
                                       runs={c.name: runs[(name, c.name)] for c in cases},
                                       backlash=backlash[name], front=fronts[name]) for name in names}
+    cross = cross_objectives({n: matched[n].design for n in names},
+                             {n: dense_servo_models(scenario, n) for n in names})
     return Comparison(scenario=scenario, budget=matched[names[0]].budget, paper_case=paper.name,
-                      designs=designs)
+                      designs=designs, cross_objectives=cross)
