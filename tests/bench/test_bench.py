@@ -179,13 +179,15 @@ def test_targets_are_listed_and_not_judged_on_quick_sizes(quick):
     assert all(1.0 <= synthesis[n]["refined_tightness"] <= 1.10 for n in DESIGNS)
 
 
-def _figures(*, ratio: float, synthesis: float, projected: float, reproduce: float) -> dict:
+def _figures(*, ratio: float, synthesis: float, projected: float, reproduce: float,
+             refinement: float = 3.0) -> dict:
     cl = ClosedLoopBench(controller="hinf", case="vertex1", seconds=5.0, physics_steps=50000,
                          control_samples=5000, repeats=1, twin_s=ratio, build_s=0.01, raw_step_s=1.0,
                          raw_rest_s=1.0, reduced_s=1.0, twin_over_raw=ratio, twin_over_raw_rest=ratio,
                          reduced_over_twin=1.0, raw_step_us=20.0, replay_exact=True)
     syn = tuple(SynthesisBench(controller=n, first_s=synthesis, repeated_s=synthesis, synthesis_s=synthesis,
-                               certificate_s=0.0, solver_iterations=10) for n in DESIGNS)
+                               certificate_s=0.0, solver_iterations=10, refinement_s=refinement,
+                               refined_tightness=1.0) for n in DESIGNS)
     mc = MonteCarloBench(samples=2, controllers=3, seconds=5.0, workers=2, one_by_one_s=1.0,
                          one_by_one_per_s=2.0, batched_s=1.0, batched_per_s=2.0, sweep_serial_s=1.0,
                          sweep_serial_per_s=2.0, sweep_all_cores_s=1.0, sweep_all_cores_per_s=2.0,
@@ -211,9 +213,10 @@ def test_the_full_sweep_steps_the_commands_chunks():
 def test_a_target_is_met_at_its_limit_and_missed_just_above():
     at = {t.name: t.met for t in check_targets(quick=False, **_figures(ratio=1.5, synthesis=0.3, projected=60.0,
                                                                        reproduce=60.0))}
-    assert all(at.values()) and len(at) == 3 + len(DESIGNS)
+    assert all(at.values()) and len(at) == 3 + 2 * len(DESIGNS)
     above = check_targets(quick=False, **_figures(ratio=1.5 + 1e-9, synthesis=0.3 + 1e-9,
-                                                  projected=60.0 + 1e-9, reproduce=60.0 + 1e-9))
+                                                  projected=60.0 + 1e-9, reproduce=60.0 + 1e-9,
+                                                  refinement=3.0 + 1e-9))
     assert not any(t.met for t in above)
 
 
