@@ -48,41 +48,66 @@ ACTIVE_GRID_POINTS = 2  # worst grid points that join the vertices in the first 
 MAX_ROUNDS = 3  # solves, each adding the grid points worse than the active set's max
 MAX_ITERATIONS = 40  # descent steps per round
 BACKTRACKS = 6  # halvings toward the best gain when a solve's last iterate is not better or not in the region
+PEAK_BAND = 0.02  # peaks of sigma_max within this fraction of the norm are linearized together
 REGION_INSET = 1e-6  # the refined poles keep this fraction inside the region (strictly in it)
 
 
-def _peak(A, B, C, value: float) -> float:
-    """The frequency where ``sigma_max(C (jw - A)^-1 B)`` reaches ``value`` (``hinf_norm``'s)."""
-    n = A.shape[0]
-    g = value * (1.0 - 1e-6)
+def _sigma(A, B, C, w: float) -> float:
+    return float(np.linalg.svd(C @ np.linalg.solve(1j * w * np.eye(A.shape[0]) - A, B), compute_uv=False)[0])
+
+
+def _peaks(A, B, C, value: float, rel: float) -> list[float]:
+    """The frequencies of the local maxima of ``sigma_max(T(jw))`` above ``(1 - rel) value``.
+
+    The Hamiltonian at that level has imaginary eigenvalues where ``sigma_max``
+    crosses it: each interval between crossings where it lies above holds one
+    such peak, found by a bounded scalar search.
+    """
+    g = value * (1.0 - rel)
     H = np.block([[A, B @ B.T / g], [-C.T @ C / g, -A.T]])
     ev = np.linalg.eigvals(H)
     tol = 1e-6 * max(1.0, float(np.abs(ev).max()))
     w = np.sort(np.abs(ev[(np.abs(ev.real) <= tol) & (ev.imag >= 0)].imag))
-    sig = lambda x: -float(np.linalg.svd(C @ np.linalg.solve(1j * x * np.eye(n) - A, B), compute_uv=False)[0])
-    cands = [0.0] + list(w) + [0.5 * (a + b) for a, b in zip(w[:-1], w[1:])]
-    best = min(cands, key=sig)
-    if best > 0:
-        r = minimize_scalar(sig, bounds=(0.5 * best, 2.0 * best), method="bounded", options={"xatol": 1e-7 * best})
-        if r.fun < sig(best):
-            best = float(r.x)
-    return float(best)
+    edges = [0.0, *w, (2.0 * w[-1] if len(w) else 1.0)]
+    out = []
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        if hi <= lo or _sigma(A, B, C, 0.5 * (lo + hi)) <= g:
+            continue
+        r = minimize_scalar(lambda x: -_sigma(A, B, C, x), bounds=(lo, hi), method="bounded",
+                            options={"xatol": 1e-7 * max(hi, 1e-9)})
+        out.append(float(r.x))
+    if not out or _sigma(A, B, C, 0.0) >= max(_sigma(A, B, C, x) for x in out):
+        out.append(0.0)
+    return out
 
 
-def hinf_value_and_gradient(m: ServoModel, output: PerformanceOutput, K: np.ndarray):
-    """``||T_zw||_inf`` of ``u = K x`` on ``m`` and its gradient in ``K`` (1 x n); ``inf`` if unstable."""
+def hinf_pieces(m: ServoModel, output: PerformanceOutput, K: np.ndarray, rel: float = PEAK_BAND):
+    """``||T_zw||_inf`` of ``u = K x`` on ``m`` and ``(sigma, gradient)`` at every peak within ``rel`` of it.
+
+    The norm is nonsmooth where two peaks are equal: the descent linearizes
+    every near-maximal peak (its gradient ``Re(u^H dT(j w_k) v)``). ``inf``
+    and no pieces if the loop is unstable.
+    """
     A, C = m.A + m.B2 @ K, output.C2 + output.D2 @ K
     value = hinf_norm(A, m.B1, C)
     if not math.isfinite(value):
-        return value, np.zeros_like(K)
-    w = _peak(A, m.B1, C, value)
+        return value, [(value, np.zeros_like(K))]
     n = A.shape[0]
-    Phi = np.linalg.inv(1j * w * np.eye(n) - A)
-    U, _, Vh = np.linalg.svd(C @ Phi @ m.B1)
-    u, v = U[:, 0], Vh[0].conj()
-    x = Phi @ m.B1 @ v
-    a = u.conj() @ output.D2 + (u.conj() @ C @ Phi) @ m.B2
-    return value, np.real(a[0] * x)[None, :]
+    pieces = []
+    for w in _peaks(A, m.B1, C, value, rel):
+        Phi = np.linalg.inv(1j * w * np.eye(n) - A)
+        U, S, Vh = np.linalg.svd(C @ Phi @ m.B1)
+        u, v = U[:, 0], Vh[0].conj()
+        x = Phi @ m.B1 @ v
+        a = u.conj() @ output.D2 + (u.conj() @ C @ Phi) @ m.B2
+        pieces.append((float(S[0]), np.real(a[0] * x)[None, :]))
+    return value, pieces
+
+
+def hinf_value_and_gradient(m: ServoModel, output: PerformanceOutput, K: np.ndarray):
+    """``||T_zw||_inf`` of ``u = K x`` on ``m`` and its gradient in ``K`` (1 x n) at the peak; ``inf`` if unstable."""
+    value, pieces = hinf_pieces(m, output, K)
+    return value, max(pieces, key=lambda p: p[0])[1]
 
 
 def lq_value_and_gradient(m: ServoModel, output: PerformanceOutput, K: np.ndarray, covariance: np.ndarray):
@@ -158,8 +183,8 @@ def _descend(K, active, *, f, free, margins, margin_jac):
     mu = 1e-2 * max(1.0, float(np.abs(K[0, free]).max()))
     steps = 0
     for _ in range(MAX_ITERATIONS):
-        vals = [f(i, K) for i in active]
-        F = max(v for v, _ in vals)
+        vals = [p for i in active for p in f(i, K)[1]]
+        F = max(f(i, K)[0] for i in active)
         f0 = np.array([v for v, _ in vals]) / F - 1.0
         G = np.array([g[0, free] for _, g in vals]) / F
         cs, Hs = [], []
@@ -235,17 +260,29 @@ def refine(*, points: Sequence[ServoModel], n_vertices: int, output: Performance
 
     cache: dict = {}
 
-    def f(i, K):  # SLSQP asks for a constraint's value and its gradient separately: computed once
+    def f(i, K):  # the descent asks for a point's value and its pieces more than once: computed once
         key = (i, K.tobytes())
         if key not in cache:
             if len(cache) > 4096:
                 cache.clear()
-            cache[key] = (lq_value_and_gradient(pts[i], out, K, cov) if lq
-                          else hinf_value_and_gradient(pts[i], out, K))
+            if lq:
+                value, grad = lq_value_and_gradient(pts[i], out, K, cov)
+                cache[key] = (value, [(value, grad)])
+            else:
+                cache[key] = hinf_pieces(pts[i], out, K)
         return cache[key]
 
+    def value(i, K):
+        hit = cache.get((i, K.tobytes()))
+        if hit is not None:
+            return hit[0]
+        if lq:
+            return lq_value_and_gradient(pts[i], out, K, cov)[0]
+        m = pts[i]
+        return hinf_norm(m.A + m.B2 @ K, m.B1, out.C2 + out.D2 @ K)
+
     def evaluate_all(K):
-        return np.array([f(i, K)[0] for i in range(len(pts))])
+        return np.array([value(i, K) for i in range(len(pts))])
 
     def in_region(K):
         return all(region_margins(m.A + m.B2 @ K, region, radius, sc.time).min() >= 0 for m in pts)

@@ -65,7 +65,8 @@ from controllers.spec import PoleRegion
 
 MAX_ALTERNATIONS = 6  # analysis / synthesis-step pairs of vertex_synthesis
 ALTERNATION_RTOL = 2e-3
-RETRY_MARGIN = 100.0  # an analysis whose solution fails the re-evaluation is solved again with this times the margin  # stop when a pair lowers the bound by less than this fraction
+RETRY_MARGIN = 100.0  # an analysis whose solution fails the re-evaluation is solved again with this times the margin
+RETRY_TOLERANCE = 10.0  # ... and this times the solver tolerance (the re-evaluation, not the solver, certifies)  # stop when a pair lowers the bound by less than this fraction
 
 
 @dataclass(frozen=True, eq=False)
@@ -232,10 +233,12 @@ class Problem:
         return decision(n, nw, len(self.models), self.regions, lq=self.lq, gain=gain, fed_back=self.fed_back)
 
 
-def _solve(problem: Problem, dec: Decision, *, K, slacks, margin: float, tolerance: float, design: str, what: str):
+def _solve(problem: Problem, dec: Decision, *, K, slacks, margin: float, tolerance: float, design: str, what: str,
+           inaccurate: bool = False):
+    """Solve; ``inaccurate=True`` also returns an ``optimal_inaccurate`` point (for a caller that re-evaluates it)."""
     items = problem._lmis(K=K, slacks=slacks, P=problem._P(dec), bound=dec["bound"])
     v, report = solve_lmis(decision=dec, objective=dec["bound"], lmis=items, margin=margin, tolerance=tolerance)
-    if not report.optimal:
+    if not (report.optimal or (inaccurate and v is not None and report.status == "optimal_inaccurate")):
         raise DesignError(design, f"{what}: {failure(report)}")
     return v
 
@@ -255,8 +258,14 @@ def analyse(problem: Problem, K: np.ndarray, *, margin: float, tolerance: float,
 
     The solver's bound is raised by ``rtol`` and every LMI is re-evaluated at
     ``K_hat`` computed from ``K``; if one is not negative definite there (the
-    optimum lies on the boundary of the active LMIs), the LMIs are solved
-    once more with :data:`RETRY_MARGIN` times the margin ``eps`` and re-evaluated again.
+    optimum lies on the boundary of the active LMIs) or the solve was not
+    optimal, the LMIs are solved once more with :data:`RETRY_MARGIN` times
+    the margin ``eps`` (and :data:`RETRY_TOLERANCE` times the solver's
+    tolerance) and re-evaluated again. That second solve's point is used even
+    if Clarabel calls it ``optimal_inaccurate``: for a fixed gain the bound is
+    certified by the re-evaluated LMIs (every one negative definite at that
+    point), not by the solver's status; the bound may then be a little above
+    the least one.
 
     Raises
     ------
@@ -270,18 +279,19 @@ def analyse(problem: Problem, K: np.ndarray, *, margin: float, tolerance: float,
     what = "vertex-dependent analysis"
     retry = False
     for attempt in (1, 2):
-        v = _solve(problem, dec, K=K_hat, slacks={c: dec[f"F_{c}"] for c in slack_names},
-                   margin=margin * RETRY_MARGIN if retry else margin, tolerance=tolerance, design=design,
-                   what=what)
-        slacks = {c: dec.value(f"F_{c}", v) for c in slack_names}
-        b = float(dec.value("bound", v)[0, 0]) * (1.0 + rtol)
         try:
+            v = _solve(problem, dec, K=K_hat, slacks={c: dec[f"F_{c}"] for c in slack_names},
+                       margin=margin * RETRY_MARGIN if retry else margin,
+                       tolerance=tolerance * RETRY_TOLERANCE if retry else tolerance, design=design, what=what,
+                       inaccurate=retry)
+            slacks = {c: dec.value(f"F_{c}", v) for c in slack_names}
+            b = float(dec.value("bound", v)[0, 0]) * (1.0 + rtol)
             residual = _checked(problem, K_hat, problem._P(dec, v), slacks, b, design=design, what=what)
             break
         except DesignError:
             if attempt == 2:
                 raise
-            retry = True  # the optimum is on the boundary of an LMI: solve again with a wider margin
+            retry = True  # inaccurate, or the optimum on an LMI's boundary: solve again with a wider margin
     return VertexBound(K=np.atleast_2d(np.asarray(K, dtype=float)), bound=problem.physical_bound(b),
                        residual=residual, slacks=slacks)
 

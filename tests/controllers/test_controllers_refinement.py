@@ -172,6 +172,6 @@ def test_comparison_synthesis_setting_is_checked():
     from twin.errors import ParameterError
     from twin.scenario.comparison_settings import ComparisonSettings
 
-    assert ComparisonSettings().synthesis == "lmi"
+    assert ComparisonSettings().synthesis == "refined"
     with pytest.raises(ParameterError, match="comparison.synthesis"):
         ComparisonSettings(synthesis="best")
