@@ -172,6 +172,7 @@ def test_comparison_synthesis_setting_is_checked():
     from twin.errors import ParameterError
     from twin.scenario.comparison_settings import ComparisonSettings
 
-    assert ComparisonSettings().synthesis == "refined"
+    assert ComparisonSettings().synthesis == "lmi"
+    assert ComparisonSettings(synthesis="refined").synthesis == "refined"
     with pytest.raises(ParameterError, match="comparison.synthesis"):
         ComparisonSettings(synthesis="best")

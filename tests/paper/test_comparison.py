@@ -129,10 +129,7 @@ def test_comparison_json_contract(doc, folder):
 
 
 def test_an_unreachable_budget_names_the_design_and_the_best_torque():
-    # the LMI family: the refined one's peak is not monotone at such small W_e (0.1 -> 0.0495 N m,
-    # 0.2 -> 0.0477 N m: the refinement lowers the worst-case cost, not the effort), and that stops first
-    sc = dataclasses.replace(SMALL, comparison=ComparisonSettings(W_e_start=0.1, W_e_bounds=(0.05, 0.2),
-                                                                  synthesis="lmi"))
+    sc = dataclasses.replace(SMALL, comparison=ComparisonSettings(W_e_start=0.1, W_e_bounds=(0.05, 0.2)))
     with pytest.raises(ParameterError) as err:
         match_design(sc, "robust_lq")
     assert err.value.name == "comparison.robust_lq"
