@@ -1,7 +1,9 @@
-"""Synthesis bench: each controller's LMI design and certificate, first call and repeated; its loop's margins."""
+"""Synthesis bench: each controller's LMI design and certificate, first call and repeated; its loop's margins;
+its refinement."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -23,6 +25,21 @@ class SynthesisBench:
     certificate_s: float  # repeated_s - synthesis_s: the certificate and the bookkeeping
     solver_iterations: int  # Clarabel's iterations
     margins_s: float  # the loop's margins on the dense grid (with_margins), best of two calls
+    refinement_s: float  # the refined design (refine = true): refinement and its partitioned certificate
+    refined_tightness: float  # its certified bound / true worst case on the vertices and the dense grid
+
+
+def _refined(scenario: Scenario) -> Scenario:
+    """``scenario`` with every design refined (the design-model torque check off: refinement may spend more)."""
+    ds = scenario.design
+    ds = dataclasses.replace(ds, torque_margin=0.0, linear_torque_check=False,
+                             **{n: dataclasses.replace(getattr(ds, n), refine=True) for n in DESIGNS})
+    return dataclasses.replace(scenario, design=ds)
+
+
+def _refinement(scenario: Scenario, name: str) -> dict:
+    r = design_one(scenario, name, loop=False).synthesis_record
+    return {"refinement_s": r.refinement_time_s, "refined_tightness": r.tightness}
 
 
 def bench_synthesis(scenario: Scenario, *, repeats: int) -> tuple[tuple[SynthesisBench, ...], dict]:
@@ -31,6 +48,7 @@ def bench_synthesis(scenario: Scenario, *, repeats: int) -> tuple[tuple[Synthesi
     Returns the measurements and the designs (of the last call), keyed by name.
     """
     out, designs = [], {}
+    refined = _refined(scenario)
     for name in DESIGNS:
         first, design = timed(lambda: design_one(scenario, name))
         best, best_design = math.inf, design
@@ -42,6 +60,7 @@ def bench_synthesis(scenario: Scenario, *, repeats: int) -> tuple[tuple[Synthesi
                                   synthesis_s=best_design.synthesis_time,
                                   certificate_s=best - best_design.synthesis_time,
                                   solver_iterations=int(best_design.solver.iterations),
-                                  margins_s=min(timed(lambda: with_margins(scenario, design))[0] for _ in range(2))))
+                                  margins_s=min(timed(lambda: with_margins(scenario, design))[0] for _ in range(2)),
+                                  **_refinement(refined, name)))
         designs[name] = design
     return tuple(out), designs

@@ -22,7 +22,7 @@ from controllers.design import DESIGNS, HINF, Design, design
 from controllers.errors import DesignError, SpecError
 from twin.errors import ParameterError
 from twin.reduced.model import LinearModel, design_model
-from twin.runs.loop_models import loop_certificate, with_margins
+from twin.runs.loop_models import dense_grid, loop_certificate, with_margins
 from twin.scenario import Scenario
 from twin.scenario.parameters import InertiaCase
 
@@ -74,13 +74,22 @@ def design_one(scenario: Scenario, name: str, *, strict: bool = True, loop: bool
             bristle_poles=(plant.linearization_gain_drive, plant.linearization_gain_load) if friction else None,
             vertex_names=[c.name for c in vertices], grid_names=[c.name for c in grid],
             friction_free=[_model(design_model(plant, c.J_d_star, c.J_l, friction_states=False))
-                           for c in vertices] if friction else None, strict=strict, certified=certified)
+                           for c in vertices] if friction else None, strict=strict, certified=certified,
+            dense_grid=models(dense_grid(scenario)))
         return dataclasses.replace(d, loop_certificate=loop_certificate(scenario, d)) if loop and certified else d
     except DesignError as err:
         raise ParameterError(f"design.{name}", "specification",
                              f"a feasible, certifiable design ({err.reason})") from None
     except SpecError as err:
         raise ParameterError(f"design.{name}.{err.name}", err.value, err.expected) from None
+
+
+def dense_servo_models(scenario: Scenario, name: str) -> list:
+    """The servo-augmented design models of ``name`` on the loop certificate's dense grid (the true worst case's points)."""
+    from controllers.augmentation import servo_model
+
+    return [servo_model(_model(design_model(scenario.plant, c.J_d_star, c.J_l, friction_states=name == HINF)))
+            for c in dense_grid(scenario)]
 
 
 def design_all(scenario: Scenario, names: Sequence[str] = DESIGNS, *,

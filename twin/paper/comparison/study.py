@@ -29,6 +29,7 @@ import contextlib
 import dataclasses
 from dataclasses import dataclass
 
+from controllers.cross_objective import CrossObjectives, cross_objectives
 from controllers.design import DESIGNS, HINF, Design
 from twin.paper.claims import Verdict, backlash_sensitivity_verdict, converges_earlier
 from twin.paper.comparison.effort import SATURATION_RTOL, Effort, run_effort
@@ -37,6 +38,7 @@ from twin.paper.comparison.front import (BacklashSensitivity, FrontPoint, backla
 from twin.paper.comparison.matching import MatchedDesign, match_design
 from twin.process.progress import Progress
 from twin.runs.loop_models import with_margins
+from twin.runs.designs import dense_servo_models
 from twin.runs.metrics import METRIC_KEYS, StepMetrics
 from twin.runs.trajectory import Trajectory
 from twin.scenario import Scenario
@@ -71,6 +73,7 @@ class Comparison:
     budget: float  # N m
     paper_case: str
     designs: dict[str, DesignComparison]
+    cross_objectives: CrossObjectives | None = None  # every matched gain on every design's objective
 
     def case_of(self, name: str, which: str) -> str:
         """The case ``which`` (``"paper_case"`` or ``"worst_vertex"``) names for design ``name``."""
@@ -140,6 +143,7 @@ class Comparison:
                 "metrics_encoder_counts": {w: self.metrics(name, w, exact_angles=False).to_dict()
                                            for w in ("paper_case", "worst_vertex")},
                 "backlash": d.backlash.to_dict(),
+                "synthesis": None if design.synthesis_record is None else design.synthesis_record.to_dict(),
                 "certificate": {
                     "status": status, "reason": reason,
                     "design_model_ok": design.certificate.ok,
@@ -157,6 +161,8 @@ class Comparison:
             out["designs"][name]["saturates_from_W_e"] = {
                 w: min((p.W_e for p in d.front if p.to_dict()["saturated"][w]), default=None)
                 for w in ("paper_case", "worst_vertex")}
+        if self.cross_objectives is not None:
+            out["cross_objectives"] = self.cross_objectives.to_dict()
         out["verdicts"] = [dataclasses.asdict(v) for v in self.verdicts()]
         return out
 
@@ -255,5 +261,7 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
                                       runs={c.name: runs[(name, c.name)] for c in cases},
                                       effort_runs={c.name: effort_runs[(name, c.name)] for c in cases},
                                       backlash=backlash[name], front=fronts[name]) for name in names}
+    cross = cross_objectives({n: matched[n].design for n in names},
+                             {n: dense_servo_models(scenario, n) for n in names})
     return Comparison(scenario=scenario, budget=matched[names[0]].budget, paper_case=paper.name,
-                      designs=designs)
+                      designs=designs, cross_objectives=cross)
