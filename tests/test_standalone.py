@@ -33,8 +33,8 @@ def test_no_tracked_file_cites_the_brief_a_folder_outside_or_an_issue():
     assert hits == []
 
 
-@pytest.mark.parametrize("line", ["see DESIGN" ".md", "the paper in ../" "shared", "fixed in issue 12",
-                                  "(issues 14 and 16)", "task #3"])
+@pytest.mark.parametrize("line", ["see DESIGN" ".md", "the paper in ../" "shared", "fixed in issue " "12",
+                                  "(issues " "14 and 16)", "task #" "3"])
 def test_the_check_bites(line):
     assert FORBIDDEN.search(line)
 
