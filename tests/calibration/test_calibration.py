@@ -305,3 +305,32 @@ def test_a_fit_that_does_not_converge_writes_nothing(closed_loop_log, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "did not converge" in err and "best residual RMS" in err, err
     assert not out.exists() and not list(root.glob(".not_converged*"))
+
+
+@pytest.mark.xdist_group("closed_loop_log")
+def test_a_fit_that_has_not_converged_identifies_nothing_and_exits_1(closed_loop_log, capsys, monkeypatch):
+    """The check's contract (its threshold is tested on a linear model in test_convergence.py): with a limit
+    no predicted decrease can meet, the same fit is reported not converged everywhere it speaks."""
+    from twin.calibration import convergence
+
+    root, log, _ = closed_loop_log
+    monkeypatch.setattr(convergence, "CONVERGENCE_LIMIT", -1.0)
+    out = root / "unconverged"
+    assert main(["calibrate", str(log), "--scenario", str(root / "prior.toml"), "--out", str(out),
+                 "--parameters", "K_L,c_l"]) == 1
+    lines = capsys.readouterr().out.splitlines()
+    doc = json.loads((out / "calibration.json").read_text())
+    block = doc["convergence"]
+    assert block["converged"] is False and block["limit"] == -1.0 and block["chi2"] >= 0.0
+    assert block["message"].startswith("the fit has not converged: a further Gauss-Newton step predicts")
+    assert doc["adequacy"]["model_explains_log"] is True  # the residual alone would not have told
+    assert not doc["parameters"]["K_L"]["identified"]
+    assert lines[0].startswith("belt-twin calibrate: 2 parameters fitted") and "NOT CONVERGED" in lines[0]
+    assert any(line.split()[:2] == ["FAILS", "fit"] and block["message"] in line for line in lines), lines
+    assert any(line.split(None, 2)[:2] == ["info", "plant.K_L"]
+               and line.split(None, 2)[2] == "not identified: the fit has not converged" for line in lines), lines
+    assert not any(line.strip().startswith("Next:") for line in lines)
+    report = (out / "report.md").read_text()
+    assert "**Not converged: the fit stopped short of its optimum**" in report
+    assert "**No parameter is identified**: the fit has not converged" in report
+    assert not (out / "scenario.toml").exists() and (out / "figures" / "calibration_angles.png").is_file()

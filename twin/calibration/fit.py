@@ -65,6 +65,7 @@ from functools import partial
 import numpy as np
 from scipy.special import stdtrit
 
+from twin.calibration.convergence import Convergence, convergence
 from twin.calibration.intervals import correlation_lag, sandwich_covariance, value_intervals
 from twin.calibration.log import MeasuredLog
 from twin.calibration.parameters import ParameterMap
@@ -116,6 +117,7 @@ class CalibrationFit:
     seconds: float
     residual_evaluations: int  # rollouts of the twin the fit made
     correlation_lag: int  # samples over which the residual is correlated (:func:`sandwich_covariance`)
+    convergence: Convergence  # the decrease a further Gauss-Newton step predicts (:mod:`twin.calibration.convergence`)
 
     @property
     def calibrated(self) -> Scenario:
@@ -187,6 +189,12 @@ def predict(scenario: Scenario, log: MeasuredLog, *, case: str, nuisance=None) -
     return start.read(angles[0], nuisance)
 
 
+def _on_bound(x, lower, upper) -> np.ndarray:
+    """Per coordinate: within 1e-6 of its search range's span of a bound."""
+    span = np.asarray(upper) - np.asarray(lower)
+    return (x - lower <= 1e-6 * span) | (upper - x <= 1e-6 * span)
+
+
 def _stop_reason(text: str) -> tuple[str, int]:
     for line in reversed(text.splitlines()):
         if line.startswith("Terminated after"):
@@ -195,6 +203,69 @@ def _stop_reason(text: str) -> tuple[str, int]:
             reason = rest.split(" y:")[0].strip()
             return reason, iterations
     return "no termination message", 0
+
+
+class _Problem:
+    """The fit's residual functions: the toolbox's parameters (the fitted coordinates, then
+    :data:`OFFSETS`) and, for any leading part of the log, ``sysid.build_residual_fn`` with the hooks
+    of the module docstring (residual in encoder counts)."""
+
+    def __init__(self, prior: Scenario, log: MeasuredLog, pmap: ParameterMap, case: str):
+        from mujoco import sysid
+        from mujoco.sysid import SignalType
+
+        self.prior, self.log, self.pmap, self.case = prior, log, pmap, case
+        self.params = sysid.ParameterDict()
+        for i, name in enumerate(pmap.names):
+            self.params.add(sysid.Parameter(name, pmap.x0[i], pmap.lower[i], pmap.upper[i]))
+        for name, bound in zip(OFFSETS, OFFSET_RANGES):
+            self.params.add(sysid.Parameter(name, 0.0, -bound, bound))
+        self.signals = {"encoder_drive": (SignalType.MjSensor, np.array([0])),
+                        "encoder_load": (SignalType.MjSensor, np.array([1]))}
+        self.spec = twin_spec(plant=prior.plant, case=prior.box.case(case), effects=prior.effects,
+                              timestep=prior.physics_timestep, integrator=prior.physics_integrator,
+                              scene=False).spec
+        self.begin = _Start.of(prior, log)
+        self.start = self.begin.state(self.spec.compile(), prior, self.begin.nuisance(np.zeros(len(OFFSETS))))
+        self.evaluations = 0
+
+    def _build_model(self, p, _spec):
+        x = p.as_vector()[:len(self.pmap.names)]
+        return build_scenario_twin(self.pmap.scenario_at(x), self.case, scene=False).model
+
+    def _rollout(self, *, models, control_signal, param_dicts, log, **_):
+        from mujoco import sysid
+        from mujoco.sysid import TimeSeries
+
+        self.evaluations += len(models)
+        begin = self.begin
+        nuisances = [begin.nuisance([float(p[name].value[0]) for name in OFFSETS]) for p in param_dicts]
+        starts = np.stack([begin.state(m, self.prior, u) for m, u in zip(models, nuisances)])
+        angles = rollout_angles(list(models), initial_states=starts, tau=control_signal[0].data[:, 0],
+                                substeps=self.prior.control_substeps)
+        return [sysid.SystemTrajectory(
+            model=m, control=control_signal[i],
+            sensordata=TimeSeries(log.t, begin.read(angles[i], nuisances[i]), self.signals),
+            initial_state=starts[i], state=TimeSeries(log.t, np.column_stack([log.t, angles[i]])))
+            for i, m in enumerate(models)]
+
+    def _modify_residual(self, p, predicted, measured_ts, model, return_pred_all, **_):
+        q = self.prior.plant.encoder_resolution
+        return ((measured_ts.data - predicted.data) / q).ravel(), predicted, measured_ts
+
+    def residual_fn(self, samples: int):
+        """The residual function of the log's first ``samples`` samples."""
+        from mujoco import sysid
+        from mujoco.sysid import SignalType, TimeSeries
+
+        part = self.log.head(samples)
+        control = TimeSeries.create(part.t, part.tau[:, None], {"motor": (SignalType.MjCtrl, [0])})
+        measured = TimeSeries(part.t, part.angles, self.signals)
+        sequences = sysid.ModelSequences("log", self.spec, "log", self.start, control, measured,
+                                         allow_missing_sensors=True)
+        return sysid.build_residual_fn(models_sequences=[sequences], build_model=self._build_model,
+                                       custom_rollout=partial(self._rollout, log=part),
+                                       modify_residual=self._modify_residual, resample_true=False)
 
 
 def fit_log(prior: Scenario, log: MeasuredLog, *, case: str | None = None, names=None) -> CalibrationFit:
@@ -221,60 +292,21 @@ def fit_log(prior: Scenario, log: MeasuredLog, *, case: str | None = None, names
         A parameter that cannot be fitted (a prior value of 0, an unknown name or case).
     """
     from mujoco import sysid
-    from mujoco.sysid import SignalType, TimeSeries
 
     settings = prior.calibration
     case = prior.box.paper_case().name if case is None else case
     pmap = ParameterMap.create(prior, case=case, names=names or settings.parameters)
     q = prior.plant.encoder_resolution
-    substeps = prior.control_substeps
-    inertia = prior.box.case(case)
     n_par = len(pmap.names)
-
-    params = sysid.ParameterDict()
-    for i, name in enumerate(pmap.names):
-        params.add(sysid.Parameter(name, pmap.x0[i], pmap.lower[i], pmap.upper[i]))
-    for name, bound in zip(OFFSETS, OFFSET_RANGES):
-        params.add(sysid.Parameter(name, 0.0, -bound, bound))
-    signals = {"encoder_drive": (SignalType.MjSensor, np.array([0])),
-               "encoder_load": (SignalType.MjSensor, np.array([1]))}
-    spec = twin_spec(plant=prior.plant, case=inertia, effects=prior.effects, timestep=prior.physics_timestep,
-                     integrator=prior.physics_integrator, scene=False).spec
-    begin = _Start.of(prior, log)
-    start = begin.state(spec.compile(), prior, begin.nuisance(np.zeros(len(OFFSETS))))
-    evaluations = [0]
-
-    def build_model(p, _spec):
-        return build_scenario_twin(pmap.scenario_at(p.as_vector()[:n_par]), case, scene=False).model
-
-    def custom_rollout(*, models, control_signal, param_dicts, log, **_):
-        evaluations[0] += len(models)
-        nuisances = [begin.nuisance([float(p[name].value[0]) for name in OFFSETS]) for p in param_dicts]
-        starts = np.stack([begin.state(m, prior, u) for m, u in zip(models, nuisances)])
-        angles = rollout_angles(list(models), initial_states=starts, tau=control_signal[0].data[:, 0],
-                                substeps=substeps)
-        return [sysid.SystemTrajectory(
-            model=m, control=control_signal[i],
-            sensordata=TimeSeries(log.t, begin.read(angles[i], nuisances[i]), signals),
-            initial_state=starts[i], state=TimeSeries(log.t, np.column_stack([log.t, angles[i]])))
-            for i, m in enumerate(models)]
-
-    def modify_residual(p, predicted, measured_ts, model, return_pred_all, **_):
-        return ((measured_ts.data - predicted.data) / q).ravel(), predicted, measured_ts
+    problem = _Problem(prior, log, pmap, case)
+    params, begin = problem.params, problem.begin
 
     t0 = time.perf_counter()
     iterations, reason, x_all = 0, "", params.as_vector()
     with _quiet_absl():
         for fraction in HORIZONS:
             n = max(settings.min_samples // 2, int(round(fraction * len(log))))
-            part = log.head(n)
-            control = TimeSeries.create(part.t, part.tau[:, None], {"motor": (SignalType.MjCtrl, [0])})
-            measured = TimeSeries(part.t, part.angles, signals)
-            sequences = sysid.ModelSequences("log", spec, "log", start, control, measured,
-                                             allow_missing_sensors=True)
-            residual_fn = sysid.build_residual_fn(models_sequences=[sequences], build_model=build_model,
-                                                  custom_rollout=partial(custom_rollout, log=part),
-                                                  modify_residual=modify_residual, resample_true=False)
+            residual_fn = problem.residual_fn(n)
             params.update_from_vector(x_all)
             buf = io.StringIO()
             fitted, result = sysid.optimize(params, residual_fn, optimizer="mujoco", verbose=False,
@@ -301,8 +333,8 @@ def fit_log(prior: Scenario, log: MeasuredLog, *, case: str | None = None, names
     cov, corr, half = value_intervals(pmap, cov_all[:n_par, :n_par], dof)
     offset_var = np.diag(cov_all)[n_par:]
     offset_half = stdtrit(dof, 0.975) * np.sqrt(np.where(np.isfinite(offset_var), offset_var, np.inf)) * begin.scale
-    span = pmap.upper - pmap.lower
-    bound_hit = (x - pmap.lower <= 1e-6 * span) | (pmap.upper - x <= 1e-6 * span)
+    bound_hit = _on_bound(x, pmap.lower, pmap.upper)
+    converged = convergence(jacobian, residual, ~_on_bound(x_all, *params.get_bounds()))
     predicted_prior = predict(prior, log, case=case)
     seconds = time.perf_counter() - t0
     arrays = [x, pmap.values(x), half, cov, corr, bound_hit, predicted_prior, predicted_fit, offsets, offset_half]
@@ -310,4 +342,4 @@ def fit_log(prior: Scenario, log: MeasuredLog, *, case: str | None = None, names
         a.setflags(write=False)
     return CalibrationFit(pmap, log, *arrays, iterations=iterations, stop_reason=reason, polish_steps=polished,
                           seconds=seconds,
-                          residual_evaluations=evaluations[0], correlation_lag=lag)
+                          residual_evaluations=problem.evaluations, correlation_lag=lag, convergence=converged)

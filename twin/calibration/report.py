@@ -10,15 +10,20 @@
     adequacy {model_explains_log, message, rms_limit, colour_limit, lags, alpha,
               angles {theta_d, theta_l} x {rms_counts, floor_counts, reading_noise_counts, rms_ratio,
                                            ljung_box, p_value, holds}}
+    convergence {converged, message, chi2, limit, predicted_decrease_counts2, sum_of_squares_counts2,
+                 residual_variance_counts2, coordinates, free_coordinates, chi2_95}
     nuisance {start_in_gap, drive_zero, load_zero} x {estimate, half_width_95, unit}
     fit {toolbox, optimizer, iterations, stop_reason, polish_steps, rollouts, seconds, horizons,
          correlation_lag_samples}
 
-A parameter is *identified* when the model explains the log
+A parameter is *identified* when the fit converged
+(:mod:`twin.calibration.convergence`: a further Gauss-Newton step predicts no
+decrease beyond one residual variance), the model explains the log
 (:mod:`twin.calibration.adequacy`: the residual at the log's noise floor, and
 white), its 95 % half-width is at most ``calibration.interval_fraction`` of its
 estimate and it is not on a bound. A fit whose model does not explain the log
-is a *misfit*: none of its parameters is identified.
+is a *misfit*, one that stopped short of its optimum is *not converged*: none
+of their parameters is identified, and neither is a calibration.
 """
 
 from __future__ import annotations
@@ -48,12 +53,17 @@ def fit_adequacy(fit: CalibrationFit) -> Adequacy:
 
 
 def identified(fit: CalibrationFit) -> np.ndarray:
-    """Per parameter: the model explains the log, the interval is within ``interval_fraction`` of the
-    estimate, and no bound is hit."""
+    """Per parameter: the fit converged, the model explains the log, the interval is within
+    ``interval_fraction`` of the estimate, and no bound is hit."""
     fraction = fit.parameters.prior.calibration.interval_fraction
     with np.errstate(invalid="ignore", divide="ignore"):
         rel = fit.half_widths / np.abs(fit.values)
-    return np.isfinite(rel) & (rel <= fraction) & ~fit.bound_hit & fit_adequacy(fit).ok
+    return np.isfinite(rel) & (rel <= fraction) & ~fit.bound_hit & fit_adequacy(fit).ok & fit.convergence.ok
+
+
+def trusted(doc: dict) -> bool:
+    """Whether a ``calibration.json`` is a calibration: the fit converged and the model explains the log."""
+    return bool(doc["convergence"]["converged"] and doc["adequacy"]["model_explains_log"])
 
 
 def calibrated_scenario(fit: CalibrationFit, *, source_log: str) -> Scenario:
@@ -102,6 +112,7 @@ def calibration_document(fit: CalibrationFit, *, source_log: str) -> dict:
         "residual_rms": {"before": _rms_block(fit, fit.predicted_prior), "after": _rms_block(fit, fit.predicted_fit),
                          "quantization_floor_counts": quantization_floor(q) / q if log.quantized else 0.0},
         "adequacy": fit_adequacy(fit).document(),
+        "convergence": fit.convergence.document(),
         "nuisance": {name: {"estimate": float(v), "half_width_95": _finite_or_none(float(h)), "unit": unit}
                      for name, v, h, unit in zip(OFFSETS, fit.offsets, fit.offset_half_widths,
                                                  ("fraction of the half gap", "rad", "rad"))},
@@ -140,18 +151,19 @@ def report_markdown(fit: CalibrationFit, doc: dict, *, scenario_file: str) -> st
              f"{'read in encoder counts' if doc['log']['quantized'] else 'exact (not whole encoder counts)'}; "
              f"inertia case `{doc['case']}`. " + (
                  f"Calibrated scenario: `{scenario_file}` (`belt-twin validate --scenario {scenario_file}`)."
-                 if doc["adequacy"]["model_explains_log"] else "No calibrated scenario: the fit is a misfit."), "",
+                 if trusted(doc) else "No calibrated scenario: " + _why_untrusted(doc) + "."), "",
              f"Fit: MuJoCo's system-identification toolbox (`mujoco.sysid`), {doc['fit']['optimizer']}, "
              f"{doc['fit']['iterations']} iterations over the horizons {doc['fit']['horizons']} of the log, "
              f"{doc['fit']['rollouts']} twin rollouts, {doc['fit']['seconds']:.1f} s; the optimizer stopped: "
              f"{doc['fit']['stop_reason']} Then {doc['fit']['polish_steps']} Gauss-Newton "
              f"step{'' if doc['fit']['polish_steps'] == 1 else 's'} on the "
              f"central-difference Jacobian.", "",
+             *_convergence_lines(doc["convergence"]),
              *_adequacy_lines(doc["adequacy"]),
              "## Parameters", "",
              *markdown_table(["parameter", "unit", "prior", "estimate", "95 % interval", "half-width / estimate",
                               "bound hit", "identified"], rows, fmt=_fmt), "",
-             f"Identified: the model explains the log (above), the 95 % half-width is at most {fraction:g} "
+             f"Identified: the fit converged and the model explains the log (above), the 95 % half-width is at most {fraction:g} "
              f"of the estimate "
              f"(`calibration.interval_fraction`) and not on a bound of the search range "
              f"(prior / {pmap.prior.calibration.bound_factor:g} to prior x {pmap.prior.calibration.bound_factor:g}).",
@@ -159,6 +171,9 @@ def report_markdown(fit: CalibrationFit, doc: dict, *, scenario_file: str) -> st
     if not doc["adequacy"]["model_explains_log"]:
         lines += ["**No parameter is identified**: the model does not explain the log (above), so its "
                   "intervals, which assume it does, say nothing; no calibrated scenario is written.", ""]
+    elif not doc["convergence"]["converged"]:
+        lines += ["**No parameter is identified**: the fit has not converged (above), so its intervals, "
+                  "drawn about a point that is not the optimum, say nothing; no calibrated scenario is written.", ""]
     elif flagged:
         lines += ["**Not identified by this log** (the calibrated scenario carries the fitted value; "
                   "treat it as unknown): " + ", ".join(f"`{scenario_path(n)}`" for n in flagged) + ".", ""]
@@ -181,6 +196,23 @@ def report_markdown(fit: CalibrationFit, doc: dict, *, scenario_file: str) -> st
               f"![measured, prior and calibrated angles](figures/{ANGLES_FIGURE})", "",
               f"![residuals](figures/{RESIDUALS_FIGURE})", ""]
     return "\n".join(lines)
+
+
+def _why_untrusted(doc: dict) -> str:
+    if not doc["adequacy"]["model_explains_log"]:
+        return "the fit is a misfit"
+    return "the fit has not converged"
+
+
+def _convergence_lines(block: dict) -> list[str]:
+    """The report's convergence section: the predicted Gauss-Newton decrease at the final point."""
+    head = "The fit converged" if block["converged"] else "**Not converged: the fit stopped short of its optimum**"
+    return ["## Convergence", "",
+            f"{head}: {block['message'].split(': ', 1)[1]}. Sum of squares {block['sum_of_squares_counts2']:.6g} "
+            f"counts^2, residual variance {block['residual_variance_counts2']:.4g} counts^2, "
+            f"{block['free_coordinates']} of {block['coordinates']} coordinates free (the others on a bound); "
+            f"the 95 % region of {block['coordinates']} coordinates is chi2 = {block['chi2_95']:.3g}; "
+            f"see docs/calibration.md.", ""]
 
 
 def _adequacy_lines(block: dict) -> list[str]:

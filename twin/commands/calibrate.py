@@ -7,14 +7,16 @@ run. Writes a folder (atomically): ``scenario.toml`` (the prior with the fitted
 values, marked with the source log; every command takes it as ``--scenario``),
 ``calibration.json``, ``report.md`` (flags the parameters the log does not
 identify) and ``figures/``. Before any parameter is called identified, the
-fit's residual is tested against the log's noise floor and for whiteness
-(docs/calibration.md): a model that does not explain the log is a misfit,
-none of its parameters identified, and exits 1 (the folder holds the report
-and figures, no ``scenario.toml``).
+fit is tested for convergence (the decrease a further Gauss-Newton step
+predicts, as a chi-square) and its residual against the log's noise floor
+and for whiteness (docs/calibration.md): a fit that has not converged, or a
+model that does not explain the log (a misfit), has none of its parameters
+identified, and exits 1 (the folder holds the report and figures, no
+``scenario.toml``).
 
-Exit codes: 0 done, the model explains the log; 1 a check failed: a misfit,
-or a fit that does not converge (said with its best residual, nothing
-written); 2 a bad log (one line naming the column and the row, nothing
+Exit codes: 0 done, the fit converged and the model explains the log; 1 a
+check failed: not converged, a misfit, or an optimizer that ran out of
+iterations (said with its best residual, nothing written); 2 a bad log (one line naming the column and the row, nothing
 written) or a bad argument.
 """
 
@@ -43,7 +45,7 @@ def run(args) -> int:
     from twin.calibration.log import read_log
     from twin.calibration.report import (ANGLES_FIGURE, JSON_FILE, REPORT_FILE, RESIDUALS_FIGURE, angles_png,
                                          calibrated_scenario, calibration_document, report_markdown,
-                                         residuals_png)
+                                         residuals_png, trusted)
     from twin.scenario.calibration_settings import check_parameter_names
     from twin.errors import ParameterError
     from twin.runs.folder import SCENARIO_FILE, atomic_run_folder
@@ -64,8 +66,8 @@ def run(args) -> int:
             fit = fit_log(prior, log, case=case, names=names)
             source = str(Path(log.path).resolve())
             doc = calibration_document(fit, source_log=source)
-            explained = doc["adequacy"]["model_explains_log"]
-            if explained:  # a misfit's values are no calibration
+            explained = trusted(doc)
+            if explained:  # a misfit's or an unconverged fit's values are no calibration
                 run.write_scenario(calibrated_scenario(fit, source_log=source))
             run.write_json(JSON_FILE, doc)
             run.write_figure(ANGLES_FIGURE, angles_png(fit))
@@ -85,14 +87,19 @@ def calibration_summary(doc: dict, folder):
     the files."""
     from twin.presentation.summary import FileEntry, MetricTable, Summary, VerdictLine, cell
 
-    adequacy = doc["adequacy"]
-    explained = adequacy["model_explains_log"]
-    verdicts, rows = [VerdictLine(holds=explained, subject="model", text=adequacy["message"])], []
+    from twin.calibration.report import trusted
+
+    adequacy, converged = doc["adequacy"], doc["convergence"]
+    explained = trusted(doc)
+    verdicts = [VerdictLine(holds=converged["converged"], subject="fit", text=converged["message"]),
+                VerdictLine(holds=adequacy["model_explains_log"], subject="model", text=adequacy["message"])]
+    rows = []
     for p in doc["parameters"].values():
         rel = p["relative_half_width"]
-        why = "the model does not explain the log" if not explained else (
+        why = "the model does not explain the log" if not adequacy["model_explains_log"] else (
+            "the fit has not converged" if not converged["converged"] else (
             "on a bound of its search range" if p["bound_hit"] else (
-                "no finite interval" if rel is None else f"95 % half-width {100 * rel:.2g} % of the estimate"))
+                "no finite interval" if rel is None else f"95 % half-width {100 * rel:.2g} % of the estimate")))
         # identified is a finding (holds); not identified is information, not a failed check
         verdicts.append(VerdictLine(holds=True if p["identified"] else None, subject=p["scenario_key"],
                                     text=("identified: " if p["identified"] else "not identified: ") + why))
@@ -102,7 +109,7 @@ def calibration_summary(doc: dict, folder):
     before, after = doc["residual_rms"]["before"]["counts"], doc["residual_rms"]["after"]["counts"]
     fitted = f"{len(rows)} parameter{'' if len(rows) == 1 else 's'} fitted"
     headline = (f"{fitted} to {doc['source_log']} ({doc['log']['samples']} samples) in "
-                f"{doc['fit']['seconds']:.1f} s{'' if explained else ': MISFIT'}; residual RMS (theta_d, theta_l) "
+                f"{doc['fit']['seconds']:.1f} s{_untrusted(doc)}; residual RMS (theta_d, theta_l) "
                 f"{cell(before['theta_d'])}, {cell(before['theta_l'])} -> {cell(after['theta_d'])}, "
                 f"{cell(after['theta_l'])} counts "
                 f"(quantization floor {cell(doc['residual_rms']['quantization_floor_counts'])})")
@@ -116,3 +123,10 @@ def calibration_summary(doc: dict, folder):
                                      rows=tuple(rows)),
                    files=files,
                    next_steps=(f"belt-twin validate --scenario {folder}/scenario.toml",) if explained else ())
+
+
+def _untrusted(doc: dict) -> str:
+    """The headline's mark of a fit that is no calibration."""
+    marks = [mark for mark, failed in (("MISFIT", not doc["adequacy"]["model_explains_log"]),
+                                       ("NOT CONVERGED", not doc["convergence"]["converged"])) if failed]
+    return f": {', '.join(marks)}" if marks else ""
