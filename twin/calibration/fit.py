@@ -113,7 +113,7 @@ class CalibrationFit:
     offset_half_widths: np.ndarray  # their 95 % half-widths
     iterations: int  # of MuJoCo's optimizer, over the horizons
     stop_reason: str  # why it stopped (its own words)
-    polish_steps: int  # Gauss-Newton steps taken after it (:func:`_polish`)
+    polish_steps: int  # Gauss-Newton steps taken after it (:func:`polish_fit`)
     seconds: float
     residual_evaluations: int  # rollouts of the twin the fit made
     correlation_lag: int  # samples over which the residual is correlated (:func:`sandwich_covariance`)

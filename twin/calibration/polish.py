@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 INTERVAL_STEP = 1e-2  # step of the central-difference Jacobian (polish, intervals), in coordinates
-POLISH_STEPS = 3  # Gauss-Newton steps after the optimizer (:func:`_polish`)
+POLISH_STEPS = 6  # at most, Gauss-Newton steps after the optimizer (:func:`polish_fit`)
 
 
 def central_jacobian(residual_fn, params, x: np.ndarray, *, lower, upper) -> np.ndarray:
@@ -40,12 +40,15 @@ def polish_fit(residual_fn, params, x: np.ndarray, lower, upper) -> tuple[np.nda
     MuJoCo's optimizer differentiates forward at a small step; near the optimum
     the rollout's event-driven roughness (stick-slip transitions, impacts)
     makes that Jacobian a poor guide and it stops early ("insufficient
-    reduction"): on docs/calibration.md's 12 s synthetic log, 55 counts^2 above the
-    truth's residual. Each step here solves the linearized problem on the
+    reduction"). Each step here solves the linearized problem on the
     central Jacobian (step :data:`INTERVAL_STEP`), halves it until the residual
     falls (at most three times) and stops when it does not, or after
-    :data:`POLISH_STEPS`. Returns the point, the Jacobian there (the
-    intervals'), and the steps taken.
+    :data:`POLISH_STEPS`. On docs/calibration.md's 12 s synthetic log, after
+    three steps a fourth still predicts 0.30 counts^2 of decrease (the
+    convergence check's chi2 0.92, just within its limit of 1) and takes
+    0.31; after it the prediction is 0.002 (chi2 0.005) and the fifth finds
+    no decrease. Returns the point, the Jacobian there (the intervals' and the
+    convergence check's), and the steps taken.
     """
     r = stacked_residual(residual_fn, params, x)
     cost = float(r @ r)

@@ -210,7 +210,7 @@ def _convergence_lines(block: dict) -> list[str]:
     return ["## Convergence", "",
             f"{head}: {block['message'].split(': ', 1)[1]}. Sum of squares {block['sum_of_squares_counts2']:.6g} "
             f"counts^2, residual variance {block['residual_variance_counts2']:.4g} counts^2, "
-            f"{block['free_coordinates']} of {block['coordinates']} coordinates free (the others on a bound); "
+            f"{block['free_coordinates']} of {block['coordinates']} coordinates free (not on a bound); "
             f"the 95 % region of {block['coordinates']} coordinates is chi2 = {block['chi2_95']:.3g}; "
             f"see docs/calibration.md.", ""]
 

@@ -114,8 +114,8 @@ def calibration_summary(doc: dict, folder):
                 f"{cell(after['theta_l'])} counts "
                 f"(quantization floor {cell(doc['residual_rms']['quantization_floor_counts'])})")
     files = (FileEntry("scenario.toml", "the prior with the fitted values: --scenario for every command"),
-             FileEntry("calibration.json", "estimates, 95 % intervals, correlations, residuals, adequacy"),
-             FileEntry("report.md", "the adequacy test, the table and the parameters the log does not identify"),
+             FileEntry("calibration.json", "estimates, 95 % intervals, correlations, residuals, convergence, adequacy"),
+             FileEntry("report.md", "both checks, the table and the parameters the log does not identify"),
              FileEntry("figures", "measured vs prior vs calibrated angles, residuals"))
     return Summary(command="calibrate", headline=headline, folder=folder, verdicts=tuple(verdicts),
                    table=MetricTable(title="Fitted values", header=("parameter", "prior", "estimate",
