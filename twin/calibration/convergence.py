@@ -20,9 +20,10 @@ intervals' covariance is larger and the step shorter in it). A fit is
 combination of the coordinates is then more than one standard deviation from
 where the linearization puts the optimum, at most half a 95 % half-width,
 against the ``chi2_(p, 0.95)`` (23.7 for 14 coordinates) that bounds the 95 %
-region itself. Measured on docs/calibration.md's example: the fit that stopped
-short had ``chi2`` of 109 (with the same limit, "not converged"); see there for
-the converged one.
+region itself. Measured (docs/calibration.md): the converged fits of the tests
+and of the 12 s example at 0.0001 to 0.034; the example's log written by
+another MuJoCo version, whose fit stopped short with 6 of its 9 "identified"
+intervals missing the truth, at 75.
 
 Coordinates on a bound of their search range are held in the step (the step
 would leave the range; such a parameter is not identified anyway), and

@@ -50,7 +50,9 @@ reduction possible) from one that ran out of iterations or could not
 factorize. The fit runs first on the leading :data:`HORIZONS` of the log (the
 excitation's ramps), then on all of it, each from the last one's estimate,
 and ends with at most :data:`POLISH_STEPS` Gauss-Newton steps on a
-central-difference Jacobian (:func:`polish_fit`).
+central-difference Jacobian (:func:`polish_fit`); whether that reached the
+optimum, the decrease a further step predicts says
+(:mod:`twin.calibration.convergence`, :attr:`CalibrationFit.convergence`).
 """
 
 from __future__ import annotations
