@@ -21,8 +21,9 @@ the encoder's quantization), as large as that and white. For each angle:
   residual is then the reading error itself, which quantization colours
   (a reading without noise holds its count while the disc turns slowly: the
   true twin's residual on a noiseless log has Ljung-Box statistics of 453 and
-  2534 at RMS ratios 0.82 and 1.06) and stick-slip colours slightly (the
-  11-parameter fit of docs/calibration.md's example: p = 0.0027 on ``theta_d`` at ratio 0.95).
+  2534 at RMS ratios 0.82 and 1.06) and a fit stopped short of its optimum colours slightly (the
+  11-parameter fit of docs/calibration.md's example on MuJoCo 4.2.0: p = 0.0027 on ``theta_d`` at
+  ratio 0.95; converged, p = 0.44): that is the convergence check's (:mod:`twin.calibration.convergence`).
 
 The thresholds' margins, measured (docs/calibration.md): that example, the
 model right, RMS ratios 0.95 / 1.00; fitting 3 of 9 moved parameters, the
