@@ -38,7 +38,9 @@ def test_a_stored_design_runs_bit_identically(stored, tmp_path, isolated):
     b = read_trajectory(tmp_path / "stored" / "trajectories" / "hinf__reduced__vertex2.csv")
     np.testing.assert_array_equal(a.as_array(), b.as_array())
     written = json.loads((tmp_path / "stored" / "controllers.json").read_text())["hinf"]
-    assert written == json.loads((stored / "controllers.json").read_text())["hinf"]
+    read = json.loads((stored / "controllers.json").read_text())["hinf"]
+    assert read["certified"] and not written.pop("certified")  # its design-model certificate was not re-checked
+    assert written == {k: v for k, v in read.items() if k != "certified"}
 
 
 @pytest.mark.parametrize("field, value, word", [
@@ -85,6 +87,12 @@ def test_a_flipped_integrator_is_refused_naming_the_design_and_the_radius(stored
     radius = float(err.split("sampled spectral radius ")[1].split(" ")[0])
     assert radius > 1.0  # unstable, not merely short of the margin
     assert "--allow-uncertified" in err and not out.exists()
+    # the refusal docs/designs.md shows (the matched hinf of the paper's scenario, flipped) is this line
+    from pathlib import Path
+
+    doc = (Path(__file__).parents[2] / "docs" / "designs.md").read_text()
+    shown = next(line for line in doc.splitlines() if line.startswith("belt-twin simulate: error: --design"))
+    assert shown == err.strip().replace(str(flipped), "flipped.json")
     assert main(["reproduce", "--scenario", str(stored / "scenario.toml"), "--design", str(flipped),
                  "--out", str(tmp_path / "paper"), "--quiet"]) == 2
     err = capsys.readouterr().err
@@ -98,12 +106,13 @@ def test_allow_uncertified_runs_it_flagged_in_the_summary_and_metrics(stored, tm
     assert _simulate(stored, out, "--design", str(flipped), "--allow-uncertified") == 0
     printed = capsys.readouterr().out
     assert "design set: stored (--allow-uncertified)" in printed
-    assert "hinf: W_e = " in printed and "NOT CERTIFIED: loop certificate with friction FAILS" in printed
+    assert "hinf: W_e = " in printed and "NOT CERTIFIED: " in printed
+    assert "loop certificate with friction FAILS" in printed
     metrics = json.loads((out / "metrics.json").read_text())
     flags = metrics["design_set"]
     assert flags["source"] == "stored" and flags["allow_uncertified"] and not flags["certified"]
     checks = {c["check"]: c["holds"] for c in flags["designs"]["hinf"]["checks"]}
-    assert checks == {"design_model": True, "loop_with_friction": False, "loop_without_friction": False,
+    assert checks == {"design_model": None, "loop_with_friction": False, "loop_without_friction": False,
                       "stored_loop_certificate": False}
     written = json.loads((out / "controllers.json").read_text())["hinf"]
     assert not written["certified"] and not written["loop_certificate"]["ok"]  # the recomputed, not the file's
@@ -137,12 +146,14 @@ def test_reproduce_flags_an_allowed_uncertified_design_in_its_summary(stored, tm
 
     scenario = load_scenario(stored / "scenario.toml")
     designs = resolve_designs(scenario, stored=_flipped(stored, tmp_path), allow_uncertified=True)
-    assert designs.uncertified == ["hinf"]  # the others' gains are untouched
+    assert designs.uncertified == ["hinf", "hinf_backlash", "robust_lq"]  # no design-model certificate re-checked
+    assert [c.name for c in designs.failed_checks("hinf_backlash")] == ["design_model"]  # their loops hold
     text = format_summary(reproduce_summary(ReproduceResult(
         path=tmp_path, runs=0, seconds=0.0, paper_case="vertex1", verdicts=(), metrics={}, designs=designs)))
     assert "design set: stored (--allow-uncertified)" in text and "hinf: W_e = " in text
-    assert "NOT CERTIFIED: loop certificate with friction FAILS" in text
-    assert "hinf_backlash: W_e = " in text and ", certified" in text
+    assert "NOT CERTIFIED: " in text and "loop certificate with friction FAILS" in text
+    # the others' loops hold, but their design-model certificates are not recomputed: not certified
+    assert "hinf_backlash: W_e = " in text and "design-model certificate not run: not recomputed" in text
 
 
 def test_a_loop_failure_outside_the_spectral_checks_still_uncertifies(stored, tmp_path):
@@ -156,8 +167,79 @@ def test_a_loop_failure_outside_the_spectral_checks_still_uncertifies(stored, tm
     designs = resolve_designs(load_scenario(stored / "scenario.toml"), ["robust_lq"],
                               stored=stored / "controllers.json")
     d = designs.designs["robust_lq"]
-    assert designs.certified("robust_lq") and len(design_checks(d)) == 4
+    assert [c.holds for c in design_checks(d)] == [None, True, True, True]
     failing = dc.replace(d, loop_certificate=dc.replace(d.loop_certificate, failures=("a margin check",)))
     checks = design_checks(failing)
-    assert [c.holds for c in checks] == [True, True, True, False, True] and checks[3].detail == "a margin check"
+    assert [c.holds for c in checks] == [None, True, True, False, True] and checks[3].detail == "a margin check"
     assert DesignSet("stored", {"robust_lq": failing}).uncertified == ["robust_lq"]
+
+
+def test_a_stored_design_model_certificate_is_not_run_never_holds(stored, tmp_path):
+    """Not recomputed, so "not run" (the file's word shown), and the design is not certified."""
+    import dataclasses as dc
+
+    from twin.paper.design_set import resolve_designs
+    from twin.runs.design_set import design_checks
+    from twin.scenario import load_scenario
+
+    designs = resolve_designs(load_scenario(stored / "scenario.toml"), ["robust_lq"],
+                              stored=stored / "controllers.json")
+    d = designs.designs["robust_lq"]
+    model = design_checks(d)[0]
+    assert model.holds is None and model.line == ("design-model certificate not run: not recomputed; "
+                                                  "the file's word was ok")
+    assert designs.uncertified == ["robust_lq"] and not d.to_dict()["certified"]
+    said_not_ok = dc.replace(d, entry={**d.entry, "certificate": {**d.entry["certificate"], "ok": False,
+                                                                  "failures": []}})
+    model = design_checks(said_not_ok)[0]
+    assert model.holds is None and model.detail == "not recomputed; the file's word was not ok, no failure named"
+    none = dc.replace(d, entry={k: v for k, v in d.entry.items() if k != "certificate"})
+    assert design_checks(none)[0].detail == "not recomputed; the file records no certificate"
+
+
+def test_the_report_says_certified_only_of_a_design_whose_every_check_holds(stored, tmp_path):
+    """report.md's Controllers table: the design's word, not the design-model certificate's ``ok``."""
+    from twin.paper.design_set import resolve_designs
+    from twin.paper.report import controllers_section
+    from twin.scenario import load_scenario
+
+    designs = resolve_designs(load_scenario(stored / "scenario.toml"), stored=_flipped(stored, tmp_path),
+                              allow_uncertified=True)
+    controllers = {n: d.to_dict() for n, d in designs.designs.items()}
+    assert controllers["hinf"]["certificate"]["ok"]  # the file's word: what the table used to print
+    rows = {line.split("|")[1].strip(): line.split("|") for line in controllers_section(controllers, designs)[2:]}
+    cell = rows["hinf"][5].strip()
+    assert cell.startswith("NOT CERTIFIED: ") and "loop certificate with friction FAILS" in cell
+    assert "design-model certificate not run" in cell
+    assert "(as stored, not recomputed)" in rows["hinf"][6]  # the fastest pole: the file's, said so
+
+
+@pytest.mark.parametrize("change, field, value", [
+    (lambda e: e.update(K="abc"), "hinf.K", "'abc'"),
+    (lambda e: e["K"][0].__setitem__(0, "x"), "hinf.K", "'x'"),
+    (lambda e: e.pop("spec"), "hinf.spec", "None"),
+    (lambda e: e["spec"].update(W_e="big"), "hinf.spec.W_e", "'big'"),
+    (lambda e: e.update(velocity_filter_time_constant="slow"), "hinf.velocity_filter_time_constant", "'slow'"),
+])
+def test_a_stored_entry_of_bad_values_exits_2_in_one_line(stored, tmp_path, isolated, capsys, change, field,
+                                                          value):
+    data = json.loads((stored / "controllers.json").read_text())
+    change(data["hinf"])
+    bad = tmp_path / "controllers.json"
+    bad.write_text(json.dumps(data))
+    out = tmp_path / "run"
+    assert _simulate(stored, out, "--design", str(bad)) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"--design {bad}: {field} = " in err and value in err and "expected" in err
+    assert not out.exists()
+
+
+def test_allow_uncertified_without_design_is_refused(stored, tmp_path, isolated, capsys):
+    out = tmp_path / "run"
+    assert _simulate(stored, out, "--allow-uncertified") == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--allow-uncertified = True: expected --design FILE" in err
+    assert not out.exists()
+    assert main(["reproduce", "--scenario", str(stored / "scenario.toml"), "--allow-uncertified",
+                 "--out", str(tmp_path / "paper"), "--quiet"]) == 2
+    assert "--allow-uncertified" in capsys.readouterr().err and not (tmp_path / "paper").exists()

@@ -41,8 +41,9 @@ def add_design_argument(parser: argparse.ArgumentParser) -> None:
                              "reproduce) instead of designing; its state names and sample time must fit "
                              "the scenario, and its loop certificate is recomputed from its gains")
     parser.add_argument("--allow-uncertified", action="store_true",
-                        help="run a stored design whose recomputed loop certificate fails (or disagrees with "
-                             "the stored one) instead of refusing it; every output flags it as not certified")
+                        help="with --design: run a stored design whose recomputed loop certificate fails (or "
+                             "disagrees with the stored one) instead of refusing it; every output flags it as "
+                             "not certified (refused without --design)")
 
 
 def designs_from_args(args: argparse.Namespace, scenario: Scenario, names=None, *, on_design=None):

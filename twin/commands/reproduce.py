@@ -37,7 +37,7 @@ def run(args) -> int:
         raise ParameterError("--workers", args.workers, "a whole number of workers >= 1")
     scenario = scenario_from_args(args)
     designs = None  # the scenario's: resolved from the comparison reproduce runs (twin.paper.design_set)
-    if args.design is not None:  # checked (loop certificate recomputed) before anything runs
+    if args.design is not None or args.allow_uncertified:  # checked (loop certificate recomputed) before anything runs
         designs = designs_from_args(args, scenario)
     result = reproduce(scenario, args.out, video=args.video, progress=Progress(0, enabled=not args.quiet),
                        designs=designs, workers=args.workers)

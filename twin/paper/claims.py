@@ -102,8 +102,8 @@ def backlash_sensitivity_verdict(sensitivity: Mapping[str, Mapping], *, plant: s
         "increase, the smallest of the three designs",
         bool(holds) if tested else None,
         ("" if tested else "not run: the gap changes no run; ")
-        + f"RMS deviation {h['rms_deviation_rad']:.3g} rad, IAE +{h['iae_increase_pct']:.2f} %",
-        "; ".join(f"{n}: RMS deviation {b['rms_deviation_rad']:.3g} rad, IAE +{b['iae_increase_pct']:.2f} %"
+        + f"RMS deviation {h['rms_deviation_rad']:.3g} rad, IAE {h['iae_increase_pct']:+.2f} %",
+        "; ".join(f"{n}: RMS deviation {b['rms_deviation_rad']:.3g} rad, IAE {b['iae_increase_pct']:+.2f} %"
                   for n, b in sensitivity.items()),
     )
 

@@ -16,12 +16,12 @@ scenario; docs/designs.md): no stored weight is trusted.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from controllers.design import DESIGNS
+from twin.errors import ParameterError
 from twin.runs.design_set import HAND, MATCHED, STORED, DesignSet, hand_designs
 from twin.scenario import Scenario
 
@@ -40,7 +40,8 @@ def resolve_designs(scenario: Scenario, names: Sequence[str] = DESIGNS, *, store
         (the effort-matched designs) or ``"hand"`` (the ``[design]`` weights).
     allow_uncertified
         ``--allow-uncertified``: a stored design whose loop is not certified
-        runs (flagged) instead of being refused.
+        runs (flagged) instead of being refused; only with ``stored`` (a
+        designed set is never refused: its uncertified designs run flagged).
     comparison
         A :class:`~twin.paper.comparison.study.Comparison` already run on
         ``scenario``: its matched designs are taken instead of matching again.
@@ -53,17 +54,21 @@ def resolve_designs(scenario: Scenario, names: Sequence[str] = DESIGNS, *, store
     Raises
     ------
     ParameterError
-        Bad input: a stored file that does not fit or whose loop is refused,
+        Bad input: ``allow_uncertified`` without ``stored``; a stored file that does not fit or whose loop is refused,
         a specification that cannot be designed, a budget that cannot be matched.
     """
+    if allow_uncertified and stored is None:
+        from twin.runs.stored_designs import ALLOW_OPTION, DESIGN_OPTION
+
+        raise ParameterError(ALLOW_OPTION, True, f"{DESIGN_OPTION} FILE with it: it lets a stored design whose loop "
+                                                 f"is not certified run; designed sets run (flagged) without it")
     if stored is not None:
         from twin.runs.stored_designs import load_designs
 
         designs = load_designs(stored, scenario, names=names, allow_uncertified=allow_uncertified)
         return DesignSet(STORED, designs, origin=str(stored), allow_uncertified=allow_uncertified)
     if (source or scenario.comparison.reproduce_designs) == HAND:
-        return dataclasses.replace(hand_designs(scenario, names, on_design=on_design),
-                                   allow_uncertified=allow_uncertified)
+        return hand_designs(scenario, names, on_design=on_design)
     designs = {}
     for name in names:
         start = time.perf_counter()
@@ -75,4 +80,4 @@ def resolve_designs(scenario: Scenario, names: Sequence[str] = DESIGNS, *, store
             designs[name] = match_design(scenario, name).design
         if on_design is not None:
             on_design(name, designs[name], time.perf_counter() - start)
-    return DesignSet(MATCHED, designs, allow_uncertified=allow_uncertified)
+    return DesignSet(MATCHED, designs)

@@ -8,6 +8,7 @@ from typing import Callable, Iterable, Mapping
 from twin.paper.claims import Verdict
 from twin.presentation.tables import markdown_table
 from twin.runs.closed_loop import effects_label
+from twin.runs.design_set import CERTIFIED_WORDS, CHECK_WORDS, OUTCOME, STORED, DesignSet
 from twin.runs.folder import RunKey
 from twin.runs.metrics import METRIC_KEYS, StepMetrics
 from twin.runs.mismatch import LoadAngleGap
@@ -38,18 +39,28 @@ def margin_cells(margins: list[dict] | None) -> tuple[str, str, str]:
             f"{_margin(delay['delay_margin_samples']):.3g} ({delay['tolerated_delay_samples']} tolerated)")
 
 
-def controllers_section(controllers: Mapping[str, dict]) -> list[str]:
-    """The designs: objective, certificate, fastest pole, the loop's margins, gains."""
+def controllers_section(controllers: Mapping[str, dict], design_set: DesignSet) -> list[str]:
+    """The designs: objective, certified (every check of ``design_set``), fastest pole, margins, gains.
+
+    The fastest pole is the design model's, at the vertices, from its
+    certificate: for a stored design the file's value, labelled so (not
+    recomputed from the stored gains).
+    """
     rows = []
     for name, c in controllers.items():
-        cert, loop = c["certificate"], c.get("loop_certificate") or {}
-        fastest = max((p["max_pole_magnitude"] for p in cert["vertices"]), default=None)
+        cert, loop = c.get("certificate") or {}, c.get("loop_certificate") or {}
+        fastest = max((p["max_pole_magnitude"] for p in cert.get("vertices", ())), default=None)
+        if fastest is not None and design_set.source == STORED:
+            fastest = f"{fastest:.6g} (as stored, not recomputed)"
+        failed = design_set.failed_checks(name)
         rows.append((name, c["objective"], c[c["objective"]], c["solver_status"],
-                     "yes" if cert["ok"] else "NO: " + "; ".join(cert["failures"]), fastest,
+                     CERTIFIED_WORDS[not failed] + ("" if not failed else ": " + "; ".join(
+                         f"{CHECK_WORDS[f.name]} {OUTCOME[f.holds]}" for f in failed)),
+                     "not run" if fastest is None else fastest,
                      *margin_cells(loop.get("margins")),
                      "[" + ", ".join(f"{k:.4g}" for row in c["K"] for k in row) + "]"))
-    return markdown_table(("controller", "objective", "value", "solver", "certified", "fastest pole (rad/s)",
-                           *MARGIN_HEADER, "K"), rows)
+    return markdown_table(("controller", "objective", "value", "solver", "certified",
+                           "fastest design-model pole (rad/s)", *MARGIN_HEADER, "K"), rows)
 
 
 def metrics_section(metrics: Mapping[RunKey, StepMetrics], cases: Iterable[str], *,
@@ -83,9 +94,11 @@ def verdicts_section(verdicts: Iterable[Verdict], *, label: Callable[[str], str]
 def reproduce_report(*, scenario: Scenario, controllers: Mapping[str, dict],
                      metrics: Mapping[RunKey, StepMetrics], gaps: Mapping[tuple[str, str], LoadAngleGap],
                      verdicts: Iterable[Verdict], figures: Mapping[str, str], videos: Iterable[str] = (),
-                     cases: Iterable[str], designs: Iterable[str] = (), fair: Iterable[str] = ()) -> str:
-    """The whole ``report.md`` (figures referenced by their run-folder paths); ``designs`` the design
-    set's section (:meth:`twin.runs.design_set.DesignSet.report_section`), before the claims."""
+                     cases: Iterable[str], design_set: DesignSet, designs: Iterable[str] = (),
+                     fair: Iterable[str] = ()) -> str:
+    """The whole ``report.md`` (figures referenced by their run-folder paths); ``design_set`` the
+    designs that ran, ``designs`` its section (:meth:`twin.runs.design_set.DesignSet.report_section`
+    and notes), before the claims."""
     cases = tuple(cases)
     sc = scenario
     lines = [
@@ -106,7 +119,7 @@ def reproduce_report(*, scenario: Scenario, controllers: Mapping[str, dict],
         *fair,
         "## Controllers",
         "",
-        *controllers_section(controllers),
+        *controllers_section(controllers, design_set),
         "",
         "## Figures",
         "",

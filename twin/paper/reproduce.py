@@ -22,7 +22,7 @@ from twin.process.progress import Progress
 from twin.review import write_session
 from twin.runs.closed_loop import run_closed_loop
 from twin.paper.design_set import resolve_designs
-from twin.runs.design_set import DesignSet
+from twin.runs.design_set import MATCHED, DesignSet
 from twin.runs.designs import controllers_json
 from twin.runs.folder import (COMPARISON_FILE, CONTROLLERS_FILE, EFFORT_DIR, FIGURE_DIR, METRICS_FILE, PLANTS,
                               REPORT_FILE, SCENARIO_FILE, SESSION_FILE, TRAJECTORY_DIR, VIDEO_DIR, RunKey,
@@ -151,8 +151,10 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
         figures["Model mismatch"] = f"{FIGURE_DIR}/{MISMATCH_FIGURE}"
 
         doc, fair = write_comparison(run, comparison)
-        designs_text = [*design_set.report_section(),
-                        *([f"{counts_effort_note(doc)}.", ""] if design_set.source == "matched" else [])]
+        matched = design_set.source == MATCHED
+        if not matched:
+            fair = other_designs_fair_section(doc, design_set)
+        designs_text = [*design_set.report_section(), *([f"{counts_effort_note(doc)}.", ""] if matched else [])]
 
         verdicts = []
         sensitivity = backlash_costs(scenario, designs, trajectories, metrics, case=scenario.box.paper_case())
@@ -175,12 +177,30 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
 
         run.write_text(REPORT_FILE, reproduce_report(
             scenario=scenario, controllers=controllers, metrics=metrics, gaps=gaps, verdicts=verdicts,
-            figures=figures, videos=videos, cases=cases, designs=designs_text, fair=fair))
+            figures=figures, videos=videos, cases=cases, design_set=design_set, designs=designs_text, fair=fair))
         write_session(run.partial, title=run.final.name)
         final = run.final
     return ReproduceResult(path=final, runs=n_runs, seconds=progress.elapsed, paper_case=paper,
                            verdicts=tuple(verdicts), metrics=metrics, comparison_seconds=comparison_seconds,
                            designs=design_set)
+
+
+#: What the fair comparison's files and section are when the design set run is not the matched one.
+NOT_THE_DESIGNS_RUN = "of the effort-matched designs, not of the designs run"
+
+
+def other_designs_fair_section(doc: Mapping, design_set: DesignSet) -> list[str]:
+    """The "Fair comparison" section of a folder whose design set is not the matched one (docs/designs.md):
+    headed as the comparison of the effort-matched designs, the designs run named, the sentence on
+    ``trajectories/`` as the same designs left out."""
+    from twin.paper.comparison.presentation import FRONT_FIGURE, fair_comparison_section
+
+    body = fair_comparison_section(doc, figure=f"{FIGURE_DIR}/{FRONT_FIGURE}", same_designs=False)
+    return [f"## Fair comparison ({NOT_THE_DESIGNS_RUN})", "",
+            f"This section, `{COMPARISON_FILE}` and `{EFFORT_DIR}/` are {NOT_THE_DESIGNS_RUN}: the designs run "
+            f"(`{CONTROLLERS_FILE}`, `{TRAJECTORY_DIR}/`, the claims above) are the design set "
+            f"`{design_set.source}` (Designs, above), whose `W_e` and certified words may differ from these.",
+            *body[1:]]
 
 
 def backlash_costs(scenario: Scenario, designs: Mapping, trajectories: Mapping[RunKey, object],
@@ -239,6 +259,14 @@ def verdict_line(v: Verdict) -> VerdictLine:
                        text=f"{v.claim} ({v.plant}): {v.measured}")
 
 
+def summary_files(design_set: DesignSet | None) -> tuple[FileEntry, ...]:
+    """:data:`SUMMARY_FILES`, the fair comparison's said to be of the matched designs when the set run is another."""
+    if design_set is None or design_set.source == MATCHED:
+        return SUMMARY_FILES
+    return tuple(FileEntry(f.relpath, f"{f.what}, {NOT_THE_DESIGNS_RUN}")
+                 if f.relpath in (COMPARISON_FILE, EFFORT_DIR) else f for f in SUMMARY_FILES)
+
+
 def reproduce_summary(result: ReproduceResult, *, label: str | None = None) -> Summary:
     """The terminal summary of a finished :func:`reproduce` (:mod:`twin.presentation.summary`)."""
     label = label or result.paper_case
@@ -246,4 +274,4 @@ def reproduce_summary(result: ReproduceResult, *, label: str | None = None) -> S
         command="reproduce", headline=f"{result.runs} runs in {result.seconds:.1f} s",
         designs=() if result.designs is None else result.designs.lines(), folder=result.path, verdicts=tuple(verdict_line(v) for v in result.verdicts),
         table=key_metrics_table(result.metrics, case=result.paper_case, title=f"Key metrics at {label}"),
-        files=SUMMARY_FILES, next_steps=(f"belt-twin review {result.path}",))
+        files=summary_files(result.designs), next_steps=(f"belt-twin review {result.path}",))

@@ -76,18 +76,20 @@ def design_checks(design) -> tuple[DesignCheck, ...]:
     """The design-model certificate and the loop certificate (with and without friction) of ``design``.
 
     ``design`` is a :class:`~controllers.design.Design` or a
-    :class:`~twin.runs.stored_designs.StoredDesign` (whose design-model
-    certificate is the stored one, said so, and whose loop certificate was recomputed: a fourth
-    check says whether the stored loop certificate agrees with it).
+    :class:`~twin.runs.stored_designs.StoredDesign`, whose design-model
+    certificate is not recomputed (its check "not run", the file's word in
+    its detail: so a stored design is not certified) and whose loop
+    certificate was recomputed: a fourth check says whether the stored loop
+    certificate agrees with it.
     """
     cert = design.certificate
     stored = getattr(design, "stored", False)
-    if cert is None:
+    if stored:
+        model = DesignCheck(DESIGN_MODEL, None, stored_model_word(cert))
+    elif cert is None:
         model = DesignCheck(DESIGN_MODEL, None, "not computed")
     else:
-        where = " (as stored, not recomputed)" if stored else ""
-        model = DesignCheck(DESIGN_MODEL, bool(cert.ok),
-                            (cert.failures[0] if cert.failures else "every check") + where)
+        model = DesignCheck(DESIGN_MODEL, bool(cert.ok), cert.failures[0] if cert.failures else "every check")
     loop = design.loop_certificate
     checks = (model, _loop_check(loop, True), _loop_check(loop, False))
     if loop is not None and not loop.ok and all(c.holds for c in checks[1:]):  # a failure of no spectral check
@@ -96,6 +98,14 @@ def design_checks(design) -> tuple[DesignCheck, ...]:
         return checks
     why = design.disagreement
     return (*checks, DesignCheck(STORED_LOOP, why is None, why or "recomputed from the stored gains"))
+
+
+def stored_model_word(cert) -> str:
+    """What a stored design-model certificate said, never checked here (its check is "not run")."""
+    if cert is None:
+        return "not recomputed; the file records no certificate"
+    said = "ok" if cert.ok else "not ok" + (f" ({cert.failures[0]})" if cert.failures else ", no failure named")
+    return f"not recomputed; the file's word was {said}"
 
 
 def is_certified(checks: Sequence[DesignCheck]) -> bool:

@@ -16,7 +16,8 @@ the plant's friction, is not certified stable is refused (the design, the
 check, the spectral radius), and so is a stored loop certificate that
 disagrees with the recomputed one; ``allow_uncertified`` (``--allow-uncertified``)
 runs either, flagged as not certified (:mod:`twin.runs.design_set`). The
-design-model certificate is the stored one (said so wherever it is shown).
+design-model certificate is not recomputed: its check is "not run" (the
+file's word shown beside it), so a stored design is never "certified".
 """
 
 from __future__ import annotations
@@ -114,9 +115,9 @@ class StoredDesign:
         """The entry as it was read, its loop certificate and ``certified`` the recomputed ones."""
         if self.loop_certificate is None:
             return self.entry
-        cert = self.certificate
-        return {**self.entry, "certified": bool(cert is not None and cert.ok and self.loop_certificate.ok
-                                                and self.disagreement is None),
+        from twin.runs.design_set import design_checks, is_certified
+
+        return {**self.entry, "certified": is_certified(design_checks(self)),
                 "loop_certificate": self.loop_certificate.to_dict()}
 
 
@@ -175,6 +176,27 @@ def _refuse(path, field: str, value, expected: str) -> ParameterError:
     return ParameterError(f"{DESIGN_OPTION} {path}: {field}", value, expected)
 
 
+def _is_number(x) -> bool:
+    return not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(x)
+
+
+def _check_numbers(path, name: str, entry: dict) -> None:
+    """The entry's gains, ``spec.W_e`` and velocity filter are finite numbers (one line naming the field if not)."""
+    K = entry.get("K")
+    rows = K if isinstance(K, list) and all(isinstance(r, list) for r in K) else [K]
+    if not all(isinstance(r, list) and r and all(_is_number(k) for k in r) for r in rows):
+        raise _refuse(path, f"{name}.K", K, "a list of finite gains, one per state ([[k1, k2, ...]])")
+    spec = entry.get("spec")
+    if not isinstance(spec, dict):
+        raise _refuse(path, f"{name}.spec", None if spec is None else type(spec).__name__,
+                      "the design's specification, an object with its W_e")
+    if not _is_number(spec.get("W_e")) or spec["W_e"] <= 0:
+        raise _refuse(path, f"{name}.spec.W_e", spec.get("W_e"), "the tracking weight, a finite number > 0")
+    tau = entry.get("velocity_filter_time_constant", 0.0)
+    if not _is_number(tau) or tau < 0:
+        raise _refuse(path, f"{name}.velocity_filter_time_constant", tau, "a finite time constant >= 0 s")
+
+
 def load_designs(path: str | Path, scenario: Scenario, *, names: Sequence[str] | None = None,
                  allow_uncertified: bool = False) -> dict[str, StoredDesign]:
     """The designs of ``path`` (a ``controllers.json``), checked against ``scenario``.
@@ -226,6 +248,7 @@ def load_designs(path: str | Path, scenario: Scenario, *, names: Sequence[str] |
                     or not all(math.isclose(a, b, rel_tol=1e-9) for a, b in zip(got, poles))):
                 raise _refuse(path, f"{name}.bristle_poles", got,
                               f"the scenario's linearization gains {[round(p, 6) for p in poles]} 1/s")
+        _check_numbers(path, name, entry)
         design = StoredDesign(name=name, entry=entry)
         try:
             design.runtime_controller(torque_limit=None)  # the gains and the rest, checked by the law itself

@@ -29,7 +29,8 @@ the tracking weight ``W_e`` free and every other weight common to the three
 ``W_u``; each design keeps its pole region), tuned so that the paper's step on
 the twin at the paper's case peaks at ``budget_fraction`` of the torque limit.
 
-- ``reproduce_designs``: which designs ``belt-twin reproduce`` runs and judges:
+- ``reproduce_designs``: the design set every command that runs designs
+  runs (``design``, ``simulate``, ``validate``, ``reproduce``; docs/designs.md):
   ``"matched"`` (default) or ``"hand"`` (the hand-weighted ``[design]`` ones).
 - ``tolerance``: the root search on the nonlinear reduced model (the first
   ``tuning_horizon`` s of the step: the peak comes within 0.15 s) stops within

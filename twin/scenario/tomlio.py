@@ -92,8 +92,8 @@ def dataclass_from_dict(cls, data: dict, prefix: str = "", base=None):
         kwargs[key] = _convert(path, hints[key], value, default)
     try:
         return dataclasses.replace(base, **kwargs) if base is not None else cls(**kwargs)
-    except ParameterError as err:
-        raise (err.within(prefix) if prefix else err) from None
+    except ParameterError as err:  # a section that names its own fields in full is not prefixed again
+        raise (err.within(prefix) if prefix and not err.name.startswith(f"{prefix}.") else err) from None
     except ValueError as err:  # another package's error of the same shape (controllers.errors.SpecError)
         if not all(hasattr(err, a) for a in ("name", "value", "expected")):
             raise

@@ -114,7 +114,8 @@ def summarize(records: Sequence[dict], controllers: Sequence[str]) -> dict:
     with the sample's parameters, the status and its cause. ``mismatch``
     distributions are over the samples with a mismatch (twin completed,
     prediction converging); ``unpredicted`` counts the others among the
-    completed twin runs.
+    completed twin runs. Over no sample, ``failed`` and ``failed_fraction``
+    are ``None`` (nothing was run), not 0.
     """
     per, failures = {}, []
     for name in controllers:
@@ -143,9 +144,9 @@ def summarize(records: Sequence[dict], controllers: Sequence[str]) -> dict:
                                  "cause": c["twin"]["cause"], "fault_injected": rec["fault"],
                                  "parameters": rec["parameters"]})
         n = len(records)
-        failed = n - statuses[RunStatus.OK.value]
+        failed = n - statuses[RunStatus.OK.value] if n else None  # of no sample: not run, not 0
         per[name] = {"samples": n, "statuses": statuses, "failed": failed,
-                     "failed_fraction": failed / n if n else 0.0, "unpredicted": unpredicted,
+                     "failed_fraction": failed / n if n else None, "unpredicted": unpredicted,
                      "performance": {k: _distribution(v) for k, v in perf.items()},
                      "mismatch": {k: _distribution(v) for k, v in mism.items()}}
     failures.sort(key=lambda f: (f["sample"], list(controllers).index(f["controller"])))

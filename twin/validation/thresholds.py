@@ -37,7 +37,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from twin.scenario.validation_settings import Thresholds
-from twin.validation.consistency import ConsistencyResult
+from twin.validation.consistency import ConsistencyResult, PairStatus
 from twin.validation.montecarlo import worst_mismatch
 
 EXIT_OK, EXIT_EXCEEDED = 0, 1
@@ -79,14 +79,27 @@ def consistency_verdicts(result: ConsistencyResult, thresholds: Thresholds) -> l
     problems = result.problems
     loop_problems = [p for p in problems if p.startswith("closed loop")]
     gap = result.gap_worst
+    pairs = result.closed_loop
+    compared = [p for p in pairs if p.status is PairStatus.COMPARED]
+    skipped = [p for p in pairs if p.status is PairStatus.NOT_COMPARABLE]
+    controllers = list(dict.fromkeys(p.controller for p in pairs))
+    unrun = [c for c in controllers if not any(p.controller == c for p in compared)
+             and all(p.status is PairStatus.NOT_COMPARABLE for p in pairs if p.controller == c)]
+    detail = (f"worst max |theta_l gap| over {len(compared)} of {len(pairs)} controller x case pairs, "
+              f"those compared ({', '.join(c for c in controllers if c not in unrun) or 'none'})")
+    if skipped:
+        detail += "; not comparable (both plants diverged): " + ", ".join(f"{p.controller} at {p.case}"
+                                                                          for p in skipped)
     return [
         Verdict("consistency.linearization", "all", lin, thresholds.linearization_rel_error,
                 lin <= thresholds.linearization_rel_error,
                 f"worst relative error of the twin's A, B2 and belt mode over {len(result.linearization)} cases"),
-        Verdict("consistency.closed_loop", "all", gap, thresholds.consistency_gap_rad, not loop_problems,
-                "; ".join(loop_problems) if loop_problems else
-                f"worst max |theta_l gap| over {sum(p.max_gap_rad is not None for p in result.closed_loop)} "
-                "compared controller x case pairs"),
+        Verdict("consistency.closed_loop", "all", gap, thresholds.consistency_gap_rad,
+                False if loop_problems else (True if compared else None),
+                "; ".join(loop_problems) if loop_problems else detail if compared else f"not run: {detail}"),
+        *(Verdict("consistency.closed_loop", c, None, thresholds.consistency_gap_rad, None,
+                  f"not run: no pair of {c} comparable, both plants diverged at "
+                  + ", ".join(p.case for p in pairs if p.controller == c)) for c in unrun),
     ]
 
 

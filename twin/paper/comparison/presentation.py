@@ -189,8 +189,9 @@ def counts_effort_note(doc: Mapping) -> str:
             f"effort. The verdicts at equal effort are the fair comparison's, below")
 
 
-def fair_comparison_section(doc: Mapping, *, figure: str) -> list[str]:
-    """The report's "Fair comparison" section (a ``##`` heading and its body)."""
+def fair_comparison_section(doc: Mapping, *, figure: str, same_designs: bool = True) -> list[str]:
+    """The report's "Fair comparison" section (a ``##`` heading and its body); ``same_designs``
+    false: the folder's ``trajectories/`` are of other designs, the sentence on them left out."""
     fam = doc["family"]
     lines = [
         "## Fair comparison",
@@ -202,9 +203,10 @@ def fair_comparison_section(doc: Mapping, *, figure: str) -> list[str]:
         f"`W_e` found by a bracketed root search on the nonlinear reduced model and confirmed on the twin. "
         f"Everything below is judged on {fam['judged_on']}: at the paper's case "
         f"`{doc['paper_case']}` and at each design's worst vertex (largest IAE); backlash: the same twin "
-        f"with the gap closed. The same designs with encoder counts (`trajectories/`) peak higher: a "
-        f"one-count step is a velocity spike the law turns into a torque spike; both peaks and the torque "
-        f"energy ({doc['torque_energy']}) are given. A run is saturated when "
+        f"with the gap closed. "
+        + ("The same designs with encoder counts (`trajectories/`) peak higher: a one-count step is a velocity "
+           "spike the law turns into a torque spike; both peaks and " if same_designs else "Both peaks and ")
+        + f"the torque energy ({doc['torque_energy']}) are given. A run is saturated when "
         f"{doc['saturation']['rule']} (rtol "
         f"{doc['saturation']['rtol']:g}): its peak is the limit and measures no effort.",
         "",
@@ -257,7 +259,7 @@ def compare_summary(doc: Mapping, *, folder, seconds: float, designs: tuple[str,
         counts = d["effort"]["paper_case"]["encoder_counts"]
         rows.append((name, cell(d["W_e"], 4), cell(d["twin_peak_torque_nm"]),
                      cell(counts["peak_torque_nm"]) + (" sat." if counts["saturated"] else ""), cell(pc["iae"]),
-                     cell(pc["settling_time_s"]), cell(pc["overshoot_pct"]), f"+{b['iae_increase_pct']:.1f} %",
+                     cell(pc["settling_time_s"]), cell(pc["overshoot_pct"]), f"{b['iae_increase_pct']:+.1f} %",
                      c["status"] + (", relies on friction" if c["relies_on_friction"] else "")))
     table = MetricTable(title=f"Matched designs: effort {doc['budget_nm']:.3g} N m on the twin at {doc['paper_case']}",
                         header=("design", "W_e", "effort (N m)", "counts peak", "IAE (rad s)", "settling (s)",
