@@ -39,3 +39,14 @@ def test_a_gap_that_changes_no_run_is_not_run():
     some = {**none, "rms_deviation_rad": 1e-3, "max_deviation_rad": 2e-3, "iae_increase": 1e-3}
     assert backlash_sensitivity_verdict({"hinf": none, "hinf_backlash": some, "robust_lq": some},
                                         plant="twin", case="vertex1").holds is True
+
+
+def test_an_iae_decrease_is_printed_with_its_own_sign():
+    """A closed gap that costs IAE reads ``-0.10 %``, never ``+-0.10 %``."""
+    base = {"rms_deviation_rad": 1e-3, "max_deviation_rad": 2e-3, "iae_increase": -1e-3}
+    v = backlash_sensitivity_verdict({"hinf": {**base, "iae_increase_pct": -0.1},
+                                      "hinf_backlash": {**base, "iae_increase": 1e-3, "iae_increase_pct": 0.25},
+                                      "robust_lq": {**base, "iae_increase": 1e-3, "iae_increase_pct": 0.0}},
+                                     plant="twin", case="vertex1")
+    assert v.measured.endswith("IAE -0.10 %") and "+-" not in v.evidence
+    assert "hinf_backlash: RMS deviation 0.001 rad, IAE +0.25 %" in v.evidence and "IAE +0.00 %" in v.evidence

@@ -96,6 +96,27 @@ def test_the_effort_runs_are_in_the_run_folder_at_the_budget(run_dir):
     assert "these runs read the encoder counts and peak at `hinf`" in report and "not at equal effort" in report
 
 
+def test_a_folder_of_other_designs_says_its_fair_comparison_is_of_the_matched_ones(run_dir):
+    """With the hand or stored set run, the comparison's section and files are labelled as of the matched
+    designs, and the sentence on ``trajectories/`` as the same designs appears only for the matched set."""
+    from twin.paper.reproduce import NOT_THE_DESIGNS_RUN, SUMMARY_FILES, other_designs_fair_section, summary_files
+    from twin.runs.design_set import HAND, MATCHED, DesignSet
+
+    run_dir, _ = run_dir
+    same = "The same designs with encoder counts (`trajectories/`) peak higher"
+    assert same in (run_dir / "report.md").read_text()  # the matched set: they are the same designs
+    doc = json.loads((run_dir / "comparison.json").read_text())
+    hand = DesignSet(HAND, {})
+    section = other_designs_fair_section(doc, hand)
+    assert section[0] == "## Fair comparison (of the effort-matched designs, not of the designs run)"
+    assert "design set `hand`" in section[2] and "`comparison.json` and `effort/` are " in section[2]
+    assert not any(same in line for line in section) and "Verdicts at equal effort:" in section
+    assert summary_files(DesignSet(MATCHED, {})) == SUMMARY_FILES
+    said = {f.relpath: f.what for f in summary_files(hand)}
+    assert said["comparison.json"].endswith(NOT_THE_DESIGNS_RUN) and said["effort"].endswith(NOT_THE_DESIGNS_RUN)
+    assert not said["trajectories"].endswith(NOT_THE_DESIGNS_RUN)
+
+
 def test_rerunning_the_saved_scenario_gives_identical_metrics(run_dir, tmp_path, home):
     run_dir, _ = run_dir
     scenario = load_scenario(run_dir / "scenario.toml")

@@ -121,6 +121,11 @@ TOML_CASES = [
     ("[plant]\nstiffness = 8.45\n", "plant.stiffness", 8.45, "one of the keys"),
     ("[plant.lugre_drive]\nsigma_0 = 10.0\n", "plant.lugre_drive.sigma_0", 10.0, "sigma0"),
     ("plant = 3\n", "plant", 3, "a table"),
+    # sections whose settings name their own fields in full: the section named once, not twice
+    ("[comparison]\nreproduce_designs = \"Matched\"\n", "comparison.reproduce_designs", "Matched", "matched, hand"),
+    ("[comparison]\nfront_points = 1\n", "comparison.front_points", 1, "whole number >= 2"),
+    ("[calibration]\nbound_factor = 0.5\n", "calibration.bound_factor", 0.5, "> 1"),
+    ("[excitation]\nramp_fraction = 2.0\n", "excitation.ramp_fraction", 2.0, "(0, 1)"),
 ]
 
 

@@ -174,9 +174,14 @@ def test_no_samples_is_a_monte_carlo_not_run_never_holds(home, tmp_path, capsys)
     printed = capsys.readouterr().out
     assert not re.search(r"^  holds +\S+ +monte_carlo\.failed", printed, flags=re.M)
     assert re.search(r"^  not run +hinf +monte_carlo\.failed: not run: 0 samples", printed, flags=re.M)
+    report = (out / "report.md").read_text()
     if code == 0:  # the headline says what did not run
         assert "every threshold that ran holds, not run: monte_carlo.failed" in printed.splitlines()[0]
-    assert "Not run: 0 samples" in (out / "report.md").read_text()
+        assert "**PASS of what ran** (exit code 0); not run: monte_carlo.failed. " in report
+    assert "**PASS**" not in report
+    assert "Not run: 0 samples" in report
+    for s in doc["monte_carlo"]["summary"]["controllers"].values():  # of no sample: null, not 0
+        assert s["samples"] == 0 and s["failed"] is None and s["failed_fraction"] is None
 
 
 def test_a_bad_validation_setting_is_exit_2(home, tmp_path, capsys):

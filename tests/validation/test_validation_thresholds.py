@@ -36,8 +36,8 @@ def test_bad_thresholds_are_refused(field, value, expected):
         Thresholds(**{field: value})
 
 
-def _pair(gap, status=PairStatus.COMPARED):
-    return PairResidual(controller="c", case="nominal", status=status, max_gap_rad=gap, rms_gap_rad=gap,
+def _pair(gap, status=PairStatus.COMPARED, controller="c", case="nominal"):
+    return PairResidual(controller=controller, case=case, status=status, max_gap_rad=gap, rms_gap_rad=gap,
                         twin_failure=None, reduced_failure=None if status is PairStatus.COMPARED else "x")
 
 
@@ -54,6 +54,28 @@ def test_consistency_verdicts_hold_below_and_fail_above_their_tolerances():
     assert exit_code(consistency_verdicts(_consistency(5e-4, [_pair(1.1e-3)]), th)) == 1
     one = consistency_verdicts(_consistency(5e-4, [_pair(1e-4), _pair(None, PairStatus.ONE_DIVERGED)]), th)
     assert not one[1].holds and "only one plant diverged" in one[1].detail
+
+
+def test_a_controller_whose_every_pair_is_not_comparable_is_not_run_for_it():
+    """Both plants diverged at every case of ``h``: its consistency did not run, said so, never a smaller count."""
+    th = Thresholds()
+    pairs = [_pair(1e-4, controller="c", case=k) for k in ("v1", "v2")]
+    pairs += [_pair(None, PairStatus.NOT_COMPARABLE, controller="h", case=k) for k in ("v1", "v2")]
+    verdicts = consistency_verdicts(_consistency(5e-4, pairs), th)
+    assert [(v.subject, v.holds) for v in verdicts[1:]] == [("all", True), ("h", None)]
+    assert "over 2 of 4 controller x case pairs, those compared (c)" in verdicts[1].detail
+    assert "not comparable (both plants diverged): h at v1, h at v2" in verdicts[1].detail
+    assert verdicts[2].outcome == "not run" and verdicts[2].detail == (
+        "not run: no pair of h comparable, both plants diverged at v1, v2")
+    assert exit_code(verdicts) == 0  # not run does not fail
+    # one comparable pair of h: it ran for h (its other pair named), no verdict of its own
+    pairs[2] = _pair(2e-4, controller="h", case="v1")
+    verdicts = consistency_verdicts(_consistency(5e-4, pairs), th)
+    assert [(v.subject, v.holds) for v in verdicts[1:]] == [("all", True)]
+    assert "not comparable (both plants diverged): h at v2" in verdicts[1].detail
+    # nothing comparable at all: the check fails (no controller stabilizes the pair)
+    none = [_pair(None, PairStatus.NOT_COMPARABLE, controller="h", case="v1")]
+    assert consistency_verdicts(_consistency(5e-4, none), th)[1].holds is False
 
 
 def _record(status, mismatch):

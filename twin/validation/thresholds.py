@@ -94,9 +94,8 @@ def consistency_verdicts(result: ConsistencyResult, thresholds: Thresholds) -> l
         Verdict("consistency.linearization", "all", lin, thresholds.linearization_rel_error,
                 lin <= thresholds.linearization_rel_error,
                 f"worst relative error of the twin's A, B2 and belt mode over {len(result.linearization)} cases"),
-        Verdict("consistency.closed_loop", "all", gap, thresholds.consistency_gap_rad,
-                False if loop_problems else (True if compared else None),
-                "; ".join(loop_problems) if loop_problems else detail if compared else f"not run: {detail}"),
+        Verdict("consistency.closed_loop", "all", gap, thresholds.consistency_gap_rad, not loop_problems,
+                "; ".join(loop_problems) if loop_problems else detail),  # nothing compared is a problem
         *(Verdict("consistency.closed_loop", c, None, thresholds.consistency_gap_rad, None,
                   f"not run: no pair of {c} comparable, both plants diverged at "
                   + ", ".join(p.case for p in pairs if p.controller == c)) for c in unrun),
