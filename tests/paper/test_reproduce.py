@@ -117,6 +117,18 @@ def test_a_folder_of_other_designs_says_its_fair_comparison_is_of_the_matched_on
     assert not said["trajectories"].endswith(NOT_THE_DESIGNS_RUN)
 
 
+def test_compares_backlash_iae_cell_carries_its_own_sign(run_dir):
+    """``compare``'s table: a gap that lowers the IAE reads ``-0.1 %``, never ``+-0.1 %``."""
+    from twin.paper.comparison.presentation import compare_summary
+
+    run_dir, _ = run_dir
+    doc = json.loads((run_dir / "comparison.json").read_text())
+    doc["designs"]["hinf"]["backlash"]["iae_increase_pct"] = -0.1
+    doc["designs"]["robust_lq"]["backlash"]["iae_increase_pct"] = 2.0
+    rows = {r[0]: r for r in compare_summary(doc, folder=run_dir, seconds=1.0).table.rows}
+    assert rows["hinf"][7] == "-0.1 %" and rows["robust_lq"][7] == "+2.0 %"
+
+
 def test_rerunning_the_saved_scenario_gives_identical_metrics(run_dir, tmp_path, home):
     run_dir, _ = run_dir
     scenario = load_scenario(run_dir / "scenario.toml")
