@@ -172,7 +172,7 @@ def test_comparison_synthesis_setting_is_checked():
     from twin.errors import ParameterError
     from twin.scenario.comparison_settings import ComparisonSettings
 
-    assert ComparisonSettings().synthesis == "lmi"
-    assert ComparisonSettings(synthesis="refined").synthesis == "refined"
+    assert ComparisonSettings().synthesis == "refined"  # the default: the comparison runs on the refined designs
+    assert ComparisonSettings(synthesis="lmi").synthesis == "lmi"
     with pytest.raises(ParameterError, match="comparison.synthesis"):
         ComparisonSettings(synthesis="best")

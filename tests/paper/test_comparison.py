@@ -164,20 +164,6 @@ def test_the_matched_designs_run_from_their_controllers_json(folder, tmp_path, i
     assert DesignSpec() == SMALL.design  # the stored designs, not the scenario's hand weights, ran
 
 
-def test_a_map_that_is_not_monotone_stops_the_search_naming_the_points():
-    from twin.paper.comparison.matching import MONOTONE_SLACK, Evaluation, _check_monotone
-
-    rising = [Evaluation(4.0, "reduced", 0.30), Evaluation(8.0, "reduced", 0.40)]
-    _check_monotone("hinf", rising)  # increasing: fine
-    wobble = rising + [Evaluation(9.0, "reduced", 0.40 * (1 - MONOTONE_SLACK / 2))]
-    _check_monotone("hinf", wobble)  # within the stated slack: fine
-    falling = rising + [Evaluation(9.0, "reduced", 0.40 * (1 - 2 * MONOTONE_SLACK))]
-    with pytest.raises(ParameterError) as err:
-        _check_monotone("hinf", falling)
-    assert err.value.name == "comparison.hinf" and "8 ->" in str(err.value) and "9 ->" in str(err.value)
-    assert "not monotone" in str(err.value)
-
-
 def test_simulate_runs_the_matched_design_bit_for_bit(folder, tmp_path, isolated, capsys):
     """Without --design, simulate resolves the same matched design the comparison ran (docs/designs.md)."""
     out = tmp_path / "sim"

@@ -21,7 +21,7 @@ Plain frozen dataclass (no heavy imports: :mod:`twin.scenario` imports it)::
     backoff = 0.01
     bristle_feedback = false
     friction_free_vertices = true
-    synthesis = "lmi"
+    synthesis = "refined"
 
 What "matched" means: each design is one member of a one-parameter family,
 the tracking weight ``W_e`` free and every other weight common to the three
@@ -49,16 +49,13 @@ the twin at the paper's case peaks at ``budget_fraction`` of the torque limit.
   friction to the linearized one: stable without friction by construction.
   ``bristle_feedback = true`` is the paper's full-state law, which cancels the
   friction it models (flagged by the loop certificate as relying on it).
-- ``synthesis``: how each family member's gain is made. ``"lmi"``
-  (default): the paper's common-``X`` LMI gain; ``"refined"``: that gain
+- ``synthesis``: how each family member's gain is made. ``"lmi"``:
+  the paper's common-``X`` LMI gain; ``"refined"`` (default): that gain
   refined on the true worst-case objective over the vertices and the loop
   certificate's dense grid, its bound certified by vertex-dependent Lyapunov
   matrices on a partition of the box (:mod:`controllers.refined`). Either is
-  matched to the budget on its own. ``"refined"`` matches on the paper's
-  scenario, but its effort map is not monotone in ``W_e`` on every scenario
-  (a local optimum per member: on a calibrated scenario ``hinf`` peaks at
-  0.4482 N m at ``W_e`` 16.48 and 0.4377 N m at 17.22), so the default stays
-  the LMI family (docs/controllers.md).
+  matched to the budget on its own (the refined family's effort map need
+  not be monotone in ``W_e``: :mod:`twin.paper.comparison.budget_search`).
 - ``front_points``, ``front_span``: the trade-off front sweeps ``W_e`` over
   ``front_points`` values spaced geometrically from ``front_span[0]`` to
   ``front_span[1]`` times the matched ``W_e`` (plus the matched point).
@@ -110,7 +107,7 @@ class ComparisonSettings:
     backoff: float = 0.01  # K extracted 1 % off the LMI optimum (DesignSpec.backoff)
     bristle_feedback: bool = False  # hinf's family: no feedback of the bristle estimates (HinfSpec)
     friction_free_vertices: bool = True  # hinf's family: the polytope from no friction to the linearized one
-    synthesis: str = "lmi"  # "lmi" | "refined": the family's gains (controllers.refined)
+    synthesis: str = "refined"  # "lmi" | "refined": the family's gains (controllers.refined)
 
     def __post_init__(self):
         p = "comparison"

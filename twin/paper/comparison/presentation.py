@@ -139,14 +139,33 @@ def tightness_table(doc: Mapping) -> list[str]:
     """Per design: the certified bound, the true worst case on the vertices and the dense grid, their ratio."""
     rows = []
     for name, d in doc["designs"].items():
-        r = d.get("synthesis")
+        r, s = d.get("synthesis"), d.get("sampled_loop") or {}
         if r is None:
             continue
         rows.append((name, f"{r['lyapunov']}{', refined' if r['refined'] else ''}", r["objective"],
                      r["lmi_bound"], r["lmi_true_worst_case"], r["certified_bound"], r["true_worst_case"],
-                     r["tightness"], r["points"]))
+                     r["tightness"], s.get("sampled_no_delay"), s.get("sampled_one_sample_delay"), r["points"]))
     return markdown_table(("design", "synthesis", "objective", "LMI bound", "LMI gain: true worst case",
-                           "certified bound", "true worst case", "bound / worst", "points"), rows, fmt=_fmt)
+                           "certified bound", "true worst case", "bound / worst", "sampled loop: worst case",
+                           "sampled, one-sample delay: worst case", "points"), rows, fmt=_fmt)
+
+
+def families_table(doc: Mapping) -> list[str]:
+    """Per design, both families at equal effort: the paper's LMI gain and the refined one (twin, paper's case)."""
+    lmi = doc.get("lmi_family")
+    if lmi is None:
+        return []
+    rows = []
+    for name, d in doc["designs"].items():
+        for label, e, m in (("LMI (common X)", lmi["designs"][name], lmi["designs"][name]["metrics_paper_case"]),
+                            ("refined (judged)", d, d["metrics"]["paper_case"])):
+            r, s = e["synthesis"] or {}, e["sampled_loop"] or {}
+            rows.append((name, label, e["W_e"], e["twin_peak_torque_nm"], m["iae"], m["settling_time_s"],
+                         m["overshoot_pct"], r.get("certified_bound"), r.get("true_worst_case"),
+                         s.get("sampled_no_delay")))
+    return markdown_table(("design", "synthesis", "W_e", "peak (N m)", "IAE (rad s)", "settling (s)",
+                           "overshoot (%)", "certified bound", "true worst case", "sampled loop: worst case"),
+                          rows, fmt=_fmt)
 
 
 def cross_objective_table(doc: Mapping) -> list[str]:
@@ -234,7 +253,10 @@ def fair_comparison_section(doc: Mapping, *, figure: str) -> list[str]:
         "",
         "Tightness: each design's certified bound against the true worst case of its own objective (the "
         "H-infinity norm of its performance channel, or its LQ cost) over its vertices and the loop "
-        "certificate's dense grid (controllers.json `synthesis`).",
+        "certificate's dense grid (controllers.json `synthesis`). The synthesis and the refinement optimize "
+        "the continuous-time design model's norm; the sampled-loop columns score the same channel in the loop "
+        "sampled at the control period (zero-order hold, state feedback at the samples), without and with a "
+        "one-sample computation delay, by the exact discrete-time norm on the same points.",
         "",
         *tightness_table(doc),
         "",
@@ -243,8 +265,21 @@ def fair_comparison_section(doc: Mapping, *, figure: str) -> list[str]:
         "",
         *cross_objective_table(doc),
         "",
+        *_families_section(doc),
     ]
     return lines
+
+
+def _families_section(doc: Mapping) -> list[str]:
+    lmi = doc.get("lmi_family")
+    if lmi is None:
+        return []
+    c = lmi["claim_1"]
+    return ["Both synthesis families at equal effort (each matched to the budget on its own; the twin at the "
+            "paper's case, exact angles: the matching's accepted run). The verdicts above are the refined "
+            "family's; on the paper's LMI family claim 1 "
+            f"{'holds' if c['holds'] else 'does not hold'} ({c['measured']}).", "",
+            *families_table(doc), ""]
 
 
 def compare_summary(doc: Mapping, *, folder, seconds: float, designs: tuple[str, ...] = ()):

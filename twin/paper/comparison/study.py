@@ -15,6 +15,10 @@ beside them with their own effort: a one-count step of an angle is a velocity
 spike the law turns into a torque spike, so their peak is the counts' noise on top
 of the effort (``docs/comparison.md``).
 
+With ``synthesis = "refined"`` (default) the paper's LMI family is matched to
+the same budget too and kept beside it (:mod:`twin.paper.comparison.families`);
+each H-infinity design's performance channel is also scored on the sampled loop.
+
 The worst-vertex comparison is at equal effort only if every design's effort run
 there peaks within ``acceptance`` of the budget without saturating; otherwise it is
 labelled "not at equal effort" (the budget is set at the paper's case).
@@ -33,6 +37,7 @@ from controllers.cross_objective import CrossObjectives, cross_objectives
 from controllers.design import DESIGNS, HINF, Design
 from twin.paper.claims import Verdict, backlash_sensitivity_verdict, converges_earlier
 from twin.paper.comparison.effort import SATURATION_RTOL, Effort, run_effort
+from twin.paper.comparison.families import lmi_family, lmi_settings, sampled_norms
 from twin.paper.comparison.front import (BacklashSensitivity, FrontPoint, backlash_sensitivity,
                                          case_run_task, certificate_status, front_point_task, front_weights)
 from twin.paper.comparison.matching import MatchedDesign, match_design
@@ -74,6 +79,8 @@ class Comparison:
     paper_case: str
     designs: dict[str, DesignComparison]
     cross_objectives: CrossObjectives | None = None  # every matched gain on every design's objective
+    sampled: dict | None = None  # name -> the sampled loop's worst case (families.sampled_norms)
+    lmi_family: dict | None = None  # the LMI family at equal effort (families.lmi_family), if refined is compared
 
     def case_of(self, name: str, which: str) -> str:
         """The case ``which`` (``"paper_case"`` or ``"worst_vertex"``) names for design ``name``."""
@@ -144,6 +151,7 @@ class Comparison:
                                            for w in ("paper_case", "worst_vertex")},
                 "backlash": d.backlash.to_dict(),
                 "synthesis": None if design.synthesis_record is None else design.synthesis_record.to_dict(),
+                "sampled_loop": None if self.sampled is None else self.sampled[name],
                 "certificate": {
                     "status": status, "reason": reason,
                     "design_model_ok": design.certificate.ok,
@@ -163,6 +171,9 @@ class Comparison:
                 for w in ("paper_case", "worst_vertex")}
         if self.cross_objectives is not None:
             out["cross_objectives"] = self.cross_objectives.to_dict()
+        out["synthesis"] = cmp.synthesis
+        if self.lmi_family is not None:
+            out["lmi_family"] = self.lmi_family
         out["verdicts"] = [dataclasses.asdict(v) for v in self.verdicts()]
         return out
 
@@ -214,6 +225,9 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
     progress.total += len(names) * (2 * len(cases) + 1 + n_front)  # match, case runs, backlash, front
     with _executor(workers) as ex:
         matched_f = {name: ex.submit(match_design, scenario, name) for name in names}
+        lmi = lmi_settings(scenario)  # the paper's LMI family, matched beside the refined one
+        lmi_f = {} if lmi is None else {name: ex.submit(match_design, lmi, name) for name in names}
+        progress.total += len(lmi_f)
         matched = {}
         for name in names:
             matched[name] = matched_f[name].result()
@@ -257,11 +271,17 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
                                      pc_m, wv_m, run_effort(pc_traj, limit), run_effort(wv_traj, limit)))
             fronts[name] = tuple(sorted(points, key=lambda p: p.W_e))
         matched = {name: dataclasses.replace(matched[name], design=margins_f[name].result()) for name in names}
+        lmi_matched = {}
+        for name, f in lmi_f.items():
+            lmi_matched[name] = f.result()
+            progress.step(f"LMI family: matched {name}, W_e = {lmi_matched[name].W_e:.4g}")
     designs = {name: DesignComparison(matched=matched[name], worst_vertex=worst[name].name,
                                       runs={c.name: runs[(name, c.name)] for c in cases},
                                       effort_runs={c.name: effort_runs[(name, c.name)] for c in cases},
                                       backlash=backlash[name], front=fronts[name]) for name in names}
-    cross = cross_objectives({n: matched[n].design for n in names},
-                             {n: dense_servo_models(scenario, n) for n in names})
+    dense = {n: dense_servo_models(scenario, n) for n in names}
+    cross = cross_objectives({n: matched[n].design for n in names}, dense)
     return Comparison(scenario=scenario, budget=matched[names[0]].budget, paper_case=paper.name,
-                      designs=designs, cross_objectives=cross)
+                      designs=designs, cross_objectives=cross,
+                      sampled={n: sampled_norms(matched[n].design, dense[n]) for n in names},
+                      lmi_family=lmi_family(lmi_matched, dense, paper.name) if lmi_matched else None)
