@@ -144,6 +144,35 @@ def test_comparison_json_contract(doc, folder):
                 assert peak <= SMALL.plant.torque_limit * (1 + 1e-12)
 
 
+def test_the_refined_designs_are_compared_tight_and_beside_the_lmi_family(doc, folder):
+    """The default family is the refined one: certified within 1.10 of its true worst case, never worse than its
+    LMI start, each on its own objective best or flagged; the LMI family matched to the same budget beside it."""
+    assert doc["synthesis"] == "refined" == SMALL.comparison.synthesis
+    for name in ("hinf", "hinf_backlash"):
+        d = doc["designs"][name]
+        r, s = d["synthesis"], d["sampled_loop"]
+        assert r["refined"] and r["refinement_accepted"] and d["certificate"]["status"] == "certified"
+        assert 1.0 <= r["tightness"] <= 1.10, r
+        assert r["true_worst_case"] <= r["lmi_true_worst_case"]
+        assert s["continuous"] == r["true_worst_case"]
+        assert math.isfinite(s["sampled_no_delay"]) and math.isfinite(s["sampled_one_sample_delay"])
+    assert doc["designs"]["robust_lq"]["sampled_loop"] is None  # a cost, not a norm
+    report = (folder / "report.md").read_text()
+    cross = doc["cross_objectives"]
+    for o in cross["values"]:
+        assert cross["own_is_best"][o] == (cross["own_gap"][o] == 0.0)
+        if not cross["own_is_best"][o]:
+            assert f"no: +{100 * cross['own_gap'][o]:.1f} %" in report
+    lmi = doc["lmi_family"]
+    assert set(lmi["designs"]) == set(doc["designs"])
+    for name, e in lmi["designs"].items():
+        assert not e["synthesis"]["refined"]
+        assert abs(e["twin_peak_torque_nm"] / doc["budget_nm"] - 1) <= SMALL.comparison.acceptance
+        assert e["tuning"][-1]["plant"] == "twin"
+    assert "Both synthesis families at equal effort" in report and "LMI (common X)" in report
+    assert isinstance(lmi["claim_1"]["holds"], bool)
+
+
 def test_an_unreachable_budget_names_the_design_and_the_best_torque():
     sc = dataclasses.replace(SMALL, comparison=ComparisonSettings(W_e_start=0.1, W_e_bounds=(0.05, 0.2)))
     with pytest.raises(ParameterError) as err:
