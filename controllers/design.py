@@ -367,7 +367,7 @@ def _design(*, name: str, spec: HinfSpec | LQSpec, design_spec: DesignSpec, fric
             bound=gamma if cost is None else cost, scaling=sol.scaling, sample_time=T,
             fed_back=None if isinstance(spec, LQSpec) else fed_back_states(x_names, spec),
             margin=design_spec.lmi_margin, tolerance=design_spec.solver_tolerance, design=name,
-            certified=certified)
+            certified=certified, max_boxes=design_spec.partition_boxes)
         gamma, cost = (None, bound) if isinstance(spec, LQSpec) else (bound, None)
     elif spec.refine or spec.lyapunov != "common":
         raise SpecError("dense_grid", (), f"the grid of the true worst case for {name}'s synthesis options")

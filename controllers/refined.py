@@ -41,7 +41,7 @@ from controllers.spec import HinfSpec, LQSpec, PoleRegion
 from controllers.vertex_lmi import Problem, box_analysis, vertex_synthesis
 
 PARTITION_GOAL = 1.05  # the partition stops refining once the bound is within this factor of the true worst case
-MAX_BOXES = 13  # sub-boxes the refined gain's certificate may analyse (1 + 4 + 4 + 4)
+MAX_BOXES = 13  # sub-boxes the refined gain's certificate may analyse (1 + 4 + 4 + 4): DesignSpec.partition_boxes
 
 
 @dataclass(frozen=True)
@@ -105,7 +105,7 @@ def worst_case(points: Sequence[ServoModel], output: PerformanceOutput, K: np.nd
 def apply_options(*, spec: HinfSpec | LQSpec, vertices: Sequence[ServoModel], dense: Sequence[ServoModel],
                   output: PerformanceOutput, K: np.ndarray, bound: float, scaling: Scaling, sample_time: float,
                   fed_back: Sequence[bool] | None, margin: float, tolerance: float, design: str,
-                  certified: bool = True) -> tuple[np.ndarray, float, SynthesisRecord]:
+                  certified: bool = True, max_boxes: int = MAX_BOXES) -> tuple[np.ndarray, float, SynthesisRecord]:
     """The final gain and its certified bound, from the common-``X`` LMI's ``K`` and ``bound``.
 
     ``dense`` are the grid points (with the vertices they are the points of
@@ -132,7 +132,7 @@ def apply_options(*, spec: HinfSpec | LQSpec, vertices: Sequence[ServoModel], de
         boxes = 0
         if r.accepted and certified:
             try:
-                bound, _, boxes = box_analysis(vertices, r.K, goal=PARTITION_GOAL * worst, max_boxes=MAX_BOXES,
+                bound, _, boxes = box_analysis(vertices, r.K, goal=PARTITION_GOAL * worst, max_boxes=max_boxes,
                                                margin=margin, tolerance=tolerance, design=design,
                                                **{**kw, "region": PoleRegion.none()})
                 K = r.K

@@ -308,6 +308,13 @@ class DesignSpec:
         The optimum is flat (1 % above it the decay rate can rise from 0.5
         to 3 1/s) and its ``X`` is on the boundary of every active LMI; the
         effort-matched designs use 0.01 (:mod:`twin.paper.comparison.family`).
+    partition_boxes
+        Sub-boxes the certificate of a refined gain may analyse
+        (:func:`controllers.vertex_lmi.box_analysis`: the whole box, then
+        four more per split of the worst one, while its bound is more than
+        5 % above the true worst case). Every partition certifies the bound
+        on the whole box; more boxes make it tighter. ``1``: the whole box
+        alone (the comparison's front points: their bound is not reported).
     loop
         The certificate of the loop that runs (:class:`LoopCertificateSpec`).
     """
@@ -323,6 +330,7 @@ class DesignSpec:
     torque_margin: float = 0.9
     linear_torque_check: bool = True
     backoff: float = 0.0
+    partition_boxes: int = 13
     loop: LoopCertificateSpec = field(default_factory=LoopCertificateSpec)
 
     def __post_init__(self):
@@ -330,6 +338,9 @@ class DesignSpec:
         if not 0 <= b <= 0.5:
             raise SpecError("backoff", self.backoff, "a fraction in [0, 0.5] above the optimum (0: off)")
         object.__setattr__(self, "backoff", b)
+        n = self.partition_boxes
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise SpecError("partition_boxes", n, "a whole number of sub-boxes >= 1")
         if not isinstance(self.linear_torque_check, bool):
             raise SpecError("linear_torque_check", self.linear_torque_check, "true or false")
         if not isinstance(self.loop, LoopCertificateSpec):

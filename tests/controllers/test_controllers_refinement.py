@@ -145,6 +145,29 @@ def test_synthesis_options_are_checked(field, value):
         HinfSpec(lyapunov="vertex", region=PoleRegion(min_damping=0.3))
 
 
+@pytest.mark.parametrize("value", [0, -1, 2.0, True])
+def test_partition_boxes_is_checked(value):
+    from controllers.spec import DesignSpec
+
+    with pytest.raises(SpecError, match="partition_boxes"):
+        DesignSpec(partition_boxes=value)
+
+
+def test_the_whole_box_alone_certifies_the_same_refined_gain_more_loosely(paper, refined):
+    """``partition_boxes = 1`` (the comparison's front points): the same gain, one analysis, a bound no tighter."""
+    from controllers.spec import DesignSpec
+
+    partitioned = refined["hinf_backlash"]
+    s = _with(paper, lyapunov="vertex", refine=True)
+    s = dataclasses.replace(s, design=dataclasses.replace(s.design, partition_boxes=1))
+    whole = design_one(s, "hinf_backlash", loop=False)
+    assert DesignSpec().partition_boxes == 13
+    assert partitioned.synthesis_record.boxes > 1 and whole.synthesis_record.boxes == 1
+    np.testing.assert_array_equal(whole.K, partitioned.K)  # the refinement does not depend on the partition
+    assert whole.gamma >= partitioned.gamma * (1 - 1e-9) and whole.gamma >= whole.synthesis_record.worst
+    assert whole.certificate.ok
+
+
 def test_cross_objective_table_scores_each_gain_on_each_objective(common):
     from controllers.cross_objective import cross_objectives, embed_gain
     from twin.runs.designs import dense_servo_models

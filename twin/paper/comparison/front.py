@@ -14,7 +14,10 @@ effects but exact angles, like the effort matching
 front is the effort the budget is set on. Each run's
 :class:`~twin.paper.comparison.effort.Effort` (peak, ``integral tau^2 dt``,
 samples at the limit) is kept: a point whose run reaches the torque limit is
-*saturated* there, and its peak measures no effort.
+*saturated* there, and its peak measures no effort. A refined point's bound is
+certified on the whole box alone (:data:`FRONT_PARTITION_BOXES`: the front
+reports its status, not its bound; the partition that makes the matched
+designs' bound tight costs up to 13 dilated solves a point).
 
 **Backlash sensitivity.** The matched design on the twin at the paper's case
 with the gap against the same twin with the gap closed (the slack hinge
@@ -42,6 +45,8 @@ from twin.scenario import Scenario
 from twin.scenario.parameters import InertiaCase
 
 CERTIFIED, UNCERTIFIED, INFEASIBLE, DIVERGED = "certified", "uncertified", "infeasible", "diverged"
+
+FRONT_PARTITION_BOXES = 1  # a front point's refined bound: the whole box, no partition (module docstring)
 
 
 def front_weights(scenario: Scenario, W_e: float) -> tuple[float, ...]:
@@ -85,8 +90,10 @@ def certificate_status(design: Design) -> tuple[str, str | None]:
 def front_point_task(scenario: Scenario, name: str, W_e: float, matched: float,
                      cases: tuple[InertiaCase, InertiaCase]) -> FrontPoint:
     """Design, certify and run one front point (a task for any executor)."""
+    whole_box = dataclasses.replace(scenario, design=dataclasses.replace(
+        scenario.design, partition_boxes=FRONT_PARTITION_BOXES))
     try:
-        design = family_design(scenario, name, W_e, strict=False)
+        design = family_design(whole_box, name, W_e, strict=False)
     except ParameterError as err:
         return FrontPoint(W_e, W_e == matched, INFEASIBLE, err.expected, None, None, None)
     status, reason = certificate_status(design)
