@@ -35,8 +35,12 @@ def home(tmp_path_factory):
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory, home):
     out = tmp_path_factory.mktemp("runs") / "paper"
-    # the fair comparison's fronts at two points (their own tests: tests/paper/test_comparison.py)
-    result = reproduce(Scenario(duration=DURATION, comparison=ComparisonSettings(front_points=2)), out)
+    # the fair comparison's fronts at two points, the LMI family (the refined family's matching, fronts and
+    # certificates have their own tests: tests/paper/test_comparison.py): this file tests reproduce's
+    # contract, which is the same for both families, at half the refined family's cost (this fixture and
+    # the determinism re-run were 48 s and 45 s of the suite with it)
+    result = reproduce(Scenario(duration=DURATION, comparison=ComparisonSettings(front_points=2, synthesis="lmi")),
+                       out)
     assert result.path == out.resolve() or result.path == out
     return out, result
 
