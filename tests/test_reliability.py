@@ -334,7 +334,14 @@ def test_7_a_checkpoint_record_of_the_wrong_shape_is_dropped_not_fatal(tmp_path)
 def test_7_a_refused_scheduler_leaves_no_resume_file(tmp_path, isolated, monkeypatch, capsys):
     import twin.validation.executors as executors
 
+    import twin.commands.validate as command
+
     monkeypatch.setattr(executors, "DASK_CONNECT_TIMEOUT", "1s")
+
+    def designed(*args, **kwargs):
+        raise AssertionError("the designs were made before the scheduler was reached")
+
+    monkeypatch.setattr(command, "designs_from_args", designed)  # the scheduler is checked before any work
     (tmp_path / "s.toml").write_text("duration = 0.05\n[validation.monte_carlo]\nsamples = 1\n")
     assert main(["validate", "--scenario", str(tmp_path / "s.toml"), "--executor", "dask", "--scheduler",
                  "tcp://127.0.0.1:1", "--out", str(tmp_path / "v"), "--quiet"]) == 2

@@ -135,6 +135,9 @@ def check_executor(kind: ExecutorKind | str, *, workers: int | None, scheduler: 
         raise ParameterError("--scheduler", scheduler, "no scheduler with --executor local (use --executor dask)")
     if scheduler is not None and (not isinstance(scheduler, str) or not scheduler):
         raise ParameterError("--scheduler", scheduler, "a Dask scheduler address such as tcp://host:8786")
+    if scheduler is not None:  # reached once before any work, so that an unreachable one costs no design
+        with _dask_client(scheduler, workers or 1):
+            pass
     return kind
 
 
