@@ -124,8 +124,11 @@ def test_the_faulty_sample_is_listed_failed_and_the_others_complete(runs):
 
 @pytest.mark.xdist_group("wrong_reduced_model")  # not of `runs`: free to go to the other worker
 def test_a_wrong_reduced_model_fails_the_consistency_with_exit_1(home, tmp_path, capsys):
-    """On the matched designs (the default design set); the sections it skips are "not run"."""
-    scenario = _scenario_file(tmp_path, MATCHED + "\n[validation]\nreduced_K_L_scale = 1.05\n")
+    """On the matched designs (the default design set; of the LMI family, which is matched at a third of
+    the refined family's cost: the refined family's matching has its own tests, tests/paper); the sections
+    it skips are "not run"."""
+    scenario = _scenario_file(tmp_path, MATCHED + '\n[comparison]\nsynthesis = "lmi"\n'
+                              + "\n[validation]\nreduced_K_L_scale = 1.05\n")
     out = tmp_path / "wrong"
     code = main(["validate", "--scenario", str(scenario), "--out", str(out), "--workers", "2", "--quiet"])
     assert code == 1
