@@ -346,3 +346,14 @@ def test_the_compare_summary_shows_both_peaks(doc, folder):
         counts = d["effort"]["paper_case"]["encoder_counts"]
         assert row[3] == f"{counts['peak_torque_nm']:.3g}" and (row[4] == "sat.") == counts["saturated"], row
     assert any(ln.split()[:1] == ["effort/"] for ln in lines)  # the effort runs' folder is listed
+
+
+def test_the_gap_closed_reference_run_differs_from_the_run_with_the_gap(doc):
+    """The backlash cost's reference (the same twin, exact angles, slack hinge engaged) really closes the gap:
+    its load angle departs from the run with the gap by more than half the gap's half-width, and its IAE
+    differs (a reference run computed against itself would give zeros here)."""
+    alpha = SMALL.plant.backlash
+    for name, d in doc["designs"].items():
+        b = d["backlash"]
+        assert b["max_deviation_rad"] > 0.5 * alpha, (name, b)
+        assert b["rms_deviation_rad"] > 0 and b["iae_gap_closed"] != b["iae_with_gap"], (name, b)
