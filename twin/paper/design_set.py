@@ -8,10 +8,8 @@ choose designs themselves. It sits here, in the studies' layer, because the
 matched designs come from the effort matching of the fair comparison
 (:mod:`twin.paper.comparison.matching`).
 
-The matched designs are matched again on every call (0.7-2.2 s of
-reduced-model and twin runs per design on a quiet machine, measured with
-:func:`~twin.paper.comparison.matching.match_design` on the paper's
-scenario; docs/designs.md): no stored weight is trusted.
+The matched designs are matched again on every call (the cost per design, LMI and refined
+families, is measured in docs/designs.md, "Why no cache"): no stored weight is trusted.
 """
 
 from __future__ import annotations
