@@ -44,6 +44,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 import scipy.linalg as sla
+from scipy.optimize import minimize_scalar
 
 from controllers.augmentation import PerformanceOutput, ServoModel
 from controllers.errors import SpecError
@@ -60,6 +61,37 @@ def _sigma_max(A, B, C, D, w: float) -> float:
     n = A.shape[0]
     G = C @ np.linalg.solve(1j * w * np.eye(n) - A, B) + D
     return float(np.linalg.svd(G, compute_uv=False)[0])
+
+
+def level_crossings(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, g: float) -> np.ndarray:
+    """The frequencies ``w >= 0`` (sorted) where a singular value of ``C (jwI - A)^-1 B + D`` equals ``g``.
+
+    The imaginary eigenvalues of the Hamiltonian of level ``g`` (``g`` above
+    ``sigma_max(D)``); none: ``sigma_max < g`` at every frequency (``A`` Hurwitz).
+    """
+    R = g * g * np.eye(D.shape[1]) - D.T @ D
+    S = g * g * np.eye(D.shape[0]) - D @ D.T
+    Ri = np.linalg.inv(R)
+    Ah = A + B @ Ri @ D.T @ C
+    H = np.block([[Ah, g * B @ Ri @ B.T], [-g * C.T @ np.linalg.solve(S, C), -Ah.T]])
+    ev = np.linalg.eigvals(H)
+    tol = 1e-8 * max(1.0, float(np.abs(ev).max()))
+    return np.sort(np.abs(ev[(np.abs(ev.real) <= tol) & (ev.imag >= 0)].imag))
+
+
+def interval_maxima(f, edges: Sequence[float], level: float, xrtol: float) -> list[float]:
+    """The maximizer of ``f`` in each interval between consecutive ``edges`` whose midpoint lies above ``level``.
+
+    A bounded scalar search per interval, to ``xrtol`` times the interval's upper end.
+    """
+    out = []
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        if hi <= lo or f(0.5 * (lo + hi)) <= level:
+            continue
+        r = minimize_scalar(lambda x: -f(x), bounds=(lo, hi), method="bounded",
+                            options={"xatol": xrtol * max(hi, 1e-9)})
+        out.append(float(r.x))
+    return out
 
 
 def hinf_norm(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray | None = None, *,
@@ -84,15 +116,7 @@ def hinf_norm(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray | None 
     if lower == 0.0:
         return 0.0
     for _ in range(max_iterations):
-        g = (1.0 + 2.0 * rtol) * lower
-        R = g * g * np.eye(D.shape[1]) - D.T @ D
-        S = g * g * np.eye(D.shape[0]) - D @ D.T
-        Ri = np.linalg.inv(R)
-        Ah = A + B @ Ri @ D.T @ C
-        H = np.block([[Ah, g * B @ Ri @ B.T], [-g * C.T @ np.linalg.solve(S, C), -Ah.T]])
-        ev = np.linalg.eigvals(H)
-        tol = 1e-8 * max(1.0, float(np.abs(ev).max()))
-        w = np.sort(np.abs(ev[(np.abs(ev.real) <= tol) & (ev.imag >= 0)].imag))
+        w = level_crossings(A, B, C, D, (1.0 + 2.0 * rtol) * lower)
         if w.size == 0:
             return lower
         mids = [0.5 * (a + b) for a, b in zip(w[:-1], w[1:])] or [float(w[0])]

@@ -1,8 +1,9 @@
 """Every design's gain scored on every design's objective: is each design best on its own?
 
 A design's *objective* is the true worst case, over its own points (its
-synthesis vertices and the dense grid of the inertia box), of what it
-minimizes: the H-infinity norm of its performance channel ``T_zw``
+synthesis vertices and the dense grid of the inertia box) and on the loop its
+spec's ``objective_loop`` names (the sampled loop that runs by default), of
+what it minimizes: the H-infinity norm of its performance channel ``T_zw``
 (``hinf``, ``hinf_backlash``) or its LQ cost ``trace(Sigma0 P)``
 (``robust_lq``), each with its own weights. Another design's gain is scored
 on that objective by mapping it onto the objective's states by name: a state
@@ -68,6 +69,7 @@ def cross_objectives(designs: Mapping, points: Mapping[str, Sequence[ServoModel]
         row = {}
         for g, source in designs.items():
             K = embed_gain(source.K, source.state_names, target.state_names)
-            row[g] = None if K is None else worst_case(pts, target.output, K, cov)
+            row[g] = None if K is None else worst_case(pts, target.output, K, cov, loop=target.spec.objective_loop,
+                                                       sample_time=target.sample_time)
         values[o] = row
     return CrossObjectives(values=values)

@@ -36,8 +36,9 @@ from controllers.certificate import hinf_norm
 from controllers.errors import DesignError
 from controllers.refinement import lq_value_and_gradient, refine
 from controllers.robust_lq import _cost_scale
+from controllers.sampled_objective import HeldPoint, sampled_hinf_value, sampled_lq_value_and_gradient
 from controllers.scaling import Scaling
-from controllers.spec import HinfSpec, LQSpec, PoleRegion
+from controllers.spec import OBJECTIVE_LOOPS, HinfSpec, LQSpec, PoleRegion
 from controllers.vertex_lmi import Problem, box_analysis, vertex_synthesis
 
 PARTITION_GOAL = 1.05  # the partition stops refining once the bound is within this factor of the true worst case
@@ -50,18 +51,25 @@ class SynthesisRecord:
 
     ``lmi_bound`` is the bound of the LMI gain (the common-``X`` or the
     vertex-dependent synthesis), ``lmi_worst`` that gain's true worst case on
-    the points (vertices and dense grid); ``bound`` and ``worst`` the same for
-    the final gain (refined or not), ``tightness = bound / worst``.
+    the points (vertices and dense grid) of the continuous-time design model
+    (what a bound is about); ``bound`` and ``worst`` the same for the final
+    gain (refined or not), ``tightness = bound / worst``.
+    ``lmi_objective_worst`` and ``objective_worst``: the true worst cases of
+    the design's objective on the loop ``objective_loop`` names (the
+    refinement's objective: it never ends above its start).
     ``boxes`` sub-boxes certified the final bound (0: the LMI's own bound).
     """
 
     lyapunov: str
     refined: bool
     objective: str  # "hinf_norm" or "lq_cost"
+    objective_loop: str  # "sampled" or "continuous": the loop of objective_worst, the refinement's objective
     lmi_bound: float
     lmi_worst: float
     bound: float
     worst: float
+    lmi_objective_worst: float
+    objective_worst: float
     points: int
     boxes: int
     refinement_accepted: bool
@@ -77,8 +85,11 @@ class SynthesisRecord:
     def to_dict(self) -> dict:
         """JSON-ready (the wall times left out: a file must not change between runs)."""
         return {"lyapunov": self.lyapunov, "refined": self.refined, "objective": self.objective,
+                "objective_loop": self.objective_loop,
                 "lmi_bound": self.lmi_bound, "lmi_true_worst_case": self.lmi_worst,
                 "certified_bound": self.bound, "true_worst_case": self.worst, "tightness": self.tightness,
+                "lmi_objective_worst_case": self.lmi_objective_worst,
+                "objective_worst_case": self.objective_worst,
                 "points": self.points, "partition_boxes": self.boxes,
                 "refinement_accepted": self.refinement_accepted,
                 "refinement_iterations": self.refinement_iterations}
@@ -93,12 +104,25 @@ def _problem_kwargs(spec, output, scaling, sample_time, fed_back, vertices):
 
 
 def worst_case(points: Sequence[ServoModel], output: PerformanceOutput, K: np.ndarray,
-               initial_covariance: Sequence[float] | None = None) -> float:
-    """The true worst case of ``K`` over ``points``: H-infinity norm, or LQ cost with ``initial_covariance``."""
+               initial_covariance: Sequence[float] | None = None, *, loop: str = "continuous",
+               sample_time: float | None = None) -> float:
+    """The true worst case of ``K`` over ``points``: H-infinity norm, or LQ cost with ``initial_covariance``.
+
+    ``loop = "continuous"``: of the continuous-time design model; ``"sampled"``:
+    of the loop sampled at ``sample_time`` with the torque held
+    (:mod:`controllers.sampled_objective`).
+    """
     K = np.atleast_2d(K)
-    if initial_covariance is None:
+    S = None if initial_covariance is None else np.diag(np.asarray(initial_covariance, dtype=float))
+    if loop == "sampled":
+        held = [HeldPoint.of(m, output, sample_time) for m in points]
+        if S is None:
+            return max(sampled_hinf_value(p, output, K) for p in held)
+        return max(sampled_lq_value_and_gradient(p, K, S)[0] for p in held)
+    if loop != "continuous":
+        raise ValueError(f"loop {loop!r}: one of {', '.join(OBJECTIVE_LOOPS)}")
+    if S is None:
         return max(hinf_norm(m.A + m.B2 @ K, m.B1, output.C2 + output.D2 @ K) for m in points)
-    S = np.diag(np.asarray(initial_covariance, dtype=float))
     return max(lq_value_and_gradient(m, output, K, S)[0] for m in points)
 
 
@@ -125,26 +149,33 @@ def apply_options(*, spec: HinfSpec | LQSpec, vertices: Sequence[ServoModel], de
     K = np.atleast_2d(np.asarray(K, dtype=float))
     lmi_bound = bound
     t1 = time.perf_counter()
+    loop = spec.objective_loop
+    lmi_worst = worst = worst_case(points, output, K, cov)
     if spec.refine:
         r = refine(points=points, n_vertices=len(vertices), output=output, K0=K, scaling=scaling,
-                   region=spec.region, sample_time=sample_time, fed_back=fed_back, initial_covariance=cov)
-        lmi_worst, worst, accepted, its = r.start_worst, r.worst, r.accepted, r.iterations
+                   region=spec.region, sample_time=sample_time, fed_back=fed_back, initial_covariance=cov,
+                   loop=loop)
+        lmi_objective, objective, accepted, its = r.start_worst, r.worst, r.accepted, r.iterations
         boxes = 0
+        if r.accepted:
+            refined_worst = worst_case(points, output, r.K, cov)
         if r.accepted and certified:
             try:
-                bound, _, boxes = box_analysis(vertices, r.K, goal=PARTITION_GOAL * worst, max_boxes=max_boxes,
-                                               margin=margin, tolerance=tolerance, design=design,
-                                               **{**kw, "region": PoleRegion.none()})
-                K = r.K
+                bound, _, boxes = box_analysis(vertices, r.K, goal=PARTITION_GOAL * refined_worst,
+                                               max_boxes=max_boxes, margin=margin, tolerance=tolerance,
+                                               design=design, **{**kw, "region": PoleRegion.none()})
+                K, worst = r.K, refined_worst
             except DesignError:  # not certified: the refinement is refused, the LMI gain kept
-                accepted, worst = False, lmi_worst
+                accepted, objective = False, lmi_objective
         elif r.accepted:
-            K, bound = r.K, math.nan
+            K, bound, worst = r.K, math.nan, refined_worst
     else:
-        lmi_worst = worst = worst_case(points, output, K, cov)
+        lmi_objective = objective = (worst if loop == "continuous" else
+                                     worst_case(points, output, K, cov, loop=loop, sample_time=sample_time))
         accepted, its, boxes = False, 0, 0
     record = SynthesisRecord(
         lyapunov=spec.lyapunov, refined=spec.refine, objective="lq_cost" if lq else "hinf_norm",
+        objective_loop=loop, lmi_objective_worst=lmi_objective, objective_worst=objective,
         lmi_bound=lmi_bound, lmi_worst=lmi_worst, bound=bound, worst=worst, points=len(points), boxes=boxes,
         refinement_accepted=accepted, refinement_iterations=its, lmi_time_s=lmi_time,
         refinement_time_s=time.perf_counter() - t1)

@@ -37,18 +37,19 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
-from scipy.optimize import minimize, minimize_scalar
+from scipy.optimize import minimize
 
 from controllers.augmentation import PerformanceOutput, ServoModel
-from controllers.certificate import hinf_norm, is_hurwitz
+from controllers.certificate import hinf_norm, interval_maxima, is_hurwitz
+from controllers.sampled_objective import (PEAK_BAND, HeldPoint, sampled_hinf_pieces, sampled_hinf_value,
+                                           sampled_lq_value_and_gradient)
 from controllers.scaling import Scaling
-from controllers.spec import PoleRegion
+from controllers.spec import OBJECTIVE_LOOPS, PoleRegion
 
 ACTIVE_GRID_POINTS = 2  # worst grid points that join the vertices in the first active set
 MAX_ROUNDS = 3  # solves, each adding the grid points worse than the active set's max
 MAX_ITERATIONS = 40  # descent steps per round
 BACKTRACKS = 6  # halvings toward the best gain when a solve's last iterate is not better or not in the region
-PEAK_BAND = 0.02  # peaks of sigma_max within this fraction of the norm are linearized together
 REGION_INSET = 1e-6  # the refined poles keep this fraction inside the region (strictly in it)
 
 
@@ -69,13 +70,7 @@ def _peaks(A, B, C, value: float, rel: float) -> list[float]:
     tol = 1e-6 * max(1.0, float(np.abs(ev).max()))
     w = np.sort(np.abs(ev[(np.abs(ev.real) <= tol) & (ev.imag >= 0)].imag))
     edges = [0.0, *w, (2.0 * w[-1] if len(w) else 1.0)]
-    out = []
-    for lo, hi in zip(edges[:-1], edges[1:]):
-        if hi <= lo or _sigma(A, B, C, 0.5 * (lo + hi)) <= g:
-            continue
-        r = minimize_scalar(lambda x: -_sigma(A, B, C, x), bounds=(lo, hi), method="bounded",
-                            options={"xatol": 1e-7 * max(hi, 1e-9)})
-        out.append(float(r.x))
+    out = interval_maxima(lambda x: _sigma(A, B, C, x), edges, g, 1e-7)
     if not out or _sigma(A, B, C, 0.0) >= max(_sigma(A, B, C, x) for x in out):
         out.append(0.0)
     return out
@@ -233,12 +228,18 @@ class Refinement:
 
 def refine(*, points: Sequence[ServoModel], n_vertices: int, output: PerformanceOutput, K0: np.ndarray,
            scaling: Scaling, region: PoleRegion, sample_time: float, fed_back: Sequence[bool] | None = None,
-           initial_covariance: Sequence[float] | None = None) -> Refinement:
+           initial_covariance: Sequence[float] | None = None, loop: str = "sampled") -> Refinement:
     """Minimize the true worst case over ``points`` (the first ``n_vertices`` are the vertices) from ``K0``.
 
     ``initial_covariance`` given: the LQ cost (``robust_lq``); else the
-    H-infinity norm. The gains are physical (``u = K x_e``).
+    H-infinity norm. ``loop``: ``"sampled"``, the objective of the loop that
+    runs (state sampled at ``sample_time``, torque held:
+    :mod:`controllers.sampled_objective`), or ``"continuous"``, the
+    continuous-time design model's. The pole region is the continuous-time
+    design model's in both. The gains are physical (``u = K x_e``).
     """
+    if loop not in OBJECTIVE_LOOPS:
+        raise ValueError(f"loop {loop!r}: one of {', '.join(OBJECTIVE_LOOPS)}")
     sc = scaling
     pts = [sc.servo(m) for m in points]
     out = sc.output(output)
@@ -259,6 +260,8 @@ def refine(*, points: Sequence[ServoModel], n_vertices: int, output: Performance
         return K
 
     cache: dict = {}
+    sampled = loop == "sampled"
+    held = [HeldPoint.of(m, out, sample_time / sc.time) for m in pts] if sampled else None
 
     def f(i, K):  # the descent asks for a point's value and its pieces more than once: computed once
         key = (i, K.tobytes())
@@ -266,10 +269,11 @@ def refine(*, points: Sequence[ServoModel], n_vertices: int, output: Performance
             if len(cache) > 4096:
                 cache.clear()
             if lq:
-                value, grad = lq_value_and_gradient(pts[i], out, K, cov)
+                value, grad = (sampled_lq_value_and_gradient(held[i], K, cov) if sampled
+                               else lq_value_and_gradient(pts[i], out, K, cov))
                 cache[key] = (value, [(value, grad)])
             else:
-                cache[key] = hinf_pieces(pts[i], out, K)
+                cache[key] = sampled_hinf_pieces(held[i], out, K) if sampled else hinf_pieces(pts[i], out, K)
         return cache[key]
 
     def value(i, K):
@@ -277,7 +281,9 @@ def refine(*, points: Sequence[ServoModel], n_vertices: int, output: Performance
         if hit is not None:
             return hit[0]
         if lq:
-            return lq_value_and_gradient(pts[i], out, K, cov)[0]
+            return f(i, K)[0]
+        if sampled:
+            return sampled_hinf_value(held[i], out, K)
         m = pts[i]
         return hinf_norm(m.A + m.B2 @ K, m.B1, out.C2 + out.D2 @ K)
 

@@ -70,6 +70,7 @@ def _weights(name: str, value) -> tuple[float, ...]:
 
 
 LYAPUNOV_OPTIONS = ("common", "vertex")
+OBJECTIVE_LOOPS = ("sampled", "continuous")  # the loop whose objective a refinement minimizes
 
 
 def _synthesis_options(spec) -> None:
@@ -77,6 +78,8 @@ def _synthesis_options(spec) -> None:
         raise SpecError("lyapunov", spec.lyapunov, "one of " + ", ".join(LYAPUNOV_OPTIONS))
     if not isinstance(spec.refine, bool):
         raise SpecError("refine", spec.refine, "true or false")
+    if spec.objective_loop not in OBJECTIVE_LOOPS:
+        raise SpecError("objective_loop", spec.objective_loop, "one of " + ", ".join(OBJECTIVE_LOOPS))
     if spec.lyapunov == "vertex" and getattr(spec.region, "min_damping", 0.0) > 0:
         raise SpecError("region.min_damping", spec.region.min_damping,
                         "0 with lyapunov = \"vertex\" (the damping cone needs the common X)")
@@ -151,11 +154,14 @@ class HinfSpec:
         design holds from no friction to the linearized one (the model is affine
         in its scale); with ``bristle_feedback = False`` it is then stable
         without friction by construction.
-    lyapunov, refine
+    lyapunov, refine, objective_loop
         The synthesis options (:mod:`controllers.refined`): ``"common"`` (the
         paper's one Lyapunov matrix) or ``"vertex"`` (one per vertex, dilated
         LMIs); ``refine`` minimizes the true worst case over the vertices and
-        the dense grid from the LMI gain.
+        the dense grid from the LMI gain, of the loop ``objective_loop`` names:
+        ``"sampled"`` (the loop that runs: state sampled at the control period,
+        torque held) or ``"continuous"`` (the continuous-time design model's,
+        what the LMI bound is about).
     """
 
     W_x: tuple[float, ...] = (0.1, 0.1, 0.01, 0.01)  # per state of x, in the design's order
@@ -166,6 +172,7 @@ class HinfSpec:
     friction_free_vertices: bool = False
     lyapunov: str = "common"
     refine: bool = False
+    objective_loop: str = "sampled"
 
     def __post_init__(self):
         _synthesis_options(self)
@@ -186,8 +193,8 @@ class LQSpec:
     Cost ``J = integral(z' z) dt`` with ``z = [W_x x; W_e q; W_u u]``; the bound
     minimized is on ``E[J] = trace(P Sigma0)`` for initial states of covariance
     ``Sigma0 = diag(initial_covariance)`` (per state of ``x_e = [x, int e]``,
-    SI units squared), uniformly over the polytope. ``lyapunov`` and
-    ``refine``: the synthesis options, as for :class:`HinfSpec`.
+    SI units squared), uniformly over the polytope. ``lyapunov``, ``refine``
+    and ``objective_loop``: the synthesis options, as for :class:`HinfSpec`.
     """
 
     W_x: tuple[float, ...] = (0.1, 0.1, 0.01, 0.01)
@@ -197,6 +204,7 @@ class LQSpec:
     region: PoleRegion = field(default_factory=PoleRegion)
     lyapunov: str = "common"
     refine: bool = False
+    objective_loop: str = "sampled"
 
     def __post_init__(self):
         _synthesis_options(self)

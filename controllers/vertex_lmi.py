@@ -64,9 +64,12 @@ from controllers.scaling import Scaling
 from controllers.spec import PoleRegion
 
 MAX_ALTERNATIONS = 6  # analysis / synthesis-step pairs of vertex_synthesis
-ALTERNATION_RTOL = 2e-3
+ALTERNATION_RTOL = 2e-3  # stop when a pair lowers the bound by less than this fraction
 RETRY_MARGIN = 100.0  # an analysis whose solution fails the re-evaluation is solved again with this times the margin
-RETRY_TOLERANCE = 10.0  # ... and this times the solver tolerance (the re-evaluation, not the solver, certifies)  # stop when a pair lowers the bound by less than this fraction
+RETRY_TOLERANCE = 10.0  # ... and this times the solver tolerance (the re-evaluation, not the solver, certifies)
+# (margin, tolerance) factors of an analysis' attempts: the looser tolerance alone first (the wider margin
+# raises the bound: measured 4.74 against 4.16 on a sub-box of the matched hinf_backlash), then both
+ANALYSIS_ATTEMPTS = ((1.0, 1.0), (1.0, RETRY_TOLERANCE), (RETRY_MARGIN, RETRY_TOLERANCE))
 
 
 @dataclass(frozen=True, eq=False)
@@ -259,9 +262,10 @@ def analyse(problem: Problem, K: np.ndarray, *, margin: float, tolerance: float,
     The solver's bound is raised by ``rtol`` and every LMI is re-evaluated at
     ``K_hat`` computed from ``K``; if one is not negative definite there (the
     optimum lies on the boundary of the active LMIs) or the solve was not
-    optimal, the LMIs are solved once more with :data:`RETRY_MARGIN` times
-    the margin ``eps`` (and :data:`RETRY_TOLERANCE` times the solver's
-    tolerance) and re-evaluated again. That second solve's point is used even
+    optimal, the LMIs are solved again with :data:`RETRY_TOLERANCE` times the
+    solver's tolerance, then, if that fails too, with :data:`RETRY_MARGIN`
+    times the margin ``eps`` as well (:data:`ANALYSIS_ATTEMPTS`), and
+    re-evaluated each time. A retry's point is used even
     if Clarabel calls it ``optimal_inaccurate``: for a fixed gain the bound is
     certified by the re-evaluated LMIs (every one negative definite at that
     point), not by the solver's status; the bound may then be a little above
@@ -277,21 +281,18 @@ def analyse(problem: Problem, K: np.ndarray, *, margin: float, tolerance: float,
     dec = problem._decision("fixed")
     slack_names = ("perf", *problem.regions)
     what = "vertex-dependent analysis"
-    retry = False
-    for attempt in (1, 2):
+    for attempt, (wider, looser) in enumerate(ANALYSIS_ATTEMPTS):
         try:
             v = _solve(problem, dec, K=K_hat, slacks={c: dec[f"F_{c}"] for c in slack_names},
-                       margin=margin * RETRY_MARGIN if retry else margin,
-                       tolerance=tolerance * RETRY_TOLERANCE if retry else tolerance, design=design, what=what,
-                       inaccurate=retry)
+                       margin=margin * wider, tolerance=tolerance * looser, design=design, what=what,
+                       inaccurate=attempt > 0)
             slacks = {c: dec.value(f"F_{c}", v) for c in slack_names}
             b = float(dec.value("bound", v)[0, 0]) * (1.0 + rtol)
             residual = _checked(problem, K_hat, problem._P(dec, v), slacks, b, design=design, what=what)
             break
         except DesignError:
-            if attempt == 2:
-                raise
-            retry = True  # inaccurate, or the optimum on an LMI's boundary: solve again with a wider margin
+            if attempt == len(ANALYSIS_ATTEMPTS) - 1:
+                raise  # inaccurate, or the optimum on an LMI's boundary: the next attempt widens
     return VertexBound(K=np.atleast_2d(np.asarray(K, dtype=float)), bound=problem.physical_bound(b),
                        residual=residual, slacks=slacks)
 
@@ -365,23 +366,27 @@ def box_analysis(vertices: Sequence[ServoModel], K: np.ndarray, *, goal: float, 
     ``goal`` and fewer than ``max_boxes`` sub-boxes were analysed, the worst
     sub-box is split into four (halving the first two axes, :func:`sub_box`).
     The sub-boxes cover the box and each bound holds on its own, so the box's
-    bound is the largest: ``(bound, residual, boxes analysed)``. ``problem``
+    bound is the largest: ``(bound, residual, boxes analysed)``. A sub-box
+    keeps its parent's bound where its own solve certifies more (the
+    parent's certificate holds on it: the LMIs are affine in the box's
+    coordinates; a sub-box solved with the retry's wider margin can come out
+    above its parent). ``problem``
     are the keyword arguments of :meth:`Problem.scaled` other than ``vertices``.
     """
-    def run(lo, hi):
+    def run(lo, hi, parent=math.inf):
         r = analyse(Problem.scaled(vertices=sub_box(vertices, lo, hi), **problem), K, margin=margin,
                     tolerance=tolerance, design=design)
-        return (r.bound, r.residual, lo, hi)
+        return (min(r.bound, parent), r.residual, lo, hi)
 
     leaves, analysed = [run((0.0, 0.0), (1.0, 1.0))], 1
     while analysed + 4 <= max_boxes:
         leaves.sort(key=lambda x: -x[0])
         if leaves[0][0] <= goal:
             break
-        _, _, lo, hi = leaves.pop(0)
+        parent, _, lo, hi = leaves.pop(0)
         mid = tuple(0.5 * (a + b) for a, b in zip(lo, hi))
         for qa in ((lo[0], mid[0]), (mid[0], hi[0])):
             for qb in ((lo[1], mid[1]), (mid[1], hi[1])):
-                leaves.append(run((qa[0], qb[0]), (qa[1], qb[1])))
+                leaves.append(run((qa[0], qb[0]), (qa[1], qb[1]), parent))
         analysed += 4
     return max(x[0] for x in leaves), max(x[1] for x in leaves), analysed

@@ -136,7 +136,7 @@ def test_sub_box_interpolates_the_vertices(common):
     np.testing.assert_allclose(centre.A, np.mean([m.A for m in V], axis=0), rtol=1e-12)
 
 
-@pytest.mark.parametrize("field, value", [("lyapunov", "diagonal"), ("refine", "yes")])
+@pytest.mark.parametrize("field, value", [("lyapunov", "diagonal"), ("refine", "yes"), ("objective_loop", "discrete")])
 def test_synthesis_options_are_checked(field, value):
     for cls in (HinfSpec, LQSpec):
         with pytest.raises(SpecError, match=field):
@@ -176,15 +176,22 @@ def test_cross_objective_table_scores_each_gain_on_each_objective(common):
     names = ("hinf", "hinf_backlash", "robust_lq")
     table = cross_objectives({n: common[n] for n in names}, {n: dense_servo_models(s, n) for n in names})
     for n in names:  # the diagonal is each design's own true worst case
-        assert table.values[n][n] == pytest.approx(common[n].synthesis_record.worst, rel=1e-12)
+        assert table.values[n][n] == pytest.approx(common[n].synthesis_record.objective_worst, rel=1e-12)
         best = min(v for v in table.values[n].values() if v is not None)
         assert table.own_gap(n) == pytest.approx(table.values[n][n] / best - 1.0, rel=1e-12)
         assert table.to_dict()["own_is_best"][n] == (table.best(n) == n)
-    # robust_lq's gain on hinf_backlash's objective, by hand: the same states, hinf_norm on every point
+    # robust_lq's gain on hinf_backlash's objective, by hand: the same states, the loop sampled at the
+    # control period (python-control's zero-order hold), the discrete-time norm on every point
+    from controllers.sampled_norm import discrete_hinf_norm
     d, K = common["hinf_backlash"], common["robust_lq"].K[None]
-    pts = _points(d)
-    want = max(hinf_norm(m.A + m.B2 @ K, m.B1, d.output.C2 + d.output.D2 @ K) for m in pts)
-    assert table.values["hinf_backlash"]["robust_lq"] == pytest.approx(want, rel=1e-12)
+    assert d.spec.objective_loop == "sampled"
+    want = 0.0
+    for m in _points(d):
+        held = control.c2d(control.ss(m.A, np.hstack([m.B2, m.B1]), np.eye(len(m.A)), 0), d.sample_time, "zoh")
+        Phi, G2, G1 = held.A, held.B[:, :1], held.B[:, 1:]
+        C = d.output.C2 + d.output.D2 @ K
+        want = max(want, discrete_hinf_norm(Phi + G2 @ K, G1, C, np.zeros((C.shape[0], 1))))
+    assert table.values["hinf_backlash"]["robust_lq"] == pytest.approx(want, rel=1e-9)
     # the paper's hinf feeds back the bristle estimates: not scorable on the four-state models
     assert table.values["robust_lq"]["hinf"] is None
     six = embed_gain([1.0, 2.0, 3.0], ("theta_d", "omega_d", "int_e"), ("theta_d", "omega_d", "z_d", "int_e"))

@@ -142,11 +142,13 @@ def tightness_table(doc: Mapping) -> list[str]:
         r, s = d.get("synthesis"), d.get("sampled_loop") or {}
         if r is None:
             continue
-        rows.append((name, f"{r['lyapunov']}{', refined' if r['refined'] else ''}", r["objective"],
+        rows.append((name, f"{r['lyapunov']}{', refined' if r['refined'] else ''}",
+                     f"{r['objective']}, {r['objective_loop']} loop", r["objective_worst_case"],
                      r["lmi_bound"], r["lmi_true_worst_case"], r["certified_bound"], r["true_worst_case"],
                      r["tightness"], s.get("sampled_no_delay"), s.get("sampled_one_sample_delay"), r["points"]))
-    return markdown_table(("design", "synthesis", "objective", "LMI bound", "LMI gain: true worst case",
-                           "certified bound", "true worst case", "bound / worst", "sampled loop: worst case",
+    return markdown_table(("design", "synthesis", "objective", "objective: true worst case", "LMI bound",
+                           "LMI gain: true worst case (continuous)", "certified bound",
+                           "true worst case (continuous)", "bound / worst", "sampled loop: worst case",
                            "sampled, one-sample delay: worst case", "points"), rows, fmt=_fmt)
 
 
@@ -253,12 +255,13 @@ def fair_comparison_section(doc: Mapping, *, figure: str, same_designs: bool = T
         "",
         *front_table(doc),
         "",
-        "Tightness: each design's certified bound against the true worst case of its own objective (the "
-        "H-infinity norm of its performance channel, or its LQ cost) over its vertices and the loop "
-        "certificate's dense grid (controllers.json `synthesis`). The synthesis and the refinement optimize "
-        "the continuous-time design model's norm; the sampled-loop columns score the same channel in the loop "
-        "sampled at the control period (zero-order hold, state feedback at the samples), without and with a "
-        "one-sample computation delay, by the exact discrete-time norm on the same points.",
+        "Tightness: each design's objective (the H-infinity norm of its performance channel, or its LQ cost) "
+        "over its vertices and the loop certificate's dense grid, on the loop the refinement minimizes it on "
+        "(`objective_loop`: by default the sampled loop that runs, state sampled at the control period and "
+        "torque held), and its certified bound against the true worst case of the continuous-time design "
+        "model (what the LMI bound is about; controllers.json `synthesis`). The sampled-loop columns score "
+        "the performance channel in the sampled loop without and with a one-sample computation delay, by the "
+        "exact discrete-time norm on the same points.",
         "",
         *tightness_table(doc),
         "",
