@@ -63,11 +63,13 @@ def _sigma_max(A, B, C, D, w: float) -> float:
     return float(np.linalg.svd(G, compute_uv=False)[0])
 
 
-def level_crossings(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, g: float) -> np.ndarray:
+def level_crossings(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, g: float,
+                    rtol: float = 1e-8) -> np.ndarray:
     """The frequencies ``w >= 0`` (sorted) where a singular value of ``C (jwI - A)^-1 B + D`` equals ``g``.
 
     The imaginary eigenvalues of the Hamiltonian of level ``g`` (``g`` above
-    ``sigma_max(D)``); none: ``sigma_max < g`` at every frequency (``A`` Hurwitz).
+    ``sigma_max(D)``; real part within ``rtol`` of the largest eigenvalue's
+    magnitude); none: ``sigma_max < g`` at every frequency (``A`` Hurwitz).
     """
     R = g * g * np.eye(D.shape[1]) - D.T @ D
     S = g * g * np.eye(D.shape[0]) - D @ D.T
@@ -75,7 +77,7 @@ def level_crossings(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, 
     Ah = A + B @ Ri @ D.T @ C
     H = np.block([[Ah, g * B @ Ri @ B.T], [-g * C.T @ np.linalg.solve(S, C), -Ah.T]])
     ev = np.linalg.eigvals(H)
-    tol = 1e-8 * max(1.0, float(np.abs(ev).max()))
+    tol = rtol * max(1.0, float(np.abs(ev).max()))
     return np.sort(np.abs(ev[(np.abs(ev.real) <= tol) & (ev.imag >= 0)].imag))
 
 

@@ -16,13 +16,18 @@ and the pole region at every point:
   of a norm, ``d sigma = Re(u^H dT(j w*) v)`` from the singular vectors at
   the peak frequency ``w*``; of the cost, ``2 (D2' C_cl + B2' P) L`` with
   ``L`` the closed loop's Gramian of ``Sigma0``; of an eigenvalue, ``w^H B2 dK v / (w^H v)``;
-- after each solve every point is evaluated; a grid point worse than the
+- a step is taken if the active points' true max falls by a tenth of the
+  predicted fall and the region holds at every active point; otherwise the
+  proximal weight is halved (a shorter step), up to :data:`BACKTRACKS`
+  times, before the descent stops;
+- after each descent every point is evaluated; a grid point worse than the
   active set's max joins it and the problem is solved again;
-- a solve's last iterate is accepted only if its true max over every point
-  is below the best so far and the region holds at every point; otherwise it
-  is moved halfway back toward the best gain, up to :data:`BACKTRACKS` times;
-  if nothing is accepted the start is kept.
-  A refinement never ends worse than its start.
+- a descent's last gain is accepted only if its true max over every point
+  is below the best so far and the region holds at every point; if nothing
+  is accepted the start is kept. A refinement never ends worse than its start.
+- ``loop = "sampled"`` (the default) minimizes the objective of the loop that
+  runs (:mod:`controllers.sampled_objective`), ``"continuous"`` that of the
+  continuous-time design model; the pole region is the latter's in both.
 
 Everything runs in the scaled coordinates of :mod:`controllers.scaling`
 (the norm is invariant, the cost is ``T0`` times the scaled one).
@@ -49,7 +54,9 @@ from controllers.spec import OBJECTIVE_LOOPS, PoleRegion
 ACTIVE_GRID_POINTS = 2  # worst grid points that join the vertices in the first active set
 MAX_ROUNDS = 3  # solves, each adding the grid points worse than the active set's max
 MAX_ITERATIONS = 40  # descent steps per round
-BACKTRACKS = 6  # halvings toward the best gain when a solve's last iterate is not better or not in the region
+# halvings of the proximal weight before a descent stops (6 stopped the sampled hinf_backlash at
+# W_e 20.2 at 4.48 against its neighbours' 3.97: the weight had grown over the accepted steps)
+BACKTRACKS = 12
 REGION_INSET = 1e-6  # the refined poles keep this fraction inside the region (strictly in it)
 
 

@@ -88,9 +88,9 @@ def _peaks(A, B, C, value: float, rel: float) -> list[float]:
     # the level must stay above sigma_max at theta = pi (the map's D): a peak there is the end point's
     g0 = value * (1.0 - rel)
     g = max(g0, (1.0 + 1e-6) * float(np.linalg.svd(Dc, compute_uv=False)[0]))
-    theta = 2.0 * np.arctan(level_crossings(Ac, Bc, Cc, Dc, g))  # s = j tan(theta / 2)
-    edges = [0.0, *theta, math.pi]
-    out = interval_maxima(lambda x: _sigma(A, B, C, x), edges, g, 1e-9)
+    theta = 2.0 * np.arctan(level_crossings(Ac, Bc, Cc, Dc, g, rtol=1e-6))  # s = j tan(theta / 2)
+    sigma = lambda x: _sigma(A, B, C, x)  # noqa: E731
+    out = interval_maxima(sigma, [0.0, *theta, math.pi], g, 1e-9)
     for end in (0.0, math.pi):
         if _sigma(A, B, C, end) >= g0 and all(abs(end - x) > 1e-9 for x in out):
             out.append(end)
