@@ -15,7 +15,7 @@ the operating points the loop actually visits:
 - **sliding** (steady sliding at a speed): ``dz' = b dv - a dz`` with
   ``a = sigma0 |v| / g(v)`` and ``b = |v| g'(v) / g(v)`` (the Stribeck slope);
   the observer's update linearized alike. The scenario's certificate uses rest
-  alone (:mod:`twin.runs.loop_models` says why: at the step's speed ``b`` is
+  alone (:mod:`twin.design.loop_models` says why: at the step's speed ``b`` is
   zero and the loop is the friction-free one; near the Stribeck speed steady
   sliding is no equilibrium of the position loop);
 - with the paper's eq. 22 filter selected as the observer, the filter itself

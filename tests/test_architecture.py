@@ -46,6 +46,9 @@ def test_the_checkout_keeps_every_contract():
 PLANTS = [
     ("controllers-standalone", "controllers/spec.py", "import twin.errors"),
     ("reduced-without-mujoco", "twin/reduced/model.py", "import mujoco"),
+    ("design-without-mujoco", "twin/design/problem.py", "import mujoco"),
+    ("design-without-mujoco", "twin/design/loop_models.py", "from twin.plant.encoders import quantize_angle"),
+    ("design-without-mujoco", "twin/design/bristle.py", "from twin.runs.closed_loop import run_closed_loop"),
     ("physics-below-presentation", "twin/runs/metrics.py", "from twin.review import write_session"),
     ("physics-without-presentation-libraries", "twin/plant/builder.py", "import matplotlib"),
     ("commands-only-from-cli", "twin/paper/reproduce.py", "from twin.commands import scenario_from_args"),

@@ -16,7 +16,7 @@ import sys
 
 import pytest
 
-from checkout import belt_twin_argv, checkout_env
+from support.checkout import belt_twin_argv, checkout_env
 from controllers.design import DESIGNS
 from twin.bench import TARGET_SAMPLES, ClosedLoopBench, MonteCarloBench, ReproduceBench, SynthesisBench, \
     check_targets
@@ -141,7 +141,7 @@ def test_raw_stepping_replays_the_closed_loop_bit_for_bit():
     from twin.bench.closed_loop import replay_torques
     from twin.plant.builder import build_twin
     from twin.runs.closed_loop import LoopSettings, run_closed_loop
-    from twin.runs.designs import design_one
+    from twin.design.designs import design_one
     from twin.plant.physics import twin_ids
     from twin.scenario import Scenario
 

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 
 from controllers.spec import DesignSpec, LQSpec
-from checkout import belt_twin_argv, checkout_env
+from support.checkout import belt_twin_argv, checkout_env
 from twin.cli import main
 from twin.scenario import Scenario, load_scenario, save_scenario
 from twin.scenario.comparison_settings import ComparisonSettings
@@ -109,7 +109,7 @@ def test_out_that_is_a_file_exits_2(tmp_path, capsys):
 
 
 def test_bad_weights_exit_2_from_a_fresh_process(tmp_path):
-    """``python -m twin`` of this checkout, started outside it (tests/checkout.py)."""
+    """``python -m twin`` of this checkout, started outside it (tests/support/checkout.py)."""
     bad = tmp_path / "bad.toml"
     bad.write_text("[design.hinf]\nW_u = -1.0\n")
     proc = subprocess.run(belt_twin_argv("design", "--scenario", str(bad), "--out", str(tmp_path / "out")),

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from checkout import belt_twin_argv, checkout_env
+from support.checkout import belt_twin_argv, checkout_env
 from twin.cli import main
 from twin.reduced.model import STATE_NAMES, belt_mode, design_model
 from twin.scenario import Scenario, save_scenario
@@ -19,7 +19,7 @@ from twin.scenario.parameters import InertiaBox, PlantParams
 
 
 def _run_script(args, cwd):
-    """``python -m twin`` of this checkout in a fresh process started in ``cwd`` (tests/checkout.py)."""
+    """``python -m twin`` of this checkout in a fresh process started in ``cwd`` (tests/support/checkout.py)."""
     return subprocess.run(belt_twin_argv(*args), cwd=cwd, env=checkout_env(), capture_output=True,
                           text=True, timeout=120)
 
@@ -127,7 +127,7 @@ def test_unknown_option_is_a_usage_error():
 
 def test_the_fresh_process_runs_this_checkout(tmp_path):
     """The subprocess tests start ``python -m twin`` of the tree under test, from outside it."""
-    from checkout import CHECKOUT
+    from support.checkout import CHECKOUT
 
     code = "import twin, controllers; print(twin.__file__); print(controllers.__file__)"
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=checkout_env(), capture_output=True,

@@ -128,7 +128,7 @@ def test_a_stored_certificate_that_disagrees_with_the_gains_is_its_own_error(sto
     err = capsys.readouterr().err
     assert "hinf.loop_certificate" in err and "recomputed" in err and "ok = False" in err
     # a stored radius off by more than the tolerance is a disagreement too; within it, agreement
-    from twin.runs.stored_designs import RADIUS_RTOL
+    from twin.design.stored_designs import RADIUS_RTOL
     for scale, code in ((1 + 10 * RADIUS_RTOL, 2), (1 + RADIUS_RTOL / 10, 0)):
         data = json.loads((stored / "controllers.json").read_text())
         data["hinf"]["loop_certificate"]["checks"][0]["spectral_radius"] *= scale
@@ -161,7 +161,7 @@ def test_a_loop_failure_outside_the_spectral_checks_still_uncertifies(stored, tm
     import dataclasses as dc
 
     from twin.paper.design_set import resolve_designs
-    from twin.runs.design_set import DesignSet, design_checks
+    from twin.design.design_set import DesignSet, design_checks
     from twin.scenario import load_scenario
 
     designs = resolve_designs(load_scenario(stored / "scenario.toml"), ["robust_lq"],
@@ -179,7 +179,7 @@ def test_a_stored_design_model_certificate_is_not_run_never_holds(stored, tmp_pa
     import dataclasses as dc
 
     from twin.paper.design_set import resolve_designs
-    from twin.runs.design_set import design_checks
+    from twin.design.design_set import design_checks
     from twin.scenario import load_scenario
 
     designs = resolve_designs(load_scenario(stored / "scenario.toml"), ["robust_lq"],

@@ -10,7 +10,7 @@ import scipy.signal as sig
 
 from controllers.certificate import certify, hinf_norm, l1_norms, lq_cost, step_response, zoh
 from controllers.spec import DesignSpec, PoleRegion
-from twin.runs.designs import design_one
+from twin.design.designs import design_one
 from twin.scenario import Scenario
 
 # its module-scoped fixtures are built once: the whole file runs on one xdist worker (pyproject.toml)

@@ -16,7 +16,8 @@ from controllers.errors import DesignError, SpecError
 from controllers.spec import DesignSpec, HinfSpec, LQSpec, PoleRegion
 from twin.errors import ParameterError
 from twin.reduced.model import design_model
-from twin.runs.designs import controllers_json, design_all, design_one, grid_cases
+from twin.design.designs import controllers_json, design_all, design_one
+from twin.design.problem import grid_cases
 from twin.scenario import Scenario
 
 # its module-scoped fixtures are built once: the whole file runs on one xdist worker (pyproject.toml)

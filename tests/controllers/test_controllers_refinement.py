@@ -20,7 +20,7 @@ from controllers.errors import SpecError
 from controllers.refinement import hinf_value_and_gradient, lq_value_and_gradient, region_margins
 from controllers.spec import HinfSpec, LQSpec, PoleRegion
 from controllers.vertex_lmi import sub_box
-from twin.runs.designs import design_one
+from twin.design.designs import design_one
 from twin.scenario import Scenario
 
 pytestmark = pytest.mark.xdist_group("controllers_refinement")
@@ -51,7 +51,7 @@ def common(paper):
 
 def _points(d):
     from twin.reduced.model import design_model
-    from twin.runs.loop_models import dense_grid
+    from twin.design.loop_models import dense_grid
     from controllers.augmentation import DesignModel, servo_model
     s = Scenario()
     grid = [design_model(s.plant, c.J_d_star, c.J_l, friction_states=d.name == "hinf") for c in dense_grid(s)]
@@ -170,7 +170,7 @@ def test_the_whole_box_alone_certifies_the_same_refined_gain_more_loosely(paper,
 
 def test_cross_objective_table_scores_each_gain_on_each_objective(common):
     from controllers.cross_objective import cross_objectives, embed_gain
-    from twin.runs.designs import dense_servo_models
+    from twin.design.designs import dense_servo_models
 
     s = Scenario()
     names = ("hinf", "hinf_backlash", "robust_lq")

@@ -12,7 +12,7 @@ from controllers.certificate import sampled_loop, zoh
 from controllers.errors import SpecError
 from controllers.runtime import RuntimeController, linear_realization
 from twin.plant.encoders import quantize_angle
-from twin.runs.designs import design_one
+from twin.design.designs import design_one
 from twin.scenario import Scenario
 
 # its module-scoped fixtures are built once: the whole file runs on one xdist worker (pyproject.toml)
@@ -267,12 +267,12 @@ def test_refusals_name_the_gains_and_the_curves():
 def test_the_lugre_observer_with_exact_speeds_follows_eq_18():
     """Exact velocities, held constant: the bristle estimates are eq. 18's exact solution from z = 0.
 
-    ``z(t) = (g(v)/sigma0) (1 - exp(-sigma0 |v| t / g(v)))`` (tests/oracles.py for g), one sample
+    ``z(t) = (g(v)/sigma0) (1 - exp(-sigma0 |v| t / g(v)))`` (tests/support/oracles.py for g), one sample
     period per step (the first starts the memory at z = 0, then advances it by one period).
     """
-    from oracles import stribeck
+    from support.oracles import stribeck
 
-    from twin.runs.closed_loop import bristle_curves
+    from twin.design.bristle import bristle_curves
 
     plant = SCENARIO.plant
     ctl = RuntimeController(K=[0.0] * 7, state_names=NAMES6, sample_time=T, bristle_poles=POLES,

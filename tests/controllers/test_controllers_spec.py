@@ -98,7 +98,7 @@ def test_controllers_never_import_twin():
 
     code = ("import sys, controllers.design, controllers.certificate, controllers.runtime; "
             "print(sorted(m for m in sys.modules if m == 'twin' or m.startswith('twin.')))")
-    from checkout import checkout_env
+    from support.checkout import checkout_env
 
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
                          env=checkout_env())

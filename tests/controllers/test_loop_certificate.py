@@ -11,9 +11,9 @@ from controllers.certificate import zoh
 from controllers.loop_certificate import (LoopPlant, OperatingPoint, bristle_update, certify_loop,
                                           deflated_spectral_radius, loop_matrix, sliding_jacobian)
 from controllers.runtime import RuntimeController, linear_realization
-from twin.runs.closed_loop import bristle_curves
-from twin.runs.designs import design_one
-from twin.runs.loop_models import linearized_plant, operating_points
+from twin.design.bristle import bristle_curves
+from twin.design.designs import design_one
+from twin.design.loop_models import linearized_plant, operating_points
 from twin.scenario import Scenario
 
 STEP_LOAD_SPEED = 1.5  # rad/s: the pi/2 step covered in about one second

@@ -239,7 +239,7 @@ def test_the_effort_runs_are_in_the_folder_and_peak_at_the_budget(doc, folder):
 
 def test_the_stored_effort_run_is_the_stored_design_with_exact_angles(folder):
     from twin.paper.comparison.front import case_run_task
-    from twin.runs.stored_designs import load_designs
+    from twin.design.stored_designs import load_designs
 
     design = load_designs(folder / "controllers.json", SMALL)["hinf_backlash"]
     again, _ = case_run_task(SMALL, design, SMALL.box.paper_case(), exact_angles=True)

@@ -104,7 +104,7 @@ def test_a_folder_of_other_designs_says_its_fair_comparison_is_of_the_matched_on
     """With the hand or stored set run, the comparison's section and files are labelled as of the matched
     designs, and the sentence on ``trajectories/`` as the same designs appears only for the matched set."""
     from twin.paper.reproduce import NOT_THE_DESIGNS_RUN, SUMMARY_FILES, other_designs_fair_section, summary_files
-    from twin.runs.design_set import HAND, MATCHED, DesignSet
+    from twin.design.design_set import HAND, MATCHED, DesignSet
 
     run_dir, _ = run_dir
     same = "The same designs with encoder counts (`trajectories/`) peak higher"

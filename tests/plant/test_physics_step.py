@@ -18,7 +18,7 @@ import pytest
 from twin.convergence import MC_ERROR_FRACTION, TODAY
 from twin.errors import ParameterError
 from twin.plant.builder import build_twin
-from twin.runs.designs import design_one
+from twin.design.designs import design_one
 from twin.scenario import Effects, Scenario
 from twin.scenario.integration import Integrator, drive_belt_mode
 from twin.scenario.parameters import PlantParams

@@ -15,7 +15,7 @@ import dataclasses
 import mujoco
 import numpy as np
 import pytest
-from sweeps import run_triangle_sweep
+from support.sweeps import run_triangle_sweep
 
 from twin.plant.builder import BacklashModel, IdlerModel, build_twin
 from twin.plant.physics import TwinPhysics

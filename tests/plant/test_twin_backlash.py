@@ -10,7 +10,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
-from sweeps import run_triangle_sweep  # noqa: E402
+from support.sweeps import run_triangle_sweep  # noqa: E402
 
 from twin.errors import ParameterError  # noqa: E402
 from twin.plant.builder import BacklashModel, build_twin, gap_penetration_bound  # noqa: E402

@@ -8,7 +8,7 @@ import pytest
 
 from twin.plant import builder
 from twin.plant.builder import twin_spec
-from oracles import steady_state_friction
+from support.oracles import steady_state_friction
 from twin.plant.physics import twin_ids
 from twin.scenario import Effects
 from twin.scenario.parameters import InertiaBox, PlantParams

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from oracles import implicitfast_step_matrices
+from support.oracles import implicitfast_step_matrices
 from twin.plant.builder import build_twin
 from twin.plant.physics import twin_ids
 from twin.reduced.model import ReducedPlant, belt_mode, design_model

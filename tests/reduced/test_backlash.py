@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from oracles import backlash_disturbance, dead_zone, gap_position
+from support.oracles import backlash_disturbance, dead_zone, gap_position
 from twin.reduced.model import ReducedPlant
 from twin.scenario import LuGreMode, ReducedOptions
 from twin.scenario.parameters import InertiaBox, PlantParams

@@ -1,6 +1,6 @@
 """LuGre friction (eq. 17-20) and its linearization (eq. 21-23).
 
-The curves are the oracles of ``tests/oracles.py`` (written from the paper, not
+The curves are the oracles of ``tests/support/oracles.py`` (written from the paper, not
 used by the program); the program's LuGre is the reduced model's ODE
 (:class:`~twin.reduced.model.ReducedPlant`), the design model's bristle rows and
 :meth:`~twin.scenario.parameters.LuGre.linearization_gain`. Facts checked:
@@ -25,7 +25,7 @@ from hypothesis import strategies as st
 from scipy import signal
 from scipy.integrate import solve_ivp
 
-from oracles import (
+from support.oracles import (
     bristle_rate,
     friction_torque,
     linear_bristle_rate,

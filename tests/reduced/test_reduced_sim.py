@@ -12,7 +12,7 @@ from scipy.linalg import expm
 from scipy.optimize import brentq
 
 from twin.errors import ParameterError
-from oracles import friction_torque, gap_position, steady_state_friction, stribeck
+from support.oracles import friction_torque, gap_position, steady_state_friction, stribeck
 from twin.reduced.model import ReducedPlant, design_model
 from twin.reduced.simulator import MAX_STEP_RATE, ReducedSimulator, mechanical_rate
 from twin.scenario import LuGreMode, ReducedOptions

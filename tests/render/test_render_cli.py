@@ -17,7 +17,7 @@ import av
 import numpy as np
 import pytest
 
-from checkout import belt_twin_argv, checkout_env
+from support.checkout import belt_twin_argv, checkout_env
 from twin.cli import main
 from twin.render.gl_backend import library_missing
 from twin.runs.folder import atomic_run_folder

@@ -169,7 +169,7 @@ def test_review_imports_no_plotting_library():
     import sys
 
     code = "import sys, twin.review; print('matplotlib' in sys.modules)"
-    from checkout import checkout_env
+    from support.checkout import checkout_env
 
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          env=checkout_env())

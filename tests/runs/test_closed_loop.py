@@ -10,7 +10,7 @@ from scipy.linalg import expm
 
 from twin.reduced.model import design_model
 from twin.runs.closed_loop import LoopSettings, RunDiverged, run_closed_loop
-from twin.runs.designs import design_one
+from twin.design.designs import design_one
 from twin.runs.trajectory import TRAJECTORY_COLUMNS
 from twin.scenario import Effects, LuGreMode, ReducedOptions, Scenario
 
@@ -147,11 +147,11 @@ def test_the_lugre_bristle_observer_settles_hinf_where_the_paper_filter_limit_cy
 
 
 def test_bristle_curve_advance_is_the_exact_lugre_solution():
-    """The observer's update equals the integrated bristle ODE of eq. 18 (tests/oracles.py) (frozen speed)."""
+    """The observer's update equals the integrated bristle ODE of eq. 18 (tests/support/oracles.py) (frozen speed)."""
     from scipy.integrate import solve_ivp
 
-    from twin.runs.closed_loop import bristle_curves
-    from oracles import bristle_rate
+    from twin.design.bristle import bristle_curves
+    from support.oracles import bristle_rate
 
     plant = Scenario().plant
     for curve, f in zip(bristle_curves(plant), (plant.lugre_drive, plant.lugre_load)):

@@ -11,7 +11,7 @@ from controllers.runtime import BristleCurve, RuntimeController
 from controllers.runtime_batch import BatchController
 from twin.plant.encoders import quantize_angle
 from twin.runs.closed_loop import RunDiverged, run_closed_loop
-from twin.runs.designs import design_all
+from twin.design.designs import design_all
 from twin.scenario import Effects, Scenario
 from twin.validation.batch import SimSpec, quantize_angles, run_twin_batch
 from twin.validation.consistency import consistent_reduced_scenario

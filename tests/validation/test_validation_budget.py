@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from twin.runs.designs import design_one
+from twin.design.designs import design_one
 from twin.scenario import Scenario
 from twin.validation.budget import CONFIGS, ENTRIES, compute_budget
 

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from checkout import belt_twin_argv, checkout_env
+from support.checkout import belt_twin_argv, checkout_env
 from twin.cli import main
-from twin.runs.design_set import hand_designs
+from twin.design.design_set import hand_designs
 from twin.runs.folder import check_run_folder
 from twin.scenario import load_scenario
 from twin.validation.budget import TASK_GROUPS

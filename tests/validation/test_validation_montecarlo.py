@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from twin.runs.designs import design_all
+from twin.design.designs import design_all
 from twin.scenario import Scenario
 from twin.scenario.validation_settings import MonteCarloSettings, ValidationSettings
 from twin.validation.montecarlo import ChunkTask, run_chunk, sample_key, summarize

@@ -4,7 +4,7 @@ May use every part but ``commands`` and ``cli``.
 
 :func:`run_bench` (``belt-twin bench``) measures, in this order:
 
-1. **Synthesis** (:func:`bench_synthesis`): :func:`twin.runs.designs.design_one`
+1. **Synthesis** (:func:`bench_synthesis`): :func:`twin.design.designs.design_one`
    for each controller, its first call in the process and the best of the
    repeated calls (wall time: LMI synthesis and certificate), with the
    synthesis proper (``Design.synthesis_time``) beside it.

@@ -83,7 +83,7 @@ def bench_monte_carlo(scenario: Scenario, designs, *, samples: int, workers: int
 
 def _time_validate(scenario: Scenario, designs, *, samples: int, workers: int) -> float:
     """Wall time of the whole :func:`twin.validation.run.validate` of ``samples`` samples (a temporary folder)."""
-    from twin.runs.design_set import HAND, DesignSet
+    from twin.design.design_set import HAND, DesignSet
     from twin.validation.run import validate, with_overrides
 
     hand = DesignSet(HAND, dict(designs))  # the bench's own hand-weighted designs (bench_synthesis)

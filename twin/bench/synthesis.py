@@ -8,15 +8,16 @@ import math
 from dataclasses import dataclass
 
 from controllers.design import DESIGNS
+from controllers.spec import DesignSpec
 from twin.bench.timing import timed
-from twin.runs.designs import design_one
-from twin.runs.loop_models import with_margins
+from twin.design.designs import design_one
+from twin.design.loop_models import with_margins
 from twin.scenario import Scenario
 
 
 @dataclass(frozen=True)
 class SynthesisBench:
-    """One controller's :func:`~twin.runs.designs.design_one`: first call and repeated (s)."""
+    """One controller's :func:`~twin.design.designs.design_one`: first call and repeated (s)."""
 
     controller: str
     first_s: float  # the first call in this process (wall: synthesis + certificate)
@@ -29,16 +30,14 @@ class SynthesisBench:
     refined_tightness: float  # its certified bound / true worst case on the vertices and the dense grid
 
 
-def _refined(scenario: Scenario) -> Scenario:
-    """``scenario`` with every design refined (the design-model torque check off: refinement may spend more)."""
-    ds = scenario.design
-    ds = dataclasses.replace(ds, torque_margin=0.0, linear_torque_check=False,
-                             **{n: dataclasses.replace(getattr(ds, n), refine=True) for n in DESIGNS})
-    return dataclasses.replace(scenario, design=ds)
+def _refined(spec: DesignSpec) -> DesignSpec:
+    """``spec`` with every design refined (the design-model torque check off: refinement may spend more)."""
+    return dataclasses.replace(spec, torque_margin=0.0, linear_torque_check=False,
+                               **{n: dataclasses.replace(getattr(spec, n), refine=True) for n in DESIGNS})
 
 
-def _refinement(scenario: Scenario, name: str) -> dict:
-    r = design_one(scenario, name, loop=False).synthesis_record
+def _refinement(scenario: Scenario, name: str, spec: DesignSpec) -> dict:
+    r = design_one(scenario, name, spec=spec, loop=False).synthesis_record
     return {"refinement_s": r.refinement_time_s, "refined_tightness": r.tightness}
 
 
@@ -48,7 +47,7 @@ def bench_synthesis(scenario: Scenario, *, repeats: int) -> tuple[tuple[Synthesi
     Returns the measurements and the designs (of the last call), keyed by name.
     """
     out, designs = [], {}
-    refined = _refined(scenario)
+    refined = _refined(scenario.design)
     for name in DESIGNS:
         first, design = timed(lambda: design_one(scenario, name))
         best, best_design = math.inf, design
@@ -61,6 +60,6 @@ def bench_synthesis(scenario: Scenario, *, repeats: int) -> tuple[tuple[Synthesi
                                   certificate_s=best - best_design.synthesis_time,
                                   solver_iterations=int(best_design.solver.iterations),
                                   margins_s=min(timed(lambda: with_margins(scenario, design))[0] for _ in range(2)),
-                                  **_refinement(refined, name)))
+                                  **_refinement(scenario, name, refined)))
         designs[name] = design
     return tuple(out), designs

@@ -35,7 +35,7 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
 
 
 def add_design_argument(parser: argparse.ArgumentParser) -> None:
-    """``--design DIR/controllers.json`` and ``--allow-uncertified`` (:mod:`twin.runs.stored_designs`)."""
+    """``--design DIR/controllers.json`` and ``--allow-uncertified`` (:mod:`twin.design.stored_designs`)."""
     parser.add_argument("--design", metavar="FILE", default=None,
                         help="run the designs of this controllers.json (written by design, compare or "
                              "reproduce) instead of designing; its state names and sample time must fit "

@@ -50,7 +50,7 @@ def run(args) -> int:
 
     from twin.convergence import StudySettings, run_study
     from twin.convergence.figure import CONVERGENCE_FIGURE, convergence_png
-    from twin.runs.designs import DESIGNS, design_all
+    from twin.design.designs import DESIGNS, design_all
     from twin.process.progress import Progress
     from twin.runs.folder import REPORT_FILE, atomic_run_folder
 

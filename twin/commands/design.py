@@ -33,8 +33,8 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from twin.runs.design_set import CERTIFIED_WORDS, CHECK_WORDS, OUTCOME  # light
-    from twin.runs.designs import controllers_json  # cvxpy and Clarabel: imported when used
+    from twin.design.design_set import CERTIFIED_WORDS, CHECK_WORDS, OUTCOME  # light
+    from twin.design.designs import controllers_json  # cvxpy and Clarabel: imported when used
     from twin.runs.folder import CONTROLLERS_FILE, SCENARIO_FILE, atomic_run_folder
 
     scenario = scenario_from_args(args)

@@ -2,7 +2,7 @@
 
 Every command that runs designs (``design``, ``simulate``, ``validate``,
 ``reproduce``, ``compare``) calls :func:`resolve_designs` and runs the
-:class:`~twin.runs.design_set.DesignSet` it returns; the parts below this
+:class:`~twin.design.design_set.DesignSet` it returns; the parts below this
 layer (``twin.validation``, ``twin.runs``) are handed the set and never
 choose designs themselves. It sits here, in the studies' layer, because the
 matched designs come from the effort matching of the fair comparison
@@ -20,7 +20,7 @@ from pathlib import Path
 
 from controllers.design import DESIGNS
 from twin.errors import ParameterError
-from twin.runs.design_set import HAND, MATCHED, STORED, DesignSet, hand_designs
+from twin.design.design_set import HAND, MATCHED, STORED, DesignSet, hand_designs
 from twin.scenario import Scenario
 
 
@@ -33,7 +33,7 @@ def resolve_designs(scenario: Scenario, names: Sequence[str] = DESIGNS, *, store
     ----------
     stored
         ``--design FILE``: the designs of that ``controllers.json``, their loop
-        certificates recomputed (:func:`twin.runs.stored_designs.load_designs`).
+        certificates recomputed (:func:`twin.design.stored_designs.load_designs`).
         Otherwise the scenario's ``[comparison] reproduce_designs``: ``"matched"``
         (the effort-matched designs) or ``"hand"`` (the ``[design]`` weights).
     allow_uncertified
@@ -56,12 +56,12 @@ def resolve_designs(scenario: Scenario, names: Sequence[str] = DESIGNS, *, store
         a specification that cannot be designed, a budget that cannot be matched.
     """
     if allow_uncertified and stored is None:
-        from twin.runs.stored_designs import ALLOW_OPTION, DESIGN_OPTION
+        from twin.design.stored_designs import ALLOW_OPTION, DESIGN_OPTION
 
         raise ParameterError(ALLOW_OPTION, True, f"{DESIGN_OPTION} FILE with it: it lets a stored design whose loop "
                                                  f"is not certified run; designed sets run (flagged) without it")
     if stored is not None:
-        from twin.runs.stored_designs import load_designs
+        from twin.design.stored_designs import load_designs
 
         designs = load_designs(stored, scenario, names=names, allow_uncertified=allow_uncertified)
         return DesignSet(STORED, designs, origin=str(stored), allow_uncertified=allow_uncertified)

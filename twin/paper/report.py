@@ -8,7 +8,7 @@ from typing import Callable, Iterable, Mapping
 from twin.paper.claims import Verdict
 from twin.presentation.tables import markdown_table
 from twin.runs.closed_loop import effects_label
-from twin.runs.design_set import CERTIFIED_WORDS, CHECK_WORDS, OUTCOME, STORED, DesignSet
+from twin.design.design_set import CERTIFIED_WORDS, CHECK_WORDS, OUTCOME, STORED, DesignSet
 from twin.runs.folder import RunKey
 from twin.runs.metrics import METRIC_KEYS, StepMetrics
 from twin.runs.mismatch import LoadAngleGap
@@ -97,7 +97,7 @@ def reproduce_report(*, scenario: Scenario, controllers: Mapping[str, dict],
                      cases: Iterable[str], design_set: DesignSet, designs: Iterable[str] = (),
                      fair: Iterable[str] = ()) -> str:
     """The whole ``report.md`` (figures referenced by their run-folder paths); ``design_set`` the
-    designs that ran, ``designs`` its section (:meth:`twin.runs.design_set.DesignSet.report_section`
+    designs that ran, ``designs`` its section (:meth:`twin.design.design_set.DesignSet.report_section`
     and notes), before the claims."""
     cases = tuple(cases)
     sc = scenario

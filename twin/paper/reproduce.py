@@ -22,8 +22,8 @@ from twin.process.progress import Progress
 from twin.review import write_session
 from twin.runs.closed_loop import run_closed_loop
 from twin.paper.design_set import resolve_designs
-from twin.runs.design_set import MATCHED, DesignSet
-from twin.runs.designs import controllers_json
+from twin.design.design_set import MATCHED, DesignSet
+from twin.design.designs import controllers_json
 from twin.runs.folder import (COMPARISON_FILE, CONTROLLERS_FILE, EFFORT_DIR, FIGURE_DIR, METRICS_FILE, PLANTS,
                               REPORT_FILE, SCENARIO_FILE, SESSION_FILE, TRAJECTORY_DIR, VIDEO_DIR, RunKey,
                               atomic_run_folder)
@@ -85,7 +85,7 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
     progress
         Progress display; a silent one by default.
     designs
-        The design set to run (:class:`~twin.runs.design_set.DesignSet`, e.g.
+        The design set to run (:class:`~twin.design.design_set.DesignSet`, e.g.
         stored designs, ``--design``); by default the scenario's
         (:func:`twin.paper.design_set.resolve_designs`: the effort-matched
         designs of the fair comparison run here, or the hand-weighted ones of

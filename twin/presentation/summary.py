@@ -76,7 +76,7 @@ class Summary:
     command: str  # "reproduce", "validate", ...
     headline: str  # what ran, e.g. "24 runs in 8.8 s"
     folder: str | Path  # the run folder written
-    designs: tuple[str, ...] = ()  # the design set's lines (twin.runs.design_set.DesignSet.lines)
+    designs: tuple[str, ...] = ()  # the design set's lines (twin.design.design_set.DesignSet.lines)
     verdicts: tuple[VerdictLine, ...] = ()
     table: MetricTable | None = None
     files: tuple[FileEntry, ...] = ()

@@ -32,6 +32,7 @@ import numpy as np
 
 from controllers.design import Design
 from controllers.runtime import BristleCurve, RuntimeController, VelocitySource
+from twin.design.bristle import bristle_curves
 from twin.errors import ParameterError, RunDiverged  # noqa: F401 (RunDiverged: raised here, imported from here)
 from twin.plant.builder import BacklashModel, build_twin
 from twin.plant.encoders import quantize_angle
@@ -39,7 +40,7 @@ from twin.plant.physics import TwinPhysics
 from twin.reduced.simulator import ReducedSimulator
 from twin.runs.trajectory import TRAJECTORY_COLUMNS, Trajectory
 from twin.scenario import Effects, Scenario
-from twin.scenario.parameters import InertiaCase, PlantParams
+from twin.scenario.parameters import InertiaCase
 
 # A load angle this far from the reference is a runaway, not a transient (rad).
 RUNAWAY_ANGLE = 100.0
@@ -93,13 +94,6 @@ class LoopSettings:
         return design.runtime_controller(torque_limit=self.torque_limit, velocity=velocity,
                                          sample_time=self.sample_time,
                                          bristle_friction=self.bristle_friction)
-
-
-def bristle_curves(plant: PlantParams) -> tuple[BristleCurve, BristleCurve]:
-    """The plant's LuGre bristle dynamics (drive, load) for the controller's observer."""
-    return tuple(BristleCurve(sigma0=f.sigma0, coulomb=f.coulomb, static=f.static,
-                              stribeck_velocity=f.stribeck_velocity, stribeck_exponent=f.stribeck_exponent)
-                 for f in (plant.lugre_drive, plant.lugre_load))
 
 
 class _TwinPlant:

@@ -153,7 +153,7 @@ def monte_carlo_section(mc: Mapping, scenario: Scenario, controllers: Sequence[s
 def validation_report(*, scenario: Scenario, document: Mapping, figures: Mapping[str, str],
                       designs: Sequence[str] = ()) -> str:
     """The whole ``report.md``; ``figures`` maps a figure's role (``budget``, ...) to its path;
-    ``designs`` the design set's section (:meth:`twin.runs.design_set.DesignSet.report_section`)."""
+    ``designs`` the design set's section (:meth:`twin.design.design_set.DesignSet.report_section`)."""
     controllers = document["controllers"]
     passed = document["passed"]
     not_run = document.get("not_run") or []

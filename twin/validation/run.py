@@ -14,7 +14,7 @@ The run folder (built atomically, :func:`twin.runs.folder.atomic_run_folder`)::
     session.rrd         the Rerun recording of the folder (twin.review.write_session)
 
 ``validation.json``: ``format``, ``scenario``, ``design_set``
-(:meth:`twin.runs.design_set.DesignSet.to_dict`: the source, each design's
+(:meth:`twin.design.design_set.DesignSet.to_dict`: the source, each design's
 ``W_e``, whether it is certified), ``controllers``, ``cases``,
 ``passed``, ``exit_code``, ``thresholds``, ``verdicts``
 (:mod:`twin.validation.thresholds`), ``consistency``
@@ -46,8 +46,8 @@ from pathlib import Path
 from twin.errors import ParameterError
 from twin.process.progress import Progress
 from twin.review import write_session
-from twin.runs.design_set import DesignSet
-from twin.runs.designs import controllers_json
+from twin.design.design_set import DesignSet
+from twin.design.designs import controllers_json
 from twin.runs.folder import (CONTROLLERS_FILE, FIGURE_DIR, REPORT_FILE, VALIDATION_FILE, RunKey,
                               atomic_run_folder)
 from twin.runs.metrics import trajectory_metrics
@@ -196,7 +196,7 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
         Progress display; silent by default.
     designs
         The design set to validate (:func:`twin.paper.design_set.resolve_designs`
-        resolves it for a command; :func:`twin.runs.design_set.hand_designs` makes
+        resolves it for a command; :func:`twin.design.design_set.hand_designs` makes
         the hand-weighted one). Validation never chooses designs itself.
 
     Returns

@@ -57,7 +57,7 @@ def key_table(document: Mapping) -> MetricTable | None:
 def validation_summary(*, path, seconds: float, computed: int, resumed: int, document: Mapping,
                        designs=None) -> Summary:
     """The summary of a finished validation whose ``validation.json`` is ``document``;
-    ``designs`` the :class:`~twin.runs.design_set.DesignSet` it ran."""
+    ``designs`` the :class:`~twin.design.design_set.DesignSet` it ran."""
     not_run = document.get("not_run") or []
     if not document["passed"]:
         verdict = "a threshold is exceeded"

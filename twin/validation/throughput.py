@@ -27,7 +27,7 @@ import time
 from dataclasses import asdict, dataclass, replace
 
 from twin.runs.closed_loop import RunDiverged, run_closed_loop
-from twin.runs.designs import design_all
+from twin.design.designs import design_all
 from twin.scenario import Scenario
 from twin.validation.batch import SimSpec, run_twin_batch
 from twin.validation.executors import default_workers, open_executor
@@ -95,7 +95,7 @@ def measure_throughput(*, samples: int = 8, duration: float = 5.0, workers: int 
         Processes for the all-cores sweep (default: every core).
     scenario, designs
         The scenario (default: the paper's, with ``duration``) and its designs
-        (default: :func:`twin.runs.designs.design_all`).
+        (default: :func:`twin.design.designs.design_all`).
     """
     base = scenario or Scenario()
     mc = replace(base.validation.monte_carlo, samples=samples,

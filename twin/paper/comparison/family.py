@@ -1,7 +1,8 @@
 """The one-parameter family of each design: ``W_e`` free, every other weight common.
 
-:func:`family_scenario` is the scenario whose ``[design]`` section holds the
-family member ``W_e`` of every design: ``W_x`` from the comparison settings
+:func:`family_design_spec` is the scenario's ``[design]`` section holding the
+family member ``W_e`` of a design, passed to the design pass as an argument
+(:func:`twin.design.designs.design_one`; the scenario is never rewritten): ``W_x`` from the comparison settings
 (``hinf`` adds ``W_x_friction`` on its bristle states), the common ``W_u``,
 each design's own pole region (and ``robust_lq``'s initial covariance);
 ``hinf``'s law is ``comparison.bristle_feedback`` and
@@ -21,9 +22,9 @@ from __future__ import annotations
 import dataclasses
 
 from controllers.design import HINF, Design
-from controllers.spec import HinfSpec, LQSpec
+from controllers.spec import DesignSpec, HinfSpec, LQSpec
 from twin.runs.closed_loop import run_closed_loop
-from twin.runs.designs import design_one
+from twin.design.designs import design_one
 from twin.runs.metrics import StepMetrics, trajectory_metrics
 from twin.runs.trajectory import Trajectory
 from twin.scenario import Scenario
@@ -41,17 +42,21 @@ def family_spec(scenario: Scenario, name: str, W_e: float) -> HinfSpec | LQSpec:
                                friction_free_vertices=cmp.friction_free_vertices, **options)
 
 
-def family_scenario(scenario: Scenario, name: str, W_e: float) -> Scenario:
-    """``scenario`` with design ``name`` replaced by its family member ``W_e`` (other designs as they are)."""
-    spec = dataclasses.replace(scenario.design, torque_margin=0.0, linear_torque_check=False,
-                               backoff=scenario.comparison.backoff, **{name: family_spec(scenario, name, W_e)})
-    return dataclasses.replace(scenario, design=spec)
+def family_design_spec(scenario: Scenario, name: str, W_e: float, **options) -> DesignSpec:
+    """The scenario's ``[design]`` with design ``name`` its family member ``W_e`` (``options``: more fields)."""
+    return dataclasses.replace(scenario.design, torque_margin=0.0, linear_torque_check=False,
+                               backoff=scenario.comparison.backoff, **{name: family_spec(scenario, name, W_e)},
+                               **options)
 
 
 def family_design(scenario: Scenario, name: str, W_e: float, *, strict: bool = True,
-                  certified: bool = True) -> Design:
-    """Design the family member ``W_e`` of ``name``, with both certificates unless ``certified=False``."""
-    return design_one(family_scenario(scenario, name, W_e), name, strict=strict, certified=certified)
+                  certified: bool = True, **options) -> Design:
+    """Design the family member ``W_e`` of ``name``, with both certificates unless ``certified=False``.
+
+    ``options`` are further fields of the design specification (the front's ``partition_boxes``).
+    """
+    return design_one(scenario, name, spec=family_design_spec(scenario, name, W_e, **options), strict=strict,
+                      certified=certified)
 
 
 def effort_effects(scenario: Scenario):

@@ -12,8 +12,8 @@ from twin.paper.comparison.study import Comparison, run_comparison
 from twin.paper.report import metrics_section
 from twin.process.progress import Progress
 from twin.paper.design_set import resolve_designs
-from twin.runs.design_set import MATCHED, DesignSet
-from twin.runs.designs import controllers_json
+from twin.design.design_set import MATCHED, DesignSet
+from twin.design.designs import controllers_json
 from twin.runs.folder import (COMPARISON_FILE, CONTROLLERS_FILE, EFFORT_DIR, FIGURE_DIR, REPORT_FILE,
                               RunFolderWriter, RunKey, atomic_run_folder)
 from twin.scenario import Scenario

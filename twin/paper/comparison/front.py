@@ -36,9 +36,9 @@ import numpy as np
 from controllers.design import Design
 from twin.errors import ParameterError
 from twin.paper.comparison.effort import Effort, run_effort
-from twin.paper.comparison.family import effort_effects, family_design, family_scenario, step_run
+from twin.paper.comparison.family import effort_effects, family_design, step_run
 from twin.runs.closed_loop import RunDiverged
-from twin.runs.design_set import design_checks
+from twin.design.design_set import design_checks
 from twin.runs.metrics import StepMetrics
 from twin.runs.trajectory import Trajectory
 from twin.scenario import Scenario
@@ -82,7 +82,7 @@ class FrontPoint:
 
 
 def certificate_status(design: Design) -> tuple[str, str | None]:
-    """``(status, reason)`` of a design from all its certificates (:func:`twin.runs.design_set.design_checks`)."""
+    """``(status, reason)`` of a design from all its certificates (:func:`twin.design.design_set.design_checks`)."""
     failed = [c for c in design_checks(design) if c.holds is not True]
     return (CERTIFIED, None) if not failed else (UNCERTIFIED, failed[0].line)
 
@@ -90,18 +90,15 @@ def certificate_status(design: Design) -> tuple[str, str | None]:
 def front_point_task(scenario: Scenario, name: str, W_e: float, matched: float,
                      cases: tuple[InertiaCase, InertiaCase]) -> FrontPoint:
     """Design, certify and run one front point (a task for any executor)."""
-    whole_box = dataclasses.replace(scenario, design=dataclasses.replace(
-        scenario.design, partition_boxes=FRONT_PARTITION_BOXES))
     try:
-        design = family_design(whole_box, name, W_e, strict=False)
+        design = family_design(scenario, name, W_e, strict=False, partition_boxes=FRONT_PARTITION_BOXES)
     except ParameterError as err:
         return FrontPoint(W_e, W_e == matched, INFEASIBLE, err.expected, None, None, None)
     status, reason = certificate_status(design)
-    run = family_scenario(scenario, name, W_e)
     metrics, efforts = [], []
     for case in cases:
         try:
-            traj, m = step_run(run, design, "twin", case, effects=effort_effects(scenario))
+            traj, m = step_run(scenario, design, "twin", case, effects=effort_effects(scenario))
         except RunDiverged as err:
             return FrontPoint(W_e, W_e == matched, DIVERGED, str(err), None, None, None)
         metrics.append(m)

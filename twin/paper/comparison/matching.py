@@ -32,7 +32,7 @@ from dataclasses import dataclass
 from controllers.design import Design
 from twin.errors import ParameterError
 from twin.paper.comparison.budget_search import matched_point
-from twin.paper.comparison.family import effort_effects, family_design, family_scenario, step_run
+from twin.paper.comparison.family import effort_effects, family_design, step_run
 from twin.runs.metrics import StepMetrics
 from twin.runs.trajectory import Trajectory
 from twin.scenario import Scenario
@@ -67,7 +67,7 @@ class MatchedDesign:
 
 def _peak(scenario: Scenario, name: str, W_e: float, plant: str, *, horizon: float | None = None):
     d = family_design(scenario, name, W_e, certified=False)
-    run = family_scenario(scenario, name, W_e)
+    run = scenario
     if horizon is not None and horizon < run.duration:
         run = dataclasses.replace(run, duration=horizon)
     traj, m = step_run(run, d, plant, scenario.box.paper_case(), effects=effort_effects(scenario))

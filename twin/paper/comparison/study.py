@@ -42,8 +42,8 @@ from twin.paper.comparison.front import (BacklashSensitivity, FrontPoint, backla
                                          case_run_task, certificate_status, front_point_task, front_weights)
 from twin.paper.comparison.matching import MatchedDesign, match_design
 from twin.process.progress import Progress
-from twin.runs.loop_models import with_margins
-from twin.runs.designs import dense_servo_models
+from twin.design.loop_models import with_margins
+from twin.design.designs import dense_servo_models
 from twin.runs.metrics import METRIC_KEYS, StepMetrics
 from twin.runs.trajectory import Trajectory
 from twin.scenario import Scenario

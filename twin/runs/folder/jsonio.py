@@ -5,7 +5,7 @@ Layout (insertion order kept, non-finite floats as ``null``):
 - ``metrics.json``: ``{controller: {plant: {case: {metric: value}}}}`` with
   the keys of :data:`twin.runs.metrics.METRIC_KEYS` (:func:`metrics_document`),
   and first, where the writer names them, the designs that ran under
-  :data:`DESIGN_SET_KEY` (:meth:`twin.runs.design_set.DesignSet.to_dict`:
+  :data:`DESIGN_SET_KEY` (:meth:`twin.design.design_set.DesignSet.to_dict`:
   the source, each design's ``W_e`` and whether it is certified);
 - ``controllers.json``: ``{controller: {...}}`` with at least
   :data:`~twin.runs.folder.layout.CONTROLLER_KEYS`, ``vertices`` a list of
@@ -80,7 +80,7 @@ DESIGN_SET_KEY = "design_set"  # metrics.json's entry naming the designs that ra
 def metrics_document(metrics: Mapping[RunKey, StepMetrics], design_set=None) -> dict:
     """The ``metrics.json`` object ``{controller: {plant: {case: metrics}}}``, in insertion order.
 
-    ``design_set`` (a :class:`~twin.runs.design_set.DesignSet` or its dict) comes first,
+    ``design_set`` (a :class:`~twin.design.design_set.DesignSet` or its dict) comes first,
     under :data:`DESIGN_SET_KEY`.
     """
     doc: dict = {} if design_set is None else {DESIGN_SET_KEY: json_ready(design_set)}

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 #: The checkout these tests belong to (the folder holding ``twin/`` and ``tests/``).
-CHECKOUT = Path(__file__).resolve().parents[1]
+CHECKOUT = Path(__file__).resolve().parents[2]
 
 
 def checkout_env(base: dict | None = None, **changes: str) -> dict:

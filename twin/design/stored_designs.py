@@ -11,11 +11,11 @@ code 2 on the command line).
 
 The stored certificates are checked, not trusted: the loop certificate is
 recomputed from the stored gains and settings
-(:func:`twin.runs.loop_models.loop_certificate`). A design whose loop, with
+(:func:`twin.design.loop_models.loop_certificate`). A design whose loop, with
 the plant's friction, is not certified stable is refused (the design, the
 check, the spectral radius), and so is a stored loop certificate that
 disagrees with the recomputed one; ``allow_uncertified`` (``--allow-uncertified``)
-runs either, flagged as not certified (:mod:`twin.runs.design_set`). The
+runs either, flagged as not certified (:mod:`twin.design.design_set`). The
 design-model certificate is not recomputed: its check is "not run" (the
 file's word shown beside it), so a stored design is never "certified".
 """
@@ -36,7 +36,7 @@ from controllers.errors import SpecError
 from controllers.loop_certificate import LoopCertificate
 from controllers.runtime import FRICTION_NAMES, RIGID_NAMES, BristleCurve, RuntimeController, VelocitySource
 from twin.errors import ParameterError
-from twin.runs.loop_models import loop_certificate
+from twin.design.loop_models import loop_certificate
 from twin.scenario import Scenario
 
 DESIGN_OPTION = "--design"
@@ -115,7 +115,7 @@ class StoredDesign:
         """The entry as it was read, its loop certificate and ``certified`` the recomputed ones."""
         if self.loop_certificate is None:
             return self.entry
-        from twin.runs.design_set import design_checks, is_certified
+        from twin.design.design_set import design_checks, is_certified
 
         return {**self.entry, "certified": is_certified(design_checks(self)),
                 "loop_certificate": self.loop_certificate.to_dict()}

@@ -8,7 +8,7 @@ Every command that runs designs runs one :class:`DesignSet`
   (``[comparison] reproduce_designs = "matched"``, the default);
 - ``hand``: the hand-weighted designs of ``[design]``
   (``reproduce_designs = "hand"``; :func:`hand_designs` here);
-- ``stored``: ``--design FILE`` (:func:`twin.runs.stored_designs.load_designs`,
+- ``stored``: ``--design FILE`` (:func:`twin.design.stored_designs.load_designs`,
   the loop certificate recomputed from the stored gains).
 
 **Certified** means every certificate the design has holds
@@ -25,7 +25,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 from controllers.design import DESIGNS
-from twin.runs.designs import design_all
+from twin.design.designs import design_all
 from twin.scenario import Scenario
 
 MATCHED, HAND, STORED = "matched", "hand", "stored"
@@ -76,7 +76,7 @@ def design_checks(design) -> tuple[DesignCheck, ...]:
     """The design-model certificate and the loop certificate (with and without friction) of ``design``.
 
     ``design`` is a :class:`~controllers.design.Design` or a
-    :class:`~twin.runs.stored_designs.StoredDesign`, whose design-model
+    :class:`~twin.design.stored_designs.StoredDesign`, whose design-model
     certificate is not recomputed (its check "not run", the file's word in
     its detail: so a stored design is not certified) and whose loop
     certificate was recomputed: a fourth check says whether the stored loop

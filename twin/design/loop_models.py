@@ -26,24 +26,28 @@ converges to, and nowhere else:
   mechanism). Steady sliding at a constant reference is no equilibrium of the
   position loop, so a linearization there certifies nothing either way.
 
-:func:`loop_certificate` builds these plants on a dense grid of the inertia
-box and certifies a design's runtime law on them
-(:func:`controllers.loop_certificate.certify_loop`); :func:`with_margins` adds
-the loop's robustness margins (:mod:`controllers.margins`) to a final design.
+:func:`loop_models` builds these plants on a dense grid of the inertia box,
+once, with the runtime law's settings (:class:`LoopModels`);
+:func:`certify` certifies a design's runtime law on them
+(:func:`controllers.loop_certificate.certify_loop`) and :func:`add_margins`
+adds the loop's robustness margins (:mod:`controllers.margins`) to a final design.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 
 from controllers.design import Design
 from controllers.loop_certificate import LoopCertificate, LoopPlant, OperatingPoint, certify_loop, sliding_jacobian
 from controllers.margins import loop_margins
-from controllers.runtime import VelocitySource
+from controllers.runtime import BristleCurve, VelocitySource
+from controllers.spec import DesignSpec
+from twin.design.bristle import bristle_curves
 from twin.reduced.model import design_model
-from twin.runs.closed_loop import bristle_curves
 from twin.scenario import Scenario
 from twin.scenario.parameters import InertiaCase, PlantParams
 
@@ -70,9 +74,9 @@ def linearized_plant(plant: PlantParams, case: InertiaCase, speeds: tuple[float,
     return LoopPlant(case.name, A, B)
 
 
-def dense_grid(scenario: Scenario) -> tuple[InertiaCase, ...]:
-    """``n x n`` points spanning the inertia box edge to edge (its vertices included)."""
-    n = scenario.design.loop.grid_points
+def dense_grid(scenario: Scenario, spec: DesignSpec | None = None) -> tuple[InertiaCase, ...]:
+    """``n x n`` points spanning the inertia box edge to edge (its vertices included); ``n`` from ``spec.loop``."""
+    n = (scenario.design if spec is None else spec).loop.grid_points
     (dmin, dmax), (lmin, lmax) = scenario.box.J_d_star, scenario.box.J_l
     return tuple(InertiaCase(f"box_{i + 1}_{j + 1}", float(d), float(l))
                  for i, d in enumerate(np.linspace(dmin, dmax, n))
@@ -84,31 +88,47 @@ def operating_points(scenario: Scenario) -> tuple[OperatingPoint, ...]:
     return (OperatingPoint(REST, (0.0, 0.0)),)
 
 
-def _runtime_law(scenario: Scenario, design: Design) -> dict:
-    """The runtime law as the scenario runs it and the plants at every operating point of the dense grid."""
+@dataclass(frozen=True)
+class LoopModels:
+    """The loop that runs, for its certificate and margins: how the law runs and the plants it sees."""
+
+    velocity: VelocitySource  # estimated from encoder counts, or exact
+    bristle_friction: tuple[BristleCurve, BristleCurve] | None  # the LuGre observer's curves; None: eq. 22
+    operating_points: tuple[OperatingPoint, ...]
+    plants: Mapping[str, list[LoopPlant]]  # per operating point, the plant with its friction on the dense grid
+    friction_free: list[LoopPlant]  # the plant without the friction on the dense grid
+    min_decay_rate: float  # 1/s
+
+    def law(self, design) -> dict:
+        """``design``'s runtime law on these plants: the arguments of ``certify_loop`` and ``loop_margins``."""
+        return dict(K=design.K, state_names=design.state_names, sample_time=design.sample_time,
+                    bristle_poles=design.bristle_poles, velocity=self.velocity,
+                    velocity_filter_time_constant=design.velocity_filter_time_constant,
+                    bristle_friction=self.bristle_friction, operating_points=self.operating_points,
+                    plants=self.plants, friction_free=self.friction_free)
+
+
+def loop_models(scenario: Scenario, spec: DesignSpec | None = None) -> LoopModels:
+    """The loop as ``scenario`` runs it, under the loop settings of ``spec`` (default ``scenario.design``)."""
+    spec = scenario.design if spec is None else spec
     velocity = VelocitySource.ESTIMATED if scenario.effects.encoder_quantization else VelocitySource.EXACT
-    points, ops = dense_grid(scenario), operating_points(scenario)
-    return dict(K=design.K, state_names=design.state_names, sample_time=design.sample_time,
-                bristle_poles=design.bristle_poles, velocity=velocity,
-                velocity_filter_time_constant=design.velocity_filter_time_constant,
-                bristle_friction=(bristle_curves(scenario.plant) if scenario.design.bristle_observer == "lugre"
-                                  else None),
-                operating_points=ops,
-                plants={op.name: [linearized_plant(scenario.plant, c, op.speeds) for c in points] for op in ops})
+    points, ops = dense_grid(scenario, spec), operating_points(scenario)
+    return LoopModels(
+        velocity=velocity,
+        bristle_friction=bristle_curves(scenario.plant) if spec.bristle_observer == "lugre" else None,
+        operating_points=ops,
+        plants={op.name: [linearized_plant(scenario.plant, c, op.speeds) for c in points] for op in ops},
+        friction_free=[linearized_plant(scenario.plant, c, None) for c in points],
+        min_decay_rate=spec.loop.min_decay_rate)
 
 
-def _friction_free(scenario: Scenario) -> list[LoopPlant]:
-    return [linearized_plant(scenario.plant, c, None) for c in dense_grid(scenario)]
+def certify(loop: LoopModels, design) -> LoopCertificate:
+    """Certify ``design``'s runtime law on ``loop``'s plants."""
+    return certify_loop(**loop.law(design), min_decay_rate=loop.min_decay_rate)
 
 
-def loop_certificate(scenario: Scenario, design: Design) -> LoopCertificate:
-    """Certify ``design``'s runtime law, as the scenario runs it, on the dense grid."""
-    return certify_loop(**_runtime_law(scenario, design), friction_free=_friction_free(scenario),
-                        min_decay_rate=scenario.design.loop.min_decay_rate)
-
-
-def with_margins(scenario: Scenario, design: Design) -> Design:
-    """``design`` with its loop certificate carrying the loop's margins on the dense grid.
+def add_margins(loop: LoopModels, design: Design) -> Design:
+    """``design`` with its loop certificate carrying the loop's margins on ``loop``'s plants.
 
     At rest with the plant's friction (the pre-sliding spring) and without it
     (for a law that feeds back no bristle estimate, exactly the loop sliding at
@@ -118,5 +138,14 @@ def with_margins(scenario: Scenario, design: Design) -> Design:
     if design.loop_certificate is None:
         return design
     return dataclasses.replace(design, loop_certificate=dataclasses.replace(
-        design.loop_certificate, margins=loop_margins(**_runtime_law(scenario, design),
-                                                      friction_free=_friction_free(scenario))))
+        design.loop_certificate, margins=loop_margins(**loop.law(design))))
+
+
+def loop_certificate(scenario: Scenario, design) -> LoopCertificate:
+    """Certify ``design``'s runtime law, as the scenario runs it, on the dense grid."""
+    return certify(loop_models(scenario), design)
+
+
+def with_margins(scenario: Scenario, design: Design) -> Design:
+    """``design`` with the loop's margins on the dense grid, as the scenario runs it (:func:`add_margins`)."""
+    return add_margins(loop_models(scenario), design)
