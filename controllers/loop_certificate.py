@@ -56,7 +56,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from controllers.certificate import zoh
+from controllers.lti import zoh
 from controllers.errors import SpecError
 from controllers.runtime import BristleCurve, LinearRealization, RuntimeController, VelocitySource, linear_realization
 

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.augmentation import PerformanceOutput, ServoModel
-from controllers.certificate import hinf_norm
+from controllers.lti import hinf_norm
 from controllers.errors import DesignError
 from controllers.refinement import lq_value_and_gradient, refine
 from controllers.robust_lq import _cost_scale

@@ -40,7 +40,7 @@ import scipy.linalg as sla
 from scipy.optimize import minimize
 
 from controllers.augmentation import PerformanceOutput, ServoModel
-from controllers.certificate import hinf_norm, interval_maxima, is_hurwitz
+from controllers.lti import hinf_norm, interval_maxima, is_hurwitz
 from controllers.sampled_objective import (PEAK_BAND, HeldPoint, sampled_hinf_pieces, sampled_hinf_value,
                                            sampled_lq_value_and_gradient)
 from controllers.scaling import Scaling

@@ -6,7 +6,7 @@ sampled. This module gives the same channel in that loop, at every point of
 the box, so that the gap is visible in numbers:
 
 - the design model (plant and tracking integrator) under a zero-order hold
-  of period ``T`` (:func:`controllers.certificate.zoh`), the exogenous input
+  of period ``T`` (:func:`controllers.lti.zoh`), the exogenous input
   ``w`` held over each period like the torque;
 - the state feedback ``u_k = K x_k`` at the samples (``delay = 0``), or
   ``u_k = K x_{k-1}`` with one sample of computation delay (``delay = 1``:
@@ -15,7 +15,7 @@ the box, so that the gap is visible in numbers:
 - the norm ``sup_theta sigma_max(G(e^{j theta}))`` by the bilinear (Cayley)
   map ``z = (1 + s) / (1 - s)``, which carries the unit circle onto the
   imaginary axis one to one and preserves the norm: the continuous-time
-  Hamiltonian test (:func:`controllers.certificate.hinf_norm`) certifies it
+  Hamiltonian test (:func:`controllers.lti.hinf_norm`) certifies it
   (attained at a frequency, and no crossing of the level ``(1 + 2 rtol)``
   times it). An unstable sampled loop (spectral radius >= 1) has norm ``inf``.
 
@@ -31,7 +31,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from controllers.augmentation import PerformanceOutput, ServoModel
-from controllers.certificate import hinf_norm, zoh
+from controllers.lti import hinf_norm, zoh
 
 
 def discrete_hinf_norm(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray) -> float:

@@ -42,7 +42,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from controllers.augmentation import PerformanceOutput, ServoModel
-from controllers.certificate import interval_maxima, level_crossings, zoh
+from controllers.lti import interval_maxima, level_crossings, zoh
 from controllers.sampled_norm import discrete_hinf_norm
 
 PEAK_BAND = 0.02  # peaks of sigma_max within this fraction of the norm are linearized together

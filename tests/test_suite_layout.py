@@ -66,6 +66,30 @@ def test_every_file_with_a_module_scoped_fixture_runs_on_one_worker():
     assert "test_calibration.py" in " ".join(f for fs in groups.values() for f in fs)  # the rule was seen at work
 
 
+def _twin_imports(tree: ast.Module, *, top_level_only: bool = False) -> list[str]:
+    """The ``twin`` modules a test file imports (``top_level_only``: at module level, not inside a function)."""
+    nodes = tree.body if top_level_only else ast.walk(tree)
+    names = []
+    for node in nodes:
+        if isinstance(node, ast.Import):
+            names += [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.append(node.module)
+    return [n for n in names if n == "twin" or n.startswith("twin.")]
+
+
+def test_the_controllers_tests_import_no_twin():
+    """tests/controllers test ``controllers`` alone: their models come from tests/support/paper_problem.npz."""
+    planted = ast.parse("import numpy\ndef f():\n    from twin.scenario import Scenario\n")
+    assert _twin_imports(planted) == ["twin.scenario"] and _twin_imports(planted, top_level_only=True) == []
+    files = sorted((TESTS / "controllers").glob("test_*.py"))
+    assert len(files) >= 8
+    found = {str(p.relative_to(TESTS)): _twin_imports(ast.parse(p.read_text(encoding="utf-8"))) for p in files}
+    assert {f: names for f, names in found.items() if names} == {}
+    support = ast.parse((TESTS / "support" / "paper_problem.py").read_text(encoding="utf-8"))
+    assert _twin_imports(support, top_level_only=True) == []  # twin only inside the function that rewrites the file
+
+
 def test_the_parallel_run_is_configured_and_mutmut_stays_in_one_process():
     config = tomllib.loads((TESTS.parent / "pyproject.toml").read_text(encoding="utf-8"))
     addopts = config["tool"]["pytest"]["ini_options"]["addopts"].split()

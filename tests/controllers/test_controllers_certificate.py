@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import scipy.signal as sig
 
-from controllers.certificate import certify, hinf_norm, l1_norms, lq_cost, step_response, zoh
+from controllers.certificate import certify, step_response
+from controllers.lti import hinf_norm, l1_norms, lq_cost, zoh
 from controllers.spec import DesignSpec, PoleRegion
-from twin.design.designs import design_one
-from twin.scenario import Scenario
+from support.paper_problem import paper_design, scalar
 
 # its module-scoped fixtures are built once: the whole file runs on one xdist worker (pyproject.toml)
 pytestmark = pytest.mark.xdist_group("controllers_certificate")
@@ -84,36 +84,37 @@ def test_l1_norm_is_the_sum_of_the_impulse_response():
 
 @pytest.fixture(scope="module")
 def designs():
-    s = Scenario()
-    return s, {name: design_one(s, name) for name in ("hinf", "hinf_backlash", "robust_lq")}
+    """The paper's designs (tests/support/paper_problem.npz), and its reference step (rad)."""
+    return scalar("reference"), {name: paper_design(name) for name in ("hinf", "hinf_backlash", "robust_lq")}
 
 
 def test_step_response_matches_lsim(designs):
-    s, ds = designs
+    reference, ds = designs
     d = ds["hinf_backlash"]
     m = d.vertices[2]
     K = d.K[None, :]
-    res = step_response(m, K, reference=s.reference, dt=2.5e-4)
+    res = step_response(m, K, reference=reference, dt=2.5e-4)
     t = np.arange(0, 3.0, 2.5e-4)
     A = m.A + m.B2 @ K
     _, y, x = sig.lsim((A, m.B1[:, [1]], np.vstack([K, np.eye(5)[[1]]]), np.zeros((2, 1))),
-                       np.full_like(t, s.reference), t)
+                       np.full_like(t, reference), t)
     assert res.peak_torque == pytest.approx(np.abs(y[:, 0]).max(), rel=1e-6)
-    assert res.overshoot_pct == pytest.approx(100 * (y[:, 1].max() - s.reference) / s.reference, abs=1e-6)
+    assert res.overshoot_pct == pytest.approx(100 * (y[:, 1].max() - reference) / reference, abs=1e-6)
 
 
-def _certify(d, K, s, **kw):
+def _certify(d, K, *, torque_limit: float | None = None, **kw):
     spec = d.spec
     return certify(K=K, state_names=d.state_names, vertices=d.vertices, grid=(), output=d.output,
                    bound_name=d.bound_name, bound=d.bound, region=spec.region, sample_time=d.sample_time,
-                   torque_limit=s.plant.torque_limit, reference=s.reference,
-                   encoder_resolution=s.plant.encoder_resolution, bristle_poles=d.bristle_poles,
+                   torque_limit=scalar("torque_limit") if torque_limit is None else torque_limit,
+                   reference=scalar("reference"), encoder_resolution=scalar("encoder_resolution"),
+                   bristle_poles=d.bristle_poles,
                    initial_covariance=getattr(spec, "initial_covariance", None), **kw)
 
 
 @pytest.mark.parametrize("name", ["hinf_backlash", "robust_lq"])
 def test_a_gain_that_destabilizes_a_vertex_is_reported_unstable(designs, name):
-    s, ds = designs
+    _, ds = designs
     d = ds[name]
     for factor in np.concatenate([np.logspace(0, 3, 61), [-1.0]]):  # robust_lq: vertex4 alone at 15.8
         K = d.K * factor
@@ -122,7 +123,7 @@ def test_a_gain_that_destabilizes_a_vertex_is_reported_unstable(designs, name):
         if unstable:
             break
     assert unstable, "no scaling of K destabilized a vertex"
-    cert = _certify(d, K, s)
+    cert = _certify(d, K)
     assert not cert.ok
     for i, p in enumerate(cert.vertices):
         reported = any(f.startswith(f"{p.name}: unstable") for f in cert.failures)
@@ -133,9 +134,9 @@ def test_a_gain_that_destabilizes_a_vertex_is_reported_unstable(designs, name):
 
 
 def test_a_gain_that_exceeds_the_torque_limit_is_reported(designs):
-    s, ds = designs
+    _, ds = designs
     d = ds["robust_lq"]
-    cert = _certify(d, d.K, s.__class__(plant=s.plant.__class__(torque_limit=0.1)))
+    cert = _certify(d, d.K, torque_limit=0.1)
     assert any("torque limit 0.1 N m" in f for f in cert.failures)
 
 

@@ -1,7 +1,7 @@
 """Vertex-dependent Lyapunov synthesis, refinement on the true worst case, and the certified bound.
 
 Independent oracles: the H-infinity norm by a dense frequency sweep (numpy) and by
-python-control's singular-value response against the Hamiltonian test of :func:`controllers.certificate.hinf_norm`;
+python-control's singular-value response against the Hamiltonian test of :func:`controllers.lti.hinf_norm`;
 the gradients of the norm and of the LQ cost against central differences.
 Cost: about 15 s, the module fixtures (five designs on the paper's scenario, two refined with
 their partitioned certificate), shared by every test here.
@@ -15,47 +15,36 @@ import control
 import numpy as np
 import pytest
 
-from controllers.certificate import hinf_norm
+from controllers.lti import hinf_norm
 from controllers.errors import SpecError
 from controllers.refinement import hinf_value_and_gradient, lq_value_and_gradient, region_margins
-from controllers.spec import HinfSpec, LQSpec, PoleRegion
+from controllers.spec import DesignSpec, HinfSpec, LQSpec, PoleRegion
 from controllers.vertex_lmi import sub_box
-from twin.design.designs import design_one
-from twin.scenario import Scenario
+from support.paper_problem import dense_servo_models, paper_design
 
 pytestmark = pytest.mark.xdist_group("controllers_refinement")
 
 
-def _with(scenario: Scenario, **options) -> Scenario:
-    ds = scenario.design
-    ds = dataclasses.replace(ds, torque_margin=0.0, linear_torque_check=False, **{
-        n: dataclasses.replace(getattr(ds, n), **options) for n in ("hinf_backlash", "robust_lq")})
-    return dataclasses.replace(scenario, design=ds)
+def _with(spec: DesignSpec, **options) -> DesignSpec:
+    """``spec`` with ``options`` on ``hinf_backlash`` and ``robust_lq``, the design-model torque check off."""
+    return dataclasses.replace(spec, torque_margin=0.0, linear_torque_check=False, **{
+        n: dataclasses.replace(getattr(spec, n), **options) for n in ("hinf_backlash", "robust_lq")})
 
 
 @pytest.fixture(scope="module")
-def paper():
-    return Scenario()
+def refined():
+    spec = _with(DesignSpec(), lyapunov="vertex", refine=True)
+    return {n: paper_design(n, spec=spec, loop=False) for n in ("hinf_backlash", "robust_lq")}
 
 
 @pytest.fixture(scope="module")
-def refined(paper):
-    s = _with(paper, lyapunov="vertex", refine=True)
-    return {n: design_one(s, n, loop=False) for n in ("hinf_backlash", "robust_lq")}
-
-
-@pytest.fixture(scope="module")
-def common(paper):
-    return {n: design_one(paper, n, loop=False) for n in ("hinf", "hinf_backlash", "robust_lq")}
+def common():
+    """The paper's designs (tests/support/paper_problem.npz), by ``controllers`` alone."""
+    return {n: paper_design(n, loop=False) for n in ("hinf", "hinf_backlash", "robust_lq")}
 
 
 def _points(d):
-    from twin.reduced.model import design_model
-    from twin.design.loop_models import dense_grid
-    from controllers.augmentation import DesignModel, servo_model
-    s = Scenario()
-    grid = [design_model(s.plant, c.J_d_star, c.J_l, friction_states=d.name == "hinf") for c in dense_grid(s)]
-    return [*d.vertices, *(servo_model(DesignModel(m.A, m.B1, m.B2, m.C)) for m in grid)]
+    return [*d.vertices, *dense_servo_models(d.name)]
 
 
 def test_common_lyapunov_reproduces_the_papers_synthesis(common):
@@ -147,20 +136,15 @@ def test_synthesis_options_are_checked(field, value):
 
 @pytest.mark.parametrize("value", [0, -1, 2.0, True])
 def test_partition_boxes_is_checked(value):
-    from controllers.spec import DesignSpec
-
     with pytest.raises(SpecError, match="partition_boxes"):
         DesignSpec(partition_boxes=value)
 
 
-def test_the_whole_box_alone_certifies_the_same_refined_gain_more_loosely(paper, refined):
+def test_the_whole_box_alone_certifies_the_same_refined_gain_more_loosely(refined):
     """``partition_boxes = 1`` (the comparison's front points): the same gain, one analysis, a bound no tighter."""
-    from controllers.spec import DesignSpec
-
     partitioned = refined["hinf_backlash"]
-    s = _with(paper, lyapunov="vertex", refine=True)
-    s = dataclasses.replace(s, design=dataclasses.replace(s.design, partition_boxes=1))
-    whole = design_one(s, "hinf_backlash", loop=False)
+    spec = dataclasses.replace(_with(DesignSpec(), lyapunov="vertex", refine=True), partition_boxes=1)
+    whole = paper_design("hinf_backlash", spec=spec, loop=False)
     assert DesignSpec().partition_boxes == 13
     assert partitioned.synthesis_record.boxes > 1 and whole.synthesis_record.boxes == 1
     np.testing.assert_array_equal(whole.K, partitioned.K)  # the refinement does not depend on the partition
@@ -170,11 +154,9 @@ def test_the_whole_box_alone_certifies_the_same_refined_gain_more_loosely(paper,
 
 def test_cross_objective_table_scores_each_gain_on_each_objective(common):
     from controllers.cross_objective import cross_objectives, embed_gain
-    from twin.design.designs import dense_servo_models
 
-    s = Scenario()
     names = ("hinf", "hinf_backlash", "robust_lq")
-    table = cross_objectives({n: common[n] for n in names}, {n: dense_servo_models(s, n) for n in names})
+    table = cross_objectives({n: common[n] for n in names}, {n: dense_servo_models(n) for n in names})
     for n in names:  # the diagonal is each design's own true worst case
         assert table.values[n][n] == pytest.approx(common[n].synthesis_record.objective_worst, rel=1e-12)
         best = min(v for v in table.values[n].values() if v is not None)
@@ -197,12 +179,3 @@ def test_cross_objective_table_scores_each_gain_on_each_objective(common):
     six = embed_gain([1.0, 2.0, 3.0], ("theta_d", "omega_d", "int_e"), ("theta_d", "omega_d", "z_d", "int_e"))
     np.testing.assert_array_equal(six, [[1.0, 2.0, 0.0, 3.0]])
 
-
-def test_comparison_synthesis_setting_is_checked():
-    from twin.errors import ParameterError
-    from twin.scenario.comparison_settings import ComparisonSettings
-
-    assert ComparisonSettings().synthesis == "refined"  # the default: the comparison runs on the refined designs
-    assert ComparisonSettings(synthesis="lmi").synthesis == "lmi"
-    with pytest.raises(ParameterError, match="comparison.synthesis"):
-        ComparisonSettings(synthesis="best")

@@ -8,26 +8,26 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from controllers.certificate import sampled_loop, zoh
+from controllers.certificate import sampled_loop
 from controllers.errors import SpecError
+from controllers.lti import zoh
 from controllers.runtime import RuntimeController, linear_realization
-from twin.plant.encoders import quantize_angle
-from twin.design.designs import design_one
-from twin.scenario import Scenario
+from support.paper_problem import bristle_curves, bristle_poles, paper_design, scalar
 
 # its module-scoped fixtures are built once: the whole file runs on one xdist worker (pyproject.toml)
 pytestmark = pytest.mark.xdist_group("controllers_runtime")
 
-SCENARIO = Scenario()
-T = SCENARIO.control_period
+T = scalar("sample_time")
+REFERENCE = scalar("reference")  # rad
 NAMES4 = ("theta_d", "theta_l", "omega_d", "omega_l", "int_e")
 NAMES6 = ("theta_d", "theta_l", "omega_d", "omega_l", "z_d", "z_l", "int_e")
-POLES = (SCENARIO.plant.linearization_gain_drive, SCENARIO.plant.linearization_gain_load)
+POLES = bristle_poles()
 
 
 @pytest.fixture(scope="module")
 def designs():
-    return {name: design_one(SCENARIO, name) for name in ("hinf", "robust_lq")}
+    """The paper's designs, by ``controllers`` alone (tests/support/paper_problem.npz)."""
+    return {name: paper_design(name) for name in ("hinf", "robust_lq")}
 
 
 def _continuous_step(design, vertex: int, steps: int):
@@ -36,7 +36,7 @@ def _continuous_step(design, vertex: int, steps: int):
     n = m.n_states
     M = np.zeros((n + 1, n + 1))
     M[:n, :n] = m.A + m.B2 @ K
-    M[:n, n] = m.B1[:, -1] * SCENARIO.reference
+    M[:n, n] = m.B1[:, -1] * REFERENCE
     E = sla.expm(M * design.sample_time)
     x = np.zeros(n + 1)
     x[n] = 1.0
@@ -54,7 +54,7 @@ def test_exact_measurements_give_the_continuous_law_sampled(designs, name):
     d = designs[name]
     xs = _continuous_step(d, 1, 3000)
     ctl = d.runtime_controller(torque_limit=None, velocity="exact")
-    u = np.array([ctl.step(x[0], x[1], SCENARIO.reference, x[2], x[3]) for x in xs])
+    u = np.array([ctl.step(x[0], x[1], REFERENCE, x[2], x[3]) for x in xs])
     want = xs @ d.K
     assert np.abs(u - want).max() <= 1e-4 * np.abs(want).max()
     assert ctl.integrator == pytest.approx(xs[-1, -1], rel=1e-4)
@@ -173,7 +173,7 @@ def test_quantization_alone_changes_the_steady_state_within_the_certified_bound(
     m = d.vertices[1]
     n = m.n_states - 1
     Phi, Gam = zoh(m.A[:n, :n], m.B2[:n], T)
-    q = SCENARIO.plant.encoder_resolution
+    q = scalar("encoder_resolution")
     bound = d.certificate.vertices[1].quantization_bound
     assert q < bound < 10 * q  # a few counts
 
@@ -184,8 +184,8 @@ def test_quantization_alone_changes_the_steady_state_within_the_certified_bound(
         for k in range(4000):
             th_d, th_l = x[0], x[1]
             if quantized:
-                th_d, th_l = quantize_angle(th_d, q), quantize_angle(th_l, q)
-            u = ctl.step(th_d, th_l, SCENARIO.reference)
+                th_d, th_l = math.floor(th_d / q) * q, math.floor(th_l / q) * q  # whole counts
+            u = ctl.step(th_d, th_l, REFERENCE)
             out[k] = x[1]
             x = Phi @ x + Gam[:, 0] * u
         return out
@@ -193,8 +193,8 @@ def test_quantization_alone_changes_the_steady_state_within_the_certified_bound(
     exact, quantized = run(False), run(True)
     diff = np.abs(quantized - exact)
     assert diff.max() <= bound
-    assert abs(exact[-1] - SCENARIO.reference) < 1e-6  # the exact loop has settled
-    assert abs(quantized[-800:].mean() - SCENARIO.reference) <= bound
+    assert abs(exact[-1] - REFERENCE) < 1e-6  # the exact loop has settled
+    assert abs(quantized[-800:].mean() - REFERENCE) <= bound
 
 
 def test_certificate_sampled_loop_is_the_runtime_loop(designs):
@@ -272,16 +272,14 @@ def test_the_lugre_observer_with_exact_speeds_follows_eq_18():
     """
     from support.oracles import stribeck
 
-    from twin.design.bristle import bristle_curves
-
-    plant = SCENARIO.plant
+    curves = bristle_curves()
     ctl = RuntimeController(K=[0.0] * 7, state_names=NAMES6, sample_time=T, bristle_poles=POLES,
-                            bristle_friction=bristle_curves(plant), velocity="exact")
+                            bristle_friction=curves, velocity="exact")
     speeds = (0.3, -0.05)  # rad/s at the drive and the load
     for n in range(1, 41):
         ctl.step(0.0, 0.0, 0.0, omega_d=speeds[0], omega_l=speeds[1])
-        for z, f, v in zip(ctl.bristle_estimates, (plant.lugre_drive, plant.lugre_load), speeds):
+        for z, f, v in zip(ctl.bristle_estimates, curves, speeds):
             g = float(stribeck(f, v))
             expected = math.copysign(g / f.sigma0, v) * (1.0 - math.exp(-f.sigma0 * abs(v) * n * T / g))
             assert z == pytest.approx(expected, rel=1e-9, abs=1e-15), n
-    assert abs(ctl.bristle_estimates[0]) > 0.5 * plant.lugre_drive.coulomb / plant.lugre_drive.sigma0
+    assert abs(ctl.bristle_estimates[0]) > 0.5 * curves[0].coulomb / curves[0].sigma0

@@ -13,24 +13,23 @@ import pytest
 
 from controllers.augmentation import DesignModel, performance_output, servo_model, servo_state_names
 from controllers.errors import DesignError
-from controllers.certificate import hinf_norm
+from controllers.lti import hinf_norm
 from controllers.hinf import hinf_margin, synthesize_hinf
 from controllers.lmi import Affine, Decision, block, max_equilibrated_eigenvalue, sym, trace
 from controllers.riccati import hinf_riccati, lqr, optimal_hinf_gamma
 from controllers.robust_lq import synthesize_robust_lq
+from controllers.runtime import FRICTION_NAMES, RIGID_NAMES
 from controllers.spec import DesignSpec, PoleRegion
-from twin.reduced.polytope import vertex_models
-from twin.scenario import Scenario
+from support.paper_problem import scalar, vertices
 
 SPEC = DesignSpec()
-T = Scenario().control_period
+T = scalar("sample_time")
 
 
 def _servo(friction: bool):
-    s = Scenario()
-    models = vertex_models(s.plant, s.box, friction_states=friction)
-    names = servo_state_names(models[0].state_names)
-    return names, [servo_model(DesignModel(m.A, m.B1, m.B2, m.C)) for m in models]
+    """The paper's vertices (tests/support/paper_problem.npz), servo-augmented, and their state names."""
+    names = servo_state_names(RIGID_NAMES + FRICTION_NAMES if friction else RIGID_NAMES)
+    return names, [servo_model(m) for m in vertices("hinf" if friction else "robust_lq")]
 
 
 NAMES4, VERTICES4 = _servo(False)

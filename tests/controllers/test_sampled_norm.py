@@ -9,7 +9,7 @@ import pytest
 from scipy.optimize import minimize_scalar
 
 from controllers.augmentation import PerformanceOutput, ServoModel
-from controllers.certificate import hinf_norm
+from controllers.lti import hinf_norm
 from controllers.sampled_norm import discrete_hinf_norm, sampled_closed_loop, sampled_worst_case
 
 

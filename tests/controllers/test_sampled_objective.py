@@ -14,7 +14,7 @@ import pytest
 from scipy.optimize import minimize_scalar
 
 from controllers.augmentation import PerformanceOutput, ServoModel
-from controllers.certificate import hinf_norm, lq_cost, zoh
+from controllers.lti import hinf_norm, lq_cost, zoh
 from controllers.refined import worst_case
 from controllers.refinement import refine
 from controllers.sampled_objective import (HeldPoint, sampled_hinf_pieces, sampled_hinf_value,

@@ -322,3 +322,12 @@ def write_parameter_table() -> None:
 
 if __name__ == "__main__":
     write_parameter_table()
+
+
+def test_comparison_synthesis_setting_is_checked():
+    from twin.scenario.comparison_settings import ComparisonSettings
+
+    assert ComparisonSettings().synthesis == "refined"  # the default: the comparison runs on the refined designs
+    assert ComparisonSettings(synthesis="lmi").synthesis == "lmi"
+    with pytest.raises(ParameterError, match="comparison.synthesis"):
+        ComparisonSettings(synthesis="best")

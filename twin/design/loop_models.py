@@ -19,7 +19,7 @@ converges to, and nowhere else:
 - sliding at the step's speed (6 rad/s at the drive, 1.5 rad/s at the load)
   the Stribeck slope ``g'`` is zero to machine precision: the bristles
   decouple and the loop is the friction-free one exactly (equal spectral
-  radii, tests/controllers/test_loop_certificate.py): that check added nothing;
+  radii, tests/design/test_loop_certificate.py): that check added nothing;
 - sliding where the Stribeck slope is steepest (``|v| = v_s ((n-1)/n)^(1/n)``,
   0.014 rad/s at the load) the friction's negative damping makes the frozen
   loop unstable for every design (spectral radius 1.008: the stick-slip

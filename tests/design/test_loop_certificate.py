@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from controllers.certificate import zoh
+from controllers.lti import zoh
 from controllers.loop_certificate import (LoopPlant, OperatingPoint, bristle_update, certify_loop,
                                           deflated_spectral_radius, loop_matrix, sliding_jacobian)
 from controllers.runtime import RuntimeController, linear_realization
