@@ -56,8 +56,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from controllers.lti import zoh
 from controllers.errors import SpecError
+from controllers.lti import zoh
 from controllers.runtime import BristleCurve, LinearRealization, RuntimeController, VelocitySource, linear_realization
 
 if TYPE_CHECKING:

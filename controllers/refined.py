@@ -32,8 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.augmentation import PerformanceOutput, ServoModel
-from controllers.lti import hinf_norm
 from controllers.errors import DesignError
+from controllers.lti import hinf_norm
 from controllers.refinement import lq_value_and_gradient, refine
 from controllers.robust_lq import _cost_scale
 from controllers.sampled_objective import HeldPoint, sampled_hinf_value, sampled_lq_value_and_gradient

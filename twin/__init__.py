@@ -2,9 +2,9 @@
 
 The folders of ``twin``, from the bottom layer up (docs/architecture.md; import-linter
 enforces the layers, ``[tool.importlinter]`` in pyproject.toml): ``scenario`` (the input),
-``reduced`` (the paper's model) and ``plant`` (the MuJoCo twin), ``runs`` (designs, closed
-loops, the run folder), ``review`` and ``render`` (a run presented), ``validation``, then the
-studies ``paper``, ``convergence`` and ``calibration``, ``bench``, ``commands`` and ``cli``;
+``reduced`` (the paper's model) and ``plant`` (the MuJoCo twin), ``design`` (the design
+problem handed to ``controllers``, without MuJoCo), ``runs`` (closed loops, the run folder),
+``review`` and ``render`` (a run presented), ``validation``, then the studies ``paper``, ``convergence`` and ``calibration``, ``bench``, ``commands`` and ``cli``;
 ``presentation``, ``process`` and ``errors`` serve them all. ``controllers`` holds the LMI
 designs and never imports ``twin``.
 """

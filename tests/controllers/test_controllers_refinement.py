@@ -15,8 +15,8 @@ import control
 import numpy as np
 import pytest
 
-from controllers.lti import hinf_norm
 from controllers.errors import SpecError
+from controllers.lti import hinf_norm
 from controllers.refinement import hinf_value_and_gradient, lq_value_and_gradient, region_margins
 from controllers.spec import DesignSpec, HinfSpec, LQSpec, PoleRegion
 from controllers.vertex_lmi import sub_box

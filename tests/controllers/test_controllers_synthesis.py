@@ -13,9 +13,9 @@ import pytest
 
 from controllers.augmentation import DesignModel, performance_output, servo_model, servo_state_names
 from controllers.errors import DesignError
-from controllers.lti import hinf_norm
 from controllers.hinf import hinf_margin, synthesize_hinf
 from controllers.lmi import Affine, Decision, block, max_equilibrated_eigenvalue, sym, trace
+from controllers.lti import hinf_norm
 from controllers.riccati import hinf_riccati, lqr, optimal_hinf_gamma
 from controllers.robust_lq import synthesize_robust_lq
 from controllers.runtime import FRICTION_NAMES, RIGID_NAMES

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from controllers.lti import zoh
 from controllers.loop_certificate import (LoopPlant, OperatingPoint, bristle_update, certify_loop,
                                           deflated_spectral_radius, loop_matrix, sliding_jacobian)
+from controllers.lti import zoh
 from controllers.runtime import RuntimeController, linear_realization
 from twin.design.bristle import bristle_curves
 from twin.design.designs import design_one

@@ -15,10 +15,10 @@ from controllers.loop_certificate import (deflated_spectral_radius, discretize, 
                                           operating_law)
 from controllers.margins import box_margins, plant_input_loop, point_margins
 from controllers.runtime import linear_realization
-from twin.paper.report import margin_cells
 from twin.design.bristle import bristle_curves
 from twin.design.designs import design_one
 from twin.design.loop_models import dense_grid, linearized_plant, with_margins
+from twin.paper.report import margin_cells
 from twin.scenario import Scenario
 
 # its module-scoped fixtures are built once: the whole file runs on one xdist worker (pyproject.toml)

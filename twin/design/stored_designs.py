@@ -35,8 +35,8 @@ from controllers.design import DESIGNS, HINF, runtime_controller_from_dict
 from controllers.errors import SpecError
 from controllers.loop_certificate import LoopCertificate
 from controllers.runtime import FRICTION_NAMES, RIGID_NAMES, BristleCurve, RuntimeController, VelocitySource
-from twin.errors import ParameterError
 from twin.design.loop_models import loop_certificate
+from twin.errors import ParameterError
 from twin.scenario import Scenario
 
 DESIGN_OPTION = "--design"
