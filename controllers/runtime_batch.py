@@ -5,7 +5,7 @@ laws side by side: the same update as the scalar controller (velocity
 estimation, the eq. 22 bristle filter, the trapezoidal integral, saturation
 with conditional-integration anti-windup), written with elementwise numpy
 operations in the same order as the scalar code, so that every simulation's
-torque is the scalar controller's to the last bit (``tests/validation/test_validation_batch.py``).
+torque is the scalar controller's to the last bit (``tests/engine/test_engine_backends.py``).
 Each simulation may have its own gains, bristle poles (or LuGre bristle
 observer, stepped per law with the scalar :meth:`BristleCurve.advance
 <controllers.runtime.BristleCurve.advance>`), sample time, torque limit and
@@ -157,7 +157,7 @@ class BatchController:
 
         Between saturations a :attr:`linear` law is this affine map of its memory
         and its inputs (used to step a linear closed loop exactly,
-        :mod:`twin.validation.reference`).
+        :mod:`twin.engine.reduced_batch`).
         """
         saved, first = self._p, self._first
         try:

@@ -49,7 +49,14 @@ PLANTS = [
     ("physics-below-presentation", "twin/runs/metrics.py", "from twin.review import write_session"),
     ("physics-without-presentation-libraries", "twin/plant/builder.py", "import matplotlib"),
     ("commands-only-from-cli", "twin/paper/reproduce.py", "from twin.commands import scenario_from_args"),
+    ("physics-below-presentation", "twin/engine/batch.py", "from twin.validation import budget"),
+    ("physics-without-presentation-libraries", "twin/engine/scalar.py", "import matplotlib"),
+    ("studies-through-the-engine", "twin/paper/comparison/study.py", "from twin.validation.montecarlo import run_chunk"),
+    ("studies-through-the-engine", "twin/calibration/fit.py", "import twin.validation.outcome"),
     ("layers", "twin/plant/physics.py", "from twin.runs.trajectory import Trajectory"),
+    ("layers", "twin/runs/metrics.py", "from twin.engine.scalar import run_closed_loop"),
+    ("layers", "twin/engine/loop.py", "from twin.review import write_session"),
+    ("layers", "twin/process/executors.py", "from twin.engine.sweep import Task"),
     ("layers", "twin/unplaced/__init__.py", '"""A folder no layer names."""'),
 ]
 

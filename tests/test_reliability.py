@@ -316,7 +316,7 @@ def test_6_a_busy_port_is_refused_before_serving_and_rerun_is_found_beside_pytho
 
 
 def test_7_a_checkpoint_record_of_the_wrong_shape_is_dropped_not_fatal(tmp_path):
-    from twin.validation.checkpoint import Checkpoint
+    from twin.engine.checkpoint import Checkpoint
     from twin.validation.tasks import result_problem
 
     cp = Checkpoint(tmp_path / ".x.resume", "f" * 64)
@@ -332,7 +332,7 @@ def test_7_a_checkpoint_record_of_the_wrong_shape_is_dropped_not_fatal(tmp_path)
 
 
 def test_7_a_refused_scheduler_leaves_no_resume_file(tmp_path, isolated, monkeypatch, capsys):
-    import twin.validation.executors as executors
+    import twin.process.executors as executors
 
     import twin.commands.validate as command
 
@@ -351,7 +351,7 @@ def test_7_a_refused_scheduler_leaves_no_resume_file(tmp_path, isolated, monkeyp
 
 _POOL_SCRIPT = textwrap.dedent("""
     import os, time
-    from twin.validation.executors import open_executor
+    from twin.process.executors import open_executor
 
     with open_executor("local", workers=1) as pool:
         print(pool.submit(os.getpid).result(), flush=True)

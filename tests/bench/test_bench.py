@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import subprocess
 import sys
 
@@ -21,6 +20,7 @@ from controllers.design import DESIGNS
 from twin.bench import TARGET_SAMPLES, ClosedLoopBench, MonteCarloBench, ReproduceBench, SynthesisBench, \
     check_targets
 from twin.cli import main
+from twin.process.cores import cores
 from twin.scenario import Scenario
 
 # its module-scoped fixtures are built once: the whole file runs on one xdist worker (pyproject.toml)
@@ -91,7 +91,7 @@ def test_every_figure_is_a_finite_positive_number(quick):
     _positive(data["render"], RENDER, "render")
     _positive(data["calibration"], CALIBRATION, "calibration")
     _positive(data, ("total_s",), "report")
-    assert data["machine"]["cores"] == os.cpu_count()
+    assert data["machine"]["cores"] == cores()
     assert data["machine"]["mujoco"] and data["machine"]["python"]
 
 
@@ -109,7 +109,7 @@ def test_the_figures_count_what_the_quick_sizes_ask(quick):
     assert cl["physics_steps"] == 2000 and cl["control_samples"] == 200
     assert cl["case"] == Scenario().box.paper_case().name  # the case that ran, named (not None)
     assert cl["build_s"] < cl["twin_s"]  # building the twin is a part of the twin's run
-    assert mc["samples"] == os.cpu_count() == mc["workers"] and mc["controllers"] == len(DESIGNS)
+    assert mc["samples"] == cores() == mc["workers"] and mc["controllers"] == len(DESIGNS)
     assert rp["runs"] == len(DESIGNS) * 2 * 4  # every controller on both plants at the 4 vertices
     assert 0 < rp["session_s"] < rp["reproduce_s"] and rp["session_bytes"] > 0
     assert 2 <= render["frames"] <= 8 and [render["width"], render["height"]] == [160, 120]
@@ -140,7 +140,8 @@ def test_raw_stepping_replays_the_closed_loop_bit_for_bit():
 
     from twin.bench.closed_loop import replay_torques
     from twin.plant.builder import build_twin
-    from twin.runs.closed_loop import LoopSettings, run_closed_loop
+    from twin.engine.loop import LoopSettings
+    from twin.engine.scalar import run_closed_loop
     from twin.runs.designs import design_one
     from twin.plant.physics import twin_ids
     from twin.scenario import Scenario

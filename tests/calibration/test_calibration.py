@@ -247,7 +247,7 @@ def test_static_levels_and_stribeck_velocities_are_recovered_from_the_ramps(brea
 def closed_loop_log(tmp_path_factory):
     """A 0.8 s closed-loop step of robust_lq on a machine with a 15 % stiffer belt and 20 % less load
     damping: the run folder's trajectory CSV, its angles as the encoders read them (0.5 count noise)."""
-    from twin.runs.closed_loop import run_closed_loop
+    from twin.engine.scalar import run_closed_loop
     from twin.runs.designs import design_one
     from twin.plant.encoders import quantize
     from twin.scenario import save_scenario

@@ -16,7 +16,7 @@ import pytest
 
 from twin.calibration import synthetic
 from twin.calibration.excitation import excitation_profile
-from twin.calibration.rollout import initial_state, rollout_angles
+from twin.engine.rollout import initial_state, rollout_angles
 from twin.plant.builder import build_scenario_twin
 from twin.scenario import scenario_from_dict
 

@@ -22,7 +22,7 @@ from twin.runs.designs import design_one
 from twin.scenario import Effects, Scenario
 from twin.scenario.integration import Integrator, drive_belt_mode
 from twin.scenario.parameters import PlantParams
-from twin.validation.batch import SimSpec, run_twin_batch
+from twin.engine.batch import SimSpec, run_twin_batch
 from twin.validation.montecarlo import ChunkTask, run_chunk
 
 # its module-scoped fixtures are built once: the whole file runs on one xdist worker (pyproject.toml)

@@ -9,7 +9,7 @@ May use every part but ``commands`` and ``cli``.
    repeated calls (wall time: LMI synthesis and certificate), with the
    synthesis proper (``Design.synthesis_time``) beside it.
 2. **Closed loop** (:func:`bench_closed_loop`): the twin's
-   :func:`~twin.runs.closed_loop.run_closed_loop` (nominal case, the hinf design)
+   :func:`~twin.engine.scalar.run_closed_loop` (nominal case, the hinf design)
    against raw ``mujoco.mj_step`` of the same compiled model for the same
    number of physics steps, and the reduced model's run of the same length.
    The raw baseline *replays the run's torques*: it steps the very states the
@@ -19,8 +19,8 @@ May use every part but ``commands`` and ``cli``.
    alone. ``replay_exact`` says the replay ended in the run's final state
    bit for bit. One ``mj_step(nstep=N)`` call from rest at zero torque is
    reported too (``raw_rest_s``: the C floor on the cheapest states).
-3. **Monte Carlo** (:func:`bench_monte_carlo`): the validation's own
-   throughput measurement (:func:`twin.validation.throughput.measure_throughput`)
+3. **Monte Carlo** (:func:`bench_monte_carlo`): the
+   throughput measurement (:func:`twin.bench.throughput.measure_throughput`)
    of the perturbed plants of :func:`twin.validation.sampling.draw_sample`,
    each sample run by every controller (as ``belt-twin validate`` runs it), in
    samples per second: one run at a time, batched (``mujoco.batch`` in C, the

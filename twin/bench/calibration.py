@@ -37,7 +37,7 @@ def bench_calibration(scenario: Scenario, *, log_s: float, names: Sequence[str])
     from twin.plant.builder import build_scenario_twin
     from twin.calibration.fit import fit_log
     from twin.calibration.log import read_log
-    from twin.calibration.rollout import initial_state, rollout_angles
+    from twin.engine.rollout import initial_state, rollout_angles
     from twin.calibration.synthetic import MOVES, moved_scenario, synthetic_log
     from twin.calibration.excitation import excitation_profile
 

@@ -13,7 +13,8 @@ import mujoco
 from twin.bench.timing import timed
 from twin.plant.builder import build_twin
 from twin.plant.physics import TwinPhysics
-from twin.runs.closed_loop import LoopSettings, run_closed_loop
+from twin.engine.loop import LoopSettings
+from twin.engine.scalar import run_closed_loop
 from twin.scenario import Scenario
 
 
@@ -49,7 +50,7 @@ def replay_torques(model: mujoco.MjModel, ids, torques: Sequence[float], substep
 
 
 def bench_closed_loop(scenario: Scenario, design, *, repeats: int, case: str | None = None) -> ClosedLoopBench:
-    """Time :func:`~twin.runs.closed_loop.run_closed_loop` of ``design`` at ``case`` (:mod:`twin.bench`, 2)."""
+    """Time :func:`~twin.engine.scalar.run_closed_loop` of ``design`` at ``case`` (:mod:`twin.bench`, 2)."""
     c = scenario.box.paper_case() if case is None else scenario.box.case(case)
     effects = scenario.effects
     loop = LoopSettings.from_scenario(scenario, effects)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -11,13 +10,15 @@ from controllers.design import HINF
 from twin.bench.closed_loop import replay_torques
 from twin.bench.timing import TARGET_SAMPLES, best_time, timed
 from twin.plant.physics import twin_ids
-from twin.runs.closed_loop import LoopSettings, run_closed_loop
+from twin.engine.loop import LoopSettings
+from twin.engine.scalar import run_closed_loop
 from twin.scenario import Scenario
+from twin.process.cores import cores
 
 
 @dataclass(frozen=True)
 class MonteCarloBench:
-    """The Monte Carlo sweep in samples per second (:func:`twin.validation.throughput.measure_throughput`).
+    """The Monte Carlo sweep in samples per second (:func:`twin.bench.throughput.measure_throughput`).
 
     A sample is a perturbed plant run by every controller, as in ``belt-twin validate``.
     """
@@ -49,8 +50,8 @@ class MonteCarloBench:
 
 def bench_monte_carlo(scenario: Scenario, designs, *, samples: int, workers: int) -> MonteCarloBench:
     """``samples`` perturbed plants of ``scenario.duration``, every design, four ways (:mod:`twin.bench`, 3)."""
-    from twin.validation.batch import stripped_twin_model
-    from twin.validation.throughput import measure_throughput
+    from twin.engine.batch import stripped_twin_model
+    from twin.bench.throughput import measure_throughput
 
     t = measure_throughput(samples=samples, duration=scenario.duration, workers=workers, scenario=scenario,
                            designs=dict(designs))
@@ -65,7 +66,7 @@ def bench_monte_carlo(scenario: Scenario, designs, *, samples: int, workers: int
     rate = t.samples_per_second(t.sweep_all_cores_s)
     command_s = _time_validate(scenario, designs, samples=samples, workers=workers)
     fixed_s = max(0.0, command_s - samples / rate)
-    floor_s = TARGET_SAMPLES * t.controllers * stepping_s / min(workers, os.cpu_count() or 1)
+    floor_s = TARGET_SAMPLES * t.controllers * stepping_s / min(workers, cores())
     return MonteCarloBench(
         samples=t.samples, controllers=t.controllers, seconds=t.duration, workers=t.workers,
         one_by_one_s=t.one_by_one_s, one_by_one_per_s=t.samples_per_second(t.one_by_one_s),

@@ -23,7 +23,7 @@ from twin.bench.timing import BenchSizes, TARGET_SAMPLES
 class Machine:
     """Where the bench ran."""
 
-    cores: int  # os.cpu_count()
+    cores: int  # twin.process.cores.cores()
     cpu: str  # /proc/cpuinfo model name (platform.processor() elsewhere)
     platform: str
     python: str

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import os
 import platform
 import sys
 import time
@@ -23,6 +22,7 @@ from twin.bench.timing import BenchSizes, TARGET_SAMPLES, shorter_scenario
 from twin.errors import ParameterError
 from twin.process.progress import Progress
 from twin.scenario import Scenario
+from twin.process.cores import cores
 
 
 def check_targets(*, quick: bool, synthesis, closed_loop: ClosedLoopBench, monte_carlo: MonteCarloBench,
@@ -84,7 +84,7 @@ def run_bench(scenario: Scenario | None = None, *, quick: bool = False, workers:
     calibration = bench_calibration(scenario, log_s=sizes.calibration_log, names=sizes.calibration_parameters)
     progress.step(f"calibration: {calibration.fit_s:.1f} s")
 
-    machine = Machine(cores=os.cpu_count() or 1, cpu=cpu_model(), platform=platform.platform(),
+    machine = Machine(cores=cores(), cpu=cpu_model(), platform=platform.platform(),
                       python=sys.version.split()[0], mujoco=mujoco.__version__, numpy=np.__version__,
                       load_before=load_before, load_after=load_average())
     targets = check_targets(quick=quick, synthesis=synthesis, closed_loop=closed_loop,

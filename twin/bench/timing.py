@@ -9,13 +9,13 @@ from __future__ import annotations
 import dataclasses
 import gc
 import math
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
 from twin.errors import ParameterError
 from twin.scenario import Scenario
+from twin.process.cores import worker_count
 
 #: Monte Carlo sweep size of the throughput target (samples of the scenario's duration).
 TARGET_SAMPLES = 1000
@@ -58,7 +58,7 @@ class BenchSizes:
         shares the controllers' Python among fewer runs, and a sweep of smaller
         chunks would project a slower command than the one that runs.
         """
-        n = worker_count(workers)
+        n = worker_count(workers, name="workers")
         samples = scenario.validation.monte_carlo.chunk_size * n
         return cls(duration=scenario.duration, repeats=5, synthesis_repeats=3, samples=samples, workers=n,
                    reproduce_duration=scenario.duration, render_frames=60, render_size=(640, 480))
@@ -67,19 +67,11 @@ class BenchSizes:
     def quick(cls, scenario: Scenario, *, workers: int | None = None) -> "BenchSizes":
         """Every measurement on small sizes (CI): 0.2 s runs, a few samples, a short reproduce
         (0.3 s: the effort matching needs the step's torque peak, within its first 0.15 s)."""
-        n = worker_count(workers)
+        n = worker_count(workers, name="workers")
         return cls(duration=min(0.2, scenario.duration), repeats=2, synthesis_repeats=1,
                    samples=n, workers=n,
                    reproduce_duration=min(0.3, scenario.duration), render_frames=8,
                    render_size=(160, 120), calibration_log=1.0, calibration_parameters=("K_L",))
-
-
-def worker_count(workers: int | None) -> int:
-    if workers is None:
-        return os.cpu_count() or 1
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ParameterError("workers", workers, "a whole number of worker processes >= 1")
-    return workers
 
 
 def best_time(fn: Callable[[], object], *, repeats: int) -> float:

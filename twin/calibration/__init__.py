@@ -6,6 +6,6 @@ May use ``plant``, ``runs`` and everything below them; its settings are the scen
 ``belt-twin calibrate`` reads a log (:mod:`twin.calibration.log`), fits the
 parameters of :mod:`twin.calibration.parameters` with MuJoCo's
 system-identification toolbox (:mod:`twin.calibration.fit`), the twin rolled out
-by :mod:`twin.calibration.rollout`, and writes the calibrated scenario with its
+by :mod:`twin.engine.rollout`, and writes the calibrated scenario with its
 intervals (:mod:`twin.calibration.report`).
 """

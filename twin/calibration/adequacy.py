@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.stats import chi2
 
-from twin.calibration.rollout import quantization_floor
+from twin.engine.rollout import quantization_floor
 
 RMS_LIMIT = 1.5  # residual RMS over the noise floor above which the model does not explain the log
 COLOUR_LIMIT = 1.2  # RMS ratio above which a coloured residual is a misfit

@@ -12,7 +12,7 @@ Built on MuJoCo's system-identification toolbox, :mod:`mujoco.sysid`:
   :func:`twin.plant.builder.build_scenario_twin`, so a fitted value lands in the
   element the scenario writes, and a change of the builder carries over), and
   ``custom_rollout`` steps the candidates with
-  :func:`twin.calibration.rollout.rollout_angles` (the torque held over each
+  :func:`twin.engine.rollout.rollout_angles` (the torque held over each
   control period, as the log defines it; the toolbox's own rollout would
   interpolate the torque linearly between samples and keep every physics
   step's full state);
@@ -72,7 +72,7 @@ from twin.calibration.intervals import correlation_lag, sandwich_covariance, val
 from twin.calibration.log import MeasuredLog
 from twin.calibration.parameters import ParameterMap
 from twin.calibration.polish import polish_fit
-from twin.calibration.rollout import (encoder_bias, initial_state, rest_angles, rollout_angles,
+from twin.engine.rollout import (encoder_bias, initial_state, rest_angles, rollout_angles,
                                       slack_drive_angle)
 from twin.plant.builder import build_scenario_twin, twin_spec
 from twin.scenario import Scenario

@@ -16,7 +16,7 @@ import numpy as np
 
 from twin.calibration.excitation import Excitation
 from twin.calibration.log import LOG_COLUMNS
-from twin.calibration.rollout import initial_state, rollout_angles
+from twin.engine.rollout import initial_state, rollout_angles
 from twin.errors import ParameterError
 from twin.plant.builder import build_scenario_twin
 from twin.plant.encoders import quantize

@@ -37,7 +37,7 @@ import numpy as np
 from twin.calibration.adequacy import Adequacy, adequacy
 from twin.calibration.fit import HORIZONS, OFFSETS, CalibrationFit
 from twin.calibration.parameters import scenario_path, unit_of
-from twin.calibration.rollout import quantization_floor
+from twin.engine.rollout import quantization_floor
 from twin.presentation.tables import markdown_table
 from twin.scenario import Scenario
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from twin.calibration.log import write_log_csv
 from twin.calibration.parameters import _plant_value, with_plant_values
-from twin.calibration.rollout import initial_state
+from twin.engine.rollout import initial_state
 from twin.errors import require_nonnegative
 from twin.plant.builder import build_scenario_twin
 from twin.plant.encoders import quantize

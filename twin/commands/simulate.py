@@ -30,7 +30,8 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from twin.runs.closed_loop import plant_kind, run_closed_loop
+    from twin.engine.loop import plant_kind
+    from twin.engine.scalar import run_closed_loop
     from twin.runs.designs import DESIGNS, controllers_json
     from twin.runs.metrics import METRIC_KEYS, trajectory_metrics
     from twin.paper.report import metrics_section

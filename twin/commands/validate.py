@@ -14,7 +14,7 @@ again with the same scenario.
 from __future__ import annotations
 
 from twin.commands import add_design_argument, add_scenario_argument, designs_from_args, scenario_from_args
-from twin.validation.executors import ExecutorKind  # light: concurrent.futures and multiprocessing only
+from twin.process.executors import ExecutorKind  # light: concurrent.futures and multiprocessing only
 
 
 def register(sub) -> None:
@@ -41,7 +41,7 @@ def register(sub) -> None:
 def run(args) -> int:
     from twin.process.progress import Progress
     from twin.presentation.summary import print_summary
-    from twin.validation.executors import check_executor
+    from twin.process.executors import check_executor
     from twin.validation.run import check_scenario, validate, with_overrides  # the physics stack: when used
     from twin.validation.summary import validation_summary
 

@@ -1,7 +1,7 @@
 """The physics-step study: integrators x steps against a fine reference, error in encoder counts, cost.
 
-May use ``validation`` (its batched twin runs and outcomes) and everything below it, and
-``presentation``.
+May use ``engine`` (the batched twin runs), ``validation`` (the Monte Carlo and its outcomes) and
+everything below them, and ``presentation``.
 
 :func:`run_study` (``belt-twin convergence``) runs the paper's closed loops
 (every controller at the four vertices, vertex1 the paper's case, every effect on)

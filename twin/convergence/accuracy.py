@@ -8,7 +8,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from twin.validation.batch import BatchRun
+from twin.engine.batch import BatchRun
 from twin.validation.outcome import judge
 
 #: Metric agreement of the quantized runs (the issue's tolerances).

@@ -12,7 +12,8 @@ from twin.convergence.accuracy import pointwise
 from twin.errors import ParameterError, require_positive
 from twin.scenario import Scenario
 from twin.scenario.integration import Integrator, integrator
-from twin.validation.batch import BatchRun, SimSpec, run_twin_batch
+from twin.engine.backends import run_batch
+from twin.engine.batch import BatchRun, SimSpec
 
 #: Today's step before this study (``implicitfast`` at 1e-4 s): the accuracy the reference runs must keep.
 TODAY = (Integrator.IMPLICITFAST, 1e-4)
@@ -76,11 +77,11 @@ def run_loops(scenario: Scenario, sims: Sequence[SimSpec], integ: Integrator, st
     exact_effects = replace(scenario.effects, encoder_quantization=False)
     t0 = time.process_time()  # CPU time (every thread): steadier than wall time on a shared machine
     try:
-        exact = run_twin_batch(scenario=sc, sims=sims, effects=exact_effects, nthread=threads)
+        exact = run_batch(scenario=sc, sims=sims, effects=exact_effects, nthread=threads)
     except ParameterError as err:
         return LoopRuns(None, None, 0.0, refused=str(err))
     seconds = time.process_time() - t0
-    quant = run_twin_batch(scenario=sc, sims=sims, effects=scenario.effects, nthread=threads) if quantized else None
+    quant = run_batch(scenario=sc, sims=sims, effects=scenario.effects, nthread=threads) if quantized else None
     return LoopRuns(exact, quant, seconds)
 
 

@@ -14,6 +14,7 @@ import matplotlib
 
 from twin.presentation.palette import CONTROLLER_COLOURS, controller_colour  # noqa: F401 (re-exported)
 from twin.presentation.png import png_bytes
+from twin.runs.mismatch import load_angle_difference
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -96,7 +97,7 @@ def paper_figure(fig_spec: PaperFigure, trajectories: Mapping[tuple[str, str], o
             for controller in controllers:
                 twin, reduced = trajectories.get((controller, "twin")), trajectories.get((controller, "reduced"))
                 if twin is not None and reduced is not None and len(twin.t) == len(reduced.t):
-                    ax.plot(twin.t, twin.theta_l - reduced.theta_l, linewidth=1.0,
+                    ax.plot(twin.t, load_angle_difference(twin, reduced), linewidth=1.0,
                             color=controller_colour(controller, controllers.index(controller)))
             ax.axhline(0.0, color="k", linewidth=0.6)
             ax.set_ylabel("twin - reduced (rad)")
@@ -210,7 +211,7 @@ def mismatch_png(trajectories: Mapping[tuple[str, str, str], object], *, cases: 
             twin = trajectories.get((controller, "twin", case))
             reduced = trajectories.get((controller, "reduced", case))
             if twin is not None and reduced is not None:
-                ax.plot(twin.t, twin.theta_l - reduced.theta_l, color=controller_colour(controller, i),
+                ax.plot(twin.t, load_angle_difference(twin, reduced), color=controller_colour(controller, i),
                         linewidth=1.1, label=controller)
 
     return png_bytes(_case_panels(cases, title="Model mismatch: theta_l(twin) - theta_l(reduced)",

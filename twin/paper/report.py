@@ -7,7 +7,7 @@ from typing import Callable, Iterable, Mapping
 
 from twin.paper.claims import Verdict
 from twin.presentation.tables import markdown_table
-from twin.runs.closed_loop import effects_label
+from twin.engine.loop import effects_label
 from twin.runs.design_set import CERTIFIED_WORDS, CHECK_WORDS, OUTCOME, STORED, DesignSet
 from twin.runs.folder import RunKey
 from twin.runs.metrics import METRIC_KEYS, StepMetrics

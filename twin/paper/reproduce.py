@@ -20,7 +20,7 @@ from twin.paper.report import reproduce_report
 from twin.presentation.summary import NOT_RUN, FileEntry, MetricTable, Summary, VerdictLine, cell
 from twin.process.progress import Progress
 from twin.review import write_session
-from twin.runs.closed_loop import run_closed_loop
+from twin.engine.scalar import run_closed_loop
 from twin.paper.design_set import resolve_designs
 from twin.runs.design_set import MATCHED, DesignSet
 from twin.runs.designs import controllers_json

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from fractions import Fraction
 
 import numpy as np
 
@@ -20,29 +21,49 @@ from twin.errors import ParameterError, require_positive
 
 _EDGE_DIGITS = 9  # counts are rounded to 1e-9 before the floor (edges under round-off)
 
+# The rule is math.floor(round(angle / q, 9)), Python's round being correctly rounded. For arrays:
+# floor(round(c, 9)) is floor(c) + 1 exactly when c lies less than 0.5e-9 (the real number) below the
+# next whole count, and floor(c) otherwise. The gap t = (floor(c) + 1) - c is exact in floating point
+# wherever it is small (Sterbenz), so the test is one comparison with the double nearest 0.5e-9, made
+# strict or not by which side of the real number it is.
+_HALF_EDGE = 0.5 * 10.0**-_EDGE_DIGITS
+_HALF_EDGE_ABOVE = Fraction(_HALF_EDGE) > Fraction(1, 2 * 10**_EDGE_DIGITS)
 
-def _floor_counts(angle, resolution: float) -> np.ndarray:
-    require_positive("resolution", resolution)
-    return np.floor(np.round(np.asarray(angle, dtype=float) / resolution, _EDGE_DIGITS))
+
+def _whole_counts(angles: np.ndarray, resolution: float) -> np.ndarray:
+    """``floor(round(a / resolution, 9))`` of every entry (floats), vectorized and bit-exact."""
+    c = np.asarray(angles, dtype=float) / resolution
+    n = np.floor(c)
+    t = (n + 1.0) - c
+    return n + ((t < _HALF_EDGE) if _HALF_EDGE_ABOVE else (t <= _HALF_EDGE))
 
 
 def encoder_counts(angle, resolution: float):
     """Whole counts ``floor(angle / resolution)`` (an int array, or an int for a scalar)."""
-    counts = _floor_counts(angle, resolution).astype(np.int64)
+    require_positive("resolution", resolution)
+    counts = _whole_counts(angle, resolution).astype(np.int64)
     return int(counts) if counts.ndim == 0 else counts
 
 
 def quantize(angle, resolution: float):
     """The angle an encoder of ``resolution`` (rad per count) reads: ``floor(angle / q) q``."""
-    q = _floor_counts(angle, resolution) * resolution
+    require_positive("resolution", resolution)
+    q = quantize_angles(angle, resolution)
     return float(q) if q.ndim == 0 else q
 
 
-def quantize_angle(angle: float, resolution: float) -> float:
-    """:func:`quantize` for one float, in plain arithmetic: the closed loop calls it every sample.
+def quantize_angles(angles, resolution: float) -> np.ndarray:
+    """:func:`quantize_angle` of every entry, vectorized and bit-exact (the batched loops call it).
 
-    ``resolution`` is trusted (validated where the loop is set up); Python's
-    ``round`` to ``_EDGE_DIGITS`` matches numpy's for the counts met here.
+    ``resolution`` is trusted, as in :func:`quantize_angle`.
+    """
+    return _whole_counts(angles, resolution) * resolution
+
+
+def quantize_angle(angle: float, resolution: float) -> float:
+    """The encoder's reading of one float, in plain arithmetic: the scalar loop calls it every sample.
+
+    ``resolution`` is trusted (validated where the loop is set up).
     """
     return math.floor(round(angle / resolution, _EDGE_DIGITS)) * resolution
 

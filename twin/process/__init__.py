@@ -1,5 +1,7 @@
 """The command as a process: progress lines on stderr, SIGINT and SIGTERM, child processes
-that end with their parent, what libraries print.
+that end with their parent, the executors tasks run on (``executors``), the core count
+(``cores``), what libraries print.
 
-May use the standard library and ``twin.errors`` only; used by the commands and the run folder.
+May use the standard library, Dask (when asked for) and ``twin.errors`` only; used by the
+commands, the run folder, the engine and the studies.
 """

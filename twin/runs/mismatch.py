@@ -24,12 +24,18 @@ class LoadAngleGap:
         return dict(vars(self))
 
 
+def load_angle_difference(twin: Trajectory, reduced: Trajectory) -> np.ndarray:
+    """``theta_l`` of the twin minus that of the reduced model, sample by sample: the one
+    twin-minus-reduced of the package (the gap, the consistency check and the figures read it)."""
+    if twin.t.shape != reduced.t.shape or not np.array_equal(twin.t, reduced.t):
+        raise ValueError("the twin and reduced runs must share their sample instants")
+    return twin.theta_l - reduced.theta_l
+
+
 def load_angle_gap(twin: Trajectory, reduced: Trajectory, *, twin_metrics: StepMetrics,
                    reduced_metrics: StepMetrics) -> LoadAngleGap:
     """The gap of two runs sampled at the same instants (the closed loop's control samples)."""
-    if twin.t.shape != reduced.t.shape or not np.array_equal(twin.t, reduced.t):
-        raise ValueError("the twin and reduced runs must share their sample instants")
-    gap = twin.theta_l - reduced.theta_l
+    gap = load_angle_difference(twin, reduced)
     ts = (None if not (twin_metrics.settled and reduced_metrics.settled)
           else twin_metrics.settling_time_s - reduced_metrics.settling_time_s)
     return LoadAngleGap(

@@ -1,6 +1,6 @@
 """Model-mismatch validation: how far the reduced model is from the twin, and why.
 
-May use ``runs`` and everything below it, ``review`` and ``presentation``; its settings are the
+May use ``engine``, ``runs`` and everything below them, ``review`` and ``presentation``; its settings are the
 scenario's ``[validation]`` section (:mod:`twin.scenario.validation_settings`).
 
 ``belt-twin validate`` (:func:`twin.validation.run.validate`) in four parts:
@@ -12,15 +12,15 @@ scenario's ``[validation]`` section (:mod:`twin.scenario.validation_settings`).
 3. :mod:`~twin.validation.montecarlo`: perturbed plants
    (:mod:`~twin.validation.sampling`) on the twin, judged
    (:mod:`~twin.validation.outcome`) and compared with the reduced model's
-   prediction (:mod:`~twin.validation.reference`).
+   prediction (:mod:`~twin.engine.reduced_batch`).
 4. :mod:`~twin.validation.thresholds`: the verdicts and the exit code, from
    the scenario's ``[validation]`` section (:mod:`~twin.scenario.validation_settings`).
 
-The runs are stepped together by ``mujoco.batch`` (:mod:`~twin.validation.batch`),
-as tasks on any ``concurrent.futures`` executor (:mod:`~twin.validation.executors`,
-:mod:`~twin.validation.sweep`), resumable (:mod:`~twin.validation.checkpoint`);
-:mod:`~twin.validation.report` and :mod:`~twin.validation.figures` present
-them, :mod:`~twin.validation.throughput` measures the speed.
+The runs are the engine's (:func:`twin.engine.backends.run_batch`), as tasks
+(:mod:`~twin.validation.tasks`) on any ``concurrent.futures`` executor
+(:mod:`twin.process.executors`, :mod:`twin.engine.sweep`), resumable
+(:mod:`twin.engine.checkpoint`); :mod:`~twin.validation.report` and
+:mod:`~twin.validation.figures` present them.
 
 The package itself imports nothing; its settings are the scenario's
 ``[validation]`` section (:mod:`twin.scenario.validation_settings`).

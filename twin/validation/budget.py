@@ -50,7 +50,7 @@ prediction batched, the scalar reduced-model runs one task each), then the
 twin configurations, over controllers x cases (:func:`budget_task`, one
 executor task per group of :data:`TASK_GROUPS`); within a task, the
 configurations that share the loop run in one
-:func:`~twin.validation.batch.run_twin_batch` (:func:`run_configs`).
+:func:`~twin.engine.batch.run_twin_batch` (:func:`run_configs`).
 """
 
 from __future__ import annotations
@@ -61,11 +61,14 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from controllers.design import Design
-from twin.runs.closed_loop import LoopSettings, RunDiverged, run_closed_loop
+from twin.engine.loop import LoopSettings
+from twin.engine.scalar import run_closed_loop
+from twin.errors import RunDiverged
 from twin.scenario import Effects, LuGreMode, ReducedOptions, Scenario
-from twin.validation.batch import BatchRun, Failure, SimSpec, run_twin_batch
-from twin.validation.outcome import from_trajectory, gap, judge, subsample
-from twin.validation.reference import predict_batch, reduced_plant
+from twin.engine.backends import completed_run, run_batch
+from twin.engine.batch import BatchRun, Failure, SimSpec
+from twin.validation.outcome import gap, judge, subsample
+from twin.engine.reduced_batch import predict_batch, reduced_plant
 
 LINEAR, LINEAR_LOOP, DEAD_ZONE, NONLINEAR = "linear", "linear_same_loop", "dead_zone", "nonlinear"
 REFERENCES = {
@@ -191,7 +194,7 @@ def _scalar_reference(scenario: Scenario, sim: SimSpec, options: ReducedOptions,
     """The reduced model with ``options`` through :func:`run_closed_loop`."""
     sc = replace(scenario, reduced=options, plant=reduced_plant(sim.plant, scenario.validation.reduced_K_L_scale))
     try:
-        return from_trajectory(run_closed_loop(scenario=sc, design=sim.design, plant="reduced", case=sim.case,
+        return completed_run(run_closed_loop(scenario=sc, design=sim.design, plant="reduced", case=sim.case,
                                                effects=effects), sim.label)
     except RunDiverged as err:
         empty = np.empty(0)
@@ -209,7 +212,7 @@ def reference_task(task: ReferenceTask) -> dict[str, BatchRun]:
         runs = predict_batch(scenario=sc, sims=task.sims, K_L_scale=sc.validation.reduced_K_L_scale,
                              effects=CONFIGS["all"])
     elif task.kind == TWIN_BASE:
-        runs = run_twin_batch(scenario=sc, sims=task.sims, effects=CONFIGS[BASE])
+        runs = run_batch(scenario=sc, sims=task.sims, effects=CONFIGS[BASE])
     elif task.kind == DEAD_ZONE:
         runs = [_scalar_reference(sc, s, ReducedOptions(dead_zone=True, lugre=LuGreMode.OFF), Effects.none())
                 for s in task.sims]
@@ -261,14 +264,14 @@ def _shift_of(config: str) -> str | None:
 
 def run_configs(scenario: Scenario, sims: Sequence[SimSpec], configs: Sequence[str]) -> dict[str, list[BatchRun]]:
     """The twin runs of every configuration of ``configs`` for ``sims``; those that share the loop in one
-    :func:`~twin.validation.batch.run_twin_batch` (bit for bit the runs of one configuration alone)."""
+    :func:`~twin.engine.batch.run_twin_batch` (bit for bit the runs of one configuration alone)."""
     by_loop: dict[tuple, list[str]] = {}
     for config in configs:
         loop = LoopSettings.from_scenario(scenario, CONFIGS[config])
         by_loop.setdefault((loop.substeps, loop.encoder_resolution), []).append(config)
     out: dict[str, list[BatchRun]] = {}
     for together in by_loop.values():
-        runs = run_twin_batch(scenario=scenario, sims=[s for _ in together for s in sims],
+        runs = run_batch(scenario=scenario, sims=[s for _ in together for s in sims],
                               effects=[CONFIGS[c] for c in together for _ in sims])
         for j, config in enumerate(together):
             out[config] = runs[j * len(sims):(j + 1) * len(sims)]

@@ -18,7 +18,7 @@ where ``(A_d - I)/h`` would add the discretization's ``A^2 h/2`` (1e-3).
 controller, with the ideal loop of ``Effects.none()`` (controller at every
 physics step, exact velocities, no saturation), drives the consistent twin
 and the reduced model with ``ReducedOptions(dead_zone=False, lugre="off")``,
-both through :func:`twin.runs.closed_loop.run_closed_loop`; their load angles
+both through :func:`twin.engine.scalar.run_closed_loop`; their load angles
 must agree within ``consistency_gap_rad``. A controller that does not
 stabilize the reduced model (its run diverges) cannot compare the two plants:
 when both runs diverge the pair is reported *not comparable* and left out;
@@ -41,10 +41,12 @@ from controllers.design import Design
 from twin.plant.builder import build_twin
 from twin.plant.physics import twin_ids
 from twin.reduced.model import design_model
-from twin.runs.closed_loop import RunDiverged, run_closed_loop
+from twin.engine.scalar import run_closed_loop
+from twin.errors import RunDiverged
 from twin.scenario import Effects, LuGreMode, ReducedOptions, Scenario
 from twin.scenario.parameters import InertiaCase
-from twin.validation.reference import reduced_plant
+from twin.engine.reduced_batch import reduced_plant
+from twin.runs.mismatch import load_angle_difference
 
 #: The reduced model of the consistent pair: no dead zone, no LuGre.
 CONSISTENT_REDUCED = ReducedOptions(dead_zone=False, lugre=LuGreMode.OFF)
@@ -162,7 +164,7 @@ def closed_loop_pair(*, scenario: Scenario, design: Design, case: InertiaCase) -
     elif twin is None or reduced is None:
         status, gmax, grms = PairStatus.ONE_DIVERGED, None, None
     else:
-        g = twin.theta_l - reduced.theta_l
+        g = load_angle_difference(twin, reduced)
         status, gmax, grms = PairStatus.COMPARED, float(np.max(np.abs(g))), float(np.sqrt(np.mean(g * g)))
     return PairResidual(controller=design.name, case=case.name, status=status, max_gap_rad=gmax,
                         rms_gap_rad=grms, twin_failure=failures[0], reduced_failure=failures[1])

@@ -3,13 +3,13 @@
 For each sample (:mod:`twin.validation.sampling`) and controller:
 
 - the twin with the scenario's effects, in closed loop
-  (:func:`~twin.validation.batch.run_twin_batch`) at the Monte Carlo's physics
+  (:func:`~twin.engine.batch.run_twin_batch`) at the Monte Carlo's physics
   step and integrator (``[validation.monte_carlo]``, chosen by
   ``belt-twin convergence``; :meth:`Scenario.monte_carlo_scenario
   <twin.scenario.Scenario.monte_carlo_scenario>`), judged ok / not settled /
   unstable / diverged (:mod:`twin.validation.outcome`) with its step metrics;
 - the reduced model's prediction at the same parameters: the linear model
-  (:func:`~twin.validation.reference.predict_batch`, its ``K_L`` scaled by
+  (:func:`~twin.engine.reduced_batch.predict_batch`, its ``K_L`` scaled by
   ``validation.reduced_K_L_scale``) driven by the same controller under the
   same loop (sampling, saturation, quantization), so that the mismatch is
   the plants' own (the budget's ``all_same_loop`` entry at the sample);
@@ -35,9 +35,10 @@ import numpy as np
 
 from controllers.design import Design
 from twin.scenario import Scenario
-from twin.validation.batch import SimSpec, run_twin_batch
+from twin.engine.backends import run_batch
+from twin.engine.batch import SimSpec
 from twin.validation.outcome import RunStatus, gap, judge
-from twin.validation.reference import predict_batch
+from twin.engine.reduced_batch import predict_batch
 from twin.validation.sampling import draw_sample
 
 #: Quantiles of the distributions in ``validation.json``.
@@ -71,7 +72,7 @@ def run_chunk(task: ChunkTask) -> dict[str, dict]:
     samples = [draw_sample(sc, i) for i in task.indices]
     sims = [SimSpec(plant=s.plant, case=s.case, design=design, label=f"{name}/{s.name}")
             for s in samples for name, design in task.designs.items()]
-    twins = run_twin_batch(scenario=sc, sims=sims)
+    twins = run_batch(scenario=sc, sims=sims)
     predictions = predict_batch(scenario=sc, sims=sims, K_L_scale=sc.validation.reduced_K_L_scale,
                                 effects=sc.effects)
     out: dict[str, dict] = {}

@@ -4,7 +4,7 @@ Status of a run, checked in this order:
 
 ``diverged``
     The run stopped: a non-finite state, a MuJoCo warning or a runaway load
-    angle (:class:`~twin.runs.closed_loop.RunDiverged`, with its cause and time).
+    angle (:class:`~twin.errors.RunDiverged`, with its cause and time).
 ``unstable``
     It ran to the end but its load-angle error grew: ``max |r - theta_l|``
     over the tail (the last 20 % of the run, :data:`twin.runs.metrics.TAIL_FRACTION`)
@@ -29,7 +29,7 @@ import numpy as np
 from twin.runs.metrics import TAIL_FRACTION, StepMetrics, step_metrics
 from twin.runs.mismatch import LoadAngleGap, load_angle_gap
 from twin.runs.trajectory import Trajectory
-from twin.validation.batch import BatchRun
+from twin.engine.batch import BatchRun
 
 
 class RunStatus(enum.StrEnum):
@@ -101,12 +101,6 @@ def gap(twin: BatchRun, prediction: BatchRun, *, twin_outcome: RunOutcome, predi
         raise ValueError(f"{twin.label}: the twin and the prediction are not sampled at the same instants")
     return load_angle_gap(_trajectory(twin, twin.t, reference), _trajectory(prediction, twin.t, reference),
                           twin_metrics=twin_outcome.metrics, reduced_metrics=prediction_outcome.metrics)
-
-
-def from_trajectory(trajectory: Trajectory, label: str) -> BatchRun:
-    """A completed :class:`~twin.validation.batch.BatchRun` holding a scalar run's columns."""
-    return BatchRun(label=label, t=trajectory.t, theta_d=trajectory.theta_d, theta_l=trajectory.theta_l,
-                    omega_d=trajectory.omega_d, omega_l=trajectory.omega_l, tau=trajectory.tau, failure=None)
 
 
 def subsample(run: BatchRun, every: int) -> BatchRun:

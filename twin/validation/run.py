@@ -28,7 +28,7 @@ the number of workers, the chunking or the wall clock.
 
 Every task (a consistency pair, a budget configuration, a chunk of samples)
 runs on the executor; each finished result is checkpointed
-(:mod:`twin.validation.checkpoint`) so that an interrupted run, started
+(:mod:`twin.engine.checkpoint`) so that an interrupted run, started
 again with the same scenario, computes only what is missing.
 """
 
@@ -55,16 +55,16 @@ from twin.runs.trajectory import Trajectory
 from twin.scenario import Scenario
 from twin.validation import budget as budget_mod
 from twin.validation import tasks as work
-from twin.validation.batch import SimSpec
-from twin.validation.checkpoint import Checkpoint, fingerprint
+from twin.engine.batch import SimSpec
+from twin.engine.checkpoint import Checkpoint, fingerprint
 from twin.validation.consistency import ConsistencyResult, PairResidual, linearization_residual
-from twin.validation.executors import ExecutorKind, check_executor, open_executor
+from twin.process.executors import ExecutorKind, check_executor, open_executor
 from twin.validation.figures import (BUDGET_FIGURE, MISMATCH_FIGURE, SAMPLES_FIGURE, budget_png, mismatch_png,
                                      samples_png)
 from twin.validation.montecarlo import chunk_tasks, sample_key, summarize
-from twin.validation.reference import predict_batch
+from twin.engine.reduced_batch import predict_batch
 from twin.validation.report import validation_report
-from twin.validation.sweep import SweepCounts, Task, run_tasks
+from twin.engine.sweep import SweepCounts, Task, run_tasks
 from twin.validation.thresholds import (consistency_verdicts, exit_code, failure_verdicts, mismatch_verdicts,
                                        not_run_verdicts)
 
@@ -191,7 +191,7 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
     out
         The run folder (replaced if it is an earlier run folder).
     executor, workers, scheduler
-        Where the tasks run (:func:`twin.validation.executors.open_executor`).
+        Where the tasks run (:func:`twin.process.executors.open_executor`).
     progress
         Progress display; silent by default.
     designs
@@ -237,7 +237,7 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
         references = budget_mod.reference_tasks(scenario, designs, budget_mod.needed_references(budget_mod.CONFIGS))
         progress.total = (2 * n_pairs + len(references) + len(budget_mod.TASK_GROUPS)
                           + len(chunk_tasks(scenario, designs, range(mc.samples))))
-        with open_executor(executor, workers=workers, scheduler=scheduler) as ex:
+        with open_executor(executor, workers=workers, scheduler=scheduler, preload=work.PRELOAD) as ex:
             consistency = _consistency(scenario, designs, ex, checkpoint=checkpoint, stored=stored,
                                        progress=progress, counts=counts)
             folder = _folder_runs(scenario, designs, ex, progress)

@@ -1,18 +1,22 @@
 """The executor tasks of ``belt-twin validate``: module-level functions of one picklable payload.
 
 Each returns ``{key: result}``; the keys are those :func:`twin.validation.run.validate`
-gives the task (:class:`twin.validation.sweep.Task`). This module imports the
+gives the task (:class:`twin.engine.sweep.Task`). This module imports the
 physics only (no Rerun, no matplotlib): it is what a worker process loads
-(:data:`twin.validation.executors.PRELOAD`).
+(:data:`PRELOAD`, the list the validation's pool preloads).
 """
 
 from __future__ import annotations
 
-from twin.runs.closed_loop import RunDiverged, run_closed_loop
+from twin.engine.scalar import run_closed_loop
+from twin.errors import RunDiverged
 from twin.validation import budget as budget_mod
 from twin.validation.consistency import closed_loop_pair
 from twin.validation.montecarlo import run_chunk
 
+
+#: Modules the validation's forkserver imports once (:func:`twin.process.executors.open_executor`).
+PRELOAD = ("twin.validation.tasks",)
 
 def pair_key(controller: str, case: str) -> str:
     return f"consistency/{controller}/{case}"

@@ -1,6 +1,6 @@
 """The paper's three designs compared fairly: at equal effort, along trade-off fronts.
 
-May use ``validation`` (its executors), ``runs`` and everything below them, and
+May use ``engine``, ``process`` (its executors), ``runs`` and everything below them, and
 ``presentation``; its settings are the scenario's ``[comparison]`` section
 (:mod:`twin.scenario.comparison_settings`).
 

@@ -3,7 +3,7 @@
 The runtime law's torque is held over each control sample (zero-order hold):
 the row ``k`` of a trajectory holds the torque applied from ``t_k`` to
 ``t_{k+1}``, and the last row's torque is recorded but never applied
-(:func:`twin.runs.closed_loop.run_closed_loop`). The exact integral of
+(:func:`twin.engine.scalar.run_closed_loop`). The exact integral of
 ``tau^2`` over the run, ``[t_0, t_n]``, is therefore the left-rectangle sum
 
     E = sum_{k=0}^{n-1} tau_k^2 (t_{k+1} - t_k)      (N^2 m^2 s)

@@ -22,7 +22,7 @@ import dataclasses
 
 from controllers.design import HINF, Design
 from controllers.spec import HinfSpec, LQSpec
-from twin.runs.closed_loop import run_closed_loop
+from twin.engine.scalar import run_closed_loop
 from twin.runs.designs import design_one
 from twin.runs.metrics import StepMetrics, trajectory_metrics
 from twin.runs.trajectory import Trajectory

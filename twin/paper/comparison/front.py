@@ -37,7 +37,7 @@ from controllers.design import Design
 from twin.errors import ParameterError
 from twin.paper.comparison.effort import Effort, run_effort
 from twin.paper.comparison.family import effort_effects, family_design, family_scenario, step_run
-from twin.runs.closed_loop import RunDiverged
+from twin.errors import RunDiverged
 from twin.runs.design_set import design_checks
 from twin.runs.metrics import StepMetrics
 from twin.runs.trajectory import Trajectory

@@ -189,10 +189,10 @@ class Comparison:
 
 def _executor(workers: int | None):
     if workers == 1:
-        from twin.validation.executors import InlineExecutor
+        from twin.process.executors import InlineExecutor
 
         return contextlib.nullcontext(InlineExecutor())
-    from twin.validation.executors import open_executor
+    from twin.process.executors import open_executor
 
     return open_executor("local", workers=workers)
 
@@ -206,7 +206,7 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
     workers
         ``1`` (default) runs every task in the calling process; ``None`` a
         process pool over every local core
-        (:func:`twin.validation.executors.open_executor`), or that many
+        (:func:`twin.process.executors.open_executor`), or that many
         worker processes. The result is the same.
     progress
         Progress display (its ``total`` is raised by this comparison's steps).

@@ -9,7 +9,9 @@ import pytest
 from scipy.linalg import expm
 
 from twin.reduced.model import design_model
-from twin.runs.closed_loop import LoopSettings, RunDiverged, run_closed_loop
+from twin.engine.loop import LoopSettings
+from twin.engine.scalar import run_closed_loop
+from twin.errors import RunDiverged
 from twin.runs.designs import design_one
 from twin.runs.trajectory import TRAJECTORY_COLUMNS
 from twin.scenario import Effects, LuGreMode, ReducedOptions, Scenario

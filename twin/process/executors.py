@@ -1,10 +1,10 @@
 """Where the validation's tasks run: any :class:`concurrent.futures.Executor`.
 
 - ``local`` (default): a :class:`~concurrent.futures.ProcessPoolExecutor`
-  with one worker process per core (``os.cpu_count()``), or ``workers``;
+  with one worker process per core (:func:`twin.process.cores.cores`), or ``workers``;
   processes are started by multiprocessing's ``forkserver`` (never a fork of
   the calling process, which may hold MuJoCo, Rerun or BLAS threads), whose
-  server imports the task modules once (:data:`PRELOAD`), so that a pool
+  server imports the caller's task modules once (``preload``), so that a pool
   starts in milliseconds after the first; the workers do not re-import
   ``__main__`` (a plain script works) and end with their parent
   (:mod:`twin.process.workers`).
@@ -16,7 +16,7 @@
   (for measurements and library use; not offered on the command line).
 
 Results do not depend on the executor: every task is a pure function of its
-payload, and the caller orders the results by key (:mod:`twin.validation.sweep`).
+payload, and the caller orders the results by key (:mod:`twin.engine.sweep`).
 
 Large inputs that many tasks share (the budget's reference runs) are passed
 wrapped in :class:`Shared`: on Dask they are scattered to the cluster once
@@ -30,18 +30,17 @@ import concurrent.futures as cf
 import contextlib
 import enum
 import logging
-import os
 import signal
 import tempfile
 from dataclasses import dataclass
+from collections.abc import Sequence
 from typing import Any, Iterator
 
 from twin.errors import ParameterError
+from twin.process.cores import worker_count
 from twin.process.workers import watch_parent, worker_context
 
 DASK_CONNECT_TIMEOUT = "10s"
-#: Modules the forkserver imports once, before it forks any worker.
-PRELOAD = ["twin.validation.tasks"]
 
 
 class ExecutorKind(enum.StrEnum):
@@ -106,11 +105,6 @@ class InlineExecutor(cf.Executor):
         return future
 
 
-def default_workers() -> int:
-    """Every local core."""
-    return os.cpu_count() or 1
-
-
 def executor_kind(name: str) -> ExecutorKind:
     """The :class:`ExecutorKind` called ``name``; :class:`ParameterError` otherwise."""
     try:
@@ -119,18 +113,10 @@ def executor_kind(name: str) -> ExecutorKind:
         raise ParameterError("--executor", name, "one of " + ", ".join(k.value for k in ExecutorKind)) from None
 
 
-def _check_workers(workers: int | None) -> int:
-    if workers is None:
-        return default_workers()
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ParameterError("--workers", workers, "a whole number of workers >= 1")
-    return workers
-
-
 def check_executor(kind: ExecutorKind | str, *, workers: int | None, scheduler: str | None) -> ExecutorKind:
     """Refuse bad executor arguments before any work (:class:`ParameterError`); the kind."""
     kind = executor_kind(kind) if not isinstance(kind, ExecutorKind) else kind
-    _check_workers(workers)
+    worker_count(workers)
     if kind is ExecutorKind.LOCAL and scheduler is not None:
         raise ParameterError("--scheduler", scheduler, "no scheduler with --executor local (use --executor dask)")
     if scheduler is not None and (not isinstance(scheduler, str) or not scheduler):
@@ -143,7 +129,7 @@ def check_executor(kind: ExecutorKind | str, *, workers: int | None, scheduler: 
 
 @contextlib.contextmanager
 def open_executor(kind: ExecutorKind | str = ExecutorKind.LOCAL, *, workers: int | None = None,
-                  scheduler: str | None = None) -> Iterator[cf.Executor]:
+                  scheduler: str | None = None, preload: Sequence[str] = ()) -> Iterator[cf.Executor]:
     """An executor of ``kind`` for the ``with`` block; shut down (and its cluster closed) after.
 
     Parameters
@@ -154,6 +140,10 @@ def open_executor(kind: ExecutorKind | str = ExecutorKind.LOCAL, *, workers: int
         Worker processes (local pool or local Dask cluster); every core by default.
     scheduler
         Address of a running Dask scheduler (``dask`` only).
+    preload
+        Modules the local pool's forkserver imports once, before it forks any worker
+        (the task modules: ``twin.validation.tasks``); the server keeps the list it
+        started with, so a caller passes the same list every time.
 
     Raises
     ------
@@ -162,10 +152,10 @@ def open_executor(kind: ExecutorKind | str = ExecutorKind.LOCAL, *, workers: int
         count, a scheduler with the local executor, or an unreachable scheduler.
     """
     kind = check_executor(kind, workers=workers, scheduler=scheduler)
-    n = _check_workers(workers)
+    n = worker_count(workers)
     if kind is ExecutorKind.LOCAL:
         context = worker_context()
-        context.set_forkserver_preload(PRELOAD)  # the same list every time: idempotent
+        context.set_forkserver_preload(list(preload))
         pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=context, initializer=_worker_init)
         try:
             yield pool

@@ -1,5 +1,9 @@
 """A dm_control environment on the twin: track a load-angle reference with the motor torque.
 
+The engine's fourth entry to the twin: the agent is the controller, and the torque limit and
+the encoder it meets are the engine's loop settings (:class:`twin.engine.loop.LoopSettings`),
+the readings the encoders' one quantization (:func:`twin.plant.encoders.quantize`).
+
 ``control.Environment`` + :class:`TrackingTask` over :class:`~twin.plant.physics.TwinPhysics`,
 in the dm_control suite's shape (a task holds initialization, observation and
 reward; the environment wires them). The action is the motor torque (N m)
@@ -22,6 +26,7 @@ from dm_control.rl import control
 from dm_control.utils import rewards
 from dm_env import specs
 
+from twin.engine.loop import LoopSettings
 from twin.errors import ParameterError, require_finite, require_positive
 from twin.plant.builder import BacklashModel, build_scenario_twin
 from twin.plant.encoders import quantize
@@ -157,11 +162,7 @@ def make_environment(*, scenario: Scenario, case: str | None = None, effects: Ef
         period = scenario.physics_timestep
     twin = build_scenario_twin(scenario, case, effects=effects, scene=scene)
     physics = TwinPhysics.from_twin(twin)
-    plant = scenario.plant
-    task = TrackingTask(
-        reference=scenario.reference,
-        torque_limit=plant.torque_limit if effects.torque_saturation else None,
-        encoder_resolution=plant.encoder_resolution if effects.encoder_quantization else None,
-        random=seed,
-    )
+    loop = LoopSettings.from_scenario(scenario, effects)  # the engine's loop: the same limit and encoder
+    task = TrackingTask(reference=scenario.reference, torque_limit=loop.torque_limit,
+                        encoder_resolution=loop.encoder_resolution, random=seed)
     return control.Environment(physics, task, time_limit=scenario.duration, control_timestep=period)

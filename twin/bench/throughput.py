@@ -5,11 +5,11 @@ run by every controller for ``duration`` seconds of simulated time, at the
 Monte Carlo's physics step and integrator, ``[validation.monte_carlo]``) three ways:
 
 ``one_by_one``
-    :func:`twin.runs.closed_loop.run_closed_loop` on the twin, one run after the
+    :func:`twin.engine.scalar.run_closed_loop` on the twin, one run after the
     other (Python loop, one ``mj_step(nstep=substeps)`` call per control
     sample) - the twin runs alone, no prediction.
 ``batched``
-    :func:`twin.validation.batch.run_twin_batch` of every run at once in this
+    :func:`twin.engine.batch.run_twin_batch` of every run at once in this
     process (one ``mujoco.batch`` of all of them, one thread, the controllers
     in numpy) - the twin runs alone.
 ``sweep_serial`` and ``sweep_all_cores``
@@ -26,14 +26,17 @@ from __future__ import annotations
 import time
 from dataclasses import asdict, dataclass, replace
 
-from twin.runs.closed_loop import RunDiverged, run_closed_loop
+from twin.engine.scalar import run_closed_loop
+from twin.errors import RunDiverged
 from twin.runs.designs import design_all
 from twin.scenario import Scenario
-from twin.validation.batch import SimSpec, run_twin_batch
-from twin.validation.executors import default_workers, open_executor
+from twin.engine.batch import SimSpec, run_twin_batch
+from twin.process.cores import cores
+from twin.process.executors import open_executor
 from twin.validation.montecarlo import chunk_tasks, run_chunk, sample_key
 from twin.validation.sampling import draw_sample
-from twin.validation.sweep import Task, run_tasks
+from twin.validation.tasks import PRELOAD
+from twin.engine.sweep import Task, run_tasks
 
 
 @dataclass(frozen=True)
@@ -99,7 +102,7 @@ def measure_throughput(*, samples: int = 8, duration: float = 5.0, workers: int 
     """
     base = scenario or Scenario()
     mc = replace(base.validation.monte_carlo, samples=samples,
-                 chunk_size=max(1, -(-samples // (workers or default_workers()))))
+                 chunk_size=max(1, -(-samples // (workers or cores()))))
     sc = replace(base, duration=duration, validation=replace(base.validation, monte_carlo=mc))
     designs = design_all(base) if designs is None else designs
     drawn = [draw_sample(sc, i, replace(mc, fault_samples=())) for i in range(samples)]
@@ -125,8 +128,8 @@ def measure_throughput(*, samples: int = 8, duration: float = 5.0, workers: int 
         run_chunk(task)
     serial = time.perf_counter() - t0
 
-    n = workers or default_workers()
-    with open_executor("local", workers=n) as ex:
+    n = workers or cores()
+    with open_executor("local", workers=n, preload=PRELOAD) as ex:
         list(ex.map(_noop, range(n)))  # the pool is up before the clock starts
         tasks = [Task(run_chunk, t, tuple(sample_key(i) for i in t.indices), "chunk")
                  for t in chunk_tasks(sc, designs, range(samples))]

@@ -9,8 +9,8 @@ import warnings
 import numpy as np
 import pytest
 
-from twin.validation.executors import DaskExecutor, InlineExecutor
-from twin.validation.sweep import Task, run_tasks
+from twin.process.executors import DaskExecutor, InlineExecutor
+from twin.engine.sweep import Task, run_tasks
 
 
 def _total(payload, data):

@@ -1,4 +1,4 @@
-"""The twin driven open-loop by a logged torque, read at the log's sample instants.
+"""The engine's open loop: the twin driven by a logged torque, read at the log's sample instants.
 
 Row ``k`` of a log is the state at ``t_k = k T`` and the torque held over
 ``[t_k, t_k + T)`` (the run-folder convention). :func:`rollout_angles` steps
@@ -28,6 +28,7 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 
 from twin.plant.builder import SLACK_JOINT
+from twin.process.cores import cores
 from twin.plant.physics import twin_ids
 
 CHUNK_SAMPLES = 1000  # control samples per rollout call
@@ -97,7 +98,7 @@ def rollout_angles(models: list[mujoco.MjModel], *, initial_states: np.ndarray, 
     ids = twin_ids(models[0])
     tau = np.asarray(tau, dtype=float)
     n = tau.size
-    nthread = max(1, min(len(models), threads or _cpu_count()))
+    nthread = max(1, min(len(models), threads or cores()))
     datas = [mujoco.MjData(models[0]) for _ in range(nthread)]
     state = np.array(np.broadcast_to(initial_states, (len(models), np.shape(initial_states)[-1])), dtype=float)
     out = np.empty((len(models), n, 2))
@@ -112,12 +113,6 @@ def rollout_angles(models: list[mujoco.MjModel], *, initial_states: np.ndarray, 
         out[:, start + 1:stop + 1, :] = states[:, substeps - 1::substeps, :][:, :, q]
         state = states[:, -1, :]
     return out
-
-
-def _cpu_count() -> int:
-    import os
-
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
 def encoder_bias(resolution: float, quantized: bool) -> float:

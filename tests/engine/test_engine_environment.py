@@ -12,7 +12,7 @@ import pytest  # noqa: E402
 from dm_env import specs  # noqa: E402
 
 from twin.errors import ParameterError  # noqa: E402
-from twin.plant.environment import SETTLING_BAND, control_substeps, make_environment  # noqa: E402
+from twin.engine.environment import SETTLING_BAND, control_substeps, make_environment  # noqa: E402
 from twin.scenario import Effects, Scenario  # noqa: E402
 
 SCENARIO = Scenario(duration=0.2)

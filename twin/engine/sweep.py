@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from twin.process.progress import Progress
-from twin.validation.checkpoint import Checkpoint
-from twin.validation.executors import Shared, unshared
+from twin.engine.checkpoint import Checkpoint
+from twin.process.executors import Shared, unshared
 
 
 @dataclass(frozen=True, eq=False)
@@ -32,7 +32,7 @@ class Task:
 
     ``shared`` holds large inputs that several tasks use (the same objects):
     an executor that can keep data on its workers sends each of them once
-    (:class:`twin.validation.executors.Shared`).
+    (:class:`twin.process.executors.Shared`).
     """
 
     fn: Callable[..., Mapping[str, Any]]

@@ -1,4 +1,5 @@
-"""Batched stepping reproduces the scalar loop: the controller, the twin and the reduced prediction."""
+"""The engine's backends agree: batched stepping reproduces the scalar loop (the controller, the twin,
+the reduced prediction), and the closed-loop API runs either by name, bit for bit the same."""
 
 from __future__ import annotations
 
@@ -9,16 +10,18 @@ import pytest
 
 from controllers.runtime import BristleCurve, RuntimeController
 from controllers.runtime_batch import BatchController
-from twin.plant.encoders import quantize_angle
-from twin.runs.closed_loop import RunDiverged, run_closed_loop
+from twin.engine.scalar import run_closed_loop
+from twin.errors import RunDiverged
 from twin.runs.designs import design_all
 from twin.scenario import Effects, Scenario
-from twin.validation.batch import SimSpec, quantize_angles, run_twin_batch
+from twin.engine.backends import backend_names, register_backend, run_batch
+from twin.engine.batch import SimSpec, run_twin_batch
+from twin.errors import ParameterError
 from twin.validation.consistency import consistent_reduced_scenario
-from twin.validation.reference import predict_batch
+from twin.engine.reduced_batch import predict_batch
 
 # its module-scoped fixtures are built once: the whole file runs on one xdist worker (pyproject.toml)
-pytestmark = pytest.mark.xdist_group("validation_batch")
+pytestmark = pytest.mark.xdist_group("engine_backends")
 
 SHORT = Scenario(duration=0.3)
 
@@ -79,12 +82,6 @@ def test_vectorized_observer_agrees_with_the_scalar_one_to_rounding():
         a = scalar.step(theta_d, theta_l, 1.0)
         b = batch.step(np.array([theta_d]), np.array([theta_l]), 1.0)[0]
         assert abs(a - b) <= 1e-12 * max(1.0, abs(a))
-
-
-def test_quantized_angles_are_the_scalar_encoder():
-    res = 2 * np.pi / 16000
-    angles = np.concatenate([np.arange(-3, 3) * res, np.random.default_rng(5).normal(0, 2, 200)])
-    assert quantize_angles(angles, res).tolist() == [quantize_angle(a, res) for a in angles]
 
 
 def _sims(designs, scenario, scales=(1.0, 1.07)):
@@ -190,14 +187,48 @@ def test_vectorized_predictions_equal_one_by_one_predictions(designs, effects):
     assert len(together) >= 6
 
 
-def test_vectorized_quantization_is_the_scalar_encoder_at_the_count_edges():
-    """Angles within 1e-13 to 1e-7 counts of an edge, on both sides: the 1e-9 edge rule, bit for bit."""
-    res = 2 * np.pi / 16000
-    rng = np.random.default_rng(7)
-    k = rng.integers(-40000, 40000, 4000).astype(float)
-    offset = 10 ** rng.uniform(-13, -7, 4000) * rng.choice([-1.0, 1.0], 4000)
-    angles = np.concatenate([(k + offset) * res, k * res, (k - 5e-10) * res, rng.normal(0, 3, 1000)])
-    ours = quantize_angles(angles, res)
-    assert ours.tolist() == [quantize_angle(a, res) for a in angles.tolist()]
-    bumped = ours > np.floor(angles / res) * res
-    assert 100 < bumped.sum() < angles.size  # the edge rule acted, on some readings only
+def test_the_scalar_and_the_batched_backend_agree_bit_for_bit(designs):
+    """Through the closed-loop API, three model structures in one call: every column of every run equal."""
+    sims = _sims(designs, SHORT)
+    per_sim = [MIXED[i % 3] for i in range(len(sims))]
+    assert backend_names()[:2] == ("mujoco-batch", "scalar")
+    batched = run_batch(scenario=SHORT, sims=sims, effects=per_sim)
+    scalar = run_batch(scenario=SHORT, sims=sims, effects=per_sim, backend="scalar")
+    for a, b in zip(batched, scalar):
+        assert a.ok and b.ok and a.label == b.label
+        for column in ("t", "theta_d", "theta_l", "omega_d", "omega_l", "tau"):
+            np.testing.assert_array_equal(getattr(a, column), getattr(b, column), err_msg=f"{a.label} {column}")
+    assert min(np.max(np.abs(r.theta_l)) for r in batched) > 0.05  # the step moved every load
+
+
+def test_a_run_that_diverges_fails_alike_on_both_backends(designs):
+    stiff = dataclasses.replace(SHORT.plant, K_L=SHORT.plant.K_L * 1e6)
+    sims = [SimSpec(plant=stiff, case=SHORT.box.paper_case(), design=designs["robust_lq"], label="stiff")]
+    (batched,), (scalar,) = (run_batch(scenario=SHORT, sims=sims, backend=b) for b in ("mujoco-batch", "scalar"))
+    assert batched.failure is not None and batched.failure == scalar.failure
+    assert np.isnan(scalar.theta_l).all() and scalar.t.tolist() == batched.t.tolist()
+
+
+def test_an_unknown_backend_is_refused_by_name():
+    with pytest.raises(ParameterError, match="backend.*'warp'.*one of mujoco-batch, scalar"):
+        run_batch(scenario=SHORT, sims=[], backend="warp")
+    with pytest.raises(ParameterError, match="backend"):
+        register_backend("scalar", lambda **kw: [])  # a name is registered once
+
+
+def test_a_registered_backend_runs_under_its_name(designs, monkeypatch):
+    """A further backend is one registration: the API hands it the call and returns its runs."""
+    import twin.engine.backends as backends
+
+    monkeypatch.setattr(backends, "_BACKENDS", dict(backends._BACKENDS))
+    calls = []
+
+    def toy(*, scenario, sims, effects, nthread):
+        calls.append((len(sims), effects, nthread))
+        return run_batch(scenario=scenario, sims=sims, effects=effects, backend="scalar")
+
+    register_backend("toy", toy)
+    sims = _sims(designs, SHORT, scales=(1.0,))[:1]
+    (run,) = run_batch(scenario=SHORT, sims=sims, effects=Effects.none(), backend="toy", nthread=3)
+    assert calls == [(1, Effects.none(), 3)]
+    np.testing.assert_array_equal(run.theta_l, run_batch(scenario=SHORT, sims=sims, effects=Effects.none())[0].theta_l)

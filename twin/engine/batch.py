@@ -1,6 +1,6 @@
 """Many closed-loop twin runs stepped together: ``mujoco.batch`` in C, the controllers in numpy.
 
-:func:`run_twin_batch` is :func:`twin.runs.closed_loop.run_closed_loop` on the twin
+:func:`run_twin_batch` is :func:`twin.engine.scalar.run_closed_loop` on the twin
 for ``M`` simulations at once that share the loop settings and differ in
 plant parameters, inertia case, controller and mechanism effects: one
 :class:`mujoco.batch.Batch` per model structure (set of effects), whose
@@ -12,11 +12,11 @@ the batch steps every running simulation ``control_substeps`` times in C.
 
 It reproduces the scalar loop: the same control instants and torques, the
 same divergence checks (non-finite state, runaway load angle, MuJoCo warnings
-read every :data:`~twin.runs.closed_loop.WARNING_CHECK_SAMPLES` samples) with the
+read every :data:`~twin.engine.loop.WARNING_CHECK_SAMPLES` samples) with the
 same causes and times (and a MuJoCo error, which the scalar loop would raise,
 as a failure); a simulation that fails stops stepping and the others go on.
-``tests/validation/test_validation_batch.py`` checks the load angle and the torque
-against :func:`~twin.runs.closed_loop.run_closed_loop` bit for bit.
+``tests/engine/test_engine_backends.py`` checks the load angle and the torque
+against :func:`~twin.engine.scalar.run_closed_loop` bit for bit.
 
 Three physics-preserving choices make the models cheaper to step: the
 compiled models carry no geoms (the MJCF's geoms are drawing only: explicit
@@ -28,7 +28,6 @@ single bit of the state (same test).
 from __future__ import annotations
 
 import math
-from fractions import Fraction
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -40,14 +39,13 @@ from controllers.design import Design
 from controllers.runtime_batch import BatchController
 from twin.errors import ParameterError, RunDiverged
 from twin.plant.builder import twin_spec
+from twin.plant.encoders import quantize_angles
 from twin.plant.physics import twin_ids
-from twin.runs.closed_loop import RUNAWAY_ANGLE, WARNING_CHECK_SAMPLES, LoopSettings, run_closed_loop
+from twin.engine.loop import RUNAWAY_ANGLE, WARNING_CHECK_SAMPLES, LoopSettings
+from twin.engine.scalar import run_closed_loop
 from twin.scenario import Effects, Scenario
 from twin.scenario.integration import Integrator
 from twin.scenario.parameters import InertiaCase, PlantParams
-
-_EDGE_DIGITS = 9  # as twin.plant.encoders.quantize_angle
-
 
 @dataclass(frozen=True, eq=False)
 class SimSpec:
@@ -61,7 +59,7 @@ class SimSpec:
 
 @dataclass(frozen=True)
 class Failure:
-    """Why and when a run stopped (the :class:`~twin.runs.closed_loop.RunDiverged` of the scalar loop)."""
+    """Why and when a run stopped (the :class:`~twin.errors.RunDiverged` of the scalar loop)."""
 
     time: float  # s
     cause: str
@@ -108,28 +106,6 @@ def stripped_twin_model(*, plant: PlantParams, case: InertiaCase, effects: Effec
     return spec.compile()
 
 
-# Python's round(q, 9) is correctly rounded, so floor(round(q, 9)) is floor(q) + 1 exactly when q lies
-# less than 0.5e-9 (the real number) below the next whole count, and floor(q) otherwise. The gap
-# t = (floor(q) + 1) - q is exact in floating point wherever it is small (Sterbenz), so the test is one
-# comparison with the double nearest 0.5e-9, made strict or not by which side of the real number it is.
-_HALF_EDGE = 0.5 * 10.0**-_EDGE_DIGITS
-_HALF_EDGE_ABOVE = Fraction(_HALF_EDGE) > Fraction(1, 2 * 10**_EDGE_DIGITS)
-
-
-def quantize_angles(angles: np.ndarray, resolution: float) -> np.ndarray:
-    """:func:`twin.plant.encoders.quantize_angle` of every entry, vectorized and bit-exact.
-
-    Equal to ``math.floor(round(a / resolution, 9)) * resolution`` for every
-    ``a`` (the module comment above says why; ``tests/validation/test_validation_batch.py``
-    checks it on angles at and around the count edges).
-    """
-    q = np.asarray(angles, dtype=float) / resolution
-    n = np.floor(q)
-    t = (n + 1.0) - q
-    bump = (t < _HALF_EDGE) if _HALF_EDGE_ABOVE else (t <= _HALF_EDGE)
-    return (n + bump) * resolution
-
-
 def _warning_cause(warning: np.ndarray) -> str | None:
     """The scalar loop's fault text for one simulation's ``(nwarning, [lastinfo, number])`` counters."""
     for i, (lastinfo, number) in enumerate(warning):
@@ -140,7 +116,7 @@ def _warning_cause(warning: np.ndarray) -> str | None:
 
 def _located_failure(scenario: Scenario, sim: "SimSpec", effects: Effects) -> Failure | None:
     """When and where the first MuJoCo warning of ``sim`` was raised: the scalar loop's report
-    (:func:`twin.runs.closed_loop.run_closed_loop` replays the run step by step to find it)."""
+    (:func:`twin.engine.scalar.run_closed_loop` replays the run step by step to find it)."""
     from dataclasses import replace
 
     try:
@@ -172,6 +148,25 @@ class _Group:
     running: np.ndarray | None = None  # local ids passed to Batch.step; None: every simulation
 
 
+def effects_per_sim(scenario: Scenario, sims: Sequence[SimSpec],
+                    effects: Effects | Sequence[Effects] | None) -> list[Effects]:
+    """The effects of each sim: ``effects`` for every one (``scenario.effects`` by default) or one per sim.
+
+    Raises
+    ------
+    ParameterError
+        No sims, or a sequence of effects that is not one :class:`Effects` per sim.
+    """
+    if not sims:
+        raise ParameterError("sims", list(sims), "at least one simulation")
+    if effects is None or isinstance(effects, Effects):
+        return [scenario.effects if effects is None else effects] * len(sims)
+    per_sim = list(effects)
+    if len(per_sim) != len(sims) or not all(isinstance(e, Effects) for e in per_sim):
+        raise ParameterError("effects", f"{len(per_sim)} items", f"one Effects or {len(sims)} Effects, one per sim")
+    return per_sim
+
+
 def run_twin_batch(*, scenario: Scenario, sims: Sequence[SimSpec],
                    effects: Effects | Sequence[Effects] | None = None, nthread: int = 1) -> list[BatchRun]:
     """Run every simulation of ``sims`` in closed loop on the twin, together.
@@ -197,14 +192,7 @@ def run_twin_batch(*, scenario: Scenario, sims: Sequence[SimSpec],
         In the order of ``sims``.
     """
     sims = list(sims)
-    if not sims:
-        raise ParameterError("sims", sims, "at least one simulation")
-    if effects is None or isinstance(effects, Effects):
-        per_sim = [scenario.effects if effects is None else effects] * len(sims)
-    else:
-        per_sim = list(effects)
-        if len(per_sim) != len(sims) or not all(isinstance(e, Effects) for e in per_sim):
-            raise ParameterError("effects", f"{len(per_sim)} items", f"one Effects or {len(sims)} Effects, one per sim")
+    per_sim = effects_per_sim(scenario, sims, effects)
     loops = {e: LoopSettings.from_scenario(scenario, e) for e in dict.fromkeys(per_sim)}
     if len({_loop_key(loop) for loop in loops.values()}) != 1:
         raise ParameterError("effects", sorted({str(_loop_key(loop)) for loop in loops.values()}),

@@ -20,8 +20,8 @@ controller's start-up sample, probed from the controller's own update
 <controllers.runtime_batch.BatchController.linear_update>`) and raised to
 the number of periods between two recorded rows: 5000 matrix products for
 a 5 s run recorded at 1 ms instead of 50000 controller updates.
-``tests/validation/test_validation_batch.py`` checks it against
-:func:`~twin.runs.closed_loop.run_closed_loop` on the reduced plant.
+``tests/engine/test_engine_backends.py`` checks it against
+:func:`~twin.engine.scalar.run_closed_loop` on the reduced plant.
 
 ``K_L_scale`` is :attr:`twin.scenario.validation_settings.ValidationSettings.reduced_K_L_scale`:
 the reduced model's belt stiffness relative to the twin's.
@@ -33,15 +33,16 @@ from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
-from scipy.linalg import expm
 
+from controllers.certificate import zoh as lti_zoh
 from controllers.runtime_batch import MEMORY_SIZE, BatchController
 from twin.errors import ParameterError
+from twin.plant.encoders import quantize_angles
 from twin.reduced.model import design_model
-from twin.runs.closed_loop import RUNAWAY_ANGLE, LoopSettings
+from twin.engine.loop import RUNAWAY_ANGLE, LoopSettings
 from twin.scenario import Effects, Scenario
 from twin.scenario.parameters import PlantParams
-from twin.validation.batch import BatchRun, Failure, SimSpec, quantize_angles
+from twin.engine.batch import BatchRun, Failure, SimSpec
 
 
 #: Rows of an affine (linear-loop) prediction computed from one state (:func:`_affine`).
@@ -54,12 +55,11 @@ def reduced_plant(plant: PlantParams, K_L_scale: float) -> PlantParams:
 
 
 def zoh(plant: PlantParams, case, h: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(Phi, Gamma)`` of the 4-state linear reduced model held over ``h`` (exact)."""
+    """``(Phi, Gamma)`` of the 4-state linear reduced model held over ``h`` (exact;
+    :func:`controllers.certificate.zoh`, the one zero-order hold)."""
     m = design_model(plant, case.J_d_star, case.J_l, friction_states=False)
-    M = np.zeros((5, 5))
-    M[:4, :4], M[:4, 4:] = m.A, m.B2
-    E = expm(M * h)
-    return E[:4, :4], E[:4, 4]
+    Phi, Gamma = lti_zoh(m.A, m.B2, h)
+    return Phi, Gamma[:, 0]
 
 
 def closed_loop_map(law: BatchController, Phi: np.ndarray, Gamma: np.ndarray,
@@ -116,7 +116,7 @@ def predict_batch(*, scenario: Scenario, sims: Sequence[SimSpec], K_L_scale: flo
     scenario
         Reference, duration, physics step and control period.
     sims
-        Plants, cases and controllers (:class:`~twin.validation.batch.SimSpec`).
+        Plants, cases and controllers (:class:`~twin.engine.batch.SimSpec`).
     K_L_scale
         The reduced model's ``K_L`` relative to each sim's plant.
     effects
@@ -131,7 +131,7 @@ def predict_batch(*, scenario: Scenario, sims: Sequence[SimSpec], K_L_scale: flo
         Rows at ``t = j * record_every * T``, the same instants as a twin run
         under the same loop when ``record_every = 1``. A run whose load angle
         leaves the physical range (checked at the recorded rows) stops with
-        its :class:`~twin.validation.batch.Failure`.
+        its :class:`~twin.engine.batch.Failure`.
     """
     sims = list(sims)
     if not sims:
