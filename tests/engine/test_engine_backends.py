@@ -187,12 +187,17 @@ def test_vectorized_predictions_equal_one_by_one_predictions(designs, effects):
     assert len(together) >= 6
 
 
-def test_the_scalar_and_the_batched_backend_agree_bit_for_bit(designs):
+# every registered backend is checked against the scalar one
+BATCHED = [name for name in backend_names() if name != "scalar"]
+
+
+@pytest.mark.parametrize("backend", BATCHED)
+def test_each_backend_agrees_with_the_scalar_one_bit_for_bit(designs, backend):
     """Through the closed-loop API, three model structures in one call: every column of every run equal."""
     sims = _sims(designs, SHORT)
     per_sim = [MIXED[i % 3] for i in range(len(sims))]
-    assert backend_names()[:2] == ("mujoco-batch", "scalar")
-    batched = run_batch(scenario=SHORT, sims=sims, effects=per_sim)
+    assert "mujoco-batch" in BATCHED
+    batched = run_batch(scenario=SHORT, sims=sims, effects=per_sim, backend=backend)
     scalar = run_batch(scenario=SHORT, sims=sims, effects=per_sim, backend="scalar")
     for a, b in zip(batched, scalar):
         assert a.ok and b.ok and a.label == b.label
@@ -201,10 +206,11 @@ def test_the_scalar_and_the_batched_backend_agree_bit_for_bit(designs):
     assert min(np.max(np.abs(r.theta_l)) for r in batched) > 0.05  # the step moved every load
 
 
-def test_a_run_that_diverges_fails_alike_on_both_backends(designs):
+@pytest.mark.parametrize("backend", BATCHED)
+def test_a_run_that_diverges_fails_alike_on_each_backend(designs, backend):
     stiff = dataclasses.replace(SHORT.plant, K_L=SHORT.plant.K_L * 1e6)
     sims = [SimSpec(plant=stiff, case=SHORT.box.paper_case(), design=designs["robust_lq"], label="stiff")]
-    (batched,), (scalar,) = (run_batch(scenario=SHORT, sims=sims, backend=b) for b in ("mujoco-batch", "scalar"))
+    (batched,), (scalar,) = (run_batch(scenario=SHORT, sims=sims, backend=b) for b in (backend, "scalar"))
     assert batched.failure is not None and batched.failure == scalar.failure
     assert np.isnan(scalar.theta_l).all() and scalar.t.tolist() == batched.t.tolist()
 
