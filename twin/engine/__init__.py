@@ -1,8 +1,8 @@
 """The simulation engine: a sampled controller in closed loop with the twin or the reduced model.
 
 May use ``runs`` (the trajectory, the bristle curves), ``plant``, ``reduced``, ``scenario``,
-``process``, ``errors`` and ``controllers``; never a study, a presentation library or the parts
-above it (import-linter). Every study runs its closed loops through it:
+``process``, ``errors``, ``controllers``, MuJoCo and dm_control; never a study, a presentation
+library or the parts above it (import-linter). Every study runs its closed loops through it:
 
 - :mod:`~twin.engine.plants`: one plant interface (:class:`~twin.engine.plants.Plant`), implemented
   by the MuJoCo twin and by the reduced model; :mod:`~twin.engine.loop`: the loop settings
