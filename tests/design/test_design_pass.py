@@ -36,7 +36,7 @@ def loaded():
 report = {{"designs": {{n: {{"loop_ok": d.loop_certificate.ok, "model_ok": d.certificate.ok,
                              "margins": len(d.loop_certificate.margins or ())}} for n, d in designs.items()}},
           "after_design": loaded()}}
-import twin.runs.closed_loop  # noqa: F401 (the probe bites: the closed loop brings MuJoCo)
+import twin.engine.scalar  # noqa: F401 (the probe bites: the closed loop brings MuJoCo)
 report["after_closed_loop"] = loaded()
 print(json.dumps(report))
 """

@@ -7,8 +7,8 @@ from typing import Callable, Iterable, Mapping
 
 from twin.paper.claims import Verdict
 from twin.presentation.tables import markdown_table
-from twin.runs.closed_loop import effects_label
 from twin.design.design_set import CERTIFIED_WORDS, CHECK_WORDS, OUTCOME, STORED, DesignSet
+from twin.engine.loop import effects_label
 from twin.runs.folder import RunKey
 from twin.runs.metrics import METRIC_KEYS, StepMetrics
 from twin.runs.mismatch import LoadAngleGap

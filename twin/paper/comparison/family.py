@@ -23,8 +23,8 @@ import dataclasses
 
 from controllers.design import HINF, Design
 from controllers.spec import DesignSpec, HinfSpec, LQSpec
-from twin.runs.closed_loop import run_closed_loop
 from twin.design.designs import design_one
+from twin.engine.scalar import run_closed_loop
 from twin.runs.metrics import StepMetrics, trajectory_metrics
 from twin.runs.trajectory import Trajectory
 from twin.scenario import Scenario

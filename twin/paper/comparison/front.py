@@ -36,9 +36,9 @@ import numpy as np
 from controllers.design import Design
 from twin.errors import ParameterError
 from twin.paper.comparison.effort import Effort, run_effort
-from twin.paper.comparison.family import effort_effects, family_design, step_run
-from twin.runs.closed_loop import RunDiverged
 from twin.design.design_set import design_checks
+from twin.errors import RunDiverged
+from twin.paper.comparison.family import effort_effects, family_design, step_run
 from twin.runs.metrics import StepMetrics
 from twin.runs.trajectory import Trajectory
 from twin.scenario import Scenario
