@@ -55,19 +55,21 @@ class CrossObjectives:
                 "own_gap": {o: self.own_gap(o) for o in self.values}}
 
 
-def cross_objectives(designs: Mapping, points: Mapping[str, Sequence[ServoModel]]) -> CrossObjectives:
-    """Score every design's gain on every design's objective.
+def cross_objectives(designs: Mapping, points: Mapping[str, Sequence[ServoModel]], *,
+                     gains: Mapping | None = None) -> CrossObjectives:
+    """Score every gain of ``gains`` (default ``designs``) on every design's objective.
 
-    ``designs`` maps a name to a :class:`~controllers.design.Design`;
-    ``points[name]`` are the dense-grid models of that design (its vertices
-    are its own ``design.vertices``).
+    ``designs`` maps a name to a :class:`~controllers.design.Design` with an
+    objective; ``points[name]`` are the dense-grid models of that design (its
+    vertices are its own ``design.vertices``); ``gains`` may add designs
+    without an objective of their own (a tuned baseline), scored on the others'.
     """
     values = {}
     for o, target in designs.items():
         pts = [*target.vertices, *points[o]]
         cov = getattr(target.spec, "initial_covariance", None) if target.bound_name == "cost_bound" else None
         row = {}
-        for g, source in designs.items():
+        for g, source in (designs if gains is None else gains).items():
             K = embed_gain(source.K, source.state_names, target.state_names)
             row[g] = None if K is None else worst_case(pts, target.output, K, cov, loop=target.spec.objective_loop,
                                                        sample_time=target.sample_time)

@@ -1,7 +1,10 @@
-"""The three named designs of the paper (section 4) and their result object.
+"""A named design of the registry, its result object, and the paper's LMI loop.
 
-Size: the Design result with its controllers.json record, and the loop it comes from
-(synthesize, check the step's torque, re-weight, certify).
+Size: the Design result with its controllers.json record, and the LMI loop the paper's
+three designs come from (synthesize, check the step's torque, re-weight, certify).
+:func:`design` asks the registry (:mod:`controllers.registry`) for the named
+controller and runs its synthesis; the PID baseline has its own
+(:mod:`controllers.kinds.pid`).
 
 - ``hinf``: the proposed design. Polytopic H-infinity state feedback on the
   six-state model with the linearized friction states, ``w = [d_alpha, r]``.
@@ -38,10 +41,9 @@ from controllers.loop_certificate import LoopCertificate
 from controllers.refined import SynthesisRecord, apply_options
 from controllers.robust_lq import synthesize_robust_lq
 from controllers.runtime import FRICTION_NAMES, RIGID_NAMES, BristleCurve, RuntimeController, VelocitySource
+from controllers.registry import controller_kind, controller_names
 from controllers.spec import DesignSpec, HinfSpec, LQSpec
 
-HINF, HINF_BACKLASH, ROBUST_LQ = "hinf", "hinf_backlash", "robust_lq"
-DESIGNS = (HINF, HINF_BACKLASH, ROBUST_LQ)
 MAX_INPUT_WEIGHT_STEPS = 8  # re-solves allowed to bring the step's torque under the margin
 
 
@@ -58,7 +60,7 @@ class Design:
     Attributes
     ----------
     name
-        ``hinf``, ``hinf_backlash`` or ``robust_lq``.
+        The registered controller's name (:mod:`controllers.registry`).
     state_names
         Names of ``x_e``: the plant states then ``int_e``.
     K
@@ -70,9 +72,9 @@ class Design:
     gamma, cost_bound
         The certified objective (the other is ``None``).
     solver
-        Clarabel's report of the accepted solve.
+        Clarabel's report of the accepted solve (``None``: no solve, a tuning rule).
     lmi_residual
-        Largest equilibrated eigenvalue of the unscaled LMIs at the solution (< 0).
+        Largest equilibrated eigenvalue of the unscaled LMIs at the solution (< 0; ``None`` without LMIs).
     synthesis_time
         Wall time of the synthesis (scaling, LMI solve, residual check), s.
     certificate
@@ -116,15 +118,15 @@ class Design:
     bound_name: str
     gamma: float | None
     cost_bound: float | None
-    solver: SolverReport
-    lmi_residual: float
+    solver: SolverReport | None
+    lmi_residual: float | None
     synthesis_time: float
     certificate: Certificate
     vertices: tuple[ServoModel, ...]
     output: PerformanceOutput
     bristle_poles: tuple[float, float] | None
     velocity_filter_time_constant: float
-    spec: HinfSpec | LQSpec
+    spec: object  # the kind's specification (HinfSpec, LQSpec, PIDSpec, ...)
     W_u_requested: float
     torque_limit: float
     reference: float
@@ -182,8 +184,8 @@ class Design:
             "objective": self.bound_name,
             "gamma": self.gamma,
             "cost_bound": self.cost_bound,
-            "solver_status": self.solver.status,
-            "solver": self.solver.to_dict(),
+            "solver_status": "not run (a tuning rule)" if self.solver is None else self.solver.status,
+            "solver": None if self.solver is None else self.solver.to_dict(),
             "lmi_residual": self.lmi_residual,
             "torque_limit": self.torque_limit,
             "reference": self.reference,
@@ -310,7 +312,7 @@ def _synthesize_within_torque(*, name: str, spec: HinfSpec | LQSpec, design_spec
     return best[1], best[2], best[3]
 
 
-def _design(*, name: str, spec: HinfSpec | LQSpec, design_spec: DesignSpec, friction: bool,
+def lmi_design(*, name: str, spec: HinfSpec | LQSpec, design_spec: DesignSpec, friction: bool,
             vertices: Sequence[DesignModel], grid: Sequence[DesignModel], sample_time: float,
             torque_limit: float, reference: float, encoder_resolution: float,
             bristle_poles: Sequence[float] | None, vertex_names: Sequence[str] | None,
@@ -408,13 +410,14 @@ def design(name: str, *, vertices: Sequence[DesignModel], grid: Sequence[DesignM
            vertex_names: Sequence[str] | None = None, grid_names: Sequence[str] | None = None,
            friction_free: Sequence[DesignModel] | None = None, strict: bool = True,
            certified: bool = True, dense_grid: Sequence[DesignModel] = ()) -> Design:
-    """Synthesize and certify the named design.
+    """Synthesize and certify the named design (a controller of :mod:`controllers.registry`).
 
     Parameters
     ----------
     name
-        ``hinf`` (six-state models with friction states, ``bristle_poles``
-        required), ``hinf_backlash`` or ``robust_lq`` (four-state models).
+        A registered controller: ``hinf`` (six-state models with friction
+        states, ``bristle_poles`` required), ``hinf_backlash``, ``robust_lq``,
+        ``pid`` (four-state models), or one registered at run time.
     vertices
         Design-model vertices ``(A, B1, B2, C)`` (eq. 31 order).
     grid
@@ -463,12 +466,14 @@ def design(name: str, *, vertices: Sequence[DesignModel], grid: Sequence[DesignM
         Infeasible, numerically failed, or not certified.
     """
     spec = DesignSpec() if spec is None else spec
-    if name not in DESIGNS:
-        raise SpecError("design", name, "one of " + ", ".join(DESIGNS))
-    return _design(name=name, spec=getattr(spec, name), design_spec=spec, friction=name == HINF,
-                   vertices=vertices, grid=grid, sample_time=sample_time, torque_limit=torque_limit,
-                   reference=reference, encoder_resolution=encoder_resolution,
-                   bristle_poles=bristle_poles if name == HINF else None,
-                   vertex_names=vertex_names, grid_names=grid_names,
-                   friction_free=friction_free if name == HINF else None, strict=strict,
-                   certified=certified, dense_grid=dense_grid)
+    if name not in controller_names():
+        raise SpecError("design", name, "one of " + ", ".join(controller_names()))
+    kind = controller_kind(name)
+    friction = kind.friction_states
+    return kind.synthesize(kind, spec.spec_of(name), spec,
+                           vertices=vertices, grid=grid, sample_time=sample_time, torque_limit=torque_limit,
+                           reference=reference, encoder_resolution=encoder_resolution,
+                           bristle_poles=bristle_poles if friction else None,
+                           vertex_names=vertex_names, grid_names=grid_names,
+                           friction_free=friction_free if friction else None, strict=strict,
+                           certified=certified, dense_grid=dense_grid)

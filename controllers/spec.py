@@ -43,7 +43,7 @@ an LMI approach", IEEE TAC 41(3), 1996.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 
 from controllers.errors import SpecError
 
@@ -219,6 +219,54 @@ class LQSpec:
             raise SpecError("region", self.region, "a PoleRegion")
 
 
+@dataclass(frozen=True)
+class PIDSpec:
+    """The PID baseline's tuning: one knob, ``W_e``, and the rule's constants (:mod:`controllers.kinds.pid`).
+
+    The law is PI on the load angle with drive-velocity damping, ``u = K_i int(r -
+    theta_l) - K_p theta_l - K_d omega_d_hat`` (set-point weight 0 on the
+    proportional term: no kick at the step), ``omega_d_hat`` the backward
+    difference of the drive encoder through the derivative filter, a first-order
+    low-pass of time constant ``1 / (derivative_filter_ratio * omega_c)``.
+
+    Attributes
+    ----------
+    W_e, W_u
+        The effort knob: the integral gain is ``K_i = W_e / W_u`` N m/(rad s), as
+        the integral weight against the torque weight sets it in the LMI designs.
+        The rule places the three poles of the rigid-body loop at ``-omega_c``
+        (a triple real pole), which fixes ``omega_c`` from ``K_i``.
+    derivative_filter_ratio
+        The derivative filter's pole over the bandwidth ``omega_c`` (the textbook
+        5 to 20; 10 by default).
+    W_x
+        The weights of the performance output on which the certificate reports
+        the PID's H-infinity level (measured at every point; no bound is claimed).
+    region
+        The pole region its design-model certificate checks (the LMI designs' default).
+    objective_loop
+        The loop an objective of this design would be scored on (as for :class:`HinfSpec`).
+    """
+
+    W_e: float = 3.0  # K_i = 3 N m/(rad s): omega_c = 8.6 rad/s, certified on the default plant
+    W_u: float = 1.0
+    derivative_filter_ratio: float = 10.0
+    W_x: tuple[float, ...] = (0.1, 0.1, 0.01, 0.01)
+    region: PoleRegion = field(default_factory=PoleRegion)
+    objective_loop: str = "sampled"
+
+    def __post_init__(self):
+        object.__setattr__(self, "W_e", _positive("W_e", self.W_e))
+        object.__setattr__(self, "W_u", _positive("W_u", self.W_u))
+        object.__setattr__(self, "derivative_filter_ratio",
+                           _positive("derivative_filter_ratio", self.derivative_filter_ratio))
+        object.__setattr__(self, "W_x", _weights("W_x", self.W_x))
+        if not isinstance(self.region, PoleRegion):
+            raise SpecError("region", self.region, "a PoleRegion")
+        if self.objective_loop not in OBJECTIVE_LOOPS:
+            raise SpecError("objective_loop", self.objective_loop, "one of " + ", ".join(OBJECTIVE_LOOPS))
+
+
 BRISTLE_OBSERVERS = ("lugre", "linear")
 
 
@@ -259,9 +307,12 @@ def _hinf_default() -> HinfSpec:
     return HinfSpec(W_x=(0.1, 0.1, 0.2, 0.2, 0.01, 0.01), W_e=1.5, W_u=1.0)
 
 
+_CONTROLLER = {"controller": True}  # a field that is a registered controller's [design.<name>] section
+
+
 @dataclass(frozen=True)
 class DesignSpec:
-    """Everything the three named designs need beyond the plant matrices.
+    """Everything the registered controllers (:mod:`controllers.registry`) need beyond the plant matrices.
 
     Attributes
     ----------
@@ -272,6 +323,9 @@ class DesignSpec:
         Backlash only: four plant states ``[theta_d, theta_l, omega_d, omega_l]``.
     robust_lq
         Guaranteed-cost LQ on the four-state model, backlash and friction ignored.
+    pid
+        The PID baseline's tuning (:class:`PIDSpec`). Every controller field's
+        ``W_x`` has one weight per plant state of its kind (checked here).
     lmi_margin
         ``eps`` of the strict inequalities ``F < 0`` written ``F <= -eps I``, in
         the scaled problem (``X >= eps I`` likewise).
@@ -325,11 +379,15 @@ class DesignSpec:
         alone (the comparison's front points: their bound is not reported).
     loop
         The certificate of the loop that runs (:class:`LoopCertificateSpec`).
+    registered
+        ``(name, spec)`` of controllers registered at run time, which have no
+        field here (:meth:`spec_of`, :meth:`with_spec`); not written to TOML.
     """
 
-    hinf: HinfSpec = field(default_factory=_hinf_default)
-    hinf_backlash: HinfSpec = field(default_factory=HinfSpec)
-    robust_lq: LQSpec = field(default_factory=LQSpec)
+    hinf: HinfSpec = field(default_factory=_hinf_default, metadata=_CONTROLLER)
+    hinf_backlash: HinfSpec = field(default_factory=HinfSpec, metadata=_CONTROLLER)
+    robust_lq: LQSpec = field(default_factory=LQSpec, metadata=_CONTROLLER)
+    pid: PIDSpec = field(default_factory=PIDSpec, metadata=_CONTROLLER)
     lmi_margin: float = 1e-6
     solver_tolerance: float = 1e-7
     grid_points: int = 3
@@ -340,6 +398,28 @@ class DesignSpec:
     backoff: float = 0.0
     partition_boxes: int = 13
     loop: LoopCertificateSpec = field(default_factory=LoopCertificateSpec)
+    # specifications of controllers registered at run time (no field of their own), (name, spec) pairs
+    registered: tuple = field(default=(), metadata={"toml": False})
+
+    def spec_of(self, name: str):
+        """The specification of controller ``name``: its field, else the registered one or its kind's default."""
+        if name in _SPEC_FIELDS:
+            return getattr(self, name)
+        own = dict(self.registered)
+        if name in own:
+            return own[name]
+        from controllers.registry import controller_kind
+
+        kind = controller_kind(name)
+        if kind.default_spec is None:
+            raise SpecError("design", name, "a controller with a [design.<name>] field or a default_spec")
+        return kind.default_spec()
+
+    def with_spec(self, name: str, spec) -> "DesignSpec":
+        """This specification with controller ``name``'s replaced by ``spec``."""
+        if name in _SPEC_FIELDS:
+            return replace(self, **{name: spec})
+        return replace(self, registered=(*((n, s) for n, s in self.registered if n != name), (name, spec)))
 
     def __post_init__(self):
         b = _finite("backoff", self.backoff)
@@ -353,17 +433,17 @@ class DesignSpec:
             raise SpecError("linear_torque_check", self.linear_torque_check, "true or false")
         if not isinstance(self.loop, LoopCertificateSpec):
             raise SpecError("loop", self.loop, "a LoopCertificateSpec")
-        for name, cls, n_x in (("hinf", HinfSpec, 6), ("hinf_backlash", HinfSpec, 4),
-                               ("robust_lq", LQSpec, 4)):
-            sub = getattr(self, name)
-            if not isinstance(sub, cls):
-                raise SpecError(name, sub, f"a {cls.__name__}")
+        from controllers.registry import controller_kind, controller_names
+
+        for name in controller_names():
+            kind, sub = controller_kind(name), self.spec_of(name)
+            if not isinstance(sub, kind.spec_type):
+                raise SpecError(name, sub, f"a {kind.spec_type.__name__}")
+            n_x = len(kind.plant_states)
             if len(sub.W_x) != n_x:
                 raise SpecError(f"{name}.W_x", sub.W_x, f"{n_x} weights, one per plant state of {name}")
-        for field_name, default in (("bristle_feedback", True), ("friction_free_vertices", False)):
-            if getattr(self.hinf_backlash, field_name) is not default:
-                raise SpecError(f"hinf_backlash.{field_name}", getattr(self.hinf_backlash, field_name),
-                                f"{str(default).lower()} (hinf_backlash has no friction states)")
+            if kind.check_spec is not None:
+                kind.check_spec(sub)
         if self.bristle_observer not in BRISTLE_OBSERVERS:
             raise SpecError("bristle_observer", self.bristle_observer, "one of " + ", ".join(BRISTLE_OBSERVERS))
         eps = _positive("lmi_margin", self.lmi_margin)
@@ -388,4 +468,4 @@ class DesignSpec:
         object.__setattr__(self, "velocity_filter_time_constant", tf)
 
 
-DESIGN_NAMES = tuple(f.name for f in fields(DesignSpec))[:3]
+_SPEC_FIELDS = tuple(f.name for f in fields(DesignSpec) if f.metadata.get("controller"))

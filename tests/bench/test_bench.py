@@ -17,7 +17,7 @@ import sys
 import pytest
 
 from checkout import belt_twin_argv, checkout_env
-from controllers.design import DESIGNS
+from controllers.registry import paper_names
 from twin.bench import TARGET_SAMPLES, ClosedLoopBench, MonteCarloBench, ReproduceBench, SynthesisBench, \
     check_targets
 from twin.cli import main
@@ -71,7 +71,7 @@ def test_quick_bench_exits_0_writes_the_json_and_prints_the_table(quick):
                  "of which Rerun logging", "rendering", "calibration: 1 parameter,",
                  "one rollout of the log"):
         assert line in proc.stdout
-    for name in DESIGNS:
+    for name in paper_names():
         assert f"synthesis {name}: first / repeated" in proc.stdout
     assert f"wrote {out}" in proc.stdout
     paper_case = Scenario().box.paper_case().name
@@ -83,8 +83,8 @@ def test_every_figure_is_a_finite_positive_number(quick):
     data = json.loads(out.read_text())
     assert data["quick"] is True
     _positive(data["closed_loop"], CLOSED_LOOP, "closed_loop")
-    assert sorted(data["synthesis"]) == sorted(DESIGNS)
-    for name in DESIGNS:
+    assert sorted(data["synthesis"]) == sorted(paper_names())
+    for name in paper_names():
         _positive(data["synthesis"][name], SYNTHESIS, f"synthesis.{name}")
     _positive(data["monte_carlo"], MONTE_CARLO, "monte_carlo")
     _positive(data["reproduce"], REPRODUCE, "reproduce")
@@ -109,11 +109,11 @@ def test_the_figures_count_what_the_quick_sizes_ask(quick):
     assert cl["physics_steps"] == 2000 and cl["control_samples"] == 200
     assert cl["case"] == Scenario().box.paper_case().name  # the case that ran, named (not None)
     assert cl["build_s"] < cl["twin_s"]  # building the twin is a part of the twin's run
-    assert mc["samples"] == os.cpu_count() == mc["workers"] and mc["controllers"] == len(DESIGNS)
-    assert rp["runs"] == len(DESIGNS) * 2 * 4  # every controller on both plants at the 4 vertices
+    assert mc["samples"] == os.cpu_count() == mc["workers"] and mc["controllers"] == len(paper_names())
+    assert rp["runs"] == len(paper_names()) * 2 * 4  # every controller on both plants at the 4 vertices
     assert 0 < rp["session_s"] < rp["reproduce_s"] and rp["session_bytes"] > 0
     assert 2 <= render["frames"] <= 8 and [render["width"], render["height"]] == [160, 120]
-    for name in DESIGNS:
+    for name in paper_names():
         s = data["synthesis"][name]
         assert s["synthesis_s"] <= s["repeated_s"] and s["solver_iterations"] >= 1
     mc_settings = Scenario().validation.monte_carlo  # the Monte Carlo's own step, and the whole command
@@ -169,14 +169,14 @@ def test_targets_are_listed_and_not_judged_on_quick_sizes(quick):
     _, out, _ = quick
     targets = json.loads(out.read_text())["targets"]
     assert sorted(targets) == sorted(["twin_over_raw", f"monte_carlo_{TARGET_SAMPLES}", "reproduce",
-                                      *(f"synthesis_{n}" for n in DESIGNS),
-                                      *(f"refinement_{n}" for n in DESIGNS)])
+                                      *(f"synthesis_{n}" for n in paper_names()),
+                                      *(f"refinement_{n}" for n in paper_names())])
     assert all(t["met"] is None for t in targets.values())
     assert targets["twin_over_raw"]["limit"] == 1.5 and targets["reproduce"]["limit"] == 60.0
     assert all(targets[f"synthesis_{n}"]["limit"] == 0.3 and targets[f"refinement_{n}"]["limit"] == 3.0
-               for n in DESIGNS)
+               for n in paper_names())
     synthesis = json.loads(out.read_text())["synthesis"]
-    assert all(1.0 <= synthesis[n]["refined_tightness"] <= 1.10 for n in DESIGNS)
+    assert all(1.0 <= synthesis[n]["refined_tightness"] <= 1.10 for n in paper_names())
 
 
 def _figures(*, ratio: float, synthesis: float, projected: float, reproduce: float,
@@ -187,7 +187,7 @@ def _figures(*, ratio: float, synthesis: float, projected: float, reproduce: flo
                          reduced_over_twin=1.0, raw_step_us=20.0, replay_exact=True)
     syn = tuple(SynthesisBench(controller=n, first_s=synthesis, repeated_s=synthesis, synthesis_s=synthesis,
                                certificate_s=0.0, solver_iterations=10, margins_s=synthesis,
-                               refinement_s=refinement, refined_tightness=1.0) for n in DESIGNS)
+                               refinement_s=refinement, refined_tightness=1.0) for n in paper_names())
     mc = MonteCarloBench(samples=2, controllers=3, seconds=5.0, workers=2, one_by_one_s=1.0,
                          one_by_one_per_s=2.0, batched_s=1.0, batched_per_s=2.0, sweep_serial_s=1.0,
                          sweep_serial_per_s=2.0, sweep_all_cores_s=1.0, sweep_all_cores_per_s=2.0,
@@ -213,7 +213,7 @@ def test_the_full_sweep_steps_the_commands_chunks():
 def test_a_target_is_met_at_its_limit_and_missed_just_above():
     at = {t.name: t.met for t in check_targets(quick=False, **_figures(ratio=1.5, synthesis=0.3, projected=60.0,
                                                                        reproduce=60.0))}
-    assert all(at.values()) and len(at) == 3 + 2 * len(DESIGNS)
+    assert all(at.values()) and len(at) == 3 + 2 * len(paper_names())
     above = check_targets(quick=False, **_figures(ratio=1.5 + 1e-9, synthesis=0.3 + 1e-9,
                                                   projected=60.0 + 1e-9, reproduce=60.0 + 1e-9,
                                                   refinement=3.0 + 1e-9))

@@ -11,7 +11,8 @@ import pytest
 
 from controllers.augmentation import DesignModel, servo_model
 from controllers.certificate import sampled_loop, spectral_radius
-from controllers.design import DESIGNS, design, runtime_controller_from_dict
+from controllers.design import design, runtime_controller_from_dict
+from controllers.registry import default_names
 from controllers.errors import DesignError, SpecError
 from controllers.spec import DesignSpec, HinfSpec, LQSpec, PoleRegion
 from twin.errors import ParameterError
@@ -50,7 +51,7 @@ def test_each_design_is_reported_with_its_own_time(timed):
 
 
 def test_all_three_are_certified_with_an_optimal_solve(designs):
-    assert tuple(designs) == DESIGNS
+    assert tuple(designs) == default_names()
     for name, d in designs.items():
         assert d.name == name and d.certificate.ok, d.certificate.failures
         assert d.solver.status == "optimal" and d.lmi_residual < 0
@@ -91,7 +92,7 @@ def test_unsaturated_step_stays_within_the_torque_limit(designs):
 
 def test_to_dict_is_json_with_the_issue_keys(designs):
     data = json.loads(controllers_json(designs))
-    assert list(data) == list(DESIGNS)
+    assert list(data) == list(default_names())
     for name, entry in data.items():
         for key in ("state_names", "K", "sample_time", "solver_status", "certificate", "vertices"):
             assert key in entry
@@ -157,7 +158,7 @@ def test_bad_input_names_the_parameter():
     with pytest.raises(SpecError, match="bristle_poles"):
         design("hinf", vertices=_models(True), bristle_poles=(1.0, 2.0), **COMMON)
     with pytest.raises(SpecError, match="design"):
-        design("pid", vertices=_models(False), **COMMON)
+        design("mpc", vertices=_models(False), **COMMON)
     with pytest.raises(SpecError, match="torque_limit"):
         design("robust_lq", vertices=_models(False), **{**COMMON, "torque_limit": -1.0})
 

@@ -163,6 +163,8 @@ def test_default_scenario_round_trips(tmp_path):
 def _all_keys(obj, prefix=""):
     keys = set()
     for f in dataclasses.fields(obj):
+        if f.metadata.get("toml", True) is False:  # a Python-only field (DesignSpec.registered)
+            continue
         value = getattr(obj, f.name)
         keys.add(prefix + f.name)
         if dataclasses.is_dataclass(value):

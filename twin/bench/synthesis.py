@@ -7,7 +7,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
-from controllers.design import DESIGNS
+from controllers.registry import paper_names
 from twin.bench.timing import timed
 from twin.runs.designs import design_one
 from twin.runs.loop_models import with_margins
@@ -33,7 +33,7 @@ def _refined(scenario: Scenario) -> Scenario:
     """``scenario`` with every design refined (the design-model torque check off: refinement may spend more)."""
     ds = scenario.design
     ds = dataclasses.replace(ds, torque_margin=0.0, linear_torque_check=False,
-                             **{n: dataclasses.replace(getattr(ds, n), refine=True) for n in DESIGNS})
+                             **{n: dataclasses.replace(getattr(ds, n), refine=True) for n in paper_names()})
     return dataclasses.replace(scenario, design=ds)
 
 
@@ -43,13 +43,13 @@ def _refinement(scenario: Scenario, name: str) -> dict:
 
 
 def bench_synthesis(scenario: Scenario, *, repeats: int) -> tuple[tuple[SynthesisBench, ...], dict]:
-    """Each controller of :data:`controllers.design.DESIGNS`: first call, then ``repeats`` more.
+    """Each of the paper's LMI designs (:func:`controllers.registry.paper_names`): first call, then ``repeats`` more.
 
     Returns the measurements and the designs (of the last call), keyed by name.
     """
     out, designs = [], {}
     refined = _refined(scenario)
-    for name in DESIGNS:
+    for name in paper_names():
         first, design = timed(lambda: design_one(scenario, name))
         best, best_design = math.inf, design
         for _ in range(repeats):

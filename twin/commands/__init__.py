@@ -52,8 +52,7 @@ def designs_from_args(args: argparse.Namespace, scenario: Scenario, names=None, 
     ``--design`` and ``--allow-uncertified`` where the command has them; else the
     scenario's ``[comparison] reproduce_designs`` (matched or hand).
     """
-    from controllers.design import DESIGNS
     from twin.paper.design_set import resolve_designs
 
-    return resolve_designs(scenario, DESIGNS if names is None else names, stored=getattr(args, "design", None),
+    return resolve_designs(scenario, names, stored=getattr(args, "design", None),
                            allow_uncertified=getattr(args, "allow_uncertified", False), on_design=on_design)

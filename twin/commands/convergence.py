@@ -50,15 +50,16 @@ def run(args) -> int:
 
     from twin.convergence import StudySettings, run_study
     from twin.convergence.figure import CONVERGENCE_FIGURE, convergence_png
-    from twin.runs.designs import DESIGNS, design_all
+    from controllers.registry import controller_names
+    from twin.runs.designs import design_all
     from twin.process.progress import Progress
     from twin.runs.folder import REPORT_FILE, atomic_run_folder
 
     scenario = scenario_from_args(args)
     controllers = _names(args.controllers, "--controllers")
     for c in controllers or ():
-        if c not in DESIGNS:
-            raise ParameterError("--controllers", c, "names among " + ", ".join(DESIGNS))
+        if c not in controller_names():
+            raise ParameterError("--controllers", c, "names among " + ", ".join(controller_names()))
     cases = _names(args.cases, "--cases")
     for c in cases or ():
         try:
@@ -74,7 +75,7 @@ def run(args) -> int:
     progress = Progress(0, stream=sys.stderr, enabled=not args.quiet)
     with atomic_run_folder(args.out) as run:
         run.write_scenario(scenario)
-        designs = design_all(scenario)
+        designs = design_all(scenario, controllers or None)
         study = run_study(scenario, designs, settings, progress=progress)
         doc = study.document
         run.write_json("convergence.json", doc)

@@ -20,7 +20,7 @@ from twin.errors import ParameterError
 def register(sub) -> None:
     p = sub.add_parser("simulate", help="one controller on one plant at one case", description=__doc__)
     add_scenario_argument(p)
-    p.add_argument("--controller", required=True, help="hinf, hinf_backlash or robust_lq")
+    p.add_argument("--controller", required=True, help="a registered controller: hinf, hinf_backlash, robust_lq or pid")
     p.add_argument("--plant", required=True, help="twin or reduced")
     p.add_argument("--case", required=True, help="vertex1..vertex4 (vertex1: the paper's case)")
     p.add_argument("--out", metavar="DIR", default=None,
@@ -31,14 +31,15 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from twin.runs.closed_loop import plant_kind, run_closed_loop
-    from twin.runs.designs import DESIGNS, controllers_json
+    from controllers.registry import controller_names
+    from twin.runs.designs import controllers_json
     from twin.runs.metrics import METRIC_KEYS, trajectory_metrics
     from twin.paper.report import metrics_section
     from twin.review import write_session
     from twin.runs.folder import CONTROLLERS_FILE, REPORT_FILE, RunKey, atomic_run_folder
 
-    if args.controller not in DESIGNS:
-        raise ParameterError("--controller", args.controller, "one of " + ", ".join(DESIGNS))
+    if args.controller not in controller_names():
+        raise ParameterError("--controller", args.controller, "one of " + ", ".join(controller_names()))
     try:
         plant = plant_kind(args.plant)
     except ParameterError as err:

@@ -18,16 +18,16 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from controllers.design import DESIGNS
+from controllers.registry import default_names
 from twin.errors import ParameterError
 from twin.runs.design_set import HAND, MATCHED, STORED, DesignSet, hand_designs
 from twin.scenario import Scenario
 
 
-def resolve_designs(scenario: Scenario, names: Sequence[str] = DESIGNS, *, stored: str | Path | None = None,
+def resolve_designs(scenario: Scenario, names: Sequence[str] | None = None, *, stored: str | Path | None = None,
                     allow_uncertified: bool = False, comparison=None, source: str | None = None,
                     on_design: Callable[[str, object, float], None] | None = None) -> DesignSet:
-    """The designs ``names`` a command runs for ``scenario``.
+    """The designs ``names`` (the registry's default controllers if ``None``) a command runs for ``scenario``.
 
     Parameters
     ----------
@@ -60,6 +60,7 @@ def resolve_designs(scenario: Scenario, names: Sequence[str] = DESIGNS, *, store
 
         raise ParameterError(ALLOW_OPTION, True, f"{DESIGN_OPTION} FILE with it: it lets a stored design whose loop "
                                                  f"is not certified run; designed sets run (flagged) without it")
+    names = default_names() if names is None else tuple(names)
     if stored is not None:
         from twin.runs.stored_designs import load_designs
 

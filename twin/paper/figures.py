@@ -12,7 +12,7 @@ from typing import Mapping
 
 import matplotlib
 
-from twin.presentation.palette import CONTROLLER_COLOURS, controller_colour  # noqa: F401 (re-exported)
+from twin.presentation.palette import controller_colour  # noqa: F401 (re-exported)
 from twin.presentation.png import png_bytes
 
 matplotlib.use("Agg")

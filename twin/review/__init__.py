@@ -48,7 +48,7 @@ objective gamma, status, certificate, ...), ``metrics_<controller>``.
 
 # The package re-exports the names of its modules: ``from twin.review import X`` as before the split.
 # ruff: noqa: F401
-from twin.presentation.palette import CONTROLLER_COLOURS, controller_rgb
+from twin.presentation.palette import controller_rgb
 from twin.review.blueprint import session_blueprint
 from twin.review.documents import summary_markdown
 from twin.review.inputs import (APPLICATION_ID, REFERENCE_ENTITY, REPORT_ENTITY, SIGNALS, SUMMARY_ENTITY,

@@ -24,7 +24,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
-from controllers.design import DESIGNS
+from controllers.registry import default_names
 from twin.runs.designs import design_all
 from twin.scenario import Scenario
 
@@ -123,7 +123,7 @@ class DesignSet:
     """The designs one command runs, with where they come from (module docstring)."""
 
     source: str  # MATCHED, HAND or STORED
-    designs: Mapping[str, object]  # name -> Design or StoredDesign, in DESIGNS order
+    designs: Mapping[str, object]  # name -> Design or StoredDesign, in the order asked
     origin: str | None = None  # the stored file
     allow_uncertified: bool = False  # --allow-uncertified was given
     checks: Mapping[str, tuple[DesignCheck, ...]] = field(init=False)
@@ -179,10 +179,11 @@ class DesignSet:
                             for n, d in self.designs.items()}}
 
 
-def hand_designs(scenario: Scenario, names: Sequence[str] = DESIGNS, *,
+def hand_designs(scenario: Scenario, names: Sequence[str] | None = None, *,
                  on_design: Callable[[str, object, float], None] | None = None) -> DesignSet:
     """The hand-weighted designs of ``scenario``'s ``[design]`` section (both certificates each).
 
-    ``on_design(name, design, seconds)`` after each design, e.g. for a progress line.
+    ``names`` defaults to the registry's default controllers; ``on_design(name, design, seconds)``
+    after each design, e.g. for a progress line.
     """
-    return DesignSet(HAND, design_all(scenario, names, on_design=on_design))
+    return DesignSet(HAND, design_all(scenario, default_names() if names is None else names, on_design=on_design))

@@ -1,4 +1,4 @@
-"""The three controllers of a scenario: build the design-model matrices, call ``controllers``.
+"""The controllers of a scenario (:mod:`controllers.registry`): build the design-model matrices, call ``controllers``.
 
 ``controllers`` never imports ``twin``; this module is the bridge. It builds
 the design model (:func:`twin.reduced.model.design_model`) at the four
@@ -18,8 +18,9 @@ import time
 from collections.abc import Callable, Sequence
 
 from controllers.augmentation import DesignModel
-from controllers.design import DESIGNS, HINF, Design, design
+from controllers.design import Design, design
 from controllers.errors import DesignError, SpecError
+from controllers.registry import controller_kind, controller_names, default_names
 from twin.errors import ParameterError
 from twin.reduced.model import LinearModel, design_model
 from twin.runs.loop_models import dense_grid, loop_certificate, with_margins
@@ -57,9 +58,9 @@ def design_one(scenario: Scenario, name: str, *, strict: bool = True, loop: bool
     ParameterError
         ``design.<name>``: an infeasible or uncertifiable specification, or bad input.
     """
-    if name not in DESIGNS:
-        raise ParameterError("design", name, "one of " + ", ".join(DESIGNS))
-    plant, friction = scenario.plant, name == HINF
+    if name not in controller_names():
+        raise ParameterError("design", name, "one of " + ", ".join(controller_names()))
+    plant, friction = scenario.plant, controller_kind(name).friction_states
     vertices = scenario.box.vertices()
     grid = grid_cases(scenario)
 
@@ -88,13 +89,13 @@ def dense_servo_models(scenario: Scenario, name: str) -> list:
     """The servo-augmented design models of ``name`` on the loop certificate's dense grid (the true worst case's points)."""
     from controllers.augmentation import servo_model
 
-    return [servo_model(_model(design_model(scenario.plant, c.J_d_star, c.J_l, friction_states=name == HINF)))
+    return [servo_model(_model(design_model(scenario.plant, c.J_d_star, c.J_l, friction_states=controller_kind(name).friction_states)))
             for c in dense_grid(scenario)]
 
 
-def design_all(scenario: Scenario, names: Sequence[str] = DESIGNS, *,
+def design_all(scenario: Scenario, names: Sequence[str] | None = None, *,
                on_design: Callable[[str, Design, float], None] | None = None) -> dict[str, Design]:
-    """``hinf``, ``hinf_backlash`` and ``robust_lq`` (or ``names``) for ``scenario``, in that order.
+    """The registry's default controllers (or ``names``) for ``scenario``, in that order.
 
     The final designs: each loop certificate carries the loop's margins
     (:func:`twin.runs.loop_models.with_margins`). ``on_design(name, design,
@@ -102,7 +103,7 @@ def design_all(scenario: Scenario, names: Sequence[str] = DESIGNS, *,
     certificates and margins), e.g. for a progress line.
     """
     designs = {}
-    for name in names:
+    for name in default_names() if names is None else names:
         start = time.perf_counter()
         designs[name] = with_margins(scenario, design_one(scenario, name))
         if on_design is not None:

@@ -31,10 +31,11 @@ from pathlib import Path
 import numpy as np
 
 from controllers.augmentation import servo_state_names
-from controllers.design import DESIGNS, HINF, runtime_controller_from_dict
+from controllers.design import runtime_controller_from_dict
 from controllers.errors import SpecError
 from controllers.loop_certificate import LoopCertificate
-from controllers.runtime import FRICTION_NAMES, RIGID_NAMES, BristleCurve, RuntimeController, VelocitySource
+from controllers.registry import controller_kind, controller_names, default_names
+from controllers.runtime import BristleCurve, RuntimeController, VelocitySource
 from twin.errors import ParameterError
 from twin.runs.loop_models import loop_certificate
 from twin.scenario import Scenario
@@ -204,8 +205,8 @@ def load_designs(path: str | Path, scenario: Scenario, *, names: Sequence[str] |
     Parameters
     ----------
     names
-        The designs needed (all of :data:`~controllers.design.DESIGNS` by
-        default); each must be in the file.
+        The designs needed (the registry's default controllers by default);
+        each must be in the file.
     allow_uncertified
         Run a design whose recomputed loop certificate fails, or disagrees
         with the stored one (:func:`checked`), instead of refusing it.
@@ -227,12 +228,15 @@ def load_designs(path: str | Path, scenario: Scenario, *, names: Sequence[str] |
     if not isinstance(data, dict):
         raise ParameterError(DESIGN_OPTION, str(path), "a JSON object with one entry per design")
     out = {}
-    for name in DESIGNS if names is None else names:
+    for name in default_names() if names is None else names:
+        if name not in controller_names():
+            raise _refuse(path, name, name, "a registered controller: " + ", ".join(controller_names()))
+        kind = controller_kind(name)
         entry = data.get(name)
         if not isinstance(entry, dict):
             raise _refuse(path, name, None if entry is None else type(entry).__name__,
                           f"an entry for design {name!r} (the file has {', '.join(map(str, data)) or 'none'})")
-        expected = servo_state_names((*RIGID_NAMES, *FRICTION_NAMES) if name == HINF else RIGID_NAMES)
+        expected = servo_state_names(kind.plant_states)
         if tuple(entry.get("state_names", ())) != expected:
             raise _refuse(path, f"{name}.state_names", entry.get("state_names"),
                           f"{list(expected)}, the states of {name} in this scenario")
@@ -241,7 +245,7 @@ def load_designs(path: str | Path, scenario: Scenario, *, names: Sequence[str] |
                 or not math.isclose(T, scenario.control_period, rel_tol=1e-12, abs_tol=0.0)):
             raise _refuse(path, f"{name}.sample_time", T,
                           f"the scenario's control_period = {scenario.control_period:g} s")
-        if name == HINF:
+        if kind.friction_states:
             poles = (scenario.plant.linearization_gain_drive, scenario.plant.linearization_gain_load)
             got = entry.get("bristle_poles")
             if (not isinstance(got, list) or len(got) != 2

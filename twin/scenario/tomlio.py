@@ -17,9 +17,12 @@ from twin.errors import ParameterError
 
 
 def dataclass_to_dict(obj) -> dict:
-    """Nested plain dict of a (nested) dataclass; enums as their values, tuples as lists."""
+    """Nested plain dict of a (nested) dataclass; enums as their values, tuples as lists; fields marked
+    ``metadata={"toml": False}`` left out."""
     out = {}
     for f in dataclasses.fields(obj):
+        if f.metadata.get("toml", True) is False:  # a field that lives in Python only
+            continue
         value = getattr(obj, f.name)
         if dataclasses.is_dataclass(value):
             out[f.name] = dataclass_to_dict(value)
@@ -80,7 +83,7 @@ def dataclass_from_dict(cls, data: dict, prefix: str = "", base=None):
     defaults, not those of a bare ``LuGre()``.
     """
     hints = typing.get_type_hints(cls)
-    by_name = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    by_name = {f.name: f for f in dataclasses.fields(cls) if f.init and f.metadata.get("toml", True) is not False}
     kwargs = {}
     for key, value in data.items():
         path = f"{prefix}.{key}" if prefix else key

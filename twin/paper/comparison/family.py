@@ -20,7 +20,8 @@ from __future__ import annotations
 
 import dataclasses
 
-from controllers.design import HINF, Design
+from controllers.design import Design
+from controllers.registry import controller_kind
 from controllers.spec import HinfSpec, LQSpec
 from twin.runs.closed_loop import run_closed_loop
 from twin.runs.designs import design_one
@@ -31,20 +32,18 @@ from twin.scenario.parameters import InertiaCase
 
 
 def family_spec(scenario: Scenario, name: str, W_e: float) -> HinfSpec | LQSpec:
-    """The family member ``W_e`` of design ``name``."""
-    cmp, own = scenario.comparison, getattr(scenario.design, name)
-    options = dict(lyapunov="common", refine=cmp.synthesis == "refined")
-    if name != HINF:
-        return dataclasses.replace(own, W_x=cmp.W_x, W_e=float(W_e), W_u=cmp.W_u, **options)
-    return dataclasses.replace(own, W_x=cmp.W_x + cmp.W_x_friction, W_e=float(W_e), W_u=cmp.W_u,
-                               bristle_feedback=cmp.bristle_feedback,
-                               friction_free_vertices=cmp.friction_free_vertices, **options)
+    """The family member ``W_e`` of design ``name`` (its kind's ``family_spec``, :mod:`controllers.registry`)."""
+    cmp = scenario.comparison
+    return controller_kind(name).family_spec(
+        scenario.design.spec_of(name), W_e=float(W_e), W_x=cmp.W_x, W_x_friction=cmp.W_x_friction, W_u=cmp.W_u,
+        bristle_feedback=cmp.bristle_feedback, friction_free_vertices=cmp.friction_free_vertices,
+        refine=cmp.synthesis == "refined")
 
 
 def family_scenario(scenario: Scenario, name: str, W_e: float) -> Scenario:
     """``scenario`` with design ``name`` replaced by its family member ``W_e`` (other designs as they are)."""
     spec = dataclasses.replace(scenario.design, torque_margin=0.0, linear_torque_check=False,
-                               backoff=scenario.comparison.backoff, **{name: family_spec(scenario, name, W_e)})
+                               backoff=scenario.comparison.backoff).with_spec(name, family_spec(scenario, name, W_e))
     return dataclasses.replace(scenario, design=spec)
 
 

@@ -34,7 +34,8 @@ import dataclasses
 from dataclasses import dataclass
 
 from controllers.cross_objective import CrossObjectives, cross_objectives
-from controllers.design import DESIGNS, HINF, Design
+from controllers.design import Design
+from controllers.registry import controller_kind, controller_names, paper_names
 from twin.paper.claims import Verdict, backlash_sensitivity_verdict, converges_earlier
 from twin.paper.comparison.effort import SATURATION_RTOL, Effort, run_effort
 from twin.paper.comparison.families import lmi_family, lmi_settings, sampled_norms
@@ -139,7 +140,8 @@ class Comparison:
                 "spec": {"W_x": list(design.spec.W_x), "W_e": design.spec.W_e, "W_u": design.spec.W_u,
                          **({"bristle_feedback": design.spec.bristle_feedback,
                              "friction_free_vertices": design.spec.friction_free_vertices}
-                            if name == HINF else {})},
+                            if controller_kind(name).friction_states else {})},
+                "paper": controller_kind(name).paper,
                 "twin_peak_torque_nm": m.twin_peak,
                 "reduced_peak_torque_nm": m.reduced_peak,
                 "tuning": [e.to_dict() for e in m.evaluations],
@@ -178,10 +180,12 @@ class Comparison:
         return out
 
     def verdicts(self) -> list[Verdict]:
-        """The paper's claims 1 and 2 judged on the matched designs' effort runs (twin, exact angles, paper's case)."""
-        at = {name: self.metrics(name, "paper_case") for name in self.designs}
+        """The paper's claims 1 and 2 judged on the paper's matched designs' effort runs (twin, exact angles,
+        paper's case); a baseline beside them (the PID) is measured, not judged."""
+        paper = [n for n in self.designs if controller_kind(n).paper]
+        at = {name: self.metrics(name, "paper_case") for name in paper}
         judged = [converges_earlier(at, plant="twin", case=self.paper_case),
-                  backlash_sensitivity_verdict({n: d.backlash.to_dict() for n, d in self.designs.items()},
+                  backlash_sensitivity_verdict({n: self.designs[n].backlash.to_dict() for n in paper},
                                                plant="twin", case=self.paper_case)]
         return [dataclasses.replace(v, definition=f"{v.definition} Judged on the effort runs (exact angles), "
                                                   f"at equal effort.") for v in judged]
@@ -217,7 +221,7 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
         ``comparison.<design>``: a design cannot be matched to the budget.
     """
     progress = progress or Progress(0, enabled=False)
-    names = DESIGNS
+    names = controller_names()  # every registered controller: the paper's and the baselines beside them
     cases = scenario.box.cases()
     paper = scenario.box.paper_case()
     vertices = scenario.box.vertices()
@@ -226,7 +230,7 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
     with _executor(workers) as ex:
         matched_f = {name: ex.submit(match_design, scenario, name) for name in names}
         lmi = lmi_settings(scenario)  # the paper's LMI family, matched beside the refined one
-        lmi_f = {} if lmi is None else {name: ex.submit(match_design, lmi, name) for name in names}
+        lmi_f = {} if lmi is None else {name: ex.submit(match_design, lmi, name) for name in paper_names()}
         progress.total += len(lmi_f)
         matched = {}
         for name in names:
@@ -280,7 +284,8 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
                                       effort_runs={c.name: effort_runs[(name, c.name)] for c in cases},
                                       backlash=backlash[name], front=fronts[name]) for name in names}
     dense = {n: dense_servo_models(scenario, n) for n in names}
-    cross = cross_objectives({n: matched[n].design for n in names}, dense)
+    cross = cross_objectives({n: matched[n].design for n in names if matched[n].design.bound is not None}, dense,
+                             gains={n: matched[n].design for n in names})
     return Comparison(scenario=scenario, budget=matched[names[0]].budget, paper_case=paper.name,
                       designs=designs, cross_objectives=cross,
                       sampled={n: sampled_norms(matched[n].design, dense[n]) for n in names},
