@@ -50,7 +50,7 @@ final designs only (they cost about as much as the certificate).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING
 
@@ -294,13 +294,28 @@ def certify_loop(*, K: Sequence[float], state_names: Sequence[str], sample_time:
     delays
         Computation delays to check, samples.
     """
-    if not math.isfinite(min_decay_rate) or min_decay_rate < 0:
-        raise SpecError("min_decay_rate", min_decay_rate, "a decay rate >= 0 (1/s)")
     ctl = RuntimeController(K=K, state_names=state_names, sample_time=sample_time,
                             bristle_poles=bristle_poles, velocity=velocity,
                             velocity_filter_time_constant=velocity_filter_time_constant)
-    T = ctl.sample_time
-    observer = observer_kind(ctl, bristle_friction)
+    return certify_realization(law_at=lambda speeds: operating_law(ctl, bristle_friction, speeds),
+                               observer=observer_kind(ctl, bristle_friction), sample_time=ctl.sample_time,
+                               velocity=ctl.velocity.value, operating_points=operating_points, plants=plants,
+                               friction_free=friction_free, min_decay_rate=min_decay_rate, delays=delays)
+
+
+def certify_realization(*, law_at: Callable[[tuple[float, float]], LinearRealization], observer: str,
+                        sample_time: float, velocity: str, operating_points: Sequence[OperatingPoint],
+                        plants: Mapping[str, Sequence[LoopPlant]], friction_free: Sequence[LoopPlant],
+                        min_decay_rate: float, delays: Sequence[int] = (0, 1)) -> LoopCertificate:
+    """Certify a law given by its linear realization at each operating point (``law_at(speeds)``).
+
+    :func:`certify_loop` for the runtime law ``u = K x_hat``; a user's own law
+    (:mod:`controllers.linear_law`, ``observer = "none"``) is its own realization
+    at every point. The other arguments are :func:`certify_loop`'s.
+    """
+    if not math.isfinite(min_decay_rate) or min_decay_rate < 0:
+        raise SpecError("min_decay_rate", min_decay_rate, "a decay rate >= 0 (1/s)")
+    T = float(sample_time)
     bound = math.exp(-min_decay_rate * T)
     checks, failures = [], []
     discrete = {}  # id(plant list) -> its points discretized once
@@ -308,7 +323,7 @@ def certify_loop(*, K: Sequence[float], state_names: Sequence[str], sample_time:
     for op in operating_points:
         if op.name not in plants or len(plants[op.name]) != n_points:
             raise SpecError("plants", op.name, f"{n_points} linearized plants at operating point {op.name!r}")
-        law = operating_law(ctl, bristle_friction, op.speeds)
+        law = law_at(op.speeds)
         for friction, pool in ((True, plants[op.name]), (False, friction_free)):
             key = id(pool)
             if key not in discrete:
@@ -330,6 +345,6 @@ def certify_loop(*, K: Sequence[float], state_names: Sequence[str], sample_time:
                                     f"> {bound:.6g} (decay {min_decay_rate:g} 1/s)")
     by_key = {(c.operating_point, c.delay, c.friction): c.ok for c in checks}
     relies = any(ok and not by_key[(op, d, False)] for (op, d, f), ok in by_key.items() if f)
-    return LoopCertificate(velocity=ctl.velocity.value, sample_time=T, min_decay_rate=float(min_decay_rate),
+    return LoopCertificate(velocity=velocity, sample_time=T, min_decay_rate=float(min_decay_rate),
                            radius_bound=bound, points=n_points, checks=tuple(checks),
                            relies_on_friction=bool(relies), failures=tuple(failures))

@@ -34,6 +34,7 @@ the loop certificate of the law that runs.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import time
@@ -136,7 +137,7 @@ def synthesize(kind: ControllerKind, spec: PIDSpec, design_spec: DesignSpec, *,
                    grid_names=grid_names, torque_check=design_spec.linear_torque_check)
     if strict and not cert.ok:
         raise DesignError(kind.name, "the certificate failed: " + "; ".join(cert.failures[:3]))
-    return designed(certificate=cert)
+    return designed(certificate=dataclasses.replace(cert, bound=None))  # no bound claimed: the norms are measured
 
 
 def family_spec(own: PIDSpec, *, W_e: float, W_u: float, **_) -> PIDSpec:

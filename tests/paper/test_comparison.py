@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from controllers.registry import paper_names
 from controllers.spec import DesignSpec
 from twin.cli import main
 from twin.errors import ParameterError
@@ -55,6 +56,8 @@ def test_matched_designs_peak_at_the_budget_on_the_twin(doc, folder):
 
 def test_raising_the_budget_never_raises_the_iae(doc):
     for name, front in doc["fronts"].items():
+        if not doc["designs"][name]["paper"]:
+            continue  # a baseline's front (the PID's overshoots past its matched gain): test_the_pid_baseline
         points = [p for p in front if p["metrics"]["paper_case"] is not None]
         assert len(points) == len(front) == 3  # 2 points and the matched one: none dropped
         effort = [p["metrics"]["paper_case"]["peak_torque_nm"] for p in points]
@@ -164,7 +167,7 @@ def test_the_refined_designs_are_compared_tight_and_beside_the_lmi_family(doc, f
         if not cross["own_is_best"][o]:
             assert f"no: +{100 * cross['own_gap'][o]:.1f} %" in report
     lmi = doc["lmi_family"]
-    assert set(lmi["designs"]) == set(doc["designs"])
+    assert set(lmi["designs"]) == set(paper_names()) < set(doc["designs"])
     for name, e in lmi["designs"].items():
         assert not e["synthesis"]["refined"]
         assert abs(e["twin_peak_torque_nm"] / doc["budget_nm"] - 1) <= SMALL.comparison.acceptance

@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from controllers.registry import controller_names
 from twin.cli import main
 from twin.paper.figures import PAPER_FIGURES
 from twin.paper.reproduce import CASES_FIGURE, MISMATCH_FIGURE, reproduce
@@ -87,7 +88,7 @@ def test_the_effort_runs_are_in_the_run_folder_at_the_budget(run_dir):
     doc = json.loads((run_dir / "comparison.json").read_text())
     budget = Scenario().comparison.budget_fraction * Scenario().plant.torque_limit
     names = sorted(p.name for p in (run_dir / "effort").iterdir())
-    assert names == sorted(f"{c}__twin__{k}.csv" for c in ("hinf", "hinf_backlash", "robust_lq")
+    assert names == sorted(f"{c}__twin__{k}.csv" for c in controller_names()  # the comparison's: the PID too
                            for k in ("vertex1", "vertex2", "vertex3", "vertex4"))
     for name, d in doc["designs"].items():
         traj = read_trajectory(run_dir / "effort" / f"{name}__twin__vertex1.csv")
@@ -201,8 +202,8 @@ def test_simulate_writes_one_run(tmp_path, home):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["simulate", "--controller", "pid", "--plant", "twin", "--case", "vertex1"],
-     "--controller = 'pid': expected one of hinf, hinf_backlash, robust_lq"),
+    (["simulate", "--controller", "mpc", "--plant", "twin", "--case", "vertex1"],
+     "--controller = 'mpc': expected one of hinf, hinf_backlash, robust_lq, pid"),
     (["simulate", "--controller", "hinf", "--plant", "real", "--case", "vertex1"],
      "plant = 'real': expected one of twin, reduced"),
     (["simulate", "--controller", "hinf", "--plant", "twin", "--case", "vertex9"],

@@ -45,8 +45,9 @@ def run(args) -> int:
         final = run.final
     print(designs.lines()[0])
     for name, d in designs.designs.items():
-        print(f"{name}: W_e = {d.spec.W_e:.4g}, {d.bound_name} = {d.bound:.6g}, solver {d.solver.status}, "
-              f"synthesis {d.synthesis_time:.3f} s")
+        bound = "no bound (a tuning rule)" if d.bound is None else f"{d.bound_name} = {d.bound:.6g}"
+        solver = "not run" if d.solver is None else d.solver.status
+        print(f"{name}: W_e = {d.spec.W_e:.4g}, {bound}, solver {solver}, synthesis {d.synthesis_time:.3f} s")
         for c in designs.checks[name]:
             print(f"  {OUTCOME[c.holds]:<7}  {CHECK_WORDS[c.name]}: {c.detail}")
         failed = "; ".join(f"{CHECK_WORDS[c.name]}: {OUTCOME[c.holds]}" for c in designs.failed_checks(name))

@@ -38,7 +38,7 @@ def run(args) -> int:
     from twin.review import write_session
     from twin.runs.folder import CONTROLLERS_FILE, REPORT_FILE, RunKey, atomic_run_folder
 
-    if args.controller not in controller_names():
+    if args.controller not in controller_names() and getattr(args, "design", None) is None:
         raise ParameterError("--controller", args.controller, "one of " + ", ".join(controller_names()))
     try:
         plant = plant_kind(args.plant)

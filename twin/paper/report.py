@@ -53,12 +53,13 @@ def controllers_section(controllers: Mapping[str, dict], design_set: DesignSet) 
         if fastest is not None and design_set.source == STORED:
             fastest = f"{fastest:.6g} (as stored, not recomputed)"
         failed = design_set.failed_checks(name)
-        rows.append((name, c["objective"], c[c["objective"]], c["solver_status"],
+        rows.append((name, c.get("objective") or "none", c.get(c.get("objective")), c["solver_status"],
                      CERTIFIED_WORDS[not failed] + ("" if not failed else ": " + "; ".join(
                          f"{CHECK_WORDS[f.name]} {OUTCOME[f.holds]}" for f in failed)),
                      "not run" if fastest is None else fastest,
                      *margin_cells(loop.get("margins")),
-                     "[" + ", ".join(f"{k:.4g}" for row in c["K"] for k in row) + "]"))
+                     (f"state-space law, {len(c['A'])} states" if "K" not in c
+                      else "[" + ", ".join(f"{k:.4g}" for row in c["K"] for k in row) + "]")))
     return markdown_table(("controller", "objective", "value", "solver", "certified",
                            "fastest design-model pole (rad/s)", *MARGIN_HEADER, "K"), rows)
 

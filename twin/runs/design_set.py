@@ -113,9 +113,15 @@ def is_certified(checks: Sequence[DesignCheck]) -> bool:
     return all(c.holds is True for c in checks)
 
 
-def design_W_e(design) -> float:
-    """The tracking weight ``W_e`` the design was synthesized with."""
-    return float(design.spec["W_e"] if isinstance(design.spec, Mapping) else design.spec.W_e)
+def design_W_e(design) -> float | None:
+    """The tracking weight ``W_e`` the design was synthesized with (``None``: a user's law has none)."""
+    W_e = design.spec.get("W_e") if isinstance(design.spec, Mapping) else design.spec.W_e
+    return None if W_e is None else float(W_e)
+
+
+def _W_e_text(design) -> str:
+    W_e = design_W_e(design)
+    return "none (a user's law)" if W_e is None else f"{W_e:.4g}"
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,7 +154,7 @@ class DesignSet:
 
     def design_line(self, name: str) -> str:
         """``hinf: W_e = 49.09, certified`` or ``..., NOT CERTIFIED: <the first check that does not hold>``."""
-        head = f"{name}: W_e = {design_W_e(self.designs[name]):.4g}, {CERTIFIED_WORDS[self.certified(name)]}"
+        head = f"{name}: W_e = {_W_e_text(self.designs[name])}, {CERTIFIED_WORDS[self.certified(name)]}"
         failed = self.failed_checks(name)
         return head if not failed else f"{head}: " + "; ".join(c.line for c in failed)
 
@@ -165,7 +171,7 @@ class DesignSet:
                  "| design | W_e | certified | check | outcome |", "|---|---|---|---|---|"]
         for name, checks in self.checks.items():
             for i, c in enumerate(checks):
-                head = (f"{name} | {design_W_e(self.designs[name]):.4g} | {CERTIFIED_WORDS[self.certified(name)]}"
+                head = (f"{name} | {_W_e_text(self.designs[name])} | {CERTIFIED_WORDS[self.certified(name)]}"
                         if i == 0 else " | | ")
                 lines.append(f"| {head} | {CHECK_WORDS[c.name]} | {OUTCOME[c.holds]}: {c.detail} |")
         return lines + [""]

@@ -33,6 +33,7 @@ import numpy as np
 from controllers.augmentation import servo_state_names
 from controllers.design import runtime_controller_from_dict
 from controllers.errors import SpecError
+from controllers.linear_law import LAW
 from controllers.loop_certificate import LoopCertificate
 from controllers.registry import controller_kind, controller_names, default_names
 from controllers.runtime import BristleCurve, RuntimeController, VelocitySource
@@ -122,7 +123,7 @@ class StoredDesign:
                 "loop_certificate": self.loop_certificate.to_dict()}
 
 
-def _disagreement(stored, recomputed: LoopCertificate) -> str | None:
+def disagreement(stored, recomputed: LoopCertificate) -> str | None:
     """How the stored loop certificate ``stored`` (a dict or ``None``) differs from ``recomputed``."""
     if stored is None:
         return None
@@ -155,7 +156,7 @@ def checked(path, design: StoredDesign, scenario: Scenario, *, allow_uncertified
         ``allow_uncertified``.
     """
     loop = loop_certificate(scenario, design)
-    out = StoredDesign(design.name, design.entry, loop, _disagreement(design.entry.get("loop_certificate"), loop))
+    out = StoredDesign(design.name, design.entry, loop, disagreement(design.entry.get("loop_certificate"), loop))
     if allow_uncertified:
         return out
     failing = [c for c in loop.checks if c.friction and not c.ok]
@@ -229,13 +230,19 @@ def load_designs(path: str | Path, scenario: Scenario, *, names: Sequence[str] |
         raise ParameterError(DESIGN_OPTION, str(path), "a JSON object with one entry per design")
     out = {}
     for name in default_names() if names is None else names:
-        if name not in controller_names():
-            raise _refuse(path, name, name, "a registered controller: " + ", ".join(controller_names()))
-        kind = controller_kind(name)
         entry = data.get(name)
         if not isinstance(entry, dict):
             raise _refuse(path, name, None if entry is None else type(entry).__name__,
                           f"an entry for design {name!r} (the file has {', '.join(map(str, data)) or 'none'})")
+        if entry.get("law") == LAW:  # a user's own linear law (twin.runs.user_designs)
+            from twin.runs.user_designs import load_user_entry
+
+            out[name] = load_user_entry(path, name, entry, scenario, allow_uncertified=allow_uncertified)
+            continue
+        if name not in controller_names():
+            raise _refuse(path, name, name, "a registered controller (" + ", ".join(controller_names())
+                          + ') or a user\'s law ("law": "state_space")')
+        kind = controller_kind(name)
         expected = servo_state_names(kind.plant_states)
         if tuple(entry.get("state_names", ())) != expected:
             raise _refuse(path, f"{name}.state_names", entry.get("state_names"),

@@ -55,7 +55,7 @@ def compare(scenario: Scenario, out: str | Path, *, workers: int | None = 1,
     with atomic_run_folder(out) as run:
         run.write_scenario(scenario)
         comparison = run_comparison(scenario, workers=workers, progress=progress)
-        design_set = resolve_designs(scenario, comparison=comparison, source=MATCHED)
+        design_set = resolve_designs(scenario, tuple(comparison.designs), comparison=comparison, source=MATCHED)
         run.write_bytes(CONTROLLERS_FILE, controllers_json(design_set.designs))
         metrics = {}
         for name, d in comparison.designs.items():

@@ -12,6 +12,7 @@ from collections.abc import Mapping
 
 import matplotlib
 
+from twin.paper.comparison.baseline import baseline_section
 from twin.paper.report import MARGIN_HEADER, margin_cells
 from twin.presentation.palette import controller_colour
 from twin.presentation.png import png_bytes
@@ -158,7 +159,7 @@ def families_table(doc: Mapping) -> list[str]:
     if lmi is None:
         return []
     rows = []
-    for name, d in doc["designs"].items():
+    for name, d in ((n, d) for n, d in doc["designs"].items() if n in lmi["designs"]):
         for label, e, m in (("LMI (common X)", lmi["designs"][name], lmi["designs"][name]["metrics_paper_case"]),
                             ("refined (judged)", d, d["metrics"]["paper_case"])):
             r, s = e["synthesis"] or {}, e["sampled_loop"] or {}
@@ -237,6 +238,7 @@ def fair_comparison_section(doc: Mapping, *, figure: str, same_designs: bool = T
         "",
         *equal_effort_verdicts(doc),
         "",
+        *baseline_section(doc, _fmt),
         f"![Trade-off fronts]({figure})",
         "",
         f"The worst-vertex comparison is **{doc['worst_vertex_comparison']}**: the "
@@ -313,7 +315,7 @@ def compare_summary(doc: Mapping, *, folder, seconds: float, designs: tuple[str,
              FileEntry("effort", "the effort runs the comparison is judged on (exact angles)"),
              FileEntry("metrics.json", "their step metrics"),
              FileEntry("scenario.toml", "every parameter: --scenario gives the same numbers"))
-    return Summary(command="compare", headline=f"3 designs matched and swept in {seconds:.1f} s", folder=folder,
+    return Summary(command="compare", headline=f"{len(doc['designs'])} designs matched and swept in {seconds:.1f} s", folder=folder,
                    designs=designs,
                    verdicts=verdicts, table=table, files=files,
                    next_steps=(f"belt-twin simulate --controller robust_lq --plant twin --case {doc['paper_case']} "

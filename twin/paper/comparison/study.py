@@ -37,6 +37,7 @@ from controllers.cross_objective import CrossObjectives, cross_objectives
 from controllers.design import Design
 from controllers.registry import controller_kind, controller_names, paper_names
 from twin.paper.claims import Verdict, backlash_sensitivity_verdict, converges_earlier
+from twin.paper.comparison.baseline import over_baselines
 from twin.paper.comparison.effort import SATURATION_RTOL, Effort, run_effort
 from twin.paper.comparison.families import lmi_family, lmi_settings, sampled_norms
 from twin.paper.comparison.front import (BacklashSensitivity, FrontPoint, backlash_sensitivity,
@@ -177,6 +178,7 @@ class Comparison:
         if self.lmi_family is not None:
             out["lmi_family"] = self.lmi_family
         out["verdicts"] = [dataclasses.asdict(v) for v in self.verdicts()]
+        out["over_baselines"] = over_baselines(out["designs"])
         return out
 
     def verdicts(self) -> list[Verdict]:

@@ -14,7 +14,7 @@ from typing import Iterable
 
 from twin.errors import ParameterError
 from twin.runs.folder.jsonio import DESIGN_SET_KEY, reject_json_constant
-from twin.runs.folder.layout import (COMPARISON_FILE, CONTROLLERS_FILE, CONTROLLER_KEYS, EFFORT_DIR, FIGURE_DIR,
+from twin.runs.folder.layout import (COMPARISON_FILE, CONTROLLERS_FILE, CONTROLLER_KEYS, EFFORT_DIR, FIGURE_DIR, LAW_KEYS,
                                      METRICS_FILE, PARTIAL_NAME, PNG_SIGNATURE, RRD_SIGNATURE, RUN_FOLDER_FILES,
                                      RUN_MARKER, RunKey, SCENARIO_FILE, SESSION_FILE, TRAJECTORY_DIR,
                                      VERTEX_KEYS)
@@ -62,6 +62,14 @@ def _check_controllers(data, problems: list[str]) -> set[str]:
     for name, record in data.items():
         if not isinstance(record, dict):
             problems.append(f"{CONTROLLERS_FILE}: {name}: expected an object")
+            continue
+        if record.get("law") == "state_space":  # a user's own law (twin.runs.user_designs)
+            missing = [k for k in LAW_KEYS if k not in record]
+            bad = [k for k in ("A", "B", "C", "D") if k in record and not _is_matrix(record[k])]
+            if missing or bad:
+                problems.append(f"{CONTROLLERS_FILE}: {name}: " + "; ".join(
+                    ([f"missing keys {', '.join(missing)}"] if missing else [])
+                    + ([f"{', '.join(bad)} not matrices of finite numbers"] if bad else [])))
             continue
         missing = [k for k in CONTROLLER_KEYS if k not in record]
         if missing:

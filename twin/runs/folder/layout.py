@@ -27,6 +27,8 @@ RUN_FOLDER_FILES = (SCENARIO_FILE, CONTROLLERS_FILE, METRICS_FILE, SESSION_FILE,
 #: Keys every controller record of ``controllers.json`` has (docs/run-folder.md).
 CONTROLLER_KEYS = ("state_names", "K", "sample_time", "objective", "solver_status", "certificate",
                    "vertices")
+#: Keys every record of a user's own law has (``"law": "state_space"``, :mod:`twin.runs.user_designs`).
+LAW_KEYS = ("law", "A", "B", "C", "D", "inputs", "outputs", "sample_time", "loop_certificate")
 #: Keys every design-model vertex of a controller record has.
 VERTEX_KEYS = ("A", "B1", "B2", "C2", "D2")
 VALIDATION_FILE = "validation.json"  # belt-twin validate's whole result (twin.validation.run)
