@@ -38,6 +38,9 @@ class SpecError(ControllerError):
         self.expected = expected
         super().__init__(f"{name} = {value!r}: expected {expected}")
 
+    def __reduce__(self):  # picklable: raised in a worker process, re-raised in the caller
+        return type(self), (self.name, self.value, self.expected)
+
     def within(self, prefix: str) -> "SpecError":
         """The same error with ``prefix.`` put before the parameter name."""
         return SpecError(f"{prefix}.{self.name}", self.value, self.expected)
@@ -59,3 +62,6 @@ class DesignError(ControllerError):
         self.design = design
         self.reason = reason
         super().__init__(f"design {design!r}: {reason}")
+
+    def __reduce__(self):
+        return type(self), (self.design, self.reason)

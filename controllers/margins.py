@@ -54,6 +54,9 @@ SCREEN_FREQUENCIES = 160  # log-spaced points of the grid every box point is scr
 LOWEST_FREQUENCY = 1e-3  # rad/s
 REFINE_POINTS = 41  # points of each local grid around an extremum or a crossover
 SCREEN_SLACK = 0.05  # points screened within 5 % of the smallest value are refined
+# the direct delay test stops here: a delay margin of more samples (a gain crossover far below the control
+# band, as at rest for a slow loop) is reported as tolerating this many, each test growing the loop by one state
+MAX_TESTED_DELAY = 100
 
 
 def _control():
@@ -235,8 +238,8 @@ class BoxMargins:
     delay_margin_samples: float
     delay_frequency: float
     delay_worst_point: str
-    tolerated_delay_samples: int  # direct test at delay_worst_point
-    delay_test_agrees: bool  # tolerated == the largest whole number below delay_margin_samples
+    tolerated_delay_samples: int  # direct test at delay_worst_point, up to MAX_TESTED_DELAY
+    delay_test_agrees: bool  # tolerated == the largest whole number below delay_margin_samples (or the cap)
     unstable_points: tuple[str, ...]  # nominal loop unstable: no margin (0, gain margin 1)
 
     def to_dict(self) -> dict:
@@ -286,7 +289,9 @@ def box_margins(law: LinearRealization, observer: str, operating_point: str,
     delay_at, (delay, w_delay) = worst("delay_margin_samples", lambda L, s: _limiting(L, s, "gain", T))
     pd, support, _ = loops[delay_at]
     below = math.ceil(delay) - 1 if math.isfinite(delay) else 0  # the largest whole number below the margin
-    tolerated = tolerated_delay(pd, law, sample_time=T, support=support, up_to=below + 1)
+    if below >= MAX_TESTED_DELAY:  # a crossover far below the control band: tested up to the cap
+        below = MAX_TESTED_DELAY
+    tolerated = tolerated_delay(pd, law, sample_time=T, support=support, up_to=min(below + 1, MAX_TESTED_DELAY))
     return BoxMargins(operating_point=operating_point, friction=friction, points=len(plants), disk_margin=alpha,
                       disk_gain_margin_db=dgm, disk_phase_margin_deg=dpm, disk_frequency=w_disk,
                       disk_worst_point=disk_at, gain_margin=gain, gain_frequency=w_gain, gain_worst_point=gain_at,

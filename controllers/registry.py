@@ -15,6 +15,7 @@ differ between controllers ask the kind (its ``plant_states``, its ``synthesize`
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -115,6 +116,34 @@ def unregister(name: str) -> None:
     if name in BUILTIN_KINDS:
         raise SpecError("name", name, "a controller registered at run time, not a built-in one")
     _load().pop(name, None)
+
+
+@contextlib.contextmanager
+def registered(kind: ControllerKind):
+    """``with registered(kind):`` the controller ``kind`` is registered inside the block, and only there."""
+    register(kind)
+    try:
+        yield kind
+    finally:
+        unregister(kind.name)
+
+
+def runtime_kinds() -> tuple[ControllerKind, ...]:
+    """The controllers registered at run time (not built in), for a worker process to :func:`adopt`."""
+    return tuple(k for n, k in _load().items() if n not in BUILTIN_KINDS)
+
+
+def adopt(kinds) -> None:
+    """Register in this process the ``kinds`` another process registered at run time (those not yet here).
+
+    A kind registered with :func:`register` lives in its process; the process pools
+    (:func:`twin.validation.executors.open_executor`) hand their workers the parent's
+    :func:`runtime_kinds` so that its synthesis and hooks must be picklable (functions
+    of a module, ``functools.partial``; not a lambda).
+    """
+    for kind in kinds:
+        if kind.name not in _load():
+            register(kind)
 
 
 def controller_kind(name: str) -> ControllerKind:

@@ -360,3 +360,23 @@ def test_the_gap_closed_reference_run_differs_from_the_run_with_the_gap(doc):
         b = d["backlash"]
         assert b["max_deviation_rad"] > 0.5 * alpha, (name, b)
         assert b["rms_deviation_rad"] > 0 and b["iae_gap_closed"] != b["iae_with_gap"], (name, b)
+
+
+def test_the_pid_baseline_is_matched_certified_on_the_front_and_measured_against(doc, folder):
+    """The PID, matched like the paper's designs: within the acceptance (3 %) of the budget on the twin, both
+    certificates, its matched point on its front; each paper design's IAE set against it, the verdicts not."""
+    pid = doc["designs"]["pid"]
+    assert not pid["paper"] and abs(pid["twin_peak_torque_nm"] / doc["budget_nm"] - 1) <= SMALL.comparison.acceptance
+    assert pid["certificate"]["status"] == "certified" and pid["certificate"]["bound"] is None  # no bound claimed
+    front = doc["fronts"]["pid"]
+    (matched,) = [p for p in front if p["matched"]]
+    assert matched["W_e"] == pid["W_e"] and matched["status"] == "certified" and len(front) == 3
+    entry = json.loads((folder / "controllers.json").read_text())["pid"]
+    assert entry["K"][0][4] == pid["W_e"] and entry["certified"]  # K_i = W_e / W_u, W_u = 1
+    over = doc["over_baselines"]["pid"]
+    assert set(over) == set(paper_names())
+    for name, r in over.items():
+        iae = doc["designs"][name]["metrics"]["paper_case"]["iae"]
+        assert r["iae_ratio_paper_case"] == iae / pid["metrics"]["paper_case"]["iae"]
+    assert "Over the baseline `pid`" in (folder / "report.md").read_text()
+    assert {v["controller"] for v in doc["verdicts"]} == {"hinf"}

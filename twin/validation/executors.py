@@ -36,6 +36,7 @@ import tempfile
 from dataclasses import dataclass
 from typing import Any, Iterator
 
+from controllers.registry import adopt, runtime_kinds
 from twin.errors import ParameterError
 from twin.process.workers import watch_parent, worker_context
 
@@ -166,7 +167,8 @@ def open_executor(kind: ExecutorKind | str = ExecutorKind.LOCAL, *, workers: int
     if kind is ExecutorKind.LOCAL:
         context = worker_context()
         context.set_forkserver_preload(PRELOAD)  # the same list every time: idempotent
-        pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=context, initializer=_worker_init)
+        pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=context, initializer=_worker_init,
+                                      initargs=(runtime_kinds(),))
         try:
             yield pool
         except BaseException:
@@ -182,10 +184,12 @@ def open_executor(kind: ExecutorKind | str = ExecutorKind.LOCAL, *, workers: int
             executor.shutdown(wait=False)
 
 
-def _worker_init() -> None:
+def _worker_init(kinds=()) -> None:
     """A worker leaves Ctrl-C and SIGTERM (to the whole process group, as a service manager
     sends it) to the parent, which stops the pool (no traceback per worker, no broken pool
-    racing the parent's own interrupt), and ends when its parent has ended (SIGKILL included)."""
+    racing the parent's own interrupt), and ends when its parent has ended (SIGKILL included).
+    It knows the controllers the parent registered at run time (``kinds``, :func:`controllers.registry.adopt`)."""
+    adopt(kinds)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     watch_parent()
