@@ -375,8 +375,13 @@ def test_the_pid_baseline_is_matched_certified_on_the_front_and_measured_against
     assert entry["K"][0][4] == pid["W_e"] and entry["certified"]  # K_i = W_e / W_u, W_u = 1
     over = doc["over_baselines"]["pid"]
     assert set(over) == set(paper_names())
+    pid_wv = pid["effort"]["worst_vertex"]["exact_angles"]
     for name, r in over.items():
         iae = doc["designs"][name]["metrics"]["paper_case"]["iae"]
         assert r["iae_ratio_paper_case"] == iae / pid["metrics"]["paper_case"]["iae"]
+        wv = doc["designs"][name]["effort"]["worst_vertex"]["exact_angles"]
+        assert r["worst_vertex_at_equal_effort"] == all(
+            not e["saturated"] and abs(e["peak_torque_nm"] / doc["budget_nm"] - 1) <= SMALL.comparison.acceptance
+            for e in (wv, pid_wv))
     assert "Over the baseline `pid`" in (folder / "report.md").read_text()
     assert {v["controller"] for v in doc["verdicts"]} == {"hinf"}

@@ -88,3 +88,13 @@ def test_an_unstable_loop_is_refused_naming_the_loop_certificate(tmp_path, isola
     entry = user_design(SHORT, "mine", unstable, allow_uncertified=True).law.to_dict()
     assert _simulate(tmp_path, entry) == 2
     assert "mine.loop_certificate" in capsys.readouterr().err and not (tmp_path / "out").exists()
+
+
+def test_validate_refuses_a_law_it_cannot_batch_before_writing(tmp_path, isolated, capsys):
+    (tmp_path / "c.json").write_text(json.dumps({n: user_design(SHORT, n, _pid_law()).to_dict()
+                                                 for n in ("hinf", "hinf_backlash", "robust_lq")}))
+    save_scenario(SHORT, tmp_path / "s.toml")
+    assert main(["validate", "--scenario", str(tmp_path / "s.toml"), "--design", str(tmp_path / "c.json"),
+                 "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    assert "hinf = \"a user's state-space law\": expected designs with a gain K" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()

@@ -1,6 +1,8 @@
-"""``belt-twin compare``: the paper's three designs at equal effort, with trade-off fronts.
+"""``belt-twin compare``: the paper's three designs and the PID baseline at equal effort, with trade-off fronts.
 
-Each design is tuned by its tracking weight ``W_e`` alone (every other weight
+Every registered controller (the paper's three and the PID baseline, a PI on the
+load angle with drive-velocity damping) is compared; the verdicts are the paper's
+designs'. Each design is tuned by its tracking weight ``W_e`` alone (every other weight
 common) so that the paper's step on the twin at the paper's case peaks at the
 torque budget (``[comparison]`` of the scenario; default 0.9 x the torque
 limit). Writes ``DIR/scenario.toml``, ``DIR/controllers.json`` (the matched

@@ -13,6 +13,7 @@ again with the same scenario.
 
 from __future__ import annotations
 
+from twin.errors import ParameterError
 from twin.commands import add_design_argument, add_scenario_argument, designs_from_args, scenario_from_args
 from twin.validation.executors import ExecutorKind  # light: concurrent.futures and multiprocessing only
 
@@ -51,6 +52,11 @@ def run(args) -> int:
     progress = Progress(0, enabled=not args.quiet)
     designs = designs_from_args(args, scenario, on_design=lambda name, d, seconds: progress.note(
         f"{name}: designed ({seconds:.2f} s)"))
+    laws = [name for name, d in designs.designs.items() if getattr(d, "law", None) is not None]
+    if laws:  # the batched runs run the runtime law u = K x_hat only (controllers.runtime_batch)
+        raise ParameterError(f"--design {args.design}: {laws[0]}", "a user's state-space law",
+                             "designs with a gain K: validate's batched runs do not run a user's law yet "
+                             "(simulate runs it on both plants)")
     # SIGTERM is answered like Ctrl-C by twin.cli for every command (twin.process.interrupts)
     result = validate(scenario, args.out, executor=args.executor, workers=args.workers,
                       scheduler=args.scheduler, progress=progress, designs=designs)

@@ -103,9 +103,10 @@ class Comparison:
                 for which in ("paper_case", "worst_vertex")}
 
     def worst_vertex_at_equal_effort(self) -> bool:
-        """Every design's effort run at its worst vertex within ``acceptance`` of the budget, unsaturated."""
+        """Every paper design's effort run at its worst vertex within ``acceptance`` of the budget, unsaturated
+        (a baseline's is said beside it: ``over_baselines``)."""
         limit, tol = self.scenario.plant.torque_limit, self.scenario.comparison.acceptance
-        runs = [d.effort(d.worst_vertex, limit) for d in self.designs.values()]
+        runs = [d.effort(d.worst_vertex, limit) for n, d in self.designs.items() if controller_kind(n).paper]
         return all(not e.saturated and abs(e.peak_torque_nm / self.budget - 1) <= tol for e in runs)
 
     def to_dict(self) -> dict:
@@ -178,7 +179,7 @@ class Comparison:
         if self.lmi_family is not None:
             out["lmi_family"] = self.lmi_family
         out["verdicts"] = [dataclasses.asdict(v) for v in self.verdicts()]
-        out["over_baselines"] = over_baselines(out["designs"])
+        out["over_baselines"] = over_baselines(out["designs"], budget=self.budget, acceptance=cmp.acceptance)
         return out
 
     def verdicts(self) -> list[Verdict]:
