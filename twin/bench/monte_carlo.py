@@ -7,7 +7,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from controllers.design import HINF
+from controllers.registry import paper_names
 from twin.bench.closed_loop import replay_torques
 from twin.bench.timing import TARGET_SAMPLES, best_time, timed
 from twin.plant.physics import twin_ids
@@ -57,7 +57,8 @@ def bench_monte_carlo(scenario: Scenario, designs, *, samples: int, workers: int
     nominal = scenario.box.paper_case()
     mc = scenario.monte_carlo_scenario()  # the Monte Carlo's own step and integrator
     loop = LoopSettings.from_scenario(mc, mc.effects)
-    torques = run_closed_loop(scenario=mc, design=designs[HINF], plant="twin", case=nominal).tau[:-1].tolist()
+    hinf = designs[paper_names()[0]]  # the paper's proposed design
+    torques = run_closed_loop(scenario=mc, design=hinf, plant="twin", case=nominal).tau[:-1].tolist()
     model = stripped_twin_model(plant=mc.plant, case=nominal, effects=mc.effects, timestep=mc.physics_timestep,
                                 integrator=mc.physics_integrator)
     ids = twin_ids(model)

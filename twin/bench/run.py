@@ -11,7 +11,7 @@ import time
 import mujoco
 import numpy as np
 
-from controllers.design import HINF
+from controllers.registry import paper_names
 from twin.bench.calibration import bench_calibration
 from twin.bench.closed_loop import ClosedLoopBench, bench_closed_loop
 from twin.bench.monte_carlo import MonteCarloBench, bench_monte_carlo
@@ -66,7 +66,7 @@ def run_bench(scenario: Scenario | None = None, *, quick: bool = False, workers:
     synthesis, designs = bench_synthesis(scenario, repeats=sizes.synthesis_repeats)
     progress.step("synthesis: " + ", ".join(f"{s.controller} {s.repeated_s:.3f} s" for s in synthesis))
     run = shorter_scenario(scenario, sizes.duration)
-    design = designs[HINF]
+    design = designs[paper_names()[0]]  # the paper's proposed design, hinf
     closed_loop = bench_closed_loop(run, design, repeats=sizes.repeats)
     progress.step(f"closed loop: twin {closed_loop.twin_s:.3f} s, raw {closed_loop.raw_step_s:.3f} s, "
                   f"reduced {closed_loop.reduced_s:.3f} s")

@@ -89,7 +89,8 @@ def dense_servo_models(scenario: Scenario, name: str) -> list:
     """The servo-augmented design models of ``name`` on the loop certificate's dense grid (the true worst case's points)."""
     from controllers.augmentation import servo_model
 
-    return [servo_model(_model(design_model(scenario.plant, c.J_d_star, c.J_l, friction_states=controller_kind(name).friction_states)))
+    friction = controller_kind(name).friction_states
+    return [servo_model(_model(design_model(scenario.plant, c.J_d_star, c.J_l, friction_states=friction)))
             for c in dense_grid(scenario)]
 
 

@@ -315,8 +315,8 @@ def compare_summary(doc: Mapping, *, folder, seconds: float, designs: tuple[str,
              FileEntry("effort", "the effort runs the comparison is judged on (exact angles)"),
              FileEntry("metrics.json", "their step metrics"),
              FileEntry("scenario.toml", "every parameter: --scenario gives the same numbers"))
-    return Summary(command="compare", headline=f"{len(doc['designs'])} designs matched and swept in {seconds:.1f} s", folder=folder,
-                   designs=designs,
+    return Summary(command="compare", headline=f"{len(doc['designs'])} designs matched and swept in {seconds:.1f} s",
+                   folder=folder, designs=designs,
                    verdicts=verdicts, table=table, files=files,
                    next_steps=(f"belt-twin simulate --controller robust_lq --plant twin --case {doc['paper_case']} "
                                f"--design {folder}/controllers.json",))

@@ -14,7 +14,8 @@ from typing import Iterable
 
 from twin.errors import ParameterError
 from twin.runs.folder.jsonio import DESIGN_SET_KEY, reject_json_constant
-from twin.runs.folder.layout import (COMPARISON_FILE, CONTROLLERS_FILE, CONTROLLER_KEYS, EFFORT_DIR, FIGURE_DIR, LAW_KEYS,
+from twin.runs.folder.layout import (COMPARISON_FILE, CONTROLLERS_FILE, CONTROLLER_KEYS, EFFORT_DIR, FIGURE_DIR,
+                                     LAW_KEYS,
                                      METRICS_FILE, PARTIAL_NAME, PNG_SIGNATURE, RRD_SIGNATURE, RUN_FOLDER_FILES,
                                      RUN_MARKER, RunKey, SCENARIO_FILE, SESSION_FILE, TRAJECTORY_DIR,
                                      VERTEX_KEYS)
