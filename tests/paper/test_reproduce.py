@@ -95,6 +95,8 @@ def test_the_effort_runs_are_in_the_run_folder_at_the_budget(run_dir):
         assert float(np.abs(traj.tau).max()) == pytest.approx(budget, rel=0.03), name
         assert d["effort"]["paper_case"]["exact_angles"]["peak_torque_nm"] == float(np.abs(traj.tau).max())
         # the runs the paper's claims are judged on read the encoder counts: their peak is recorded beside
+        if name not in json.loads((run_dir / "controllers.json").read_text()):
+            continue  # the PID baseline: compared, not in reproduce's design set (no trajectories/ of its own)
         counts = read_trajectory(run_dir / "trajectories" / f"{name}__twin__vertex1.csv")
         assert d["effort"]["paper_case"]["encoder_counts"]["peak_torque_nm"] == float(np.abs(counts.tau).max())
     report = (run_dir / "report.md").read_text()

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from controllers.export import law_statespace
+from controllers.loop_certificate import deflated_spectral_radius, invariant_support
 from controllers.runtime import VelocitySource
 from twin.cli import main
 from twin.errors import ParameterError
@@ -18,7 +19,7 @@ from twin.runs.closed_loop import run_closed_loop
 from twin.runs.designs import controllers_json, design_one
 from twin.runs.metrics import trajectory_metrics
 from twin.runs.stored_designs import load_designs
-from twin.runs.user_designs import user_design
+from twin.runs.user_designs import loop_statespace, user_design
 from twin.scenario import Scenario, save_scenario
 
 SHORT = dataclasses.replace(Scenario(name="short"), duration=1.0)
@@ -47,6 +48,20 @@ def test_a_statespace_controller_runs_on_both_plants_and_round_trips_bit_for_bit
         m = trajectory_metrics(a)
         assert abs(a.theta_l[-1] - SHORT.reference) < 0.01 * SHORT.reference and m.peak_torque_nm <= 0.5, plant
     assert back.to_statespace().A.tobytes() == mine.law.A.tobytes()
+
+
+def test_the_loops_export_as_statespace_and_track_the_reference():
+    pid, mine = design_one(SHORT, "pid", loop=False), user_design(SHORT, "mine", _pid_law())
+    for design in (pid, mine):
+        loop = loop_statespace(SHORT, design, CASE, friction=False)
+        assert loop.input_labels == ["reference"] and loop.output_labels == ["theta_l", "torque"]
+        assert np.abs(np.linalg.eigvals(loop.A)).max() < 1
+        assert control.dcgain(loop) == pytest.approx(np.array([[1.0], [0.0]]), abs=1e-9)  # integral action
+    # with the bristles' pre-sliding spring at rest: z - theta is conserved per disc (two eigenvalues at 1),
+    # the rest of the loop decays, as the loop certificate finds on its grid
+    M = loop_statespace(SHORT, mine, CASE, friction=True).A
+    rho, invariants = deflated_spectral_radius(M, invariant_support(6, "none"))
+    assert invariants == 2 and rho < 1 and np.abs(np.linalg.eigvals(M)).max() == pytest.approx(1.0, abs=1e-9)
 
 
 def _simulate(tmp_path, entry: dict) -> int:

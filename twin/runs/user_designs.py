@@ -98,6 +98,22 @@ def law_certificate(scenario: Scenario, law: StateSpaceLaw) -> LoopCertificate:
         min_decay_rate=scenario.design.loop.min_decay_rate)
 
 
+def loop_statespace(scenario: Scenario, design, case, *, friction: bool = True):
+    """The sampled loop of ``design`` (a design, a stored one or a user's law) at ``case`` as python-control
+    ``StateSpace``: the plant linearized at rest (with the friction's pre-sliding spring, or without the
+    friction), the law as it runs with the scenario's velocity source; reference in, ``theta_l`` and torque out."""
+    from controllers.export import closed_loop_statespace
+    from controllers.runtime import VelocitySource, linear_realization
+
+    if isinstance(design, UserDesign):
+        law = design.law.realization()
+    else:
+        velocity = VelocitySource.ESTIMATED if scenario.effects.encoder_quantization else VelocitySource.EXACT
+        law = linear_realization(design.runtime_controller(torque_limit=None, velocity=velocity))
+    plant = linearized_plant(scenario.plant, case, (0.0, 0.0) if friction else None)
+    return closed_loop_statespace(plant, law, design.sample_time)
+
+
 def refused(where: str, field: str, value, expected: str) -> ParameterError:
     """The one line that refuses a user's law: ``where`` (its name, or the file and its name), the field."""
     return ParameterError(f"{where}.{field}", value, expected)
