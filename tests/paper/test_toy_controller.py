@@ -22,7 +22,7 @@ TINY = dataclasses.replace(
     Scenario(name="tiny"), duration=0.6,
     design=dataclasses.replace(DesignSpec(), grid_points=1, loop=LoopCertificateSpec(grid_points=2)),
     comparison=ComparisonSettings(reproduce_designs="hand", synthesis="lmi", front_points=2, front_span=(0.5, 2.0),
-                                  tuning_horizon=0.4))
+                                  tuning_horizon=0.4, tolerance=0.02, twin_tolerance=0.025))
 
 
 def test_a_registered_toy_controller_appears_in_reproduce_compare_and_validate(tmp_path, isolated):
