@@ -4,7 +4,7 @@ Size: the Design result with its controllers.json record, and the LMI loop the p
 three designs come from (synthesize, check the step's torque, re-weight, certify).
 :func:`design` asks the registry (:mod:`controllers.registry`) for the named
 controller and runs its synthesis; the PID baseline has its own
-(:mod:`controllers.kinds.pid`).
+(:mod:`controllers.pid`).
 
 - ``hinf``: the proposed design. Polytopic H-infinity state feedback on the
   six-state model with the linearized friction states, ``w = [d_alpha, r]``.

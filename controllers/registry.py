@@ -21,7 +21,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from controllers.errors import SpecError
-from controllers.runtime import FRICTION_NAMES
+from controllers.states import FRICTION_NAMES
 
 #: The built-in controllers, one module of :mod:`controllers.kinds` each, in the order the tool lists them.
 BUILTIN_KINDS = ("hinf", "hinf_backlash", "robust_lq", "pid")

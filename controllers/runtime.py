@@ -55,9 +55,7 @@ import numpy as np
 
 from controllers.augmentation import INTEGRATOR_NAME
 from controllers.errors import SpecError
-
-RIGID_NAMES = ("theta_d", "theta_l", "omega_d", "omega_l")
-FRICTION_NAMES = ("z_d", "z_l")
+from controllers.states import FRICTION_NAMES, RIGID_NAMES  # noqa: F401 (re-exported: their names' home before)
 
 
 @dataclass(frozen=True)

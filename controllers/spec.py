@@ -221,7 +221,7 @@ class LQSpec:
 
 @dataclass(frozen=True)
 class PIDSpec:
-    """The PID baseline's tuning: one knob, ``W_e``, and the rule's constants (:mod:`controllers.kinds.pid`).
+    """The PID baseline's tuning: one knob, ``W_e``, and the rule's constants (:mod:`controllers.pid`).
 
     The law is PI on the load angle with drive-velocity damping, ``u = K_i int(r -
     theta_l) - K_p theta_l - K_d omega_d_hat`` (set-point weight 0 on the

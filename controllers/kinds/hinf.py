@@ -12,7 +12,7 @@ import dataclasses
 
 from controllers.kinds.lmi import lmi_family_spec, synthesize_lmi
 from controllers.registry import ControllerKind
-from controllers.runtime import FRICTION_NAMES, RIGID_NAMES
+from controllers.states import FRICTION_NAMES, RIGID_NAMES
 from controllers.spec import HinfSpec
 
 

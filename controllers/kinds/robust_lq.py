@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from controllers.kinds.lmi import lmi_family_spec, synthesize_lmi
 from controllers.registry import ControllerKind
-from controllers.runtime import RIGID_NAMES
+from controllers.states import RIGID_NAMES
 from controllers.spec import LQSpec
 
 KIND = ControllerKind(

@@ -7,10 +7,11 @@ import dataclasses
 import numpy as np
 import pytest
 
+from controllers import pid
 from controllers.augmentation import DesignModel
 from controllers.design import design
 from controllers.errors import DesignError, SpecError
-from controllers.kinds import pid
+from controllers.kinds import pid as pid_kind
 from controllers.registry import (BUILTIN_KINDS, controller_kind, controller_names, default_names, paper_names,
                                   register, registered)
 from controllers.runtime import FRICTION_NAMES, RIGID_NAMES
@@ -31,7 +32,7 @@ def rigid_model(J_d: float, J_l: float) -> DesignModel:
 
 BOX = [rigid_model(d, l) for d in (0.0004, 0.00098) for l in (0.0065, 0.0085)]
 PROBLEM = dict(sample_time=1e-3, torque_limit=0.5, reference=np.pi / 2, encoder_resolution=2 * np.pi / 16000)
-TOY = dataclasses.replace(pid.KIND, name="toy_pi", by_default=True, colour="#000000",
+TOY = dataclasses.replace(pid_kind.KIND, name="toy_pi", by_default=True, colour="#000000",
                           default_spec=lambda: PIDSpec(W_e=2.0, derivative_filter_ratio=5.0))
 
 

@@ -6,7 +6,7 @@ import dataclasses
 import functools
 import json
 
-from controllers.kinds import pid
+from controllers.kinds import pid as pid_kind
 from controllers.registry import registered
 from controllers.spec import DesignSpec, LoopCertificateSpec, PIDSpec
 from twin.cli import main
@@ -15,7 +15,7 @@ from twin.scenario.comparison_settings import ComparisonSettings
 
 # a PID with a slower derivative filter under its own name: nothing of the package knows it (picklable
 # hooks: the process pools' workers register it too)
-TOY = dataclasses.replace(pid.KIND, name="toy", by_default=True, colour="#000000", description="a toy PID",
+TOY = dataclasses.replace(pid_kind.KIND, name="toy", by_default=True, colour="#000000", description="a toy PID",
                           default_spec=functools.partial(PIDSpec, W_e=2.0, derivative_filter_ratio=5.0))
 # short runs, the smallest grids, the LMI family, two front points: the files and the code paths are the real ones
 TINY = dataclasses.replace(

@@ -1,4 +1,4 @@
-"""What the paper's designs buy over a baseline at equal effort (the PID of :mod:`controllers.kinds.pid`).
+"""What the paper's designs buy over a baseline at equal effort (the PID of :mod:`controllers.pid`).
 
 A baseline is a registered controller that is not one of the paper's designs
 (:attr:`controllers.registry.ControllerKind.paper` false). It is matched to the
