@@ -238,6 +238,20 @@ def _check_number(name: str, value, *, positive: bool = True) -> float:
     return float(value)
 
 
+def checked_problem(name: str, n_states: int, *, vertices, grid, dense_grid=(), sample_time, torque_limit,
+                    reference, encoder_resolution) -> tuple[float, float, float, float]:
+    """The design problem's models (``n_states`` each) and numbers checked: ``(T, limit, reference, resolution)``."""
+    if not vertices:
+        raise SpecError("vertices", vertices, "at least one design-model vertex")
+    for what, models in (("vertices", vertices), ("grid", grid), ("dense_grid", dense_grid)):
+        _check_models(name, models, n_states, what)
+    r = _check_number("reference", reference, positive=False)
+    if r == 0:
+        raise SpecError("reference", reference, "a non-zero step in rad")
+    return (_check_number("sample_time", sample_time), _check_number("torque_limit", torque_limit), r,
+            _check_number("encoder_resolution", encoder_resolution))
+
+
 def _synthesize(*, name: str, spec: HinfSpec | LQSpec, design_spec: DesignSpec,
                 vertices: Sequence[ServoModel], state_names: Sequence[str], sample_time: float):
     """One synthesis of ``spec``: ``(output, solution)``."""
@@ -320,17 +334,9 @@ def lmi_design(*, name: str, spec: HinfSpec | LQSpec, design_spec: DesignSpec, f
             friction_free: Sequence[DesignModel] | None = None, strict: bool = True,
             certified: bool = True, dense_grid: Sequence[DesignModel] = ()) -> Design:
     names = (*RIGID_NAMES, *FRICTION_NAMES) if friction else RIGID_NAMES
-    if not vertices:
-        raise SpecError("vertices", vertices, "at least one design-model vertex")
-    _check_models(name, vertices, len(names), "vertices")
-    _check_models(name, grid, len(names), "grid")
-    _check_models(name, dense_grid, len(names), "dense_grid")
-    T = _check_number("sample_time", sample_time)
-    limit = _check_number("torque_limit", torque_limit)
-    r = _check_number("reference", reference, positive=False)
-    if r == 0:
-        raise SpecError("reference", reference, "a non-zero step in rad")
-    resolution = _check_number("encoder_resolution", encoder_resolution)
+    T, limit, r, resolution = checked_problem(name, len(names), vertices=vertices, grid=grid, dense_grid=dense_grid,
+                                              sample_time=sample_time, torque_limit=torque_limit,
+                                              reference=reference, encoder_resolution=encoder_resolution)
     poles = None
     if friction:
         if bristle_poles is None or len(tuple(bristle_poles)) != 2:

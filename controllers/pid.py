@@ -45,8 +45,8 @@ import numpy as np
 
 from controllers.augmentation import DesignModel, performance_output, servo_model, servo_state_names
 from controllers.certificate import certify
-from controllers.design import Design, _check_models, _check_number
-from controllers.errors import DesignError, SpecError
+from controllers.design import Design, checked_problem
+from controllers.errors import DesignError
 from controllers.registry import ControllerKind
 from controllers.runtime import RIGID_NAMES
 from controllers.spec import DesignSpec, PIDSpec
@@ -104,16 +104,9 @@ def synthesize(kind: ControllerKind, spec: PIDSpec, design_spec: DesignSpec, *,
                vertex_names: Sequence[str] | None = None, grid_names: Sequence[str] | None = None,
                strict: bool = True, certified: bool = True, **_) -> Design:
     """Tune by the rule, then certify like every design (:func:`controllers.certificate.certify`)."""
-    if not vertices:
-        raise SpecError("vertices", vertices, "at least one design-model vertex")
-    for what, models in (("vertices", vertices), ("grid", grid)):
-        _check_models(kind.name, models, len(RIGID_NAMES), what)
-    T = _check_number("sample_time", sample_time)
-    limit = _check_number("torque_limit", torque_limit)
-    r = _check_number("reference", reference, positive=False)
-    if r == 0:
-        raise SpecError("reference", reference, "a non-zero step in rad")
-    resolution = _check_number("encoder_resolution", encoder_resolution)
+    T, limit, r, resolution = checked_problem(kind.name, len(RIGID_NAMES), vertices=vertices, grid=grid,
+                                              sample_time=sample_time, torque_limit=torque_limit,
+                                              reference=reference, encoder_resolution=encoder_resolution)
     t0 = time.perf_counter()
     tuning = tune(spec, rigid_body(vertices))
     K = np.array(tuning.K)
