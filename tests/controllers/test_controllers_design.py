@@ -51,6 +51,6 @@ def test_bad_input_names_the_parameter():
     with pytest.raises(SpecError, match="bristle_poles"):
         design("hinf", vertices=_models(True), bristle_poles=(1.0, 2.0), **COMMON)
     with pytest.raises(SpecError, match="design"):
-        design("pid", vertices=_models(False), **COMMON)
+        design("mpc", vertices=_models(False), **COMMON)
     with pytest.raises(SpecError, match="torque_limit"):
         design("robust_lq", vertices=_models(False), **{**COMMON, "torque_limit": -1.0})

@@ -11,7 +11,8 @@ import pytest
 
 from controllers.augmentation import DesignModel, servo_model
 from controllers.certificate import sampled_loop
-from controllers.design import DESIGNS, runtime_controller_from_dict
+from controllers.design import runtime_controller_from_dict
+from controllers.registry import default_names
 from controllers.lti import spectral_radius
 from controllers.spec import DesignSpec, LQSpec
 from twin.design.designs import controllers_json, design_all, design_one
@@ -51,7 +52,7 @@ def test_each_design_is_reported_with_its_own_time(timed):
 
 
 def test_all_three_are_certified_with_an_optimal_solve(designs):
-    assert tuple(designs) == DESIGNS
+    assert tuple(designs) == default_names()
     for name, d in designs.items():
         assert d.name == name and d.certificate.ok, d.certificate.failures
         assert d.solver.status == "optimal" and d.lmi_residual < 0
@@ -92,7 +93,7 @@ def test_unsaturated_step_stays_within_the_torque_limit(designs):
 
 def test_to_dict_is_json_with_the_issue_keys(designs):
     data = json.loads(controllers_json(designs))
-    assert list(data) == list(DESIGNS)
+    assert list(data) == list(default_names())
     for name, entry in data.items():
         for key in ("state_names", "K", "sample_time", "solver_status", "certificate", "vertices"):
             assert key in entry

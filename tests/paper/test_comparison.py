@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from controllers.registry import paper_names
 from controllers.spec import DesignSpec
 from twin.cli import main
 from twin.errors import ParameterError
@@ -55,6 +56,8 @@ def test_matched_designs_peak_at_the_budget_on_the_twin(doc, folder):
 
 def test_raising_the_budget_never_raises_the_iae(doc):
     for name, front in doc["fronts"].items():
+        if not doc["designs"][name]["paper"]:
+            continue  # a baseline's front (the PID's overshoots past its matched gain): test_the_pid_baseline
         points = [p for p in front if p["metrics"]["paper_case"] is not None]
         assert len(points) == len(front) == 3  # 2 points and the matched one: none dropped
         effort = [p["metrics"]["paper_case"]["peak_torque_nm"] for p in points]
@@ -164,7 +167,7 @@ def test_the_refined_designs_are_compared_tight_and_beside_the_lmi_family(doc, f
         if not cross["own_is_best"][o]:
             assert f"no: +{100 * cross['own_gap'][o]:.1f} %" in report
     lmi = doc["lmi_family"]
-    assert set(lmi["designs"]) == set(doc["designs"])
+    assert set(lmi["designs"]) == set(paper_names()) < set(doc["designs"])
     for name, e in lmi["designs"].items():
         assert not e["synthesis"]["refined"]
         assert abs(e["twin_peak_torque_nm"] / doc["budget_nm"] - 1) <= SMALL.comparison.acceptance
@@ -357,3 +360,28 @@ def test_the_gap_closed_reference_run_differs_from_the_run_with_the_gap(doc):
         b = d["backlash"]
         assert b["max_deviation_rad"] > 0.5 * alpha, (name, b)
         assert b["rms_deviation_rad"] > 0 and b["iae_gap_closed"] != b["iae_with_gap"], (name, b)
+
+
+def test_the_pid_baseline_is_matched_certified_on_the_front_and_measured_against(doc, folder):
+    """The PID, matched like the paper's designs: within the acceptance (3 %) of the budget on the twin, both
+    certificates, its matched point on its front; each paper design's IAE set against it, the verdicts not."""
+    pid = doc["designs"]["pid"]
+    assert not pid["paper"] and abs(pid["twin_peak_torque_nm"] / doc["budget_nm"] - 1) <= SMALL.comparison.acceptance
+    assert pid["certificate"]["status"] == "certified" and pid["certificate"]["bound"] is None  # no bound claimed
+    front = doc["fronts"]["pid"]
+    (matched,) = [p for p in front if p["matched"]]
+    assert matched["W_e"] == pid["W_e"] and matched["status"] == "certified" and len(front) == 3
+    entry = json.loads((folder / "controllers.json").read_text())["pid"]
+    assert entry["K"][0][4] == pid["W_e"] and entry["certified"]  # K_i = W_e / W_u, W_u = 1
+    over = doc["over_baselines"]["pid"]
+    assert set(over) == set(paper_names())
+    pid_wv = pid["effort"]["worst_vertex"]["exact_angles"]
+    for name, r in over.items():
+        iae = doc["designs"][name]["metrics"]["paper_case"]["iae"]
+        assert r["iae_ratio_paper_case"] == iae / pid["metrics"]["paper_case"]["iae"]
+        wv = doc["designs"][name]["effort"]["worst_vertex"]["exact_angles"]
+        assert r["worst_vertex_at_equal_effort"] == all(
+            not e["saturated"] and abs(e["peak_torque_nm"] / doc["budget_nm"] - 1) <= SMALL.comparison.acceptance
+            for e in (wv, pid_wv))
+    assert "Over the baseline `pid`" in (folder / "report.md").read_text()
+    assert {v["controller"] for v in doc["verdicts"]} == {"hinf"}

@@ -23,7 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from controllers.augmentation import DesignModel, servo_model
-from controllers.design import HINF, Design, design
+from controllers.design import Design, design
+from controllers.registry import controller_kind
 from controllers.loop_certificate import LoopPlant, OperatingPoint, certify_loop
 from controllers.runtime import BristleCurve, VelocitySource
 from controllers.spec import DesignSpec
@@ -37,7 +38,7 @@ BRISTLE_POLES = "bristle_poles"
 
 
 def _kind(name: str) -> str:
-    return "friction" if name == HINF else "rigid"
+    return "friction" if controller_kind(name).friction_states else "rigid"
 
 
 @cache
@@ -89,7 +90,7 @@ def dense_servo_models(name: str) -> list:
 
 def synthesis_arguments(name: str, spec: DesignSpec | None = None) -> dict:
     """The keyword arguments of :func:`controllers.design.design` for ``name`` (``spec`` default: the paper's)."""
-    kind, friction = _kind(name), name == HINF
+    kind, friction = _kind(name), controller_kind(name).friction_states
     return dict(vertices=vertices(name), grid=_models(f"{kind}/grid"), spec=DesignSpec() if spec is None else spec,
                 sample_time=scalar("sample_time"), torque_limit=scalar("torque_limit"),
                 reference=scalar("reference"), encoder_resolution=scalar("encoder_resolution"),

@@ -7,7 +7,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
-from controllers.design import DESIGNS
+from controllers.registry import paper_names
 from controllers.spec import DesignSpec
 from twin.bench.timing import timed
 from twin.design.designs import design_one
@@ -33,7 +33,7 @@ class SynthesisBench:
 def _refined(spec: DesignSpec) -> DesignSpec:
     """``spec`` with every design refined (the design-model torque check off: refinement may spend more)."""
     return dataclasses.replace(spec, torque_margin=0.0, linear_torque_check=False,
-                               **{n: dataclasses.replace(getattr(spec, n), refine=True) for n in DESIGNS})
+                               **{n: dataclasses.replace(getattr(spec, n), refine=True) for n in paper_names()})
 
 
 def _refinement(scenario: Scenario, name: str, spec: DesignSpec) -> dict:
@@ -42,13 +42,13 @@ def _refinement(scenario: Scenario, name: str, spec: DesignSpec) -> dict:
 
 
 def bench_synthesis(scenario: Scenario, *, repeats: int) -> tuple[tuple[SynthesisBench, ...], dict]:
-    """Each controller of :data:`controllers.design.DESIGNS`: first call, then ``repeats`` more.
+    """Each of the paper's LMI designs (:func:`controllers.registry.paper_names`): first call, then ``repeats`` more.
 
     Returns the measurements and the designs (of the last call), keyed by name.
     """
     out, designs = [], {}
     refined = _refined(scenario.design)
-    for name in DESIGNS:
+    for name in paper_names():
         first, design = timed(lambda: design_one(scenario, name))
         best, best_design = math.inf, design
         for _ in range(repeats):

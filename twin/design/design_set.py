@@ -24,7 +24,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
-from controllers.design import DESIGNS
+from controllers.registry import default_names
 from twin.design.designs import design_all
 from twin.scenario import Scenario
 
@@ -113,9 +113,15 @@ def is_certified(checks: Sequence[DesignCheck]) -> bool:
     return all(c.holds is True for c in checks)
 
 
-def design_W_e(design) -> float:
-    """The tracking weight ``W_e`` the design was synthesized with."""
-    return float(design.spec["W_e"] if isinstance(design.spec, Mapping) else design.spec.W_e)
+def design_W_e(design) -> float | None:
+    """The tracking weight ``W_e`` the design was synthesized with (``None``: a user's law has none)."""
+    W_e = design.spec.get("W_e") if isinstance(design.spec, Mapping) else design.spec.W_e
+    return None if W_e is None else float(W_e)
+
+
+def _W_e_text(design) -> str:
+    W_e = design_W_e(design)
+    return "none (a user's law)" if W_e is None else f"{W_e:.4g}"
 
 
 @dataclass(frozen=True, eq=False)
@@ -123,7 +129,7 @@ class DesignSet:
     """The designs one command runs, with where they come from (module docstring)."""
 
     source: str  # MATCHED, HAND or STORED
-    designs: Mapping[str, object]  # name -> Design or StoredDesign, in DESIGNS order
+    designs: Mapping[str, object]  # name -> Design or StoredDesign, in the order asked
     origin: str | None = None  # the stored file
     allow_uncertified: bool = False  # --allow-uncertified was given
     checks: Mapping[str, tuple[DesignCheck, ...]] = field(init=False)
@@ -148,7 +154,7 @@ class DesignSet:
 
     def design_line(self, name: str) -> str:
         """``hinf: W_e = 49.09, certified`` or ``..., NOT CERTIFIED: <the first check that does not hold>``."""
-        head = f"{name}: W_e = {design_W_e(self.designs[name]):.4g}, {CERTIFIED_WORDS[self.certified(name)]}"
+        head = f"{name}: W_e = {_W_e_text(self.designs[name])}, {CERTIFIED_WORDS[self.certified(name)]}"
         failed = self.failed_checks(name)
         return head if not failed else f"{head}: " + "; ".join(c.line for c in failed)
 
@@ -165,7 +171,7 @@ class DesignSet:
                  "| design | W_e | certified | check | outcome |", "|---|---|---|---|---|"]
         for name, checks in self.checks.items():
             for i, c in enumerate(checks):
-                head = (f"{name} | {design_W_e(self.designs[name]):.4g} | {CERTIFIED_WORDS[self.certified(name)]}"
+                head = (f"{name} | {_W_e_text(self.designs[name])} | {CERTIFIED_WORDS[self.certified(name)]}"
                         if i == 0 else " | | ")
                 lines.append(f"| {head} | {CHECK_WORDS[c.name]} | {OUTCOME[c.holds]}: {c.detail} |")
         return lines + [""]
@@ -179,10 +185,11 @@ class DesignSet:
                             for n, d in self.designs.items()}}
 
 
-def hand_designs(scenario: Scenario, names: Sequence[str] = DESIGNS, *,
+def hand_designs(scenario: Scenario, names: Sequence[str] | None = None, *,
                  on_design: Callable[[str, object, float], None] | None = None) -> DesignSet:
     """The hand-weighted designs of ``scenario``'s ``[design]`` section (both certificates each).
 
-    ``on_design(name, design, seconds)`` after each design, e.g. for a progress line.
+    ``names`` defaults to the registry's default controllers; ``on_design(name, design, seconds)``
+    after each design, e.g. for a progress line.
     """
-    return DesignSet(HAND, design_all(scenario, names, on_design=on_design))
+    return DesignSet(HAND, design_all(scenario, default_names() if names is None else names, on_design=on_design))

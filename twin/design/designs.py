@@ -19,7 +19,8 @@ import time
 from collections.abc import Callable, Sequence
 
 from controllers.augmentation import servo_model
-from controllers.design import DESIGNS, Design, design
+from controllers.design import Design, design
+from controllers.registry import default_names
 from controllers.errors import DesignError, SpecError
 from controllers.spec import DesignSpec
 from twin.design.loop_models import add_margins, certify
@@ -66,9 +67,9 @@ def dense_servo_models(scenario: Scenario, name: str) -> list:
     return [servo_model(m) for m in design_problem(scenario, name).dense_grid]
 
 
-def design_all(scenario: Scenario, names: Sequence[str] = DESIGNS, *,
+def design_all(scenario: Scenario, names: Sequence[str] | None = None, *,
                on_design: Callable[[str, Design, float], None] | None = None) -> dict[str, Design]:
-    """``hinf``, ``hinf_backlash`` and ``robust_lq`` (or ``names``) for ``scenario``, in that order.
+    """The registry's default controllers (or ``names``) for ``scenario``, in that order.
 
     The final designs: each loop certificate carries the loop's margins
     (:func:`twin.design.loop_models.add_margins`). ``on_design(name, design,
@@ -76,7 +77,7 @@ def design_all(scenario: Scenario, names: Sequence[str] = DESIGNS, *,
     certificates and margins), e.g. for a progress line.
     """
     designs = {}
-    for name in names:
+    for name in default_names() if names is None else names:
         start = time.perf_counter()
         problem = design_problem(scenario, name)
         designs[name] = add_margins(problem.loop, solve(problem))

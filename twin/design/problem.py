@@ -20,7 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from controllers.augmentation import DesignModel
-from controllers.design import DESIGNS, HINF
+from controllers.registry import controller_kind, controller_names
 from controllers.spec import DesignSpec
 from twin.design.loop_models import LoopModels, dense_grid, loop_models
 from twin.errors import ParameterError
@@ -81,12 +81,12 @@ def design_problem(scenario: Scenario, name: str, spec: DesignSpec | None = None
     Raises
     ------
     ParameterError
-        ``design``: ``name`` is not one of :data:`controllers.design.DESIGNS`.
+        ``design``: ``name`` is not a registered controller (:mod:`controllers.registry`).
     """
-    if name not in DESIGNS:
-        raise ParameterError("design", name, "one of " + ", ".join(DESIGNS))
+    if name not in controller_names():
+        raise ParameterError("design", name, "one of " + ", ".join(controller_names()))
     spec = scenario.design if spec is None else spec
-    plant, friction = scenario.plant, name == HINF
+    plant, friction = scenario.plant, controller_kind(name).friction_states
     vertices, grid = scenario.box.vertices(), grid_cases(scenario, spec)
     return DesignProblem(
         name=name, spec=spec,

@@ -21,7 +21,8 @@ from __future__ import annotations
 
 import dataclasses
 
-from controllers.design import HINF, Design
+from controllers.design import Design
+from controllers.registry import controller_kind
 from controllers.spec import DesignSpec, HinfSpec, LQSpec
 from twin.design.designs import design_one
 from twin.engine.scalar import run_closed_loop
@@ -32,21 +33,19 @@ from twin.scenario.parameters import InertiaCase
 
 
 def family_spec(scenario: Scenario, name: str, W_e: float) -> HinfSpec | LQSpec:
-    """The family member ``W_e`` of design ``name``."""
-    cmp, own = scenario.comparison, getattr(scenario.design, name)
-    options = dict(lyapunov="common", refine=cmp.synthesis == "refined")
-    if name != HINF:
-        return dataclasses.replace(own, W_x=cmp.W_x, W_e=float(W_e), W_u=cmp.W_u, **options)
-    return dataclasses.replace(own, W_x=cmp.W_x + cmp.W_x_friction, W_e=float(W_e), W_u=cmp.W_u,
-                               bristle_feedback=cmp.bristle_feedback,
-                               friction_free_vertices=cmp.friction_free_vertices, **options)
+    """The family member ``W_e`` of design ``name`` (its kind's ``family_spec``, :mod:`controllers.registry`)."""
+    cmp = scenario.comparison
+    return controller_kind(name).family_spec(
+        scenario.design.spec_of(name), W_e=float(W_e), W_x=cmp.W_x, W_x_friction=cmp.W_x_friction, W_u=cmp.W_u,
+        bristle_feedback=cmp.bristle_feedback, friction_free_vertices=cmp.friction_free_vertices,
+        refine=cmp.synthesis == "refined")
 
 
 def family_design_spec(scenario: Scenario, name: str, W_e: float, **options) -> DesignSpec:
     """The scenario's ``[design]`` with design ``name`` its family member ``W_e`` (``options``: more fields)."""
     return dataclasses.replace(scenario.design, torque_margin=0.0, linear_torque_check=False,
-                               backoff=scenario.comparison.backoff, **{name: family_spec(scenario, name, W_e)},
-                               **options)
+                               backoff=scenario.comparison.backoff, **options).with_spec(
+        name, family_spec(scenario, name, W_e))
 
 
 def family_design(scenario: Scenario, name: str, W_e: float, *, strict: bool = True,
