@@ -43,6 +43,8 @@ parameters = ["K_L", "c_belt", "backlash", "lugre_drive.coulomb", "lugre_load.co
 
 [comparison]
 front_points = 2
+synthesis = "lmi"
+baselines = false
 """
 NOISE_COUNTS = 0.5
 MOVES = {"K_L": 1.2, "c_belt": 0.75, "backlash": 1.25, "lugre_drive.coulomb": 1.2, "lugre_load.coulomb": 0.8}
@@ -146,10 +148,11 @@ def test_synthetic_truth_is_recovered_within_its_intervals(loop):
 def test_calibrated_scenario_round_trips_through_reproduce(loop, isolated):
     """The calibrated scenario, fitted values and ``[calibration]`` record, is what ``reproduce`` resolves.
 
-    The prior sets the fair comparison's fronts to two points (``[comparison] front_points = 2``,
-    as tests/paper/test_reproduce.py does; the fronts' own tests are tests/paper/test_comparison.py):
-    the round trip is the same contract (every field of the scenario read back equal, one more
-    non-default among them), at a quarter of the default 8 points' cost.
+    The prior sets the fair comparison's fronts to two points and its family to the LMI one
+    (``[comparison] front_points = 2``, ``synthesis = "lmi"``, ``baselines = false``, as tests/paper/test_reproduce.py
+    does; the fronts' and the refined family's own tests are tests/paper/test_comparison.py and
+    tests/controllers): the round trip is the same contract (every field of the scenario read back
+    equal, more non-defaults among them), at a fraction of the refined family's cost.
     """
     scenario_file = loop["out"] / "scenario.toml"
     calibrated = load_scenario(scenario_file)

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from controllers.registry import controller_names
+from controllers.registry import controller_names, paper_names
 from twin.cli import main
 from twin.paper.figures import PAPER_FIGURES
 from twin.paper.reproduce import CASES_FIGURE, MISMATCH_FIGURE, reproduce
@@ -39,9 +39,10 @@ def run_dir(tmp_path_factory, home):
     # the fair comparison's fronts at two points, the LMI family (the refined family's matching, fronts and
     # certificates have their own tests: tests/paper/test_comparison.py): this file tests reproduce's
     # contract, which is the same for both families, at half the refined family's cost (this fixture and
-    # the determinism re-run were 48 s and 45 s of the suite with it)
-    result = reproduce(Scenario(duration=DURATION, comparison=ComparisonSettings(front_points=2, synthesis="lmi")),
-                       out)
+    # the determinism re-run were 48 s and 45 s of the suite with it); the paper's designs alone
+    # (``baselines = false``: the PID baseline's matching and front are tests/paper/test_comparison.py's)
+    result = reproduce(Scenario(duration=DURATION, comparison=ComparisonSettings(front_points=2, synthesis="lmi",
+                                                                                 baselines=False)), out)
     assert result.path == out.resolve() or result.path == out
     return out, result
 
@@ -88,8 +89,9 @@ def test_the_effort_runs_are_in_the_run_folder_at_the_budget(run_dir):
     doc = json.loads((run_dir / "comparison.json").read_text())
     budget = Scenario().comparison.budget_fraction * Scenario().plant.torque_limit
     names = sorted(p.name for p in (run_dir / "effort").iterdir())
-    assert names == sorted(f"{c}__twin__{k}.csv" for c in controller_names()  # the comparison's: the PID too
+    assert names == sorted(f"{c}__twin__{k}.csv" for c in paper_names()  # baselines = false: no PID
                            for k in ("vertex1", "vertex2", "vertex3", "vertex4"))
+    assert "pid" in controller_names() and "pid" not in doc["designs"] and not doc["over_baselines"]
     for name, d in doc["designs"].items():
         traj = read_trajectory(run_dir / "effort" / f"{name}__twin__vertex1.csv")
         assert float(np.abs(traj.tau).max()) == pytest.approx(budget, rel=0.03), name

@@ -333,3 +333,7 @@ def test_comparison_synthesis_setting_is_checked():
     assert ComparisonSettings(synthesis="lmi").synthesis == "lmi"
     with pytest.raises(ParameterError, match="comparison.synthesis"):
         ComparisonSettings(synthesis="best")
+    assert ComparisonSettings().baselines is True  # the PID baseline is matched beside the paper's designs
+    for bad in ("yes", 1):
+        with pytest.raises(ParameterError, match="comparison.baselines"):
+            ComparisonSettings(baselines=bad)

@@ -73,8 +73,10 @@ def run_bench(scenario: Scenario | None = None, *, quick: bool = False, workers:
     monte_carlo = bench_monte_carlo(run, designs, samples=sizes.samples, workers=sizes.workers)
     progress.step(f"Monte Carlo: {monte_carlo.sweep_all_cores_per_s:.2f} samples/s on {sizes.workers} workers")
     rep = shorter_scenario(scenario, sizes.reproduce_duration)
-    if quick:  # the fair comparison's fronts at two points, the loop certificate on a 3 x 3 grid
-        rep = dataclasses.replace(rep, comparison=dataclasses.replace(rep.comparison, front_points=2),
+    if quick:  # the fair comparison's fronts at two points, the LMI family, no baseline, the loop certificate
+        # on a 3 x 3 grid: every step of reproduce at a fraction of its cost (its figure is no target here)
+        rep = dataclasses.replace(rep, comparison=dataclasses.replace(rep.comparison, front_points=2,
+                                                                      synthesis="lmi", baselines=False),
                                   design=dataclasses.replace(rep.design, loop=dataclasses.replace(
                                       rep.design.loop, grid_points=3)))
     reproduce = bench_reproduce(rep, workers=sizes.workers)

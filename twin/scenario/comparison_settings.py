@@ -57,6 +57,10 @@ the twin at the paper's case peaks at ``budget_fraction`` of the torque limit.
   matrices on a partition of the box (:mod:`controllers.refined`). Either is
   matched to the budget on its own (the refined family's effort map need
   not be monotone in ``W_e``: :mod:`twin.paper.comparison.budget_search`).
+- ``baselines``: ``true`` (default): every registered controller is matched,
+  its front drawn and its table rows written, the baselines (the PID) beside
+  the paper's designs, whose verdicts they do not change; ``false``: the
+  paper's designs alone (:func:`controllers.registry.paper_names`).
 - ``front_points``, ``front_span``: the trade-off front sweeps ``W_e`` over
   ``front_points`` values spaced geometrically from ``front_span[0]`` to
   ``front_span[1]`` times the matched ``W_e`` (plus the matched point).
@@ -109,6 +113,7 @@ class ComparisonSettings:
     bristle_feedback: bool = False  # hinf's family: no feedback of the bristle estimates (HinfSpec)
     friction_free_vertices: bool = True  # hinf's family: the polytope from no friction to the linearized one
     synthesis: str = "refined"  # "lmi" | "refined": the family's gains (controllers.refined)
+    baselines: bool = True  # the registry's baselines (the PID) matched beside the paper's designs
 
     def __post_init__(self):
         p = "comparison"
@@ -148,6 +153,8 @@ class ComparisonSettings:
                 raise ParameterError(f"{p}.{name}", getattr(self, name), "true or false")
         if self.synthesis not in SYNTHESES:
             raise ParameterError(f"{p}.synthesis", self.synthesis, "one of " + ", ".join(SYNTHESES))
+        if not isinstance(self.baselines, bool):
+            raise ParameterError(f"{p}.baselines", self.baselines, "true or false")
         _whole(f"{p}.max_evaluations", self.max_evaluations, 2)
         _whole(f"{p}.twin_confirmations", self.twin_confirmations, 1)
         _whole(f"{p}.front_points", self.front_points, 2)

@@ -224,7 +224,8 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
         ``comparison.<design>``: a design cannot be matched to the budget.
     """
     progress = progress or Progress(0, enabled=False)
-    names = controller_names()  # every registered controller: the paper's and the baselines beside them
+    # every registered controller: the paper's and the baselines beside them ([comparison] baselines)
+    names = controller_names() if scenario.comparison.baselines else paper_names()
     cases = scenario.box.cases()
     paper = scenario.box.paper_case()
     vertices = scenario.box.vertices()
