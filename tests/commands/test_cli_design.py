@@ -36,10 +36,14 @@ def conjunction(entry: dict) -> bool:
 
 
 def test_design_writes_controllers_and_scenario(tmp_path, capsys):
+    """The matched design set (the default), of the LMI family: the files and words are the refined family's
+    too (whose matching costs 20 s here; it is tests/paper/test_comparison.py's and the README's)."""
+    scenario = dataclasses.replace(Scenario(name="lmi"), comparison=ComparisonSettings(synthesis="lmi"))
+    save_scenario(scenario, tmp_path / "lmi.toml")
     out = tmp_path / "run" / "nested"
-    assert main(["design", "--out", str(out)]) == 0
+    assert main(["design", "--scenario", str(tmp_path / "lmi.toml"), "--out", str(out)]) == 0
     assert sorted(p.name for p in out.iterdir()) == [".belt-twin-run", "controllers.json", "scenario.toml"]
-    assert load_scenario(out / "scenario.toml") == Scenario()
+    assert load_scenario(out / "scenario.toml") == scenario
     data = json.loads((out / "controllers.json").read_text())
     assert list(data) == ["hinf", "hinf_backlash", "robust_lq"]
     for name, entry in data.items():
