@@ -37,7 +37,7 @@ def simulate(scenario: Scenario, *, case: str, dead_zone: bool, kp: float, kd: f
         if i % every == 0:
             f_d, f_l = sim.friction(x)
             rows.append((i * dt, r, x[0], x[1], x[2], x[3], tau,
-                         sim.gap_position(x[0], x[1]), f_d, f_l))
+                         sim.backlash_angle(x[0], x[1]), f_d, f_l))
         d = sim.derivatives(x, tau)
         w_d, w_l = x[2] + dt * d[2], x[3] + dt * d[3]
         x = [x[0] + dt * w_d, x[1] + dt * w_l, w_d, w_l, x[4] + dt * d[4], x[5] + dt * d[5]]

@@ -32,7 +32,7 @@ RUNS = {("hinf", "twin"): _run(1.0, 1e-3), ("hinf", "reduced"): _run(1.0, 0.0),
 
 def _figure(number):
     spec = next(f for f in PAPER_FIGURES if f.number == number)
-    fig = paper_figure(spec, RUNS, case="vertex1 (the paper's case)", reference=math.pi / 2, alpha=0.021,
+    fig = paper_figure(spec, RUNS, case="vertex1 (the paper's case)", reference=math.pi / 2, backlash=0.021,
                        torque_limit=LIMIT)
     fig.canvas.draw()
     return fig

@@ -93,7 +93,7 @@ def test_slack_hinge_gap_is_alpha_at_the_load(effects):
     m, d, ids = physics.mj_model, physics.mj_data, physics.ids
     slack_joint = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "slack")
     np.testing.assert_allclose(m.jnt_range[slack_joint], [-ALPHA * G_IL, ALPHA * G_IL], rtol=1e-14)
-    assert twin.slack_gap == pytest.approx(ALPHA * G_IL, rel=1e-14)
+    assert twin.idler_backlash == pytest.approx(ALPHA * G_IL, rel=1e-14)
     for stop in (-1.0, 1.0):
         d.qpos[ids.qpos_slack] = stop * ALPHA * G_IL
         mujoco.mj_forward(m, d)

@@ -84,7 +84,7 @@ def test_impacts_under_random_torque_stay_within_the_documented_penetration():
     assert twin.backlash is BacklashModel.SLACK_HINGE
     physics = TwinPhysics.from_twin(twin)
     m, d, ids = physics.mj_model, physics.mj_data, physics.ids
-    gap = twin.slack_gap
+    gap = twin.idler_backlash
     overshoot = speed = contact = 0.0
     engaged_changes, side = 0, 0
     for u in np.random.default_rng(11).uniform(-PLANT.torque_limit, PLANT.torque_limit, size=1000):
@@ -121,7 +121,7 @@ def _free_impact(restitution: float, h: float, integrator: str = "implicitfast",
     m.dof_damping[:] = 0.0
     d = mujoco.MjData(m)
     ids = TwinPhysics.from_twin(twin).ids
-    d.qpos[ids.qpos_slack] = twin.slack_gap - phase * v0 * h
+    d.qpos[ids.qpos_slack] = twin.idler_backlash - phase * v0 * h
     d.qvel[ids.qvel_slack] = v0
     mujoco.mj_step(m, d, nstep=round(0.01 / h))  # the contact lasts about 2 tc = 1 ms
     return -float(d.qvel[ids.qvel_slack]) / v0
@@ -159,7 +159,7 @@ def test_no_torque_is_transmitted_inside_the_gap(effects):
             mujoco.mj_step(m, d)
             mujoco.mj_forward(m, d)  # forces of the state just reached
             if twin.backlash is BacklashModel.SLACK_HINGE:
-                if abs(d.qpos[ids.qpos_slack]) < twin.slack_gap:
+                if abs(d.qpos[ids.qpos_slack]) < twin.idler_backlash:
                     inside += 1
                     limit = d.efc_type == mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT
                     assert not np.any(d.efc_force[:d.nefc][limit[:d.nefc]])

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from support.oracles import backlash_disturbance, dead_zone, gap_position
+from support.oracles import backlash_disturbance, dead_zone, backlash_angle
 from twin.reduced.model import ReducedPlant
 from twin.scenario import LuGreMode, ReducedOptions
 from twin.scenario.parameters import InertiaBox, PlantParams
@@ -81,7 +81,7 @@ def test_without_backlash_the_belt_is_engaged():
 @given(delta=stretches, alpha=gaps)
 def test_gap_position_is_minus_the_disturbance(delta, alpha):
     """``backlash_angle = -d_alpha`` lies in ``[-alpha, alpha]`` (docs/model.md)."""
-    pos = float(gap_position(delta, alpha))
+    pos = float(backlash_angle(delta, alpha))
     assert pos == -float(backlash_disturbance(delta, alpha))
     assert -alpha <= pos <= alpha
 
@@ -93,8 +93,8 @@ def test_reduced_plant_transmits_K_L_times_the_dead_zone(theta_d, theta_l):
     delta = theta_d / G_DL - theta_l
     assert plant.belt_torque(theta_d, theta_l) == pytest.approx(
         PLANT.K_L * float(dead_zone(delta, PLANT.backlash)), rel=1e-12, abs=1e-12)
-    assert plant.gap_position(theta_d, theta_l) == pytest.approx(
-        float(gap_position(delta, PLANT.backlash)), rel=1e-12, abs=1e-15)
+    assert plant.backlash_angle(theta_d, theta_l) == pytest.approx(
+        float(backlash_angle(delta, PLANT.backlash)), rel=1e-12, abs=1e-15)
     engaged = ReducedPlant(PLANT, InertiaBox().paper_case(), ReducedOptions(dead_zone=False))
     assert engaged.belt_torque(theta_d, theta_l) == pytest.approx(PLANT.K_L * delta, rel=1e-12, abs=1e-12)
-    assert engaged.gap_position(theta_d, theta_l) == 0.0
+    assert engaged.backlash_angle(theta_d, theta_l) == 0.0

@@ -12,7 +12,7 @@ from scipy.linalg import expm
 from scipy.optimize import brentq
 
 from twin.errors import ParameterError
-from support.oracles import friction_torque, gap_position, steady_state_friction, stribeck
+from support.oracles import friction_torque, backlash_angle, steady_state_friction, stribeck
 from twin.reduced.model import ReducedPlant, design_model
 from twin.reduced.simulator import MAX_STEP_RATE, ReducedSimulator, mechanical_rate
 from twin.scenario import LuGreMode, ReducedOptions
@@ -160,7 +160,7 @@ def test_signals_are_the_paper_formulas_at_the_simulated_state():
     assert (sim.theta_d, sim.theta_l, sim.omega_d, sim.omega_l) == tuple(x[:4])
     assert x[2] > 0.1 and abs(x[4]) > 0  # moving, with a bristle deflection
     delta = x[0] / PLANT.transmission.g_dl - x[1]
-    assert sim.backlash_angle == pytest.approx(float(gap_position(delta, PLANT.backlash)), rel=1e-14)
+    assert sim.backlash_angle == pytest.approx(float(backlash_angle(delta, PLANT.backlash)), rel=1e-14)
     assert sim.friction_d == pytest.approx(float(friction_torque(PLANT.lugre_drive, x[4], x[2])), rel=1e-12)
     assert sim.friction_l == pytest.approx(float(friction_torque(PLANT.lugre_load, x[5], x[3])), rel=1e-12)
 

@@ -265,7 +265,7 @@ def test_the_replayed_pose_reads_back_through_the_twin(effects):
     poser.pose(theta_d=theta_d, theta_l=theta_l, backlash_angle=gap)
     assert physics.drive_angle() == theta_d and physics.load_angle() == theta_l
     assert physics.idler_angle() == pytest.approx(theta_d / G_DI, abs=1e-15)
-    if twin.slack_gap > 0:
+    if twin.idler_backlash > 0:
         assert physics.backlash_angle() == pytest.approx(gap, abs=1e-15)
         # the load belt's stretch is D_alpha(delta) = theta_d/g_dl - theta_l - backlash_angle
         stretch = physics.mj_data.ten_length[physics.ids.load_belt]

@@ -42,7 +42,7 @@ def backlash_disturbance(delta, alpha: float):
     return -np.clip(delta, -alpha, alpha)
 
 
-def gap_position(delta, alpha: float):
+def backlash_angle(delta, alpha: float):
     """Position inside the gap, ``-d_alpha`` (rad, load side), in ``[-alpha, alpha]``."""
     return np.clip(np.asarray(delta, dtype=float), -alpha, alpha)
 

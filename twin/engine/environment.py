@@ -75,12 +75,12 @@ class TrackingTask(control.Task):
         The load belt's stretch is ``(theta_i + slack) / g_il - theta_l``: turning
         the 36-tooth pulley by ``slack`` and the load by ``slack / g_il`` keeps the
         belt relaxed, so no belt torque acts at the start (a slack moved alone
-        would start the belt stretched by up to ``K_L alpha``, a torque impulse
+        would start the belt stretched by up to ``K_L backlash``, a torque impulse
         beyond the load's breakaway friction).
         """
         if physics.twin.backlash is BacklashModel.SLACK_HINGE:
-            gap = physics.twin.slack_gap
-            slack = self.random.uniform(-gap, gap)
+            idler_backlash = physics.twin.idler_backlash
+            slack = self.random.uniform(-idler_backlash, idler_backlash)
             physics.data.qpos[physics.ids.qpos_slack] = slack
             physics.data.qpos[physics.ids.qpos_load] = slack / physics.twin.plant.transmission.g_il
         physics.pose_visuals()

@@ -70,8 +70,8 @@ class TwinPlant:
         self._ctrl = ids.ctrl_motor
         # views into mjData (fixed-size buffers: valid as long as the data lives)
         self._qpos, self._qvel, self._ctrl_buf = self.data.qpos, self.data.qvel, self.data.ctrl
-        # the dead-zone twin's gap is the load belt's length: a forward-pass quantity
-        self._gap_after_forward = twin.backlash is BacklashModel.DEAD_ZONE
+        # the dead-zone twin's backlash angle is the load belt's length: a forward-pass quantity
+        self._backlash_angle_after_forward = twin.backlash is BacklashModel.DEAD_ZONE
 
     def state(self) -> tuple[float, float, float, float]:
         q, v = self._qpos, self._qvel
@@ -87,12 +87,12 @@ class TwinPlant:
     def hold(self, tau: float, nsteps: int) -> tuple[float, ...]:
         """:meth:`record` of the current state, then ``nsteps >= 1`` steps at ``tau``."""
         p = self.physics
-        gap = None if self._gap_after_forward else p.backlash_angle()
+        backlash_angle = None if self._backlash_angle_after_forward else p.backlash_angle()
         self._ctrl_buf[self._ctrl] = tau
         mujoco.mj_step(self.model, self.data)  # its forward pass is record()'s mj_forward
-        if gap is None:
-            gap = p.backlash_angle()
-        out = (p.motor_torque(), gap, p.friction_drive(), p.friction_load())
+        if backlash_angle is None:
+            backlash_angle = p.backlash_angle()
+        out = (p.motor_torque(), backlash_angle, p.friction_drive(), p.friction_load())
         if nsteps > 1:
             mujoco.mj_step(self.model, self.data, nstep=nsteps - 1)
         return out
@@ -101,12 +101,12 @@ class TwinPlant:
         """:meth:`hold`, one physics step at a time: also the index of the first step that
         raised a MuJoCo warning (``None``: none did). Bit-identical to :meth:`hold`."""
         p = self.physics
-        gap = None if self._gap_after_forward else p.backlash_angle()
+        backlash_angle = None if self._backlash_angle_after_forward else p.backlash_angle()
         self._ctrl_buf[self._ctrl] = tau
         mujoco.mj_step(self.model, self.data)
-        if gap is None:
-            gap = p.backlash_angle()
-        out = (p.motor_torque(), gap, p.friction_drive(), p.friction_load())
+        if backlash_angle is None:
+            backlash_angle = p.backlash_angle()
+        out = (p.motor_torque(), backlash_angle, p.friction_drive(), p.friction_load())
         for i in range(nsteps):
             if i > 0:
                 mujoco.mj_step(self.model, self.data)

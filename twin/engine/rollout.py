@@ -60,13 +60,13 @@ def initial_state(model: mujoco.MjModel, *, transmission, theta_d: float, theta_
 
 
 def slack_drive_angle(model: mujoco.MjModel, *, transmission, theta_l: float, slack_fraction: float) -> float:
-    """The drive angle at rest, belt relaxed, with the slack hinge at ``slack_fraction`` of its half gap.
+    """The drive angle at rest, belt relaxed, with the slack hinge at ``slack_fraction`` of its backlash half-width.
 
     ``slack_fraction`` in ``[-1, 1]`` (0: centred); without a slack hinge the drive is geared to the load.
     """
     jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, SLACK_JOINT)
-    gap = float(model.jnt_range[jid][1]) if jid >= 0 else 0.0
-    return transmission.g_di * (transmission.g_il * theta_l - slack_fraction * gap)
+    idler_backlash = float(model.jnt_range[jid][1]) if jid >= 0 else 0.0
+    return transmission.g_di * (transmission.g_il * theta_l - slack_fraction * idler_backlash)
 
 
 def rest_angles(theta_d, theta_l, tau) -> tuple[float, float]:

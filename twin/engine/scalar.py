@@ -112,15 +112,15 @@ def _run(*, scenario: Scenario, design: Design, kind: PlantKind, case: InertiaCa
         else:
             tau = ctrl.step(quantize_angle(theta_d, res), quantize_angle(theta_l, res), r)
         if k == n:
-            applied, gap, f_d, f_l = body.record(tau)
+            applied, backlash_angle, f_d, f_l = body.record(tau)
         elif watched and kind is PlantKind.TWIN:
-            (applied, gap, f_d, f_l), step = body.hold_watched(tau, substeps)
+            (applied, backlash_angle, f_d, f_l), step = body.hold_watched(tau, substeps)
             if step is not None:  # the state at this instant made MuJoCo warn (and reset)
                 raise RunDiverged(label=label, time=k * T + step * dt,
                                   cause=f"{body.fault()}, first raised by the physics step at that time")
         else:
-            applied, gap, f_d, f_l = body.hold(tau, substeps)
-        rows.append((k * T, r, theta_d, theta_l, omega_d, omega_l, applied, gap, f_d, f_l))
+            applied, backlash_angle, f_d, f_l = body.hold(tau, substeps)
+        rows.append((k * T, r, theta_d, theta_l, omega_d, omega_l, applied, backlash_angle, f_d, f_l))
     if watched and body.fault():  # raised by the last record()'s forward pass
         raise RunDiverged(label=label, time=n * T, cause=f"{body.fault()}, raised at the last sample")
     return Trajectory.from_array(np.array(rows, dtype=float).reshape(n + 1, len(TRAJECTORY_COLUMNS)))

@@ -69,7 +69,7 @@ def paper_figure_png(fig_spec: PaperFigure, trajectories: Mapping[tuple[str, str
 
 
 def paper_figure(fig_spec: PaperFigure, trajectories: Mapping[tuple[str, str], object], *,
-                 case: str, reference: float | None = None, alpha: float | None = None,
+                 case: str, reference: float | None = None, backlash: float | None = None,
                  torque_limit: float | None = None):
     """One paper figure for ``case`` (a label, e.g. ``vertex1 (the paper's case)``), a matplotlib figure.
 
@@ -79,7 +79,7 @@ def paper_figure(fig_spec: PaperFigure, trajectories: Mapping[tuple[str, str], o
     sits outside the axes. Figure 5 adds a panel of twin minus reduced model;
     Figure 6 marks the torque limit, draws the raw (quantized) torque faintly
     under its moving mean and adds a zoomed panel of the first
-    :data:`ZOOM_SECONDS`; Figure 7 marks the half gap ``alpha``.
+    :data:`ZOOM_SECONDS`; Figure 7 marks the backlash half-width ``backlash`` (the paper's ``alpha``).
     """
     controllers = sorted({c for c, _ in trajectories})
     runs = sorted(trajectories.items())
@@ -120,10 +120,10 @@ def paper_figure(fig_spec: PaperFigure, trajectories: Mapping[tuple[str, str], o
                 ax.plot(traj.t, y, **style, label=f"{controller} ({plant})")
             if panel == "theta_l" and reference is not None:
                 ax.axhline(reference, color="k", linewidth=0.8, linestyle=":", label="reference")
-            if panel == "backlash_angle" and alpha is not None:
+            if panel == "backlash_angle" and backlash is not None:
                 for sign in (-1, 1):
-                    ax.axhline(sign * alpha, color="0.4", linewidth=0.8, linestyle=":",
-                               label=f"half gap +-alpha = {alpha:g} rad" if sign > 0 else None)
+                    ax.axhline(sign * backlash, color="0.4", linewidth=0.8, linestyle=":",
+                               label=f"half gap +-alpha = {backlash:g} rad" if sign > 0 else None)
             if panel == "tau":
                 ax.set_title(f"thin: every sample (quantization chatter); bold: {TORQUE_MEAN_SECONDS * 1e3:g} ms "
                              "moving mean", fontsize=9)

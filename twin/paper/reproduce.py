@@ -138,7 +138,7 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
         by_plant = {(k.controller, k.plant): t for k, t in trajectories.items() if k.case == paper}
         for spec in PAPER_FIGURES:
             run.write_figure(spec.filename, paper_figure_png(
-                spec, by_plant, case=label, reference=scenario.reference, alpha=scenario.plant.backlash,
+                spec, by_plant, case=label, reference=scenario.reference, backlash=scenario.plant.backlash,
                 torque_limit=scenario.plant.torque_limit))
             figures[f"{spec.title} ({label})"] = f"{FIGURE_DIR}/{spec.filename}"
         keyed = {(k.controller, k.plant, k.case): t for k, t in trajectories.items()}

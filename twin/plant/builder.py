@@ -154,8 +154,8 @@ class TwinModel:
     integrator: Integrator = Integrator.IMPLICITFAST
 
     @property
-    def slack_gap(self) -> float:
-        """Half gap of the slack hinge at the idler, ``alpha g_il`` (rad); 0 without it."""
+    def idler_backlash(self) -> float:
+        """Backlash half-width of the slack hinge at the idler, ``backlash g_il`` (rad); 0 without it."""
         if self.backlash is not BacklashModel.SLACK_HINGE:
             return 0.0
         return self.plant.backlash * self.plant.transmission.g_il
@@ -330,9 +330,9 @@ def twin_spec(*, plant: PlantParams, case: InertiaCase, effects: Effects, timest
     c_belt = plant.c_belt if effects.belt_damping else 0.0
     if idler is IdlerModel.MERGED:
         spec.delete(spec.tendon(DRIVE_BELT))
-        alpha = plant.backlash if backlash is BacklashModel.DEAD_ZONE else 0.0
+        dead_band = plant.backlash if backlash is BacklashModel.DEAD_ZONE else 0.0
         _fixed_tendon(spec, LOAD_BELT, ((DRIVE_JOINT, 1.0 / tr.g_dl), (LOAD_JOINT, -1.0)),
-                      stiffness=plant.K_L, damping=c_belt, springlength=(-alpha, alpha))
+                      stiffness=plant.K_L, damping=c_belt, springlength=(-dead_band, dead_band))
     else:
         compliant = idler is IdlerModel.COMPLIANT
         _fixed_tendon(spec, DRIVE_BELT, ((DRIVE_JOINT, 1.0 / tr.g_di), (IDLER_JOINT, -1.0)),
@@ -356,8 +356,8 @@ def twin_spec(*, plant: PlantParams, case: InertiaCase, effects: Effects, timest
     # The slack hinge, or none.
     if backlash is BacklashModel.SLACK_HINGE:
         slack = spec.joint(SLACK_JOINT)
-        gap = plant.backlash * tr.g_il
-        slack.range = [-gap, gap]
+        idler_backlash = plant.backlash * tr.g_il
+        slack.range = [-idler_backlash, idler_backlash]
         slack.solref_limit = [plant.backlash_timeconst, contact.dampratio(plant.backlash_restitution)]
         d = plant.backlash_impedance
         slack.solimp_limit = [d, d, _SOLIMP_WIDTH, 0.5, 2.0]

@@ -136,24 +136,24 @@ class ReducedPlant:
     def __init__(self, plant: PlantParams, case: InertiaCase, options: ReducedOptions):
         self.plant, self.case, self.options = plant, case, options
         self._g = plant.transmission.g_dl
-        self._alpha = plant.backlash if options.dead_zone else 0.0
+        self._backlash = plant.backlash if options.dead_zone else 0.0
         self._a_d = plant.linearization_gain_drive
         self._a_l = plant.linearization_gain_load
 
     def belt_torque(self, theta_d: float, theta_l: float) -> float:
         """``K_L D_alpha(delta)``: torque the load belt transmits, at the load (N m)."""
         delta = theta_d / self._g - theta_l
-        alpha = self._alpha
-        if delta > alpha:
-            return self.plant.K_L * (delta - alpha)
-        if delta < -alpha:
-            return self.plant.K_L * (delta + alpha)
+        backlash = self._backlash
+        if delta > backlash:
+            return self.plant.K_L * (delta - backlash)
+        if delta < -backlash:
+            return self.plant.K_L * (delta + backlash)
         return 0.0
 
-    def gap_position(self, theta_d: float, theta_l: float) -> float:
-        """``-d_alpha``: position inside the gap, load side (rad), in ``[-alpha, alpha]``."""
+    def backlash_angle(self, theta_d: float, theta_l: float) -> float:
+        """``-d_alpha``: position inside the backlash, load side (rad), in ``[-backlash, backlash]``."""
         delta = theta_d / self._g - theta_l
-        return min(max(delta, -self._alpha), self._alpha)
+        return min(max(delta, -self._backlash), self._backlash)
 
     def _bristle(self, f, z: float, v: float, a_lin: float) -> tuple[float, float]:
         """``(z', friction torque)`` of one disc's LuGre, without the viscous part."""

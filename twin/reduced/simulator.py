@@ -178,8 +178,8 @@ class ReducedSimulator:
 
     @property
     def backlash_angle(self) -> float:
-        """Position inside the gap ``-d_alpha``, load side rad, in ``[-alpha, alpha]``."""
-        return self.model.gap_position(self._x[0], self._x[1])
+        """Position inside the backlash ``-d_alpha``, load side rad, in ``[-backlash, backlash]``."""
+        return self.model.backlash_angle(self._x[0], self._x[1])
 
     @property
     def friction_d(self) -> float:
@@ -216,7 +216,7 @@ def _integrate(sim: ReducedSimulator, tau: float, nsteps: int) -> list[float]:
     hh, h6 = 0.5 * h, h / 6.0
     ig = 1.0 / p.transmission.g_dl
     K = p.K_L
-    al = p.backlash if options.dead_zone else 0.0
+    backlash = p.backlash if options.dead_zone else 0.0
     iJd, iJl = 1.0 / case.J_d_star, 1.0 / case.J_l
     fd, fl = p.lugre_drive, p.lugre_load
     mode = options.lugre
@@ -262,9 +262,9 @@ def _integrate(sim: ReducedSimulator, tau: float, nsteps: int) -> list[float]:
         ud = tau - bd
         # stage 1
         d = td * ig - tl
-        T = K * (d - al) if d > al else (K * (d + al) if d < -al else 0.0)
-        ad1 = ud - cdd * wd - T * ig
-        al1 = T - cll * wl - bl
+        tau_belt = K * (d - backlash) if d > backlash else (K * (d + backlash) if d < -backlash else 0.0)
+        ad1 = ud - cdd * wd - tau_belt * ig
+        al1 = tau_belt - cll * wl - bl
         if nonlinear:  # q |w| / g(w) = sigma1 z k(w)
             ad1 += s1d * zd * kd
             al1 += s1l * zl * kl
@@ -274,9 +274,9 @@ def _integrate(sim: ReducedSimulator, tau: float, nsteps: int) -> list[float]:
         td2, tl2 = td + hh * wd, tl + hh * wl
         wd2, wl2 = wd + hh * ad1, wl + hh * al1
         d = td2 * ig - tl2
-        T = K * (d - al) if d > al else (K * (d + al) if d < -al else 0.0)
-        ad2 = ud - cdd * wd2 - T * ig
-        al2 = T - cll * wl2 - bl
+        tau_belt = K * (d - backlash) if d > backlash else (K * (d + backlash) if d < -backlash else 0.0)
+        ad2 = ud - cdd * wd2 - tau_belt * ig
+        al2 = tau_belt - cll * wl2 - bl
         if nonlinear:
             ad2 += qd * abs(wd2) / (Fcd + dFd * exp(-abs(wd2 * ivsd) ** nd))
             al2 += ql * abs(wl2) / (Fcl + dFl * exp(-abs(wl2 * ivsl) ** nl))
@@ -286,9 +286,9 @@ def _integrate(sim: ReducedSimulator, tau: float, nsteps: int) -> list[float]:
         td3, tl3 = td + hh * wd2, tl + hh * wl2
         wd3, wl3 = wd + hh * ad2, wl + hh * al2
         d = td3 * ig - tl3
-        T = K * (d - al) if d > al else (K * (d + al) if d < -al else 0.0)
-        ad3 = ud - cdd * wd3 - T * ig
-        al3 = T - cll * wl3 - bl
+        tau_belt = K * (d - backlash) if d > backlash else (K * (d + backlash) if d < -backlash else 0.0)
+        ad3 = ud - cdd * wd3 - tau_belt * ig
+        al3 = tau_belt - cll * wl3 - bl
         if nonlinear:
             ad3 += qd * abs(wd3) / (Fcd + dFd * exp(-abs(wd3 * ivsd) ** nd))
             al3 += ql * abs(wl3) / (Fcl + dFl * exp(-abs(wl3 * ivsl) ** nl))
@@ -298,9 +298,9 @@ def _integrate(sim: ReducedSimulator, tau: float, nsteps: int) -> list[float]:
         td4, tl4 = td + h * wd3, tl + h * wl3
         wd4, wl4 = wd + h * ad3, wl + h * al3
         d = td4 * ig - tl4
-        T = K * (d - al) if d > al else (K * (d + al) if d < -al else 0.0)
-        ad4 = ud - cdd * wd4 - T * ig
-        al4 = T - cll * wl4 - bl
+        tau_belt = K * (d - backlash) if d > backlash else (K * (d + backlash) if d < -backlash else 0.0)
+        ad4 = ud - cdd * wd4 - tau_belt * ig
+        al4 = tau_belt - cll * wl4 - bl
         if nonlinear:
             ad4 += qd * abs(wd4) / (Fcd + dFd * exp(-abs(wd4 * ivsd) ** nd))
             al4 += ql * abs(wl4) / (Fcl + dFl * exp(-abs(wl4 * ivsl) ** nl))
