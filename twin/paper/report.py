@@ -11,7 +11,7 @@ from twin.design.design_set import CERTIFIED_WORDS, CHECK_WORDS, OUTCOME, STORED
 from twin.engine.loop import effects_label
 from twin.runs.folder import RunKey
 from twin.runs.metrics import METRIC_KEYS, StepMetrics
-from twin.runs.mismatch import LoadAngleGap
+from twin.runs.mismatch import LoadAngleMismatch
 from twin.scenario import Scenario
 
 
@@ -75,11 +75,11 @@ def metrics_section(metrics: Mapping[RunKey, StepMetrics], cases: Iterable[str],
     return lines
 
 
-def mismatch_section(gaps: Mapping[tuple[str, str], LoadAngleGap]) -> list[str]:
+def mismatch_section(mismatches: Mapping[tuple[str, str], LoadAngleMismatch]) -> list[str]:
     """Twin minus reduced: the load-angle gap per controller and case."""
     rows = [(controller, case, g.rms_rad, g.max_rad, g.settling_time_diff_s,
              g.steady_state_error_diff_rad, g.limit_cycle_pp_diff_rad)
-            for (controller, case), g in gaps.items()]
+            for (controller, case), g in mismatches.items()]
     return markdown_table(("controller", "case", "RMS gap (rad)", "max gap (rad)", "settling diff (s)",
                    "steady-state error diff (rad)", "limit cycle diff (rad)"), rows)
 
@@ -93,7 +93,7 @@ def verdicts_section(verdicts: Iterable[Verdict], *, label: Callable[[str], str]
 
 
 def reproduce_report(*, scenario: Scenario, controllers: Mapping[str, dict],
-                     metrics: Mapping[RunKey, StepMetrics], gaps: Mapping[tuple[str, str], LoadAngleGap],
+                     metrics: Mapping[RunKey, StepMetrics], mismatches: Mapping[tuple[str, str], LoadAngleMismatch],
                      verdicts: Iterable[Verdict], figures: Mapping[str, str], videos: Iterable[str] = (),
                      cases: Iterable[str], design_set: DesignSet, designs: Iterable[str] = (),
                      fair: Iterable[str] = ()) -> str:
@@ -133,5 +133,5 @@ def reproduce_report(*, scenario: Scenario, controllers: Mapping[str, dict],
               "`limit_cycle_pp_rad` is the tail's oscillation (a one-way creep counts 0; it shows in "
               "`tail_drift_rad`).",
               *metrics_section(metrics, cases, label=sc.box.label), "",
-              "## Model mismatch (twin minus reduced model)", "", *mismatch_section(gaps), ""]
+              "## Model mismatch (twin minus reduced model)", "", *mismatch_section(mismatches), ""]
     return "\n".join(lines)

@@ -28,7 +28,7 @@ from twin.runs.folder import (COMPARISON_FILE, CONTROLLERS_FILE, EFFORT_DIR, FIG
                               REPORT_FILE, SCENARIO_FILE, SESSION_FILE, TRAJECTORY_DIR, VIDEO_DIR, RunKey,
                               atomic_run_folder)
 from twin.runs.metrics import StepMetrics, trajectory_metrics
-from twin.runs.mismatch import load_angle_gap
+from twin.runs.mismatch import load_angle_mismatch
 from twin.scenario import Scenario
 
 CASES_FIGURE = "cases_load_angle.png"
@@ -125,12 +125,12 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
             metrics[key] = trajectory_metrics(traj)
         run.write_metrics(metrics, design_set)
 
-        gaps = {(name, case): load_angle_gap(
+        mismatches = {(name, case): load_angle_mismatch(
                     trajectories[RunKey(name, "twin", case)], trajectories[RunKey(name, "reduced", case)],
                     twin_metrics=metrics[RunKey(name, "twin", case)],
                     reduced_metrics=metrics[RunKey(name, "reduced", case)])
                 for name in designs for case in cases}
-        run.write_json(MISMATCH_FILE, {f"{c}__{case}": g.to_dict() for (c, case), g in gaps.items()})
+        run.write_json(MISMATCH_FILE, {f"{c}__{case}": g.to_dict() for (c, case), g in mismatches.items()})
 
         figures = {}
         paper = scenario.box.paper_case().name
@@ -176,7 +176,7 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
                 progress.step(f"rendered {name} at {paper}")
 
         run.write_text(REPORT_FILE, reproduce_report(
-            scenario=scenario, controllers=controllers, metrics=metrics, gaps=gaps, verdicts=verdicts,
+            scenario=scenario, controllers=controllers, metrics=metrics, mismatches=mismatches, verdicts=verdicts,
             figures=figures, videos=videos, cases=cases, design_set=design_set, designs=designs_text, fair=fair))
         write_session(run.partial, title=run.final.name)
         final = run.final

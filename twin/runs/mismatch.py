@@ -1,4 +1,4 @@
-"""The gap between the twin and the reduced model on the same controller and case."""
+"""The mismatch between the twin and the reduced model on the same controller and case."""
 
 from __future__ import annotations
 
@@ -11,11 +11,11 @@ from twin.runs.trajectory import Trajectory
 
 
 @dataclass(frozen=True)
-class LoadAngleGap:
+class LoadAngleMismatch:
     """``theta_l`` of the twin minus that of the reduced model (same sample instants)."""
 
     rms_rad: float
-    max_rad: float  # max |gap|
+    max_rad: float  # max |mismatch|
     settling_time_diff_s: float | None  # twin minus reduced; None if either did not settle
     steady_state_error_diff_rad: float  # twin minus reduced
     limit_cycle_pp_diff_rad: float  # twin minus reduced
@@ -26,20 +26,20 @@ class LoadAngleGap:
 
 def load_angle_difference(twin: Trajectory, reduced: Trajectory) -> np.ndarray:
     """``theta_l`` of the twin minus that of the reduced model, sample by sample: the one
-    twin-minus-reduced of the package (the gap, the consistency check and the figures read it)."""
+    twin-minus-reduced of the package (the mismatch, the consistency check and the figures read it)."""
     if twin.t.shape != reduced.t.shape or not np.array_equal(twin.t, reduced.t):
         raise ValueError("the twin and reduced runs must share their sample instants")
     return twin.theta_l - reduced.theta_l
 
 
-def load_angle_gap(twin: Trajectory, reduced: Trajectory, *, twin_metrics: StepMetrics,
-                   reduced_metrics: StepMetrics) -> LoadAngleGap:
-    """The gap of two runs sampled at the same instants (the closed loop's control samples)."""
-    gap = load_angle_difference(twin, reduced)
+def load_angle_mismatch(twin: Trajectory, reduced: Trajectory, *, twin_metrics: StepMetrics,
+                   reduced_metrics: StepMetrics) -> LoadAngleMismatch:
+    """The mismatch of two runs sampled at the same instants (the closed loop's control samples)."""
+    mismatch = load_angle_difference(twin, reduced)
     ts = (None if not (twin_metrics.settled and reduced_metrics.settled)
           else twin_metrics.settling_time_s - reduced_metrics.settling_time_s)
-    return LoadAngleGap(
-        rms_rad=float(np.sqrt(np.mean(gap ** 2))), max_rad=float(np.max(np.abs(gap))),
+    return LoadAngleMismatch(
+        rms_rad=float(np.sqrt(np.mean(mismatch ** 2))), max_rad=float(np.max(np.abs(mismatch))),
         settling_time_diff_s=ts,
         steady_state_error_diff_rad=twin_metrics.steady_state_error_rad - reduced_metrics.steady_state_error_rad,
         limit_cycle_pp_diff_rad=twin_metrics.limit_cycle_pp_rad - reduced_metrics.limit_cycle_pp_rad,

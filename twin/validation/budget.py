@@ -6,7 +6,7 @@ assembly of the budget document share that table; split, each part would import 
 Starting from the consistent pair (:mod:`twin.validation.consistency`), each
 effect of :class:`~twin.scenario.Effects` is switched on alone on the twin,
 then all together; each entry is the load-angle gap
-(:class:`~twin.runs.mismatch.LoadAngleGap`: RMS, maximum, settling-time,
+(:class:`~twin.runs.mismatch.LoadAngleMismatch`: RMS, maximum, settling-time,
 steady-state-error and limit-cycle differences) between that twin and a
 reference prediction, for every controller at the four
 vertices. Every entry also carries its *residual*: the same gap with its
@@ -67,7 +67,7 @@ from twin.errors import RunDiverged
 from twin.scenario import Effects, LuGreMode, ReducedOptions, Scenario
 from twin.engine.backends import completed_run, run_batch
 from twin.engine.batch import BatchRun, Failure, SimSpec
-from twin.validation.outcome import gap, judge, subsample
+from twin.validation.outcome import judge, prediction_mismatch, subsample
 from twin.engine.reduced_batch import predict_batch, reduced_plant
 
 LINEAR, LINEAR_LOOP, DEAD_ZONE, NONLINEAR = "linear", "linear_same_loop", "dead_zone", "nonlinear"
@@ -286,7 +286,7 @@ def budget_task(task: BudgetTask) -> dict:
     dict
         ``{config: {controller: {case: cell}}}`` (JSON-ready), a cell holding the
         twin's outcome (``twin``), per reference kind the reference's outcome and
-        the gap (``{"reference": ..., "gap": LoadAngleGap dict or None}``), and
+        the gap (``{"reference": ..., "gap": LoadAngleMismatch dict or None}``), and
         ``shift``: the gap between this twin and the twin of the entry's off
         configuration (``None`` where there is none).
     """
@@ -310,9 +310,9 @@ def budget_task(task: BudgetTask) -> dict:
             for kind in sorted(needs[config]):
                 ref, ref_outcome = refs[kind][i], ref_outcomes[kind][i]
                 g = None
-                if outcome.completed and ref_outcome.completed:
-                    g = gap(twin, subsample(ref, _stride(sc, effects, kind)), twin_outcome=outcome,
-                            prediction_outcome=ref_outcome, reference=r)  # None for an unstable reference
+                if outcome.completed and ref_outcome.completed:  # the mismatch is None for an unstable reference
+                    g = prediction_mismatch(twin, subsample(ref, _stride(sc, effects, kind)),
+                                            twin_outcome=outcome, prediction_outcome=ref_outcome, reference=r)
                 cell[kind] = {"reference": ref_outcome.to_dict(), "gap": None if g is None else g.to_dict()}
             shift = None
             if base is not None:
@@ -321,8 +321,8 @@ def budget_task(task: BudgetTask) -> dict:
                          // LoopSettings.from_scenario(sc, CONFIGS[base]).substeps)
                 off_outcome = judge(off, reference=r)
                 if outcome.completed and off_outcome.completed:
-                    shift = gap(twin, subsample(off, every), twin_outcome=outcome,
-                                prediction_outcome=off_outcome, reference=r)
+                    shift = prediction_mismatch(twin, subsample(off, every), twin_outcome=outcome,
+                                                prediction_outcome=off_outcome, reference=r)
             cell["shift"] = None if shift is None else shift.to_dict()
             controller, case = sim.label.split("/")
             block.setdefault(controller, {})[case] = cell

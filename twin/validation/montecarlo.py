@@ -13,7 +13,7 @@ For each sample (:mod:`twin.validation.sampling`) and controller:
   ``validation.reduced_K_L_scale``) driven by the same controller under the
   same loop (sampling, saturation, quantization), so that the mismatch is
   the plants' own (the budget's ``all_same_loop`` entry at the sample);
-- the mismatch between the two (:class:`~twin.runs.mismatch.LoadAngleGap`).
+- the mismatch between the two (:class:`~twin.runs.mismatch.LoadAngleMismatch`).
 
 The controller is the one designed on the nominal scenario, with the
 nominal plant's LuGre curves in its observer: it does not know the sample.
@@ -37,7 +37,7 @@ from controllers.design import Design
 from twin.scenario import Scenario
 from twin.engine.backends import run_batch
 from twin.engine.batch import SimSpec
-from twin.validation.outcome import RunStatus, gap, judge
+from twin.validation.outcome import RunStatus, judge, prediction_mismatch
 from twin.engine.reduced_batch import predict_batch
 from twin.validation.sampling import draw_sample
 
@@ -83,7 +83,7 @@ def run_chunk(task: ChunkTask) -> dict[str, dict]:
             twin, prediction = twins[j], predictions[j]
             j += 1
             t_out, p_out = judge(twin, reference=r), judge(prediction, reference=r)
-            g = gap(twin, prediction, twin_outcome=t_out, prediction_outcome=p_out, reference=r)
+            g = prediction_mismatch(twin, prediction, twin_outcome=t_out, prediction_outcome=p_out, reference=r)
             per[name] = {"twin": t_out.to_dict(), "reference": p_out.to_dict(),
                          "mismatch": None if g is None else g.to_dict()}
         out[sample_key(s.index)] = {"index": s.index, "name": s.name, "fault": s.fault,

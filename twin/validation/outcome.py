@@ -16,7 +16,7 @@ Status of a run, checked in this order:
     Settled.
 
 The gap between a twin run and a prediction is
-:func:`twin.runs.mismatch.load_angle_gap` on the two runs' common control instants.
+:func:`twin.runs.mismatch.load_angle_mismatch` on the two runs' common control instants.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from twin.runs.metrics import TAIL_FRACTION, StepMetrics, step_metrics
-from twin.runs.mismatch import LoadAngleGap, load_angle_gap
+from twin.runs.mismatch import LoadAngleMismatch, load_angle_mismatch
 from twin.runs.trajectory import Trajectory
 from twin.engine.batch import BatchRun
 
@@ -85,9 +85,9 @@ def _trajectory(run: BatchRun, t: np.ndarray, reference: float) -> Trajectory:
                       friction_d=nan, friction_l=nan)
 
 
-def gap(twin: BatchRun, prediction: BatchRun, *, twin_outcome: RunOutcome, prediction_outcome: RunOutcome,
-        reference: float) -> LoadAngleGap | None:
-    """``theta_l`` twin minus prediction (:class:`~twin.runs.mismatch.LoadAngleGap`), or ``None``.
+def prediction_mismatch(twin: BatchRun, prediction: BatchRun, *, twin_outcome: RunOutcome,
+                        prediction_outcome: RunOutcome, reference: float) -> LoadAngleMismatch | None:
+    """``theta_l`` twin minus prediction (:class:`~twin.runs.mismatch.LoadAngleMismatch`), or ``None``.
 
     ``None`` when the twin diverged, or when the prediction diverged or is
     unstable: a prediction that does not converge predicts nothing to be
@@ -99,7 +99,7 @@ def gap(twin: BatchRun, prediction: BatchRun, *, twin_outcome: RunOutcome, predi
         return None
     if twin.t.shape != prediction.t.shape or not np.allclose(twin.t, prediction.t, rtol=0, atol=1e-9):
         raise ValueError(f"{twin.label}: the twin and the prediction are not sampled at the same instants")
-    return load_angle_gap(_trajectory(twin, twin.t, reference), _trajectory(prediction, twin.t, reference),
+    return load_angle_mismatch(_trajectory(twin, twin.t, reference), _trajectory(prediction, twin.t, reference),
                           twin_metrics=twin_outcome.metrics, reduced_metrics=prediction_outcome.metrics)
 
 
