@@ -128,7 +128,7 @@ def test_the_example_machine_is_explained_by_its_own_twin(tmp_path):
 
     prior = Scenario()
     truth = moved_scenario(prior, MOVES)
-    profile = excitation_profile(prior.excitation, period=prior.control_period,
+    profile = excitation_profile(prior.excitation, sample_time=prior.control_period,
                                  torque_limit=prior.plant.torque_limit)
     synthetic_log(truth, profile.tau, noise_counts=0.5, seed=0, out=tmp_path / "machine.csv")
     log = read_log(tmp_path / "machine.csv", scenario=prior)

@@ -104,7 +104,7 @@ def test_excite_writes_a_named_profile_within_the_limit(loop):
         assert f"| {segment} |" in text
     assert "t,tau,theta_d,theta_l" in text and (folder / "figures" / "excitation.png").is_file()
     # the chirp's instantaneous frequency sweeps the band, which holds every corner's belt mode
-    profile = excitation_profile(prior.excitation, period=prior.control_period, torque_limit=0.5)
+    profile = excitation_profile(prior.excitation, sample_time=prior.control_period, torque_limit=0.5)
     chirp = profile.segment_of("chirp")
     sel = (profile.t >= chirp.start) & (profile.t < chirp.end)
     crossings = np.flatnonzero(np.diff(np.signbit(profile.tau[sel])))
@@ -211,7 +211,7 @@ def breakaway(tmp_path_factory):
     assert {name: synthetic.MOVES[name] for name in FRICTION_MOVES} == FRICTION_MOVES
     prior = _moved(base, {k: v for k, v in synthetic.MOVES.items() if k not in FRICTION_MOVES})
     truth = _moved(base, synthetic.MOVES)
-    profile = excitation_profile(settings, period=prior.control_period, torque_limit=prior.plant.torque_limit)
+    profile = excitation_profile(settings, sample_time=prior.control_period, torque_limit=prior.plant.torque_limit)
     tau = profile.tau[profile.t < profile.segment_of("ramps").end]
     log = root / "ramps.csv"
     synthetic_log(truth, tau, noise_counts=NOISE_COUNTS, seed=7, out=log)

@@ -44,7 +44,7 @@ def prior():
 
 @pytest.fixture(scope="module")
 def profile(prior):
-    return excitation_profile(prior.excitation, period=prior.control_period, torque_limit=prior.plant.torque_limit)
+    return excitation_profile(prior.excitation, sample_time=prior.control_period, torque_limit=prior.plant.torque_limit)
 
 
 def test_the_rollout_is_the_same_bits_in_any_order_batch_and_thread_count(prior, profile):

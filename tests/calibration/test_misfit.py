@@ -43,7 +43,7 @@ def misfit(tmp_path_factory):
     root = tmp_path_factory.mktemp("misfit")
     prior = scenario_from_dict(tomllib.loads(PRIOR))
     truth = synthetic.moved_scenario(prior, {name: synthetic.MOVES[name] for name in NINE})
-    profile = excitation_profile(prior.excitation, period=prior.control_period,
+    profile = excitation_profile(prior.excitation, sample_time=prior.control_period,
                                  torque_limit=prior.plant.torque_limit)
     synthetic.synthetic_log(truth, profile.tau, noise_counts=0.5, seed=7, out=root / "machine.csv")
     save_scenario(prior, root / "prior.toml")

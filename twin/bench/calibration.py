@@ -43,7 +43,7 @@ def bench_calibration(scenario: Scenario, *, log_s: float, names: Sequence[str])
 
     prior = dataclasses.replace(scenario, excitation=dataclasses.replace(scenario.excitation, duration=log_s))
     truth = moved_scenario(prior, {n: MOVES[n] for n in names if n in MOVES})
-    profile = excitation_profile(prior.excitation, period=prior.control_period,
+    profile = excitation_profile(prior.excitation, sample_time=prior.control_period,
                                  torque_limit=prior.plant.torque_limit)
     with tempfile.TemporaryDirectory(prefix="belt-twin-bench-") as tmp:
         path = Path(tmp) / "log.csv"

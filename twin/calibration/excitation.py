@@ -54,11 +54,11 @@ class Segment:
 
 @dataclass(frozen=True, eq=False)
 class Excitation:
-    """The profile: torque ``tau[k]`` held over ``[t[k], t[k] + period)``, and its segments."""
+    """The profile: torque ``tau[k]`` held over ``[t[k], t[k] + sample_time)``, and its segments."""
 
     t: np.ndarray
     tau: np.ndarray
-    period: float
+    sample_time: float
     segments: tuple[Segment, ...]
 
     def segment_of(self, name: str) -> Segment:
@@ -83,31 +83,32 @@ def check_band_covers(settings: ExcitationSettings, modes: dict[str, float]) -> 
                              f"({low:.1f} to {high:.1f} rad/s)")
 
 
-def excitation_profile(settings: ExcitationSettings, *, period: float, torque_limit: float) -> Excitation:
-    """The torque profile of ``settings`` at the control ``period`` (s).
+def excitation_profile(settings: ExcitationSettings, *, sample_time: float, torque_limit: float) -> Excitation:
+    """The torque profile of ``settings`` at the control period ``sample_time`` (s).
 
     Raises
     ------
     ParameterError
         An amplitude beyond ``torque_limit``, a segment shorter than ten periods,
-        or a chirp band above the Nyquist frequency ``pi / period``.
+        or a chirp band above the Nyquist frequency ``pi / sample_time``.
     """
-    require_positive("control_period", period)
+    require_positive("control_period", sample_time)
     for name in ("ramp_amplitude", "amplitude"):
         value = getattr(settings, name)
         if value > torque_limit:
             raise ParameterError(f"excitation.{name}", value, f"<= the torque limit {torque_limit:g} N m")
-    if settings.band[1] >= 0.5 * math.pi / period:
+    if settings.band[1] >= 0.5 * math.pi / sample_time:
         raise ParameterError("excitation.band", list(settings.band),
-                             f"a top frequency below half the Nyquist frequency, {0.5 * math.pi / period:.4g} rad/s")
-    n = int(round(settings.duration / period))
-    t = np.arange(n) * period
+                             "a top frequency below half the Nyquist frequency, "
+                             f"{0.5 * math.pi / sample_time:.4g} rad/s")
+    n = int(round(settings.duration / sample_time))
+    t = np.arange(n) * sample_time
     body = settings.duration - REST_DURATION
     ends = np.cumsum([REST_DURATION, settings.ramp_fraction * body, settings.step_fraction * body])
     bounds = (0.0, *ends.tolist(), settings.duration)
     segments = tuple(Segment(name, bounds[i], bounds[i + 1]) for i, name in enumerate(SEGMENTS))
     for s in segments:
-        if s.end - s.start < 10 * period:
+        if s.end - s.start < 10 * sample_time:
             raise ParameterError("excitation.duration", settings.duration,
                                  f"a length that gives the {s.name} segment at least 10 control periods")
     tau = np.zeros(n)
@@ -134,4 +135,4 @@ def excitation_profile(settings: ExcitationSettings, *, period: float, torque_li
     tau[sel] = settings.amplitude * window * np.sin(phi)
     tau.setflags(write=False)
     t.setflags(write=False)
-    return Excitation(t=t, tau=tau, period=float(period), segments=segments)
+    return Excitation(t=t, tau=tau, sample_time=float(sample_time), segments=segments)

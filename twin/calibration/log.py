@@ -55,7 +55,7 @@ class MeasuredLog:
     theta_d: np.ndarray  # rad
     theta_l: np.ndarray  # rad
     quantized: bool  # the angles are encoder readings of the scenario's resolution
-    period: float  # s, the scenario's control period
+    sample_time: float  # s, the scenario's control period
 
     def __len__(self) -> int:
         return int(self.t.size)
@@ -63,7 +63,7 @@ class MeasuredLog:
     def head(self, n: int) -> "MeasuredLog":
         """The first ``n`` samples (all of them when ``n >= len(self)``)."""
         return MeasuredLog(self.path, self.t[:n], self.tau[:n], self.theta_d[:n], self.theta_l[:n],
-                           quantized=self.quantized, period=self.period)
+                           quantized=self.quantized, sample_time=self.sample_time)
 
     @property
     def angles(self) -> np.ndarray:
@@ -82,8 +82,8 @@ def max_angle_steps(scenario: Scenario) -> tuple[float, float]:
         return math.inf, math.inf
     v_drive = 2.0 * p.torque_limit / p.c_d
     v_load = 2.0 * v_drive / p.transmission.g_dl
-    T = scenario.control_period
-    return v_drive * T, v_load * T
+    sample_time = scenario.control_period
+    return v_drive * sample_time, v_load * sample_time
 
 
 def _read_rows(path: Path) -> tuple[list[str], list[list[str]]]:
@@ -138,21 +138,22 @@ def read_log(path: str | Path, *, scenario: Scenario) -> MeasuredLog:
         raise ParameterError(f"log {name}", f"{n} samples",
                              f"at least calibration.min_samples = {settings.min_samples} samples")
     t, tau, theta_d, theta_l = values.T
-    dt = np.diff(t)
-    T = scenario.control_period
-    bad = np.flatnonzero(dt <= 0)
+    intervals = np.diff(t)
+    sample_time = scenario.control_period
+    bad = np.flatnonzero(intervals <= 0)
     if bad.size:
         r = int(bad[0]) + 2
-        what = "duplicated" if dt[bad[0]] == 0 else "decreasing"
+        what = "duplicated" if intervals[bad[0]] == 0 else "decreasing"
         raise ParameterError(_where(name, "t", r), float(t[r - 1]),
                              f"a time after row {r - 1}'s {float(t[r - 2]):.9g} s (time is {what} here)")
-    bad = np.flatnonzero(np.abs(dt - T) > settings.period_tolerance * T)
+    bad = np.flatnonzero(np.abs(intervals - sample_time) > settings.period_tolerance * sample_time)
     if bad.size:
         r = int(bad[0]) + 2
         raise ParameterError(_where(name, "t", r), float(t[r - 1]),
-                             f"{float(t[r - 2] + T):.9g} s: one control period ({T:g} s, within "
+                             f"{float(t[r - 2] + sample_time):.9g} s: one control period "
+                             f"({sample_time:g} s, within "
                              f"{100 * settings.period_tolerance:g} %) after row {r - 1} "
-                             f"(the sample interval here is {dt[bad[0]]:.6g} s)")
+                             f"(the sample interval here is {intervals[bad[0]]:.6g} s)")
     limit = scenario.plant.torque_limit
     bad = np.flatnonzero(np.abs(tau) > limit * (1.0 + 1e-9))
     if bad.size:
@@ -175,7 +176,7 @@ def read_log(path: str | Path, *, scenario: Scenario) -> MeasuredLog:
         a = np.array(a, dtype=float)
         a.setflags(write=False)
         arrays.append(a)
-    return MeasuredLog(name, *arrays, quantized=quantized, period=float(T))
+    return MeasuredLog(name, *arrays, quantized=quantized, sample_time=float(sample_time))
 
 
 def write_log_csv(path: str | Path, *, t, tau, theta_d, theta_l) -> None:

@@ -101,13 +101,13 @@ def profile_png(profile: Excitation, travel: PriorPlayback) -> bytes:
 
 def playing_text(scenario: Scenario, profile: Excitation, travel: PriorPlayback) -> str:
     """``PLAYING.md``: how to play the profile on the machine and what to record."""
-    T = scenario.control_period
+    sample_time = scenario.control_period
     s = scenario.excitation
     rows = "\n".join(f"| {seg.name} | {seg.start:.3f} | {seg.end:.3f} |" for seg in profile.segments)
     return f"""# Playing the identification excitation
 
 `excitation.csv` holds the motor torque `tau` (N m, at the drive disc) for every control
-period of {1e3 * T:g} ms: row `k` is the torque to hold from `t = k T` to `t = (k + 1) T`.
+period of {1e3 * sample_time:g} ms: row `k` is the torque to hold from `t = k T` to `t = (k + 1) T`.
 {profile.t.size} rows, {s.duration:g} s, peak {float(np.max(np.abs(profile.tau))):.3g} N m
 (torque limit {scenario.plant.torque_limit:g} N m).
 

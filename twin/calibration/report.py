@@ -105,7 +105,7 @@ def calibration_document(fit: CalibrationFit, *, source_log: str) -> dict:
     log = fit.log
     return {
         "source_log": str(source_log), "case": pmap.case,
-        "log": {"samples": len(log), "duration_s": float(log.t[-1]), "period_s": log.period,
+        "log": {"samples": len(log), "duration_s": float(log.t[-1]), "period_s": log.sample_time,
                 "quantized": log.quantized},
         "parameters": params,
         "correlation": {"names": list(pmap.names), "matrix": corr},

@@ -59,7 +59,8 @@ def run(args) -> int:
     settings = scenario.excitation
     check_band_covers(settings, {c.name: belt_mode(scenario.plant, c.J_d_star, c.J_l)[0]
                                  for c in scenario.box.vertices()})
-    profile = excitation_profile(settings, period=scenario.control_period, torque_limit=scenario.plant.torque_limit)
+    profile = excitation_profile(settings, sample_time=scenario.control_period,
+                                 torque_limit=scenario.plant.torque_limit)
     travel = prior_travel(scenario, profile)
     with atomic_run_folder(args.out) as run:
         run.write_scenario(scenario)

@@ -213,7 +213,7 @@ def run_twin_batch(*, scenario: Scenario, sims: Sequence[SimSpec],
                              ctrl=batch.bind("ctrl"), ids=twin_ids(models[0])))
     single = len(groups) == 1
     ctrl_law = BatchController.from_controllers([loops[e].controller(s.design) for s, e in zip(sims, per_sim)])
-    r, res, T, n = scenario.reference, loop.encoder_resolution, loop.sample_time, loop.samples
+    r, res, sample_time, n = scenario.reference, loop.encoder_resolution, loop.sample_time, loop.samples
     rec = np.empty((5, n + 1, M))
     failures: list[Failure | None] = [None] * M
     stopped = np.full(M, n + 1)  # first row not recorded
@@ -223,7 +223,7 @@ def run_twin_batch(*, scenario: Scenario, sims: Sequence[SimSpec],
     gathered = np.empty((4, M))  # theta_d, theta_l, omega_d, omega_l of every group (several groups)
 
     def fail(i: int, k: int, cause: str) -> None:
-        failures[i] = Failure(k * T, cause)
+        failures[i] = Failure(k * sample_time, cause)
         stopped[i] = k
         active[i] = False
         g, _ = where[i]
@@ -249,7 +249,7 @@ def run_twin_batch(*, scenario: Scenario, sims: Sequence[SimSpec],
                 elif abs(theta_l[i] - r) > RUNAWAY_ANGLE:
                     fail(i, k, f"load angle {theta_l[i]:.4g} rad, more than {RUNAWAY_ANGLE} rad off")
             if k % WARNING_CHECK_SAMPLES == 0 or k == n:
-                since = max(0, k - WARNING_CHECK_SAMPLES) * T
+                since = max(0, k - WARNING_CHECK_SAMPLES) * sample_time
                 for g in groups:
                     warned = active[g.index] & g.batch.warning[:, :, 1].any(axis=1)
                     for local in (np.flatnonzero(warned) if warned.any() else ()):
@@ -273,7 +273,7 @@ def run_twin_batch(*, scenario: Scenario, sims: Sequence[SimSpec],
                             fail(int(g.index[int(local)]), k + 1, f"MuJoCo error: {g.batch.error(int(local))}")
     for i in np.flatnonzero(stopped <= n):
         rec[:, stopped[i]:, i] = np.nan
-    t = np.arange(n + 1) * T
+    t = np.arange(n + 1) * sample_time
     return [BatchRun(label=s.label, t=t, theta_d=rec[0, :, i], theta_l=rec[1, :, i], omega_d=rec[2, :, i],
                      omega_l=rec[3, :, i], tau=rec[4, :, i], failure=failures[i])
             for i, s in enumerate(sims)]

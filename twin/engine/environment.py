@@ -156,13 +156,13 @@ def make_environment(*, scenario: Scenario, case: str | None = None, effects: Ef
         and for any parameter the twin refuses.
     """
     effects = scenario.effects if effects is None else effects
-    period = scenario.control_period if control_period is None else control_period
-    control_substeps(period, scenario.physics_timestep)
+    sample_time = scenario.control_period if control_period is None else control_period
+    control_substeps(sample_time, scenario.physics_timestep)
     if not effects.sampling:
-        period = scenario.physics_timestep
+        sample_time = scenario.physics_timestep
     twin = build_scenario_twin(scenario, case, effects=effects, scene=scene)
     physics = TwinPhysics.from_twin(twin)
     loop = LoopSettings.from_scenario(scenario, effects)  # the engine's loop: the same limit and encoder
     task = TrackingTask(reference=scenario.reference, torque_limit=loop.torque_limit,
                         encoder_resolution=loop.encoder_resolution, random=seed)
-    return control.Environment(physics, task, time_limit=scenario.duration, control_timestep=period)
+    return control.Environment(physics, task, time_limit=scenario.duration, control_timestep=sample_time)

@@ -56,11 +56,10 @@ class LoopSettings:
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, effects: Effects) -> "LoopSettings":
-        dt = scenario.physics_timestep
         substeps = scenario.control_substeps if effects.sampling else 1
-        T = dt * substeps
+        sample_time = scenario.physics_timestep * substeps
         return cls(
-            sample_time=T, substeps=substeps, samples=int(round(scenario.duration / T)),
+            sample_time=sample_time, substeps=substeps, samples=int(round(scenario.duration / sample_time)),
             torque_limit=scenario.plant.torque_limit if effects.torque_saturation else None,
             encoder_resolution=scenario.plant.encoder_resolution if effects.encoder_quantization else None,
             bristle_friction=(bristle_curves(scenario.plant)

@@ -1,6 +1,6 @@
 """The engine's open loop: the twin driven by a logged torque, read at the log's sample instants.
 
-Row ``k`` of a log is the state at ``t_k = k T`` and the torque held over
+Row ``k`` of a log is the state at ``t_k = k T`` (``T`` the control period) and the torque held over
 ``[t_k, t_k + T)`` (the run-folder convention). :func:`rollout_angles` steps
 one compiled twin per candidate with :func:`mujoco.rollout.rollout` (in C, on
 a thread per core), the torque held for ``T / physics_timestep`` physics

@@ -16,8 +16,8 @@ and velocities estimated from them; off: exact angles and velocities) and
 ``sampling`` (off: the controller runs at every physics step). The mechanism
 effects act on the twin only.
 
-Row ``k`` of the trajectory is the state at ``t_k = k T`` and the torque held
-over ``[t_k, t_k + T)``. A run that diverges (non-finite state, a MuJoCo
+Row ``k`` of the trajectory is the state at ``t_k = k T`` (``T`` the control
+period, the loop's ``sample_time``) and the torque held over ``[t_k, t_k + T)``. A run that diverges (non-finite state, a MuJoCo
 warning, a runaway angle) stops with :class:`~twin.errors.RunDiverged`, saying when and why.
 The plants are the engine's (:mod:`twin.engine.plants`), the loop settings
 :class:`~twin.engine.loop.LoopSettings`; :mod:`twin.engine.batch` steps many such runs
@@ -95,7 +95,7 @@ def _run(*, scenario: Scenario, design: Design, kind: PlantKind, case: InertiaCa
     body = open_plant(kind, scenario, case, effects)
     r, res, T, n = scenario.reference, loop.encoder_resolution, loop.sample_time, loop.samples
     substeps = loop.substeps
-    dt = T / substeps
+    physics_timestep = T / substeps
     rows = []
     for k in range(n + 1):
         theta_d, theta_l, omega_d, omega_l = body.state()
@@ -116,7 +116,7 @@ def _run(*, scenario: Scenario, design: Design, kind: PlantKind, case: InertiaCa
         elif watched and kind is PlantKind.TWIN:
             (applied, backlash_angle, f_d, f_l), step = body.hold_watched(tau, substeps)
             if step is not None:  # the state at this instant made MuJoCo warn (and reset)
-                raise RunDiverged(label=label, time=k * T + step * dt,
+                raise RunDiverged(label=label, time=k * T + step * physics_timestep,
                                   cause=f"{body.fault()}, first raised by the physics step at that time")
         else:
             applied, backlash_angle, f_d, f_l = body.hold(tau, substeps)
