@@ -240,7 +240,8 @@ def _check_number(name: str, value, *, positive: bool = True) -> float:
 
 def checked_problem(name: str, n_states: int, *, vertices, grid, dense_grid=(), sample_time, torque_limit,
                     reference, encoder_resolution) -> tuple[float, float, float, float]:
-    """The design problem's models (``n_states`` each) and numbers checked: ``(T, limit, reference, resolution)``."""
+    """The design problem's models (``n_states`` each) and numbers checked:
+    ``(sample_time, limit, reference, resolution)``."""
     if not vertices:
         raise SpecError("vertices", vertices, "at least one design-model vertex")
     for what, models in (("vertices", vertices), ("grid", grid), ("dense_grid", dense_grid)):
@@ -334,9 +335,10 @@ def lmi_design(*, name: str, spec: HinfSpec | LQSpec, design_spec: DesignSpec, f
             friction_free: Sequence[DesignModel] | None = None, strict: bool = True,
             certified: bool = True, dense_grid: Sequence[DesignModel] = ()) -> Design:
     names = (*RIGID_NAMES, *FRICTION_NAMES) if friction else RIGID_NAMES
-    T, limit, r, resolution = checked_problem(name, len(names), vertices=vertices, grid=grid, dense_grid=dense_grid,
-                                              sample_time=sample_time, torque_limit=torque_limit,
-                                              reference=reference, encoder_resolution=encoder_resolution)
+    sample_time, limit, r, resolution = checked_problem(name, len(names), vertices=vertices, grid=grid,
+                                                        dense_grid=dense_grid, sample_time=sample_time,
+                                                        torque_limit=torque_limit, reference=reference,
+                                                        encoder_resolution=encoder_resolution)
     poles = None
     if friction:
         if bristle_poles is None or len(tuple(bristle_poles)) != 2:
@@ -362,7 +364,7 @@ def lmi_design(*, name: str, spec: HinfSpec | LQSpec, design_spec: DesignSpec, f
     t0 = time.perf_counter()
     spec, output, sol = _synthesize_within_torque(
         name=name, spec=spec, design_spec=design_spec, vertices=servo, state_names=x_names,
-        sample_time=T, target=design_spec.torque_margin * limit, reference=r)
+        sample_time=sample_time, target=design_spec.torque_margin * limit, reference=r)
     if isinstance(spec, LQSpec):
         bound_name, gamma, cost = "cost_bound", None, sol.cost_bound
     else:
@@ -372,7 +374,7 @@ def lmi_design(*, name: str, spec: HinfSpec | LQSpec, design_spec: DesignSpec, f
     if dense_grid and (certified or spec.refine or spec.lyapunov != "common"):
         K, bound, record = apply_options(
             spec=spec, vertices=servo, dense=[servo_model(m) for m in dense_grid], output=output, K=sol.K,
-            bound=gamma if cost is None else cost, scaling=sol.scaling, sample_time=T,
+            bound=gamma if cost is None else cost, scaling=sol.scaling, sample_time=sample_time,
             fed_back=None if isinstance(spec, LQSpec) else fed_back_states(x_names, spec),
             margin=design_spec.lmi_margin, tolerance=design_spec.solver_tolerance, design=name,
             certified=certified, max_boxes=design_spec.partition_boxes)
@@ -384,7 +386,7 @@ def lmi_design(*, name: str, spec: HinfSpec | LQSpec, design_spec: DesignSpec, f
     d = 1.0 / np.sqrt(np.diag(sol.X))
     lyapunov_condition = float(np.linalg.cond(d[:, None] * sol.X * d[None, :]))  # X at unit diagonal
     designed = functools.partial(
-        Design, name=name, state_names=x_names, K=K, sample_time=T, bound_name=bound_name, gamma=gamma,
+        Design, name=name, state_names=x_names, K=K, sample_time=sample_time, bound_name=bound_name, gamma=gamma,
         cost_bound=cost, solver=sol.report, lmi_residual=sol.residual, synthesis_time=synthesis_time,
         vertices=servo, output=output, bristle_poles=poles,
         velocity_filter_time_constant=design_spec.velocity_filter_time_constant, spec=spec,
@@ -394,7 +396,7 @@ def lmi_design(*, name: str, spec: HinfSpec | LQSpec, design_spec: DesignSpec, f
         return designed(certificate=None)
     cert = certify(K=K, state_names=x_names, vertices=servo, grid=servo_grid, output=output,
                    bound_name=bound_name, bound=gamma if cost is None else cost, region=spec.region,
-                   sample_time=T, torque_limit=limit, reference=r, encoder_resolution=resolution,
+                   sample_time=sample_time, torque_limit=limit, reference=r, encoder_resolution=resolution,
                    bristle_poles=poles,
                    velocity_filter_time_constant=design_spec.velocity_filter_time_constant,
                    initial_covariance=getattr(spec, "initial_covariance", None),

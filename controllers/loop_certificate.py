@@ -315,8 +315,8 @@ def certify_realization(*, law_at: Callable[[tuple[float, float]], LinearRealiza
     """
     if not math.isfinite(min_decay_rate) or min_decay_rate < 0:
         raise SpecError("min_decay_rate", min_decay_rate, "a decay rate >= 0 (1/s)")
-    T = float(sample_time)
-    bound = math.exp(-min_decay_rate * T)
+    sample_time = float(sample_time)
+    bound = math.exp(-min_decay_rate * sample_time)
     checks, failures = [], []
     discrete = {}  # id(plant list) -> its points discretized once
     n_points = len(friction_free)
@@ -327,11 +327,11 @@ def certify_realization(*, law_at: Callable[[tuple[float, float]], LinearRealiza
         for friction, pool in ((True, plants[op.name]), (False, friction_free)):
             key = id(pool)
             if key not in discrete:
-                discrete[key] = [(p.name, discretize(p, T)) for p in pool]
+                discrete[key] = [(p.name, discretize(p, sample_time)) for p in pool]
             for delay in delays:
                 worst = (-1.0, "", 0)
                 for name, pd in discrete[key]:
-                    rho, k = deflated_spectral_radius(loop_matrix(pd, law, sample_time=T, delay=delay),
+                    rho, k = deflated_spectral_radius(loop_matrix(pd, law, sample_time=sample_time, delay=delay),
                                                       invariant_support(pd[0].shape[0], observer))
                     if not rho <= worst[0]:
                         worst = (rho, name, k)
@@ -345,6 +345,6 @@ def certify_realization(*, law_at: Callable[[tuple[float, float]], LinearRealiza
                                     f"> {bound:.6g} (decay {min_decay_rate:g} 1/s)")
     by_key = {(c.operating_point, c.delay, c.friction): c.ok for c in checks}
     relies = any(ok and not by_key[(op, d, False)] for (op, d, f), ok in by_key.items() if f)
-    return LoopCertificate(velocity=velocity, sample_time=T, min_decay_rate=float(min_decay_rate),
+    return LoopCertificate(velocity=velocity, sample_time=sample_time, min_decay_rate=float(min_decay_rate),
                            radius_bound=bound, points=n_points, checks=tuple(checks),
                            relies_on_friction=bool(relies), failures=tuple(failures))

@@ -259,17 +259,16 @@ def box_margins(law: LinearRealization, observer: str, operating_point: str,
     Every point is screened; the points within :data:`SCREEN_SLACK` of the
     smallest screened value of a margin are refined for that margin.
     """
-    T = sample_time
     loops, screens, unstable = {}, {}, []
     for p in plants:
-        pd = discretize(p, T)
+        pd = discretize(p, sample_time)
         support = invariant_support(pd[0].shape[0], observer)
-        rho, _ = deflated_spectral_radius(loop_matrix(pd, law, sample_time=T, delay=0), support)
+        rho, _ = deflated_spectral_radius(loop_matrix(pd, law, sample_time=sample_time, delay=0), support)
         if not rho < 1.0:
             unstable.append(p.name)
             continue
-        loops[p.name] = (pd, support, plant_input_loop(pd, law, T))
-        screens[p.name] = _screen(loops[p.name][2], T)
+        loops[p.name] = (pd, support, plant_input_loop(pd, law, sample_time))
+        screens[p.name] = _screen(loops[p.name][2], sample_time)
     if unstable:
         first = unstable[0]
         return BoxMargins(operating_point=operating_point, friction=friction, points=len(plants), disk_margin=0.0,
@@ -285,13 +284,14 @@ def box_margins(law: LinearRealization, observer: str, operating_point: str,
         return name, found[name]
 
     disk_at, (alpha, dgm, dpm, w_disk) = worst("disk_margin", _disk)
-    gain_at, (gain, w_gain) = worst("gain_margin", lambda L, s: _limiting(L, s, "phase", T))
-    delay_at, (delay, w_delay) = worst("delay_margin_samples", lambda L, s: _limiting(L, s, "gain", T))
+    gain_at, (gain, w_gain) = worst("gain_margin", lambda L, s: _limiting(L, s, "phase", sample_time))
+    delay_at, (delay, w_delay) = worst("delay_margin_samples", lambda L, s: _limiting(L, s, "gain", sample_time))
     pd, support, _ = loops[delay_at]
     below = math.ceil(delay) - 1 if math.isfinite(delay) else 0  # the largest whole number below the margin
     if below >= MAX_TESTED_DELAY:  # a crossover far below the control band: tested up to the cap
         below = MAX_TESTED_DELAY
-    tolerated = tolerated_delay(pd, law, sample_time=T, support=support, up_to=min(below + 1, MAX_TESTED_DELAY))
+    tolerated = tolerated_delay(pd, law, sample_time=sample_time, support=support,
+                                up_to=min(below + 1, MAX_TESTED_DELAY))
     return BoxMargins(operating_point=operating_point, friction=friction, points=len(plants), disk_margin=alpha,
                       disk_gain_margin_db=dgm, disk_phase_margin_deg=dpm, disk_frequency=w_disk,
                       disk_worst_point=disk_at, gain_margin=gain, gain_frequency=w_gain, gain_worst_point=gain_at,

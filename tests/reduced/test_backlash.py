@@ -79,7 +79,7 @@ def test_without_backlash_the_belt_is_engaged():
 
 
 @given(delta=stretches, alpha=gaps)
-def test_gap_position_is_minus_the_disturbance(delta, alpha):
+def test_backlash_angle_is_minus_the_disturbance(delta, alpha):
     """``backlash_angle = -d_alpha`` lies in ``[-alpha, alpha]`` (docs/model.md)."""
     pos = float(backlash_angle(delta, alpha))
     assert pos == -float(backlash_disturbance(delta, alpha))
