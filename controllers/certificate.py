@@ -59,10 +59,10 @@ class StepResponse:
 MAX_STEP_SAMPLES = 2_000_000
 
 
-def step_response(m: ServoModel, K: np.ndarray, *, reference: float, dt: float) -> StepResponse:
+def step_response(m: ServoModel, K: np.ndarray, *, reference: float, time_step: float) -> StepResponse:
     """The loop ``x_e' = (A_e + B2e K) x_e + B1e [0, r]`` from rest, ``u = K x_e``.
 
-    Simulated exactly (matrix exponential, step ``dt``) until ``8 / decay``
+    Simulated exactly (matrix exponential, step ``time_step``) until ``8 / decay``
     (``decay`` the slowest pole's rate), at most 120 s. Stability is checked
     first: an unstable loop is not simulated (``inf`` peak, horizon 0). Nor is
     one that needs more than :data:`MAX_STEP_SAMPLES` samples (a coarser step
@@ -75,14 +75,14 @@ def step_response(m: ServoModel, K: np.ndarray, *, reference: float, dt: float) 
     if not decay > 0:
         return StepResponse(math.inf, math.inf, math.inf, 0.0)
     horizon = min(max(8.0 / decay, 1.0), 120.0)
-    if not horizon / dt < MAX_STEP_SAMPLES:
+    if not horizon / time_step < MAX_STEP_SAMPLES:
         return StepResponse(math.inf, math.inf, math.inf, 0.0)
     n = A.shape[0]
     M = np.zeros((n + 1, n + 1))
     M[:n, :n] = A
     M[:n, n] = m.B1[:, -1] * reference
-    E = sla.expm(M * dt)
-    steps = int(math.ceil(horizon / dt)) + 1
+    E = sla.expm(M * time_step)
+    steps = int(math.ceil(horizon / time_step)) + 1
     block_len = 512
     X = np.zeros((n + 1, block_len))
     x = np.zeros(n + 1)
@@ -107,7 +107,7 @@ def step_response(m: ServoModel, K: np.ndarray, *, reference: float, dt: float) 
             last_out = done + int(out[-1]) + 1
         done += cnt
         X = Eb @ X
-    return StepResponse(peak_torque=peak, settling_time=last_out * dt,
+    return StepResponse(peak_torque=peak, settling_time=last_out * time_step,
                         overshoot_pct=100.0 * (overshoot - abs(reference)) / abs(reference),
                         horizon=horizon)
 
@@ -249,9 +249,9 @@ def certify(*, K: np.ndarray, state_names: Sequence[str], vertices: Sequence[Ser
                 c = np.zeros(M.shape[0])
                 c[1] = 1.0
                 qb = float(l1_norms(M, N, c).sum() * encoder_resolution)
-        dt = min(sample_time, 0.1 / max(float(mags.max()), 1e-9))
+        time_step = min(sample_time, 0.1 / max(float(mags.max()), 1e-9))
         sampled_stable = all(r < 1 for r in radii.values())  # else the step is not simulated
-        step = (step_response(m, K, reference=reference, dt=dt) if sampled_stable
+        step = (step_response(m, K, reference=reference, time_step=time_step) if sampled_stable
                 else StepResponse(math.inf, math.inf, math.inf, 0.0))
         return PointCertificate(
             name=name, max_real_part=float(ev.real.max()), max_pole_magnitude=float(mags.max()),

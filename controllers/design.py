@@ -47,7 +47,7 @@ from controllers.spec import DesignSpec, HinfSpec, LQSpec
 MAX_INPUT_WEIGHT_STEPS = 8  # re-solves allowed to bring the step's torque under the margin
 
 
-def _step_dt(m: ServoModel, K: np.ndarray, sample_time: float) -> float:
+def _response_time_step(m: ServoModel, K: np.ndarray, sample_time: float) -> float:
     """Step of the certificate's step response: the sample time, finer for fast poles."""
     fastest = float(np.abs(np.linalg.eigvals(m.A + m.B2 @ K)).max())
     return min(sample_time, 0.1 / max(fastest, 1e-9))
@@ -314,7 +314,7 @@ def _synthesize_within_torque(*, name: str, spec: HinfSpec | LQSpec, design_spec
         if step:
             output, sol = _synthesize(spec=spec, **kw)
         peak = max(step_response(m, sol.K, reference=reference,
-                                 dt=_step_dt(m, sol.K, sample_time)).peak_torque for m in vertices)
+                                 time_step=_response_time_step(m, sol.K, sample_time)).peak_torque for m in vertices)
         improved = best is None or peak < best[0]
         if improved:
             best = (peak, spec, output, sol)

@@ -121,9 +121,9 @@ def test_2_the_step_response_refuses_more_samples_than_its_limit_and_simulates_b
     K = np.zeros((1, 2))
     # horizon 8 s (slowest pole 1 1/s), dt = 0.1 / fastest pole
     fast = 1.5 * MAX_STEP_SAMPLES * 0.1 / 8.0
-    refused = step_response(_Loop(fast), K, reference=1.0, dt=0.1 / fast)
+    refused = step_response(_Loop(fast), K, reference=1.0, time_step=0.1 / fast)
     assert refused.horizon == 0.0 and math.isinf(refused.peak_torque)
-    ok = step_response(_Loop(100.0), K, reference=1.0, dt=1e-3)
+    ok = step_response(_Loop(100.0), K, reference=1.0, time_step=1e-3)
     assert ok.horizon == pytest.approx(8.0) and ok.peak_torque == 0.0
 
 

@@ -93,7 +93,7 @@ def test_step_response_matches_lsim(designs):
     d = ds["hinf_backlash"]
     m = d.vertices[2]
     K = d.K[None, :]
-    res = step_response(m, K, reference=reference, dt=2.5e-4)
+    res = step_response(m, K, reference=reference, time_step=2.5e-4)
     t = np.arange(0, 3.0, 2.5e-4)
     A = m.A + m.B2 @ K
     _, y, x = sig.lsim((A, m.B1[:, [1]], np.vstack([K, np.eye(5)[[1]]]), np.zeros((2, 1))),

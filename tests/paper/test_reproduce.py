@@ -11,7 +11,7 @@ from controllers.registry import controller_names, paper_names
 from twin.cli import main
 from twin.paper.figures import PAPER_FIGURES
 from twin.paper.reproduce import CASES_FIGURE, MISMATCH_FIGURE, reproduce
-from twin.plant.builder import gap_penetration_bound
+from twin.plant.builder import backlash_penetration_bound
 from twin.runs.folder import CONTROLLER_KEYS, VERTEX_KEYS, check_run_folder, read_metrics
 from twin.runs.trajectory import TRAJECTORY_COLUMNS, read_trajectory
 from twin.scenario import Scenario, load_scenario, save_scenario
@@ -166,7 +166,7 @@ def test_torque_within_the_limit_and_backlash_within_the_gap(run_dir):
         if "__twin__" in csv.name:
             impact = float(np.max(np.abs(traj.omega_d)) / tr.g_di + tr.g_il * np.max(np.abs(traj.omega_l)))
             # contact torque at the idler: at most twice the motor's, reflected (documented margin)
-            bound = gap_penetration_bound(plant=plant, impact_speed=impact, contact_torque=2 * limit * tr.g_di)
+            bound = backlash_penetration_bound(plant=plant, impact_speed=impact, contact_torque=2 * limit * tr.g_di)
             assert np.max(np.abs(traj.backlash_angle)) <= alpha + bound, csv.name
             assert np.max(np.abs(traj.backlash_angle)) > 0.9 * alpha, csv.name  # the gap was crossed
         else:

@@ -13,7 +13,7 @@ import pytest  # noqa: E402
 from support.sweeps import run_triangle_sweep  # noqa: E402
 
 from twin.errors import ParameterError  # noqa: E402
-from twin.plant.builder import BacklashModel, build_twin, gap_penetration_bound  # noqa: E402
+from twin.plant.builder import BacklashModel, build_twin, backlash_penetration_bound  # noqa: E402
 from twin.plant.physics import TwinPhysics  # noqa: E402
 from twin.scenario import Effects  # noqa: E402
 from twin.scenario.parameters import InertiaBox, PlantParams  # noqa: E402
@@ -73,7 +73,7 @@ def test_slow_sweep_shows_a_lost_motion_of_two_alpha(effects, case):
 @pytest.mark.parametrize("effects", [SLACK, RIGID_SLACK], ids=["compliant", "rigid"])
 def test_the_slack_stays_in_its_gap_within_the_documented_penetration(effects):
     s = sweep(effects)
-    bound = gap_penetration_bound(plant=PLANT, impact_speed=s.slack_speed, contact_torque=s.contact_torque)
+    bound = backlash_penetration_bound(plant=PLANT, impact_speed=s.slack_speed, contact_torque=s.contact_torque)
     assert s.overshoot <= bound
     assert bound < 0.01 * ALPHA  # slow sweep: the contact is hard on the gap's scale
 
@@ -100,7 +100,7 @@ def test_impacts_under_random_torque_stay_within_the_documented_penetration():
                 engaged_changes, side = engaged_changes + 1, now
     assert physics.warnings() == 0
     assert engaged_changes >= 4  # the gap was crossed back and forth: real impacts
-    bound = gap_penetration_bound(plant=PLANT, impact_speed=speed, contact_torque=contact)
+    bound = backlash_penetration_bound(plant=PLANT, impact_speed=speed, contact_torque=contact)
     assert overshoot / PLANT.transmission.g_il <= bound
 
 

@@ -85,15 +85,15 @@ def paper_figure(fig_spec: PaperFigure, trajectories: Mapping[tuple[str, str], o
     runs = sorted(trajectories.items())
     panels = list(fig_spec.columns)
     if fig_spec.number == 5:
-        panels.append("gap")
+        panels.append("mismatch")
     if fig_spec.number == 6:
         panels.append("zoom")
-    heights = [1.0 if p not in ("gap", "zoom") else 0.7 for p in panels]
+    heights = [1.0 if p not in ("mismatch", "zoom") else 0.7 for p in panels]
     fig, axes = plt.subplots(len(panels), 1, figsize=(9.5, 2.6 + 2.4 * sum(heights)), squeeze=False,
                              gridspec_kw={"height_ratios": heights}, layout="constrained")
     axes = axes[:, 0]
     for ax, panel in zip(axes, panels):
-        if panel == "gap":
+        if panel == "mismatch":
             for controller in controllers:
                 twin, reduced = trajectories.get((controller, "twin")), trajectories.get((controller, "reduced"))
                 if twin is not None and reduced is not None and len(twin.t) == len(reduced.t):

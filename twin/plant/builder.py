@@ -435,7 +435,7 @@ def build_scenario_twin(scenario, case_name: str | None = None, *, effects: Effe
                       timestep=scenario.physics_timestep, integrator=scenario.physics_integrator, scene=scene)
 
 
-def gap_penetration_bound(*, plant: PlantParams, impact_speed: float, contact_torque: float) -> float:
+def backlash_penetration_bound(*, plant: PlantParams, impact_speed: float, contact_torque: float) -> float:
     """Documented bound on how far the slack hinge passes its gap, in load-side rad.
 
     MuJoCo's soft limit with constant impedance ``d`` obeys, in the slack

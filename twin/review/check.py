@@ -87,9 +87,9 @@ def check_session(run_dir: str | Path) -> SessionCheck:
             problems.append(f"{where}: {len(values)} samples in the recording, {len(csv)} in the CSV")
             continue
         series += 1
-        dt = np.abs(t_ns - np.round(np.asarray(traj.t) * 1e9).astype(np.int64))
-        if dt.max(initial=0) > 1:
-            i = int(np.argmax(dt))
+        offset_ns = np.abs(t_ns - np.round(np.asarray(traj.t) * 1e9).astype(np.int64))
+        if offset_ns.max(initial=0) > 1:
+            i = int(np.argmax(offset_ns))
             problems.append(f"{where}: sample {i} at {t_ns[i] * 1e-9:.9g} s in the recording, "
                             f"{traj.t[i]:.9g} s in the CSV")
             continue

@@ -84,9 +84,9 @@ class ReducedOptions:
 MAX_RUN_STEPS = 1_000_000
 
 
-def _is_multiple(period: float, step: float) -> bool:
-    n = round(period / step)
-    return n >= 1 and math.isclose(n * step, period, rel_tol=1e-9, abs_tol=0.0)
+def _is_multiple(sample_time: float, step: float) -> bool:
+    n = round(sample_time / step)
+    return n >= 1 and math.isclose(n * step, sample_time, rel_tol=1e-9, abs_tol=0.0)
 
 
 @dataclass(frozen=True)
