@@ -73,7 +73,7 @@ def test_belt_stretches_are_the_tooth_ratio_kinematics(effects):
 
 def test_merged_idler_turns_at_the_drive_over_g_di_and_the_load_belt_spans_g_dl():
     twin = _twin(DEAD_ZONE)
-    assert twin.idler is IdlerModel.MERGED and twin.backlash is BacklashModel.DEAD_ZONE
+    assert twin.idler is IdlerModel.MERGED and twin.backlash_model is BacklashModel.DEAD_ZONE
     physics = TwinPhysics.from_twin(twin)
     m, d, ids = physics.mj_model, physics.mj_data, physics.ids
     d.qpos[ids.qpos_drive], d.qpos[ids.qpos_load] = 0.9, 0.1
@@ -127,7 +127,7 @@ def _linear_twin(model):
 def test_compliant_twin_linear_model_entry_by_entry():
     """Stiffness, damping and mass of [drive, idler, load] from the tooth ratios (rel 1e-9)."""
     twin = _twin(COMPLIANT_ENGAGED)
-    assert twin.idler is IdlerModel.COMPLIANT and twin.backlash is BacklashModel.ENGAGED
+    assert twin.idler is IdlerModel.COMPLIANT and twin.backlash_model is BacklashModel.ENGAGED
     physics = TwinPhysics.from_twin(twin)
     ids, m = physics.ids, physics.mj_model
     assert m.nv == 3

@@ -81,7 +81,7 @@ def test_the_slack_stays_in_its_gap_within_the_documented_penetration(effects):
 def test_impacts_under_random_torque_stay_within_the_documented_penetration():
     """Full twin, a new random torque within the limit every ms for 1 s: many impacts."""
     twin = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects(), timestep=H, scene=False)
-    assert twin.backlash is BacklashModel.SLACK_HINGE
+    assert twin.backlash_model is BacklashModel.SLACK_HINGE
     physics = TwinPhysics.from_twin(twin)
     m, d, ids = physics.mj_model, physics.mj_data, physics.ids
     gap = twin.idler_backlash
@@ -158,7 +158,7 @@ def test_no_torque_is_transmitted_inside_the_gap(effects):
         for _ in range(10):
             mujoco.mj_step(m, d)
             mujoco.mj_forward(m, d)  # forces of the state just reached
-            if twin.backlash is BacklashModel.SLACK_HINGE:
+            if twin.backlash_model is BacklashModel.SLACK_HINGE:
                 if abs(d.qpos[ids.qpos_slack]) < twin.idler_backlash:
                     inside += 1
                     limit = d.efc_type == mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT

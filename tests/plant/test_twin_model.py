@@ -160,7 +160,7 @@ def test_effects_select_the_mechanisms():
     n = Effects.none()
     def pair(**on):
         chosen = mechanism(dataclasses.replace(n, **on))
-        return chosen.idler, chosen.backlash
+        return chosen.idler, chosen.backlash_model
 
     assert pair() == (IdlerModel.MERGED, BacklashModel.ENGAGED)
     assert pair(**{f: True for f in PHYSICAL}) == (IdlerModel.COMPLIANT, BacklashModel.SLACK_HINGE)

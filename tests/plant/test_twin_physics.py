@@ -95,7 +95,7 @@ def test_backlash_angle_is_plus_alpha_when_the_drive_pushes_forward(name):
     p = stepped(MECHANISMS[name])
     alpha = PLANT.backlash
     assert p.backlash_angle() == pytest.approx(alpha, abs=0.02 * alpha)
-    if p.twin.backlash is BacklashModel.SLACK_HINGE:
+    if p.twin.backlash_model is BacklashModel.SLACK_HINGE:
         assert p.backlash_angle() == -p.data.qpos[p.ids.qpos_slack] / PLANT.transmission.g_il
     back = stepped(MECHANISMS[name], torque=-0.3)
     assert back.backlash_angle() == pytest.approx(-alpha, abs=0.02 * alpha)

@@ -78,7 +78,7 @@ class TrackingTask(control.Task):
         would start the belt stretched by up to ``K_L backlash``, a torque impulse
         beyond the load's breakaway friction).
         """
-        if physics.twin.backlash is BacklashModel.SLACK_HINGE:
+        if physics.twin.backlash_model is BacklashModel.SLACK_HINGE:
             idler_backlash = physics.twin.idler_backlash
             slack = self.random.uniform(-idler_backlash, idler_backlash)
             physics.data.qpos[physics.ids.qpos_slack] = slack

@@ -71,7 +71,7 @@ class TwinPlant:
         # views into mjData (fixed-size buffers: valid as long as the data lives)
         self._qpos, self._qvel, self._ctrl_buf = self.data.qpos, self.data.qvel, self.data.ctrl
         # the dead-zone twin's backlash angle is the load belt's length: a forward-pass quantity
-        self._backlash_angle_after_forward = twin.backlash is BacklashModel.DEAD_ZONE
+        self._backlash_angle_after_forward = twin.backlash_model is BacklashModel.DEAD_ZONE
 
     def state(self) -> tuple[float, float, float, float]:
         q, v = self._qpos, self._qvel

@@ -120,7 +120,7 @@ class TwinMechanism:
     """The idler and backlash mechanisms a set of effects selects."""
 
     idler: IdlerModel
-    backlash: BacklashModel
+    backlash_model: BacklashModel
 
 
 @dataclass(frozen=True, eq=False)
@@ -129,7 +129,7 @@ class TwinSpec:
 
     spec: mujoco.MjSpec
     idler: IdlerModel
-    backlash: BacklashModel
+    backlash_model: BacklashModel
 
 
 @dataclass(frozen=True, eq=False)
@@ -150,13 +150,13 @@ class TwinModel:
     effects: Effects
     timestep: float
     idler: IdlerModel
-    backlash: BacklashModel
+    backlash_model: BacklashModel
     integrator: Integrator = Integrator.IMPLICITFAST
 
     @property
     def idler_backlash(self) -> float:
         """Backlash half-width of the slack hinge at the idler, ``backlash g_il`` (rad); 0 without it."""
-        if self.backlash is not BacklashModel.SLACK_HINGE:
+        if self.backlash_model is not BacklashModel.SLACK_HINGE:
             return 0.0
         return self.plant.backlash * self.plant.transmission.g_il
 
@@ -183,18 +183,18 @@ def mechanism(effects: Effects) -> TwinMechanism:
     else:
         idler = IdlerModel.MERGED
     if not effects.physical_backlash:
-        backlash = BacklashModel.ENGAGED
+        backlash_model = BacklashModel.ENGAGED
     elif idler is IdlerModel.MERGED:
-        backlash = BacklashModel.DEAD_ZONE
+        backlash_model = BacklashModel.DEAD_ZONE
     else:
-        backlash = BacklashModel.SLACK_HINGE
-    if backlash is BacklashModel.DEAD_ZONE and effects.belt_damping:
+        backlash_model = BacklashModel.SLACK_HINGE
+    if backlash_model is BacklashModel.DEAD_ZONE and effects.belt_damping:
         raise ParameterError(
             "effects.belt_damping", True,
             "false when the backlash is the dead zone (effects.idler_inertia false, physical_backlash "
             "true): inside the gap the belt transmits nothing, and MuJoCo's tendon damper would act "
             "there too; turn idler_inertia on for the slack hinge, which carries the belt damping")
-    return TwinMechanism(idler, backlash)
+    return TwinMechanism(idler, backlash_model)
 
 
 def drive_body_inertia(plant: PlantParams, case: InertiaCase, idler: IdlerModel) -> float:
@@ -227,7 +227,7 @@ def _check(plant, case, effects, timestep, integrator) -> TwinMechanism:
     require_positive("case.J_d_star", case.J_d_star)
     require_positive("case.J_l", case.J_l)
     chosen = mechanism(effects)
-    idler, backlash = chosen.idler, chosen.backlash
+    idler, backlash_model = chosen.idler, chosen.backlash_model
     if not drive_body_inertia(plant, case, idler) > 0:
         raise ParameterError("case.J_d_star", case.J_d_star,
                              f"> J_p/g_di^2 = {plant.J_idler_reflected:.6g} (the idler reflected, eq. 6)")
@@ -238,7 +238,7 @@ def _check(plant, case, effects, timestep, integrator) -> TwinMechanism:
                                      "2 (MuJoCo's native LuGre has a Stribeck exponent of 2)")
     if effects.physical_backlash and not plant.backlash > 0:
         raise ParameterError("plant.backlash", plant.backlash, "> 0 when effects.physical_backlash is on")
-    stop = plant.backlash_timeconst if backlash is BacklashModel.SLACK_HINGE else None
+    stop = plant.backlash_timeconst if backlash_model is BacklashModel.SLACK_HINGE else None
     zeta = contact.dampratio(plant.backlash_restitution) if stop is not None else 1.0  # refuses a bad one
     check_step(timestep=timestep, integrator=integrator, stop_timeconst=stop, stop_dampratio=zeta,
                mode_frequency=drive_belt_frequency(plant, case, idler))
@@ -303,7 +303,7 @@ def twin_spec(*, plant: PlantParams, case: InertiaCase, effects: Effects, timest
         idler and backlash mechanisms it carries.
     """
     chosen = _check(plant, case, effects, timestep, integrator)
-    idler, backlash = chosen.idler, chosen.backlash
+    idler, backlash_model = chosen.idler, chosen.backlash_model
     tr = plant.transmission
     spec = mujoco.MjSpec.from_file(str(asset_path("scene.xml" if scene else "belt_drive.xml")))
     spec.compiler.degree = False
@@ -330,7 +330,7 @@ def twin_spec(*, plant: PlantParams, case: InertiaCase, effects: Effects, timest
     c_belt = plant.c_belt if effects.belt_damping else 0.0
     if idler is IdlerModel.MERGED:
         spec.delete(spec.tendon(DRIVE_BELT))
-        dead_band = plant.backlash if backlash is BacklashModel.DEAD_ZONE else 0.0
+        dead_band = plant.backlash if backlash_model is BacklashModel.DEAD_ZONE else 0.0
         _fixed_tendon(spec, LOAD_BELT, ((DRIVE_JOINT, 1.0 / tr.g_dl), (LOAD_JOINT, -1.0)),
                       stiffness=plant.K_L, damping=c_belt, springlength=(-dead_band, dead_band))
     else:
@@ -339,7 +339,7 @@ def twin_spec(*, plant: PlantParams, case: InertiaCase, effects: Effects, timest
                       stiffness=plant.K_drive_belt if compliant else 0.0,
                       damping=plant.c_drive_belt if compliant else 0.0, springlength=(0.0, 0.0))
         terms = [(IDLER_JOINT, 1.0 / tr.g_il), (LOAD_JOINT, -1.0)]
-        if backlash is BacklashModel.SLACK_HINGE:
+        if backlash_model is BacklashModel.SLACK_HINGE:
             terms.insert(1, (SLACK_JOINT, 1.0 / tr.g_il))
         _fixed_tendon(spec, LOAD_BELT, terms, stiffness=plant.K_L, damping=c_belt,
                       springlength=(0.0, 0.0))
@@ -354,7 +354,7 @@ def twin_spec(*, plant: PlantParams, case: InertiaCase, effects: Effects, timest
         spec.delete(spec.equality(RIGID_DRIVE_BELT))
 
     # The slack hinge, or none.
-    if backlash is BacklashModel.SLACK_HINGE:
+    if backlash_model is BacklashModel.SLACK_HINGE:
         slack = spec.joint(SLACK_JOINT)
         idler_backlash = plant.backlash * tr.g_il
         slack.range = [-idler_backlash, idler_backlash]
@@ -383,7 +383,7 @@ def twin_spec(*, plant: PlantParams, case: InertiaCase, effects: Effects, timest
     motor.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE if effects.torque_saturation \
         else mujoco.mjtLimited.mjLIMITED_FALSE
     motor.forcerange = [-plant.torque_limit, plant.torque_limit]
-    return TwinSpec(spec, idler, backlash)
+    return TwinSpec(spec, idler, backlash_model)
 
 
 def build_twin(*, plant: PlantParams, case: InertiaCase, effects: Effects, timestep: float,
@@ -419,7 +419,7 @@ def build_twin(*, plant: PlantParams, case: InertiaCase, effects: Effects, times
     edited = twin_spec(plant=plant, case=case, effects=effects, timestep=timestep, integrator=integrator,
                        scene=scene)
     return TwinModel(model=edited.spec.compile(), plant=plant, case=case, effects=effects,
-                     timestep=float(timestep), idler=edited.idler, backlash=edited.backlash,
+                     timestep=float(timestep), idler=edited.idler, backlash_model=edited.backlash_model,
                      integrator=integrator_of(integrator))
 
 

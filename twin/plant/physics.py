@@ -15,7 +15,7 @@ handles and the addresses::
 Sign conventions are those of the reduced model (docs/model.md): friction torques
 ``F_d``, ``F_l`` oppose the motion (``J w' = ... - F``), the belt torque ``T`` at
 the load drives it (``J_l w_l' = T - ...``), ``backlash_angle`` is the position
-inside the gap in load-side rad (``+alpha`` when the drive pushes the load forward).
+inside the backlash in load-side rad (``+backlash`` when the drive pushes the load forward).
 """
 
 from __future__ import annotations
@@ -206,14 +206,14 @@ class TwinPhysics(engine.Physics):
     def backlash_angle(self) -> float:
         """Position inside the gap, load side (rad): ``-slack / g_il`` for the slack hinge.
 
-        Includes the contact penetration (it may pass ``+-alpha`` by that much);
-        for the dead-zone twin ``clip(stretch, -alpha, alpha)`` as in the reduced
+        Includes the contact penetration (it may pass ``+-backlash`` by that much);
+        for the dead-zone twin ``clip(stretch, -backlash, backlash)`` as in the reduced
         model; 0 without backlash.
         """
-        backlash = self.twin.backlash
-        if backlash is BacklashModel.SLACK_HINGE:
+        backlash_model = self.twin.backlash_model
+        if backlash_model is BacklashModel.SLACK_HINGE:
             return -float(self.data.qpos[self.ids.qpos_slack]) / self._g_il
-        if backlash is BacklashModel.DEAD_ZONE:
+        if backlash_model is BacklashModel.DEAD_ZONE:
             lo, hi = self.model.tendon_lengthspring[self.ids.load_belt]
             return float(min(max(self.data.ten_length[self.ids.load_belt], lo), hi))
         return 0.0
