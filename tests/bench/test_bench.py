@@ -73,6 +73,8 @@ def test_quick_bench_exits_0_writes_the_json_and_prints_the_table(quick):
         assert line in proc.stdout
     for name in paper_names():
         assert f"synthesis {name}: first / repeated" in proc.stdout
+        row = next(line for line in proc.stdout.splitlines() if line.startswith(f"synthesis {name}: first"))
+        assert row.rstrip().endswith("LMI <= 0.3 s: n/a (quick)")  # the target judges the LMI, not the total
     assert f"wrote {out}" in proc.stdout
     paper_case = Scenario().box.paper_case().name
     assert f"twin closed loop, 0.2 s {paper_case} (2000 steps)" in proc.stdout  # the case that ran, by name

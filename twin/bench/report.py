@@ -101,7 +101,7 @@ def bench_table(report: BenchReport) -> str:
         rows.append((f"synthesis {s.controller}: first / repeated",
                      f"{s.first_s:.3f} s / {s.repeated_s:.3f} s (LMI {s.synthesis_s:.3f} s; "
                      f"margins {s.margins_s:.3f} s)",
-                     targets[f"synthesis_{s.controller}"]))
+                     "LMI " + targets[f"synthesis_{s.controller}"]))  # the target judges the LMI alone
         rows.append((f"refinement {s.controller} (with its certificate)",
                      f"{s.refinement_s:.3f} s (bound / true worst case {s.refined_tightness:.4f})",
                      targets[f"refinement_{s.controller}"]))
