@@ -29,6 +29,7 @@ the result does not depend on where they ran.
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import contextlib
 import dataclasses
 from dataclasses import dataclass
@@ -236,28 +237,40 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
         lmi = lmi_settings(scenario)  # the paper's LMI family, matched beside the refined one
         lmi_f = {} if lmi is None else {name: ex.submit(match_design, lmi, name) for name in paper_names()}
         progress.total += len(lmi_f)
-        matched = {}
-        for name in names:
-            matched[name] = matched_f[name].result()
-            progress.step(f"matched {name}: W_e = {matched[name].W_e:.4g}, twin peak "
-                          f"{matched[name].twin_peak:.3g} N m")
-        # the effort run at the paper's case is the matching's accepted twin run (the same loop)
-        runs_f = {(name, c.name, exact): ex.submit(case_run_task, scenario, matched[name].design, c, False, exact)
-                  for name in names for c in cases for exact in (True, False)
-                  if not (exact and c.name == paper.name)}
-        closed_f = {name: ex.submit(case_run_task, scenario, matched[name].design, paper, True, True)
-                    for name in names}
-        margins_f = {name: ex.submit(with_margins, scenario, matched[name].design) for name in names}
+        # Each design's runs follow its own matching, its front its own runs (the workers stay busy while
+        # the slower matchings finish); the results are keyed by design, so the order they finish in
+        # changes nothing but the progress lines. A design that cannot be matched is reported in the
+        # designs' order, whichever finished first.
+        matched, failed, order = {}, {}, []
+        runs_f, closed_f, margins_f = {}, {}, {}
+        by_future = {f: name for name, f in matched_f.items()}
+        for f in cf.as_completed(by_future):
+            name = by_future[f]
+            if f.exception() is not None:
+                failed[name] = f.exception()
+                continue
+            matched[name] = m = f.result()
+            order.append(name)
+            progress.step(f"matched {name}: W_e = {m.W_e:.4g}, twin peak {m.twin_peak:.3g} N m")
+            # the effort run at the paper's case is the matching's accepted twin run (the same loop)
+            runs_f.update({(name, c.name, exact): ex.submit(case_run_task, scenario, m.design, c, False, exact)
+                           for c in cases for exact in (True, False) if not (exact and c.name == paper.name)})
+            closed_f[name] = ex.submit(case_run_task, scenario, m.design, paper, True, True)
+            margins_f[name] = ex.submit(with_margins, scenario, m.design)
+        if failed:
+            raise failed[next(n for n in names if n in failed)]
         runs = {}
         effort_runs = {(name, paper.name): (matched[name].twin_trajectory, matched[name].twin_metrics)
                        for name in names}
-        for (name, case, exact), f in runs_f.items():
-            (effort_runs if exact else runs)[(name, case)] = f.result()
-            progress.step(f"{name} on the twin at {case}" + (", exact angles" if exact else ""))
-        worst = {name: max(vertices, key=lambda c: effort_runs[(name, c.name)][1].iae) for name in names}
-        front_f = {name: [ex.submit(front_point_task, scenario, name, W, matched[name].W_e, (paper, worst[name]))
-                          for W in front_weights(scenario, matched[name].W_e) if W != matched[name].W_e]
-                   for name in names}
+        worst, front_f = {}, {}
+        for name in order:
+            for (n, case, exact), f in runs_f.items():
+                if n == name:
+                    (effort_runs if exact else runs)[(name, case)] = f.result()
+                    progress.step(f"{name} on the twin at {case}" + (", exact angles" if exact else ""))
+            worst[name] = max(vertices, key=lambda c: effort_runs[(name, c.name)][1].iae)
+            front_f[name] = [ex.submit(front_point_task, scenario, name, W, matched[name].W_e, (paper, worst[name]))
+                             for W in front_weights(scenario, matched[name].W_e) if W != matched[name].W_e]
         backlash = {}
         for name in names:
             gap_traj, gap_m = effort_runs[(name, paper.name)]
