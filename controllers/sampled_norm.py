@@ -1,9 +1,11 @@
 """The H-infinity norm of a design's performance channel in the sampled loop: discrete time, exactly.
 
-The synthesis and the refinement optimize the continuous-time design model's
-norm ``||T_zw||_inf`` of ``(A + B2 K, B1, C2 + D2 K)``; the loop that runs is
-sampled. This module gives the same channel in that loop, at every point of
-the box, so that the gap is visible in numbers:
+The LMI synthesis bounds the continuous-time design model's norm
+``||T_zw||_inf`` of ``(A + B2 K, B1, C2 + D2 K)``; the loop that runs is
+sampled (the refinement minimizes that loop's norm by default:
+:mod:`controllers.sampled_objective`). This module gives the same channel in
+that loop, at every point of the box, without and with a computation delay,
+so that the gap is visible in numbers:
 
 - the design model (plant and tracking integrator) under a zero-order hold
   of period ``T`` (:func:`controllers.lti.zoh`), the exogenous input

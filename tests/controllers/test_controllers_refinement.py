@@ -179,3 +179,26 @@ def test_cross_objective_table_scores_each_gain_on_each_objective(common):
     six = embed_gain([1.0, 2.0, 3.0], ("theta_d", "omega_d", "int_e"), ("theta_d", "omega_d", "z_d", "int_e"))
     np.testing.assert_array_equal(six, [[1.0, 2.0, 0.0, 3.0]])
 
+
+
+def test_a_sub_box_never_certifies_more_than_its_parent(monkeypatch):
+    """A sub-box solved less accurately than its parent keeps the parent's bound (it holds on the sub-box).
+
+    The analyses are stubbed by the box they are given: the whole box certifies 2.0, its lower-left
+    quarter comes out at 3.0 (as a retry with a wider margin can), the other quarters at 1.0.
+    """
+    import types
+
+    import controllers.vertex_lmi as vl
+
+    monkeypatch.setattr(vl, "sub_box", lambda vertices, lo, hi: (tuple(lo), tuple(hi)))
+    monkeypatch.setattr(vl, "Problem", types.SimpleNamespace(scaled=lambda vertices, **_: vertices))
+
+    def analyse(box, K, **_):
+        lo, hi = box
+        bound = 2.0 if hi == (1.0, 1.0) and lo == (0.0, 0.0) else (3.0 if lo == (0.0, 0.0) else 1.0)
+        return types.SimpleNamespace(bound=bound, residual=-1e-8)
+
+    monkeypatch.setattr(vl, "analyse", analyse)
+    bound, _, boxes = vl.box_analysis([], np.zeros((1, 2)), goal=1.5, max_boxes=5, margin=1e-6, tolerance=1e-7)
+    assert boxes == 5 and bound == 2.0  # not 3.0: the parent's certificate covers its quarter

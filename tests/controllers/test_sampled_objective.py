@@ -55,7 +55,7 @@ def test_the_held_loops_lq_cost_equals_a_simulation_of_it():
     assert value == pytest.approx(_simulated_cost(T), rel=1e-6)
     continuous = lq_cost(MODEL.A + MODEL.B2 @ K, (OUTPUT.C2 + OUTPUT.D2 @ K).T @ (OUTPUT.C2 + OUTPUT.D2 @ K),
                          COVARIANCE)
-    assert abs(value / continuous - 1) > 0.03  # sampling at 10 ms changes the cost by 4.7 %: the test sees it
+    assert abs(value / continuous - 1) > 0.03  # sampling at 10 ms raises the cost by 5.2 %: the test sees it
     fine = sampled_lq_value_and_gradient(HeldPoint.of(MODEL, OUTPUT, 1e-5), K, COVARIANCE)[0]
     assert fine == pytest.approx(continuous, rel=1e-3)
 

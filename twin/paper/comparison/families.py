@@ -10,9 +10,10 @@ case. Claim 1 is judged on the LMI family too, for comparison only: the
 verdicts are the refined family's.
 
 :func:`sampled_norms` puts beside each H-infinity design the true worst case of
-its performance channel in the sampled loop (:mod:`controllers.sampled_norm`):
-the synthesis and the refinement optimize the continuous-time design model's
-norm, the loop that runs is sampled at the control period.
+its performance channel in the sampled loop (:mod:`controllers.sampled_norm`),
+without and with a one-sample delay, beside the continuous-time design model's
+(what the LMI bound is about; the refinement minimizes the sampled loop's by
+default, ``objective_loop``).
 """
 
 from __future__ import annotations
