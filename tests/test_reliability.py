@@ -321,8 +321,8 @@ def test_7_a_checkpoint_record_of_the_wrong_shape_is_dropped_not_fatal(tmp_path)
 
     cp = Checkpoint(tmp_path / ".x.resume", "f" * 64)
     cp.start({})
-    pair = {"controller": "hinf", "case": "vertex2", "status": "compared", "max_gap_rad": 1e-4,
-            "rms_gap_rad": 5e-5, "twin_failure": None, "reduced_failure": None}
+    pair = {"controller": "hinf", "case": "vertex2", "status": "compared", "max_mismatch_rad": 1e-4,
+            "rms_mismatch_rad": 5e-5, "twin_failure": None, "reduced_failure": None}
     cp.append("consistency/hinf/vertex1", "garbage")
     cp.append("consistency/hinf/vertex2", pair)
     cp.append("mc/3", {"index": 4, "controllers": {}})

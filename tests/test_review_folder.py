@@ -73,12 +73,12 @@ def make_run_folder(root: Path, *, cases=("vertex1", "vertex4"), controllers=("h
         for controller in controllers:
             kp, kd = GAINS[controller]
             for case in cases:
-                for plant, dead_zone in (("twin", False), ("reduced", True)):
-                    every = 5 if (plant == "reduced" and case == offset_grid_case) else 10
+                for plant_kind, dead_zone in (("twin", False), ("reduced", True)):
+                    every = 5 if (plant_kind == "reduced" and case == offset_grid_case) else 10
                     traj = simulate(scenario, case=case, dead_zone=dead_zone, kp=kp, kd=kd,
                                     duration=duration, dt=1e-4, every=every)
-                    w.write_trajectory(traj, controller=controller, plant=plant, case=case)
-                    metrics[RunKey(controller, plant, case)] = trajectory_metrics(traj)
+                    w.write_trajectory(traj, controller=controller, plant_kind=plant_kind, case=case)
+                    metrics[RunKey(controller, plant_kind, case)] = trajectory_metrics(traj)
         w.write_metrics(metrics)
         w.write_text("report.md", "# Report\n\nSynthetic run for the review tests.\n")
         w.write_figure("fig5_load_angle.png", _tiny_png())
@@ -109,7 +109,7 @@ def test_fixture_follows_the_run_folder_contract(tmp_path):
     for f in (run / "trajectories").iterdir():
         traj = read_trajectory(f)
         assert f.read_text().splitlines()[0] == ",".join(TRAJECTORY_COLUMNS)
-        # the backlash angle stays in the gap [-alpha, alpha] (load side)
+        # the backlash angle stays in the backlash [-alpha, alpha] (load side)
         assert np.max(np.abs(traj.backlash_angle)) <= 0.021 + 1e-15
     twin = read_trajectory(run / "trajectories" / "hinf__twin__vertex1.csv")
     reduced = read_trajectory(run / "trajectories" / "hinf__reduced__vertex4.csv")

@@ -151,9 +151,9 @@ def test_raw_stepping_replays_the_closed_loop_bit_for_bit():
     scenario = dataclasses.replace(Scenario(), duration=0.1)
     design = design_one(scenario, "hinf")
     case = scenario.box.paper_case()
-    trajectory = run_closed_loop(scenario=scenario, design=design, plant="twin", case=case)
+    trajectory = run_closed_loop(scenario=scenario, design=design, plant_kind="twin", case=case)
     twin = build_twin(plant=scenario.plant, case=case, effects=scenario.effects,
-                      timestep=scenario.physics_timestep, scene=False)
+                      physics_timestep=scenario.physics_timestep, scene=False)
     ids = twin_ids(twin.model)
     substeps = LoopSettings.from_scenario(scenario, scenario.effects).substeps
     torques = trajectory.tau[:-1].tolist()

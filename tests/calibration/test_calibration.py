@@ -259,7 +259,7 @@ def closed_loop_log(tmp_path_factory):
     root = tmp_path_factory.mktemp("closed_loop")
     prior = dataclasses.replace(scenario_from_dict(tomllib.loads(PRIOR)), duration=0.8)
     truth = _moved(prior, {"K_L": 1.15, "c_l": 0.8})
-    run = run_closed_loop(scenario=truth, design=design_one(prior, "robust_lq"), plant="twin",
+    run = run_closed_loop(scenario=truth, design=design_one(prior, "robust_lq"), plant_kind="twin",
                           case=truth.box.paper_case())
     q, rng = prior.plant.encoder_resolution, np.random.default_rng(1)
     cols = run.columns()
@@ -285,7 +285,7 @@ def test_closed_loop_log_calibrates_and_flags_what_it_does_not_identify(closed_l
         p = doc["parameters"][name]
         assert p["identified"] and p["estimate"] == pytest.approx(_value(truth, name), rel=0.03)
         assert p["interval_95"][0] <= _value(truth, name) <= p["interval_95"][1]
-    # a step never turns back through the gap: where in it the run started and its width trade off
+    # a step never turns back through the backlash: where in it the run started and its width trade off
     backlash = doc["parameters"]["backlash"]
     assert not backlash["identified"]
     assert backlash["relative_half_width"] is None or backlash["relative_half_width"] > 0.1

@@ -41,12 +41,12 @@ def test_a_statespace_controller_runs_on_both_plants_and_round_trips_bit_for_bit
     for m in ("A", "B", "C", "D"):
         assert getattr(back.law, m).tobytes() == getattr(mine.law, m).tobytes()
     assert back.law.inputs == mine.law.inputs and back.loop_certificate.to_dict() == mine.loop_certificate.to_dict()
-    for plant in ("twin", "reduced"):
-        a = run_closed_loop(scenario=SHORT, design=mine, plant=plant, case=CASE)
-        b = run_closed_loop(scenario=SHORT, design=back, plant=plant, case=CASE)
+    for plant_kind in ("twin", "reduced"):
+        a = run_closed_loop(scenario=SHORT, design=mine, plant_kind=plant_kind, case=CASE)
+        b = run_closed_loop(scenario=SHORT, design=back, plant_kind=plant_kind, case=CASE)
         np.testing.assert_array_equal(a.as_array(), b.as_array())
         m = trajectory_metrics(a)
-        assert abs(a.theta_l[-1] - SHORT.reference) < 0.01 * SHORT.reference and m.peak_torque_nm <= 0.5, plant
+        assert abs(a.theta_l[-1] - SHORT.reference) < 0.01 * SHORT.reference and m.peak_torque_nm <= 0.5, plant_kind
     assert back.to_statespace().A.tobytes() == mine.law.A.tobytes()
 
 

@@ -61,7 +61,7 @@ def test_linear_reduced_loop_equals_the_matrix_exponential(designs, name):
     scenario = dataclasses.replace(SHORT, reduced=ReducedOptions(dead_zone=False, lugre=LuGreMode.OFF))
     effects = dataclasses.replace(Effects(), torque_saturation=False, encoder_quantization=False)
     case = scenario.box.paper_case()
-    traj = run_closed_loop(scenario=scenario, design=designs[name], plant="reduced", case=case,
+    traj = run_closed_loop(scenario=scenario, design=designs[name], plant_kind="reduced", case=case,
                            effects=effects)
     expected = analytic_sampled_loop(scenario, designs[name], case)
     assert traj.theta_l.shape == expected.shape
@@ -70,7 +70,7 @@ def test_linear_reduced_loop_equals_the_matrix_exponential(designs, name):
 
 
 def test_trajectory_has_the_contract_columns_at_the_control_instants(designs):
-    traj = run_closed_loop(scenario=SHORT, design=designs["robust_lq"], plant="twin",
+    traj = run_closed_loop(scenario=SHORT, design=designs["robust_lq"], plant_kind="twin",
                            case=SHORT.box.paper_case())
     assert tuple(traj.columns()) == TRAJECTORY_COLUMNS
     np.testing.assert_allclose(np.diff(traj.t), SHORT.control_period, rtol=1e-9)
@@ -79,15 +79,15 @@ def test_trajectory_has_the_contract_columns_at_the_control_instants(designs):
 
 
 def test_same_scenario_same_numbers(designs):
-    runs = [run_closed_loop(scenario=SHORT, design=designs["robust_lq"], plant=p,
+    runs = [run_closed_loop(scenario=SHORT, design=designs["robust_lq"], plant_kind=p,
                             case=SHORT.box.case("vertex4")) for p in ("twin", "twin", "reduced", "reduced")]
     assert runs[0].equals(runs[1]) and runs[2].equals(runs[3])
 
 
 def test_torque_never_exceeds_the_limit_when_saturating(designs):
     hard = dataclasses.replace(SHORT, reference=20.0)  # a step the limit must cut
-    for plant in ("twin", "reduced"):
-        traj = run_closed_loop(scenario=hard, design=designs["robust_lq"], plant=plant,
+    for plant_kind in ("twin", "reduced"):
+        traj = run_closed_loop(scenario=hard, design=designs["robust_lq"], plant_kind=plant_kind,
                                case=hard.box.paper_case())
         limit = hard.plant.torque_limit
         assert np.max(np.abs(traj.tau)) <= limit * (1 + 1e-12)
@@ -113,7 +113,7 @@ def test_a_runaway_is_stopped_with_when_and_why(designs):
     bad = dataclasses.replace(designs["robust_lq"], K=-np.asarray(designs["robust_lq"].K))
     scenario = dataclasses.replace(SHORT, duration=5.0)
     with pytest.raises(RunDiverged) as info:
-        run_closed_loop(scenario=scenario, design=bad, plant="reduced", case=scenario.box.paper_case(),
+        run_closed_loop(scenario=scenario, design=bad, plant_kind="reduced", case=scenario.box.paper_case(),
                         effects=dataclasses.replace(Effects(), torque_saturation=False))
     err = info.value
     assert 0 < err.time < 5.0
@@ -123,8 +123,8 @@ def test_a_runaway_is_stopped_with_when_and_why(designs):
 def test_unknown_plant_is_refused(designs):
     from twin.errors import ParameterError
 
-    with pytest.raises(ParameterError, match="plant = 'bogus': expected one of twin, reduced"):
-        run_closed_loop(scenario=SHORT, design=designs["robust_lq"], plant="bogus",
+    with pytest.raises(ParameterError, match="plant_kind = 'bogus': expected one of twin, reduced"):
+        run_closed_loop(scenario=SHORT, design=designs["robust_lq"], plant_kind="bogus",
                         case=SHORT.box.paper_case())
 
 
@@ -142,7 +142,7 @@ def test_the_lugre_bristle_observer_settles_hinf_where_the_paper_filter_limit_cy
     for observer in ("lugre", "linear"):
         scenario = Scenario(design=DesignSpec(bristle_observer=observer))
         design = design_one(scenario, "hinf")
-        traj = run_closed_loop(scenario=scenario, design=design, plant="reduced", case=scenario.box.paper_case())
+        traj = run_closed_loop(scenario=scenario, design=design, plant_kind="reduced", case=scenario.box.paper_case())
         results[observer] = trajectory_metrics(traj)
     assert results["lugre"].settled and results["lugre"].overshoot_pct < 2.0
     assert not results["linear"].settled and results["linear"].limit_cycle_pp_rad > 1.0

@@ -104,7 +104,7 @@ def test_twin_batch_is_run_closed_loop_bit_for_bit(designs, effects):
     runs = run_twin_batch(scenario=SHORT, sims=sims, effects=effects if isinstance(effects, Effects) else per_sim)
     for sim, run, e in zip(sims, runs, per_sim):
         traj = run_closed_loop(scenario=dataclasses.replace(SHORT, plant=sim.plant), design=sim.design,
-                               plant="twin", case=sim.case, effects=e)
+                               plant_kind="twin", case=sim.case, effects=e)
         assert run.ok
         np.testing.assert_array_equal(run.theta_l, traj.theta_l)
         np.testing.assert_array_equal(run.theta_d, traj.theta_d)
@@ -121,11 +121,11 @@ def test_a_diverging_simulation_fails_like_the_scalar_loop_and_the_others_go_on(
             SimSpec(plant=stiff, case=case, design=d, label="stiff")]
     ok, bad = run_twin_batch(scenario=SHORT, sims=sims)
     with pytest.raises(RunDiverged) as info:
-        run_closed_loop(scenario=dataclasses.replace(SHORT, plant=stiff), design=d, plant="twin", case=case)
+        run_closed_loop(scenario=dataclasses.replace(SHORT, plant=stiff), design=d, plant_kind="twin", case=case)
     assert bad.failure is not None and ok.failure is None
     assert (bad.failure.time, bad.failure.cause) == (info.value.time, info.value.cause)
     assert "MuJoCo warning" in bad.failure.cause
-    np.testing.assert_array_equal(ok.theta_l, run_closed_loop(scenario=SHORT, design=d, plant="twin",
+    np.testing.assert_array_equal(ok.theta_l, run_closed_loop(scenario=SHORT, design=d, plant_kind="twin",
                                                               case=case).theta_l)
 
 
@@ -137,7 +137,7 @@ def test_linear_prediction_is_the_reduced_model_run(designs):
         runs = predict_batch(scenario=scenario, sims=sims, record_every=stride)  # ideal loop: T = h
         for sim, run in zip(sims, runs):
             sc = consistent_reduced_scenario(dataclasses.replace(scenario, plant=sim.plant))
-            traj = run_closed_loop(scenario=sc, design=sim.design, plant="reduced", case=sim.case,
+            traj = run_closed_loop(scenario=sc, design=sim.design, plant_kind="reduced", case=sim.case,
                                    effects=Effects.none())
             assert run.ok
             np.testing.assert_allclose(run.theta_l, traj.theta_l[::stride], rtol=0, atol=1e-10)
@@ -155,7 +155,7 @@ def test_prediction_under_the_twins_loop_is_the_reduced_model_run(designs, loop)
     runs = predict_batch(scenario=scenario, sims=sims, effects=effects)
     saturated = False
     for sim, run in zip(sims, runs):
-        traj = run_closed_loop(scenario=consistent_reduced_scenario(scenario), design=sim.design, plant="reduced",
+        traj = run_closed_loop(scenario=consistent_reduced_scenario(scenario), design=sim.design, plant_kind="reduced",
                                case=sim.case, effects=effects)
         np.testing.assert_allclose(run.theta_l, traj.theta_l, rtol=0, atol=1e-10)
         saturated |= bool(np.max(np.abs(traj.tau)) == scenario.plant.torque_limit)
@@ -169,7 +169,7 @@ def test_twin_batch_at_the_monte_carlo_step_is_run_closed_loop_bit_for_bit(desig
     sims = _sims(designs, mc)[:4]
     for sim, run in zip(sims, run_twin_batch(scenario=mc, sims=sims)):
         traj = run_closed_loop(scenario=dataclasses.replace(mc, plant=sim.plant), design=sim.design,
-                               plant="twin", case=sim.case)
+                               plant_kind="twin", case=sim.case)
         np.testing.assert_array_equal(run.theta_l, traj.theta_l)
         np.testing.assert_array_equal(run.tau, traj.tau)
 

@@ -67,7 +67,7 @@ def test_the_same_seed_gives_the_same_episode():
         runs.append(np.array([o["encoders"] for o in obs]))
         runs[-1] = (runs[-1], env.physics.design_state())
     assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
-    assert not np.array_equal(runs[0][1], runs[2][1])  # another start inside the gap
+    assert not np.array_equal(runs[0][1], runs[2][1])  # another start inside the backlash
 
 
 def test_a_control_period_off_the_timestep_grid_is_refused():

@@ -47,7 +47,7 @@ def test_matched_designs_peak_at_the_budget_on_the_twin(doc, folder):
     assert doc["budget_nm"] == pytest.approx(budget, rel=1e-12)
     for name, d in doc["designs"].items():
         assert d["twin_peak_torque_nm"] == pytest.approx(budget, rel=0.03), name
-        twin_runs = [e for e in d["tuning"] if e["plant"] == "twin"]
+        twin_runs = [e for e in d["tuning"] if e["plant_kind"] == "twin"]
         assert twin_runs[-1]["W_e"] == d["W_e"] or any(e["W_e"] == d["W_e"] for e in twin_runs)
         assert d["spec"]["W_e"] == d["W_e"]
         # every other weight is common to the three designs
@@ -109,12 +109,12 @@ def test_comparison_json_contract(doc, folder):
     assert doc["paper_case"] == SMALL.box.paper_case().name
     vertices = {c.name for c in SMALL.box.vertices()}
     for name, d in doc["designs"].items():
-        assert set(d) >= {"W_e", "twin_peak_torque_nm", "worst_vertex", "metrics", "backlash", "certificate"}
+        assert set(d) >= {"W_e", "twin_peak_torque_nm", "worst_vertex", "metrics", "backlash_sensitivity", "certificate"}
         assert d["worst_vertex"] in vertices
         for where in ("paper_case", "worst_vertex"):
             assert list(d["metrics"][where]) == list(METRIC_KEYS)
-        b = d["backlash"]
-        assert b["iae_increase"] == pytest.approx(b["iae_with_gap"] - b["iae_gap_closed"], rel=1e-12)
+        b = d["backlash_sensitivity"]
+        assert b["iae_increase"] == pytest.approx(b["iae_with_backlash"] - b["iae_backlash_closed"], rel=1e-12)
         # the RMS deviation, recomputed from the stored trajectory and a gap-closed rerun would repeat
         # the study; its bound is: no more than the largest deviation
         assert 0 <= b["rms_deviation_rad"] <= b["max_deviation_rad"]
@@ -123,7 +123,7 @@ def test_comparison_json_contract(doc, folder):
             assert p["certified"] == (p["status"] == "certified")
             assert (p["reason"] is None) == p["certified"]
     for v in doc["verdicts"]:
-        assert set(v) >= {"claim", "controller", "plant", "case", "definition", "holds", "measured", "evidence"}
+        assert set(v) >= {"claim", "controller", "plant_kind", "case", "definition", "holds", "measured", "evidence"}
     assert (folder / "figures" / "front_iae_torque.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     report = (folder / "report.md").read_text()
     assert "## Fair comparison" in report
@@ -171,7 +171,7 @@ def test_the_refined_designs_are_compared_tight_and_beside_the_lmi_family(doc, f
     for name, e in lmi["designs"].items():
         assert not e["synthesis"]["refined"]
         assert abs(e["twin_peak_torque_nm"] / doc["budget_nm"] - 1) <= SMALL.comparison.acceptance
-        assert e["tuning"][-1]["plant"] == "twin"
+        assert e["tuning"][-1]["plant_kind"] == "twin"
     assert "Both synthesis families at equal effort" in report and "LMI (common X)" in report
     assert isinstance(lmi["claim_1"]["holds"], bool)
 
@@ -351,15 +351,15 @@ def test_the_compare_summary_shows_both_peaks(doc, folder):
     assert any(ln.split()[:1] == ["effort/"] for ln in lines)  # the effort runs' folder is listed
 
 
-def test_the_gap_closed_reference_run_differs_from_the_run_with_the_gap(doc):
+def test_the_backlash_closed_reference_run_differs_from_the_run_with_the_gap(doc):
     """The backlash cost's reference (the same twin, exact angles, slack hinge engaged) really closes the gap:
     its load angle departs from the run with the gap by more than half the gap's half-width, and its IAE
     differs (a reference run computed against itself would give zeros here)."""
     alpha = SMALL.plant.backlash
     for name, d in doc["designs"].items():
-        b = d["backlash"]
+        b = d["backlash_sensitivity"]
         assert b["max_deviation_rad"] > 0.5 * alpha, (name, b)
-        assert b["rms_deviation_rad"] > 0 and b["iae_gap_closed"] != b["iae_with_gap"], (name, b)
+        assert b["rms_deviation_rad"] > 0 and b["iae_backlash_closed"] != b["iae_with_backlash"], (name, b)
 
 
 def test_the_pid_baseline_is_matched_certified_on_the_front_and_measured_against(doc, folder):

@@ -132,8 +132,8 @@ def test_compares_backlash_iae_cell_carries_its_own_sign(run_dir):
 
     run_dir, _ = run_dir
     doc = json.loads((run_dir / "comparison.json").read_text())
-    doc["designs"]["hinf"]["backlash"]["iae_increase_pct"] = -0.1
-    doc["designs"]["robust_lq"]["backlash"]["iae_increase_pct"] = 2.0
+    doc["designs"]["hinf"]["backlash_sensitivity"]["iae_increase_pct"] = -0.1
+    doc["designs"]["robust_lq"]["backlash_sensitivity"]["iae_increase_pct"] = 2.0
     rows = {r[0]: r for r in compare_summary(doc, folder=run_dir, seconds=1.0).table.rows}
     assert rows["hinf"][7] == "-0.1 %" and rows["robust_lq"][7] == "+2.0 %"
 

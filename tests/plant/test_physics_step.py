@@ -5,7 +5,7 @@ one controller at one case, against the same kind of reference: the
 Richardson extrapolation ``2 y(h/2) - y(h)`` of RK4 runs at 2.5e-5 s (its
 halving changes the load angle by 1.9e-7 rad on this run, measured by the
 study), exact angles, every physical effect on, 2.5 s (the largest error is
-at the gap crossing, t = 2.23 s).
+at the backlash crossing, t = 2.23 s).
 """
 
 from __future__ import annotations
@@ -91,20 +91,20 @@ def _build(plant=PlantParams(), **kw):
 def test_a_step_that_cannot_resolve_the_stop_is_refused(integrator, step, bound):
     """The critically damped 0.5 ms stop: h <= tc/2 with either integrator (RK4 at h = tc: restitution 0.24)."""
     with pytest.raises(ParameterError) as info:
-        _build(timestep=step, integrator=integrator)
+        _build(physics_timestep=step, integrator=integrator)
     assert info.value.name == "physics_timestep" and info.value.value == step
     assert f"<= {bound:g} s with {integrator}" in str(info.value)
     assert "backlash stop's time constant plant.backlash_timeconst = 0.0005 s" in str(info.value)
     assert "h |lambda| <= 0.5" in str(info.value)
-    _build(timestep=bound, integrator=integrator)  # the bound itself is accepted
+    _build(physics_timestep=bound, integrator=integrator)  # the bound itself is accepted
 
 
 def test_a_bouncier_stop_needs_a_finer_step():
     """Restitution 0.5 (damping ratio 0.255): the stop's pole 1/(tc zeta) = 7.8e3 1/s, so h <= 6.4e-5 s."""
     plant = dataclasses.replace(PlantParams(), backlash_restitution=0.5)
     with pytest.raises(ParameterError, match=r"<= 6.38\d*e-05 s with implicitfast"):
-        _build(plant, timestep=1e-4)
-    _build(plant, timestep=5e-5)
+        _build(plant, physics_timestep=1e-4)
+    _build(plant, physics_timestep=5e-5)
 
 
 def test_a_step_that_cannot_resolve_the_drive_belt_mode_is_refused():
@@ -115,10 +115,10 @@ def test_a_step_that_cannot_resolve_the_drive_belt_mode_is_refused():
                             J_drive=case.J_d_star - plant.J_idler_reflected, g_di=2.0)
     assert omega == pytest.approx(np.sqrt(200.0 * (1 / 3.9e-5 + 1 / (4 * 3.8075e-4))), rel=1e-12)  # 2293 rad/s
     with pytest.raises(ParameterError, match=r"drive-belt mode at 2293 rad/s needs omega h <= 1"):
-        _build(plant, timestep=5e-4, integrator="implicitfast")
+        _build(plant, physics_timestep=5e-4, integrator="implicitfast")
     with pytest.raises(ParameterError, match=r"drive-belt mode"):
-        _build(plant, timestep=1e-3, integrator="rk4")  # omega h = 2.3 > 1.41
-    _build(plant, timestep=4e-4, integrator="implicitfast")  # omega h = 0.92
+        _build(plant, physics_timestep=1e-3, integrator="rk4")  # omega h = 2.3 > 1.41
+    _build(plant, physics_timestep=4e-4, integrator="implicitfast")  # omega h = 0.92
 
 
 def test_the_scenario_refuses_a_monte_carlo_step_off_the_control_grid_and_an_unknown_integrator():

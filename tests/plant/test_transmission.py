@@ -45,7 +45,7 @@ def test_the_three_ratios_differ():
 
 
 def _twin(effects):
-    return build_twin(plant=PLANT, case=CASE, effects=effects, timestep=H, scene=False)
+    return build_twin(plant=PLANT, case=CASE, effects=effects, physics_timestep=H, scene=False)
 
 
 def _tendon_length(m, d, name):

@@ -1,4 +1,4 @@
-"""Measured backlash of the twin: lost motion 2 alpha, and the slack within its gap plus the penetration."""
+"""Measured backlash of the twin: lost motion 2 alpha, and the slack within its backlash plus the penetration."""
 
 from __future__ import annotations
 
@@ -40,7 +40,7 @@ def sweep(effects: Effects, *, case=BOX.paper_case(), speed=0.1, amplitude=0.2) 
     stretch to the width, as it does on a real machine); at 0.1 rad/s the viscous
     belt stretch 2 c_l omega_l / K_L adds 0.7 % of 2 alpha.
     """
-    twin = build_twin(plant=PLANT, case=case, effects=effects, timestep=H, scene=False)
+    twin = build_twin(plant=PLANT, case=case, effects=effects, physics_timestep=H, scene=False)
     physics = TwinPhysics.from_twin(twin)
     d, ids = physics.mj_data, physics.ids
     peaks = {"overshoot": 0.0, "slack_speed": 0.0, "contact": 0.0}
@@ -80,7 +80,7 @@ def test_the_slack_stays_in_its_gap_within_the_documented_penetration(effects):
 
 def test_impacts_under_random_torque_stay_within_the_documented_penetration():
     """Full twin, a new random torque within the limit every ms for 1 s: many impacts."""
-    twin = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects(), timestep=H, scene=False)
+    twin = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects(), physics_timestep=H, scene=False)
     assert twin.backlash_model is BacklashModel.SLACK_HINGE
     physics = TwinPhysics.from_twin(twin)
     m, d, ids = physics.mj_model, physics.mj_data, physics.ids
@@ -113,7 +113,7 @@ def _free_impact(restitution: float, h: float, integrator: str = "implicitfast",
     relative speed is constant: ``e = -v_after / v0``.
     """
     plant = dataclasses.replace(PLANT, backlash_restitution=restitution)
-    twin = build_twin(plant=plant, case=BOX.paper_case(), effects=Effects(lugre=False), timestep=h,
+    twin = build_twin(plant=plant, case=BOX.paper_case(), effects=Effects(lugre=False), physics_timestep=h,
                       integrator=integrator, scene=False)
     m = twin.model
     m.tendon_stiffness[:] = 0.0
@@ -148,8 +148,8 @@ def test_the_default_stop_is_nearly_plastic_and_its_restitution_depends_on_where
 
 @pytest.mark.parametrize("effects", [Effects(), DEAD_ZONE], ids=["slack-hinge", "dead-zone"])
 def test_no_torque_is_transmitted_inside_the_gap(effects):
-    """Random torque, every step: inside the gap the stop (slack hinge) and the belt (dead zone) carry nothing."""
-    twin = build_twin(plant=PLANT, case=BOX.paper_case(), effects=effects, timestep=H, scene=False)
+    """Random torque, every step: inside the backlash the stop (slack hinge) and the belt (dead zone) carry nothing."""
+    twin = build_twin(plant=PLANT, case=BOX.paper_case(), effects=effects, physics_timestep=H, scene=False)
     physics = TwinPhysics.from_twin(twin)
     m, d, ids = physics.mj_model, physics.mj_data, physics.ids
     inside = 0
@@ -173,4 +173,4 @@ def test_the_dead_zone_refuses_a_belt_damper():
     """Inside the gap the belt transmits nothing; MuJoCo's tendon damper would act there (up to 0.06 N m)."""
     with pytest.raises(ParameterError, match="effects.belt_damping"):
         build_twin(plant=PLANT, case=BOX.paper_case(), effects=dataclasses.replace(DEAD_ZONE, belt_damping=True),
-                   timestep=H, scene=False)
+                   physics_timestep=H, scene=False)

@@ -24,15 +24,15 @@ def on(base: Effects = NONE, **switches) -> Effects:
     return dataclasses.replace(base, **{k: True for k in switches})
 
 
-def pulse_response(effects: Effects, *, torque: float = 0.2, pulse_ms: int = 50, timestep: float = H) -> np.ndarray:
+def pulse_response(effects: Effects, *, torque: float = 0.2, pulse_ms: int = 50, physics_timestep: float = H) -> np.ndarray:
     """``[theta_d, theta_l]`` every ms over 2 s after ``torque`` for ``pulse_ms`` (from rest)."""
-    m = build_twin(plant=PLANT, case=CASE, effects=effects, timestep=timestep, scene=False).model
+    m = build_twin(plant=PLANT, case=CASE, effects=effects, physics_timestep=physics_timestep, scene=False).model
     d = mujoco.MjData(m)
     ids = twin_ids(m)
     out = np.empty((2000, 2))
     for k in range(2000):
         d.ctrl[ids.ctrl_motor] = torque if k < pulse_ms else 0.0
-        mujoco.mj_step(m, d, round(1e-3 / timestep))
+        mujoco.mj_step(m, d, round(1e-3 / physics_timestep))
         out[k] = d.qpos[ids.qpos_drive], d.qpos[ids.qpos_load]
     assert sum(w.number for w in d.warning) == 0
     return out
@@ -104,8 +104,8 @@ def test_a_linear_effect_changes_the_response_as_the_linear_model_predicts(effec
     assert size > 5e-4
 
     def error(h):
-        change = (pulse_response(on(base, **{effect: True}), timestep=h)[:, 1]
-                  - pulse_response(base, timestep=h)[:, 1])
+        change = (pulse_response(on(base, **{effect: True}), physics_timestep=h)[:, 1]
+                  - pulse_response(base, physics_timestep=h)[:, 1])
         return np.abs(change - predicted).max()
 
     coarse, fine = error(H), error(H / 4)

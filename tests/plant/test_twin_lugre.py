@@ -34,7 +34,7 @@ def rig():
     Stribeck curve falls faster than the viscous friction rises.
     """
     spec = twin_spec(plant=PLANT, case=InertiaBox().paper_case(), effects=Effects(),
-                     timestep=H, scene=False).spec
+                     physics_timestep=H, scene=False).spec
     for joint in (builder.DRIVE_JOINT, builder.LOAD_JOINT):
         servo = spec.add_actuator(name=f"rig_{joint}", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         servo.set_to_velocity(kv=100.0)
@@ -61,7 +61,7 @@ def test_constant_speed_gives_the_steady_state_friction_curve(rig, speed):
 def test_the_bristles_are_stable_at_the_scenario_timestep():
     """At 70 rad/s the bristle pole sigma0 |v| / g is 7 / h; MuJoCo integrates it exactly."""
     m = twin_spec(plant=PLANT, case=InertiaBox().paper_case(), effects=Effects(),
-                  timestep=H, scene=False).spec.compile()
+                  physics_timestep=H, scene=False).spec.compile()
     ids = twin_ids(m)
     d = mujoco.MjData(m)
     d.ctrl[ids.ctrl_motor] = PLANT.torque_limit

@@ -66,7 +66,7 @@ def unnamed(model: mujoco.MjModel) -> list[str]:
 
 @pytest.mark.parametrize("effects", [Effects(), Effects.none()], ids=["all", "none"])
 def test_every_element_is_named(effects):
-    twin = build_twin(plant=PLANT, case=BOX.paper_case(), effects=effects, timestep=H)
+    twin = build_twin(plant=PLANT, case=BOX.paper_case(), effects=effects, physics_timestep=H)
     assert unnamed(twin.model) == []
     for path in ("scene.xml", "belt_drive.xml"):
         assert unnamed(mujoco.MjModel.from_xml_path(str(asset_path(path)))) == []
@@ -86,7 +86,7 @@ def test_mechanism_file_follows_the_menagerie_element_order():
 def test_the_xml_alone_carries_the_nominal_values():
     """The files load on their own, with the numbers the builder writes for the nominal case."""
     xml = mujoco.MjModel.from_xml_path(str(asset_path("belt_drive.xml")))
-    built = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects(), timestep=H,
+    built = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects(), physics_timestep=H,
                        scene=False).model
     for field in ("body_inertia", "body_mass", "tendon_stiffness", "tendon_damping",
                   "tendon_lengthspring", "jnt_range", "jnt_solref", "jnt_solimp", "dof_damping",
@@ -129,7 +129,7 @@ def test_the_scene_under_random_torque_is_passive(effects):
     ``|theta_l|`` passes 0.05 rad. With the saturation on, the applied torque stays
     within the limit.
     """
-    twin = build_twin(plant=PLANT, case=BOX.case("vertex4"), effects=effects, timestep=H)
+    twin = build_twin(plant=PLANT, case=BOX.case("vertex4"), effects=effects, physics_timestep=H)
     m = twin.model
     d = mujoco.MjData(m)
     ctrl = np.random.default_rng(20240).uniform(-0.6, 0.6, size=1000)  # a new torque every 1 ms
@@ -175,11 +175,11 @@ def test_effects_select_the_mechanisms():
 
 
 def test_each_mechanism_is_in_the_compiled_model():
-    m_all = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects(), timestep=H).model
-    m_none = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects.none(), timestep=H).model
-    rigid = build_twin(plant=PLANT, case=BOX.paper_case(), timestep=H, effects=dataclasses.replace(
+    m_all = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects(), physics_timestep=H).model
+    m_none = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects.none(), physics_timestep=H).model
+    rigid = build_twin(plant=PLANT, case=BOX.paper_case(), physics_timestep=H, effects=dataclasses.replace(
         Effects.none(), idler_inertia=True, physical_backlash=True)).model
-    dead = build_twin(plant=PLANT, case=BOX.paper_case(), timestep=H, effects=dataclasses.replace(
+    dead = build_twin(plant=PLANT, case=BOX.paper_case(), physics_timestep=H, effects=dataclasses.replace(
         Effects.none(), physical_backlash=True)).model
     # all on: 4 hinges, 2 bristles, the slack limited to +-alpha g_il, no equality
     assert (m_all.nq, m_all.na, m_all.neq) == (4, 2, 0)
@@ -208,7 +208,7 @@ def test_parameter_changes_reach_the_compiled_model():
         lugre_drive=LuGre(sigma0=12.0, sigma1=0.02, coulomb=0.011, static=0.02, stribeck_velocity=0.03),
     )
     case = InertiaCase("probe", 7e-4, 8e-3)
-    m = build_twin(plant=plant, case=case, effects=Effects(), timestep=2e-4).model
+    m = build_twin(plant=plant, case=case, effects=Effects(), physics_timestep=2e-4).model
     assert m.opt.timestep == 2e-4
     load, drive = tendon(m, builder.LOAD_BELT), tendon(m, builder.DRIVE_BELT)
     assert (m.tendon_stiffness[load], m.tendon_damping[load]) == (5.5, 0.03)
@@ -229,7 +229,7 @@ def test_parameter_changes_reach_the_compiled_model():
     # tooth counts reach the tendon coefficients
     teeth = dataclasses.replace(PLANT, transmission=dataclasses.replace(
         PLANT.transmission, teeth_load=108))  # g_il = 3
-    mt = build_twin(plant=teeth, case=BOX.paper_case(), effects=Effects(), timestep=H).model
+    mt = build_twin(plant=teeth, case=BOX.paper_case(), effects=Effects(), physics_timestep=H).model
     t = tendon(mt, builder.LOAD_BELT)
     adr, num = mt.tendon_adr[t], mt.tendon_num[t]
     np.testing.assert_allclose(mt.wrap_prm[adr:adr + num], [1 / 3, 1 / 3, -1.0])
@@ -239,7 +239,7 @@ def test_parameter_changes_reach_the_compiled_model():
 def test_the_torque_limit_is_enforced_and_switchable():
     for saturation, expected in ((True, PLANT.torque_limit), (False, 5.0)):
         effects = dataclasses.replace(Effects.none(), torque_saturation=saturation)
-        m = build_twin(plant=PLANT, case=BOX.paper_case(), effects=effects, timestep=H).model
+        m = build_twin(plant=PLANT, case=BOX.paper_case(), effects=effects, physics_timestep=H).model
         d = mujoco.MjData(m)
         ids = twin_ids(m)
         for command in (5.0, -5.0):
@@ -250,7 +250,7 @@ def test_the_torque_limit_is_enforced_and_switchable():
 
 def test_the_same_seed_gives_the_same_trajectory():
     def run(seed):
-        m = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects(), timestep=H).model
+        m = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects(), physics_timestep=H).model
         d = mujoco.MjData(m)
         out = []
         for u in np.random.default_rng(seed).uniform(-0.5, 0.5, size=300):
@@ -265,8 +265,8 @@ def test_the_same_seed_gives_the_same_trajectory():
 
 
 @pytest.mark.parametrize("kwargs, name", [
-    (dict(timestep=0.0), "physics_timestep"),
-    (dict(timestep=float("nan")), "physics_timestep"),
+    (dict(physics_timestep=0.0), "physics_timestep"),
+    (dict(physics_timestep=float("nan")), "physics_timestep"),
     (dict(case=InertiaCase("thin", 1e-5, 6.5e-3)), "case.J_d_star"),
     (dict(plant=dataclasses.replace(PLANT, lugre_load=LuGre(stribeck_exponent=1.0))),
      "plant.lugre_load.stribeck_exponent"),
@@ -281,7 +281,7 @@ def test_invalid_parameters_are_refused_before_compiling(monkeypatch, kwargs, na
         raise AssertionError("reached the MJCF before refusing")
 
     monkeypatch.setattr(builder, "asset_path", no_mujoco)
-    args = dict(plant=PLANT, case=BOX.paper_case(), effects=Effects(), timestep=H) | kwargs
+    args = dict(plant=PLANT, case=BOX.paper_case(), effects=Effects(), physics_timestep=H) | kwargs
     with pytest.raises(ParameterError) as err:
         build_twin(**args)
     assert err.value.name == name
@@ -302,7 +302,7 @@ def test_a_batch_with_the_parameter_fields_expanded_steps_each_twin_exactly():
     plants = (PLANT, dataclasses.replace(PLANT, K_L=7.0, backlash=0.015, c_l=0.06),
               dataclasses.replace(PLANT, lugre_load=dataclasses.replace(PLANT.lugre_load, coulomb=0.04),
                                   torque_limit=0.4, backlash_timeconst=6e-4))
-    models = [build_twin(plant=p, case=c, effects=Effects(), timestep=H, scene=False).model
+    models = [build_twin(plant=p, case=c, effects=Effects(), physics_timestep=H, scene=False).model
               for p, c in zip(plants, BOX.vertices())]
     batch = Batch(models[0], nsim=len(models), nthread=1)
     for field in builder.PARAMETER_FIELDS:
@@ -331,16 +331,16 @@ def test_builder_refusals_say_what_was_expected():
         mechanism(dataclasses.replace(Effects(), idler_inertia=False))
     assert info.value.name == "effects.drive_belt_compliance" and info.value.value is True
     with pytest.raises(ParameterError) as info:
-        build_twin(plant="nominal", case=BOX.paper_case(), effects=Effects(), timestep=H)
+        build_twin(plant="nominal", case=BOX.paper_case(), effects=Effects(), physics_timestep=H)
     assert str(info.value) == "plant = 'str': expected a PlantParams"
     tiny = InertiaCase("tiny", 1e-6, 6.5e-3)
     with pytest.raises(ParameterError) as info:
-        build_twin(plant=PLANT, case=tiny, effects=Effects(), timestep=H)
+        build_twin(plant=PLANT, case=tiny, effects=Effects(), physics_timestep=H)
     assert info.value.name == "case.J_d_star" and info.value.value == 1e-6
     assert "the idler reflected" in info.value.expected
 
 
 def test_the_twin_model_carries_what_it_was_built_from():
     case = BOX.vertices()[2]
-    twin = build_twin(plant=PLANT, case=case, effects=Effects(), timestep=H, scene=False)
-    assert (twin.plant, twin.case, twin.effects, twin.timestep) == (PLANT, case, Effects(), H)
+    twin = build_twin(plant=PLANT, case=case, effects=Effects(), physics_timestep=H, scene=False)
+    assert (twin.plant, twin.case, twin.effects, twin.physics_timestep) == (PLANT, case, Effects(), H)

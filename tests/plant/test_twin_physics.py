@@ -27,13 +27,13 @@ MECHANISMS = {
     "none": Effects.none(),
     "rigid-slack": dataclasses.replace(Effects.none(), idler_inertia=True, physical_backlash=True,
                                        lugre=True, belt_damping=True),
-    # no belt damper with the dead zone: inside the gap the belt transmits nothing (the builder refuses it)
+    # no belt damper with the dead zone: inside the backlash the belt transmits nothing (the builder refuses it)
     "dead-zone": dataclasses.replace(Effects.none(), physical_backlash=True, lugre=True),
 }
 
 
 def stepped(effects: Effects, torque=0.3, steps=1500) -> TwinPhysics:
-    physics = TwinPhysics.from_twin(build_twin(plant=PLANT, case=CASE, effects=effects, timestep=H))
+    physics = TwinPhysics.from_twin(build_twin(plant=PLANT, case=CASE, effects=effects, physics_timestep=H))
     physics.set_motor_torque(torque)
     physics.step(steps)
     physics.forward()

@@ -21,7 +21,7 @@ CASES = BOX.cases()
 
 
 def consistent_twin(case):
-    return build_twin(plant=PLANT, case=case, effects=Effects.none(), timestep=H, scene=False).model
+    return build_twin(plant=PLANT, case=case, effects=Effects.none(), physics_timestep=H, scene=False).model
 
 
 @pytest.mark.parametrize("case", CASES, ids=lambda c: c.name)

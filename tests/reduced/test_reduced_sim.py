@@ -36,7 +36,7 @@ def test_linear_step_matches_the_matrix_exponential(case):
     tau = 0.05
     M = np.zeros((5, 5))
     M[:4, :4], M[:4, 4] = A, B[:, 0] * tau
-    sim = ReducedSimulator(PLANT, case, LINEAR, timestep=H)
+    sim = ReducedSimulator(PLANT, case, LINEAR, physics_timestep=H)
     err = 0.0
     for k in range(1, 101):  # 100 samples over 1 s
         sim.advance(tau, 100)
@@ -64,7 +64,7 @@ def _reference(options, rtol=1e-10, atol=1e-13, method="Radau"):
 
 
 def _error(options, h, reference):
-    sim = ReducedSimulator(PLANT, BOX.paper_case(), options, timestep=h)
+    sim = ReducedSimulator(PLANT, BOX.paper_case(), options, physics_timestep=h)
     gaps, errs = [], []
     for (tau, duration), ref in zip(PROFILE, reference):
         for _ in range(10):
@@ -109,8 +109,8 @@ def test_steady_sliding_speed_and_friction_are_the_analytic_balance():
         return PLANT.c_d * g * w + stribeck(fd, g * w) + (PLANT.c_l * w + stribeck(fl, w)) / g - tau
 
     w_l = brentq(balance, 1e-3, 100.0, xtol=1e-14)
-    sim = ReducedSimulator(PLANT, BOX.paper_case(), FULL, timestep=H)
-    sim.advance(tau, 50000)  # 5 s: the belt mode rattling in the gap has died out (~1e-10 left)
+    sim = ReducedSimulator(PLANT, BOX.paper_case(), FULL, physics_timestep=H)
+    sim.advance(tau, 50000)  # 5 s: the belt mode rattling in the backlash has died out (~1e-10 left)
     assert sim.omega_l == pytest.approx(w_l, rel=1e-8)
     assert sim.omega_d == pytest.approx(g * w_l, rel=1e-8)
     assert sim.state[4] == pytest.approx(float(stribeck(fd, g * w_l)) / fd.sigma0, rel=1e-9)
@@ -123,7 +123,7 @@ def test_bristle_states_stay_within_the_static_friction_bound():
     """|z| <= F_s / sigma0 under random held torques up to the limit (speeds to ~60 rad/s:
     k = sigma0 |v| / g up to 6e4 1/s, h k = 6, where explicit RK4 is unstable)."""
     rng = np.random.default_rng(7)
-    sim = ReducedSimulator(PLANT, BOX.paper_case(), FULL, timestep=H)
+    sim = ReducedSimulator(PLANT, BOX.paper_case(), FULL, physics_timestep=H)
     sim.reset([0.0, 0.0, 0.0, 0.0, PLANT.lugre_drive.static / PLANT.lugre_drive.sigma0,
                -PLANT.lugre_load.static / PLANT.lugre_load.sigma0])
     zd_max = PLANT.lugre_drive.static / PLANT.lugre_drive.sigma0
@@ -139,11 +139,11 @@ def test_bristle_states_stay_within_the_static_friction_bound():
 
 
 def test_rest_is_an_exact_equilibrium_and_stepping_is_deterministic():
-    sim = ReducedSimulator(PLANT, BOX.paper_case(), FULL, timestep=H)
+    sim = ReducedSimulator(PLANT, BOX.paper_case(), FULL, physics_timestep=H)
     sim.advance(0.0, 1000)
     assert sim.state == [0.0] * 6
-    a = ReducedSimulator(PLANT, BOX.paper_case(), FULL, timestep=H)
-    b = ReducedSimulator(PLANT, BOX.paper_case(), FULL, timestep=H)
+    a = ReducedSimulator(PLANT, BOX.paper_case(), FULL, physics_timestep=H)
+    b = ReducedSimulator(PLANT, BOX.paper_case(), FULL, physics_timestep=H)
     a.advance(0.1, 200)
     b.advance(0.1, 50)
     b.advance(0.1, 150)
@@ -154,7 +154,7 @@ def test_rest_is_an_exact_equilibrium_and_stepping_is_deterministic():
 
 def test_signals_are_the_paper_formulas_at_the_simulated_state():
     """Gap position ``clip(theta_d/g_dl - theta_l, +-alpha)`` and eq. 17-18 friction, from the oracles."""
-    sim = ReducedSimulator(PLANT, BOX.paper_case(), FULL, timestep=H)
+    sim = ReducedSimulator(PLANT, BOX.paper_case(), FULL, physics_timestep=H)
     sim.advance(0.15, 700)
     x = sim.state
     assert (sim.theta_d, sim.theta_l, sim.omega_d, sim.omega_l) == tuple(x[:4])
@@ -185,7 +185,7 @@ def test_steady_friction_follows_the_stribeck_curve_across_v_s(sign):
     h, settle, window = 1e-3, 6.0, 0.5
     for v in STRIBECK_SPEEDS:
         v *= sign
-        sim = ReducedSimulator(WIDE_GAP, HEAVY, FULL, timestep=h)
+        sim = ReducedSimulator(WIDE_GAP, HEAVY, FULL, physics_timestep=h)
         sim.reset([0.0, 0.0, v, v, 0.0, 0.0])
         sim.advance(0.0, round(settle / h))
         w0 = np.array(sim.state[2:4])
@@ -202,7 +202,7 @@ def test_steady_friction_follows_the_stribeck_curve_across_v_s(sign):
 
 
 def test_bad_arguments_name_the_parameter():
-    sim = ReducedSimulator(PLANT, BOX.paper_case(), FULL, timestep=H)
+    sim = ReducedSimulator(PLANT, BOX.paper_case(), FULL, physics_timestep=H)
     for kwargs, name in ((dict(tau=math.nan, nsteps=1), "tau"), (dict(tau=0.1, nsteps=-1), "nsteps"),
                          (dict(tau=0.1, nsteps=1.5), "nsteps"), (dict(tau="0.1", nsteps=1), "tau")):
         with pytest.raises(ParameterError) as info:
@@ -215,8 +215,8 @@ def test_bad_arguments_name_the_parameter():
     rate = mechanical_rate(PLANT, BOX.paper_case(), FULL)
     assert rate == pytest.approx(math.sqrt(PLANT.lugre_drive.sigma0 / BOX.paper_case().J_d_star))
     with pytest.raises(ParameterError) as info:
-        ReducedSimulator(PLANT, BOX.paper_case(), FULL, timestep=1.01 * MAX_STEP_RATE / rate)
+        ReducedSimulator(PLANT, BOX.paper_case(), FULL, physics_timestep=1.01 * MAX_STEP_RATE / rate)
     assert info.value.name == "physics_timestep"
-    ReducedSimulator(PLANT, BOX.paper_case(), FULL, timestep=0.99 * MAX_STEP_RATE / rate)
+    ReducedSimulator(PLANT, BOX.paper_case(), FULL, physics_timestep=0.99 * MAX_STEP_RATE / rate)
     with pytest.raises(ParameterError):
-        ReducedSimulator(PLANT, BOX.paper_case(), FULL, timestep=0.0)
+        ReducedSimulator(PLANT, BOX.paper_case(), FULL, physics_timestep=0.0)

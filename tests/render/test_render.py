@@ -51,7 +51,7 @@ def headless_env(tmp_path_factory):
 
 def sweep(*, seconds=1.0, theta_l0=0.5, theta_l1=-0.6, ref=math.pi / 2) -> Trajectory:
     """A twin trajectory: the load turning linearly from theta_l0 to theta_l1, the drive geared
-    to it through the gap, the gap swept once across, the torque a ramp over the limit."""
+    to it through the backlash, the backlash swept once across, the torque a ramp over the limit."""
     t = np.arange(0.0, seconds + 5e-4, 1e-3)
     s = t / seconds
     theta_l = theta_l0 + (theta_l1 - theta_l0) * s
@@ -126,8 +126,8 @@ def run_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("runs") / "run"
     with atomic_run_folder(out) as run:
         run.write_scenario(SCENARIO)
-        run.write_trajectory(sweep(), controller="hinf", plant="twin", case="vertex1")
-        run.write_trajectory(sweep(), controller="hinf", plant="reduced", case="vertex1")
+        run.write_trajectory(sweep(), controller="hinf", plant_kind="twin", case="vertex1")
+        run.write_trajectory(sweep(), controller="hinf", plant_kind="reduced", case="vertex1")
     return out
 
 
@@ -386,7 +386,7 @@ def test_run_videos_land_where_the_review_logs_them(tmp_path):
     with atomic_run_folder(out) as run:
         run.write_scenario(SCENARIO)
         for name, traj in trajectories.items():
-            run.write_trajectory(traj, controller=name, plant="twin", case="vertex1")
+            run.write_trajectory(traj, controller=name, plant_kind="twin", case="vertex1")
         written = list(render_run_videos(run=run, scenario=SCENARIO, case="vertex1",
                                          trajectories=trajectories, size=(160, 120), fps=12))
     assert written == [("hinf", "video/hinf__twin__vertex1.mp4"),

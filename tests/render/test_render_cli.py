@@ -41,9 +41,9 @@ def run_dir(tmp_path, tmp_home, monkeypatch):
     out = tmp_path / "run"
     with atomic_run_folder(out) as run:
         run.write_scenario(Scenario())
-        run.write_trajectory(short_run(), controller="hinf", plant="twin", case="vertex1")
-        run.write_trajectory(short_run(), controller="hinf", plant="reduced", case="vertex1")
-        run.write_trajectory(short_run(), controller="robust_lq", plant="twin", case="vertex2")
+        run.write_trajectory(short_run(), controller="hinf", plant_kind="twin", case="vertex1")
+        run.write_trajectory(short_run(), controller="hinf", plant_kind="reduced", case="vertex1")
+        run.write_trajectory(short_run(), controller="robust_lq", plant_kind="twin", case="vertex2")
     return out
 
 
@@ -78,7 +78,7 @@ def test_a_folder_with_one_twin_run_renders_that_run(tmp_path, tmp_home, monkeyp
     out = tmp_path / "one"
     with atomic_run_folder(out) as run:  # what `belt-twin simulate --controller robust_lq --case vertex3` writes
         run.write_scenario(Scenario())
-        run.write_trajectory(short_run(), controller="robust_lq", plant="twin", case="vertex3")
+        run.write_trajectory(short_run(), controller="robust_lq", plant_kind="twin", case="vertex3")
     assert main(["render", str(out), "--size", "96x64", "--fps", "4", "--quiet"]) == 0
     printed = capsys.readouterr().out
     assert (out / "video" / "robust_lq__twin__vertex3.mp4").is_file()
@@ -155,7 +155,7 @@ def test_a_missing_or_reduced_only_folder_is_refused(tmp_path, tmp_home, monkeyp
     out = tmp_path / "reduced"
     with atomic_run_folder(out) as run:
         run.write_scenario(Scenario())
-        run.write_trajectory(short_run(), controller="hinf", plant="reduced", case="vertex1")
+        run.write_trajectory(short_run(), controller="hinf", plant_kind="reduced", case="vertex1")
     assert main(["render", str(out)]) == 2
     assert "only reduced-model runs (hinf/vertex1); a video needs a twin run" in capsys.readouterr().err
 

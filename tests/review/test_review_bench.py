@@ -56,11 +56,11 @@ def make_bench_folder(root: Path, *, controllers=CONTROLLERS, cases=CASES, sampl
         metrics = {}
         for i, controller in enumerate(controllers):
             for j, case in enumerate(cases):
-                for k, plant in enumerate(("twin", "reduced")):
+                for k, plant_kind in enumerate(("twin", "reduced")):
                     traj = _signals(samples, scenario.duration, lag=0.3 + 0.05 * i + 0.01 * j + 0.002 * k,
                                     reference=scenario.reference)
-                    w.write_trajectory(traj, controller=controller, plant=plant, case=case)
-                    metrics[RunKey(controller, plant, case)] = trajectory_metrics(traj)
+                    w.write_trajectory(traj, controller=controller, plant_kind=plant_kind, case=case)
+                    metrics[RunKey(controller, plant_kind, case)] = trajectory_metrics(traj)
         w.write_metrics(metrics)
     return out
 
@@ -84,9 +84,9 @@ def test_benchmark_measures_a_complete_recording(tmp_path, monkeypatch):
     assert math.isfinite(result.seconds) and result.seconds > 0 and result.rrd_bytes > 0
     summary = inspect_session(tmp_path / "runs" / "bench" / "session.rrd")
     for case in ("vertex1", "vertex2"):
-        for plant in ("twin", "reduced"):
+        for plant_kind in ("twin", "reduced"):
             for s in SIGNALS:
-                assert summary.entity(run_entity(RunKey("hinf", plant, case), s.column)).samples == 300
+                assert summary.entity(run_entity(RunKey("hinf", plant_kind, case), s.column)).samples == 300
 
 
 if __name__ == "__main__":  # pragma: no cover

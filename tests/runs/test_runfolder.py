@@ -49,7 +49,7 @@ def _write_complete(run) -> None:
     run.write_json("controllers.json", {"hinf": _controller_record()})
     metrics = {}
     for i, key in enumerate(KEYS):
-        run.write_trajectory(_trajectory(i), controller=key.controller, plant=key.plant, case=key.case)
+        run.write_trajectory(_trajectory(i), controller=key.controller, plant_kind=key.plant_kind, case=key.case)
         metrics[key] = StepMetrics(None if i else 0.8, 1.0, 1e-3, 0.2, 0.5, 1e-4, 1e-5)
     run.write_metrics(metrics)
     run.write_figure("fig5_load_angle.png", _png())
@@ -331,7 +331,7 @@ def test_the_check_finds_each_breach_of_the_contract(good, name):
 def test_the_check_of_a_partial_contract_and_of_no_folder(tmp_path):
     with atomic_run_folder(tmp_path / "one") as run:
         run.write_scenario(Scenario())
-        run.write_trajectory(_trajectory(0), controller="hinf", plant="twin", case="vertex1")
+        run.write_trajectory(_trajectory(0), controller="hinf", plant_kind="twin", case="vertex1")
     check = check_run_folder(tmp_path / "one", required_files=("scenario.toml",), min_figures=0)
     assert check.ok, check.problems
     full = check_run_folder(tmp_path / "one")

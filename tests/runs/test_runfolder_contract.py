@@ -29,9 +29,9 @@ GOOD_METRICS = dict(settling_time_s=0.5, overshoot_pct=1.0, steady_state_error_r
 @pytest.mark.parametrize("make, message", [
     (lambda: RunKey("a__b", "twin", "nominal"), f"controller = 'a__b': expected {NAME_RULE}"),
     (lambda: RunKey("hinf", "twin", ".hidden"), f"case = '.hidden': expected {NAME_RULE}"),
-    (lambda: RunKey("hinf", "paper", "nominal"), "plant = 'paper': expected one of twin, reduced"),
+    (lambda: RunKey("hinf", "paper", "nominal"), "plant_kind = 'paper': expected one of twin, reduced"),
     (lambda: RunKey.from_stem("hinf__twin"), "trajectory = 'hinf__twin': expected a name "
-                                             "<controller>__<plant>__<case>"),
+                                             "<controller>__<plant_kind>__<case>"),
 ])
 def test_run_key_refusals_say_what_was_expected(make, message):
     with pytest.raises(ParameterError) as info:
@@ -109,7 +109,7 @@ def test_read_metrics_refusals_name_the_file(tmp_path):
         bad.write_text(json.dumps(doc))
         with pytest.raises(ParameterError) as info:
             read_metrics(bad)
-        assert str(info.value) == (f"metrics = {str(bad)!r}: expected {{controller: {{plant: {{case: "
+        assert str(info.value) == (f"metrics = {str(bad)!r}: expected {{controller: {{plant_kind: {{case: "
                                    f"{{{METRICS}}}}}}}}}")
     good = tmp_path / "good.json"
     good.write_text(json.dumps({"hinf": {"twin": {"nominal": {**GOOD_METRICS, "settling_time_s": None}}}}))
@@ -167,9 +167,9 @@ def test_the_controllers_check_refuses_an_empty_or_non_object_file():
     ({"hinf": {"twin": {"nominal": {"iae": 0.1}, "vertex1": GOOD_METRICS}}},
      [f"metrics.json: hinf/twin/nominal: expected exactly the keys {METRICS}"]),
     ({"hinf": {"paper": {"nominal": GOOD_METRICS}}},
-     ["metrics.json: hinf/paper/nominal: plant = 'paper': expected one of twin, reduced"]),
-    ({"hinf": {"twin": ["nominal"]}}, [f"metrics.json: expected {{controller: {{plant: {{case: {{{METRICS}}}}}}}}}"]),
-    ([], [f"metrics.json: expected {{controller: {{plant: {{case: {{{METRICS}}}}}}}}}"]),
+     ["metrics.json: hinf/paper/nominal: plant_kind = 'paper': expected one of twin, reduced"]),
+    ({"hinf": {"twin": ["nominal"]}}, [f"metrics.json: expected {{controller: {{plant_kind: {{case: {{{METRICS}}}}}}}}}"]),
+    ([], [f"metrics.json: expected {{controller: {{plant_kind: {{case: {{{METRICS}}}}}}}}}"]),
     ({"design_set": {"source": "matched", "designs": {"hinf": {"W_e": 1.0, "certified": True}}},
       "hinf": {"twin": {"nominal": GOOD_METRICS}}}, []),  # the designs that ran: not a controller
     ({"design_set": {"designs": {}}, "hinf": {"twin": {"nominal": GOOD_METRICS}}},
@@ -203,7 +203,7 @@ def _writes(run):
         "write_json": lambda: run.write_json("controllers.json", {"hinf": {}}),
         "write_scenario": lambda: run.write_scenario(Scenario()),
         "write_trajectory": lambda: run.write_trajectory(Trajectory.from_array(data), controller="hinf",
-                                                         plant="twin", case="vertex1"),
+                                                         plant_kind="twin", case="vertex1"),
         "write_metrics": lambda: run.write_metrics({RunKey("hinf", "twin", "vertex1"): StepMetrics(**GOOD_METRICS)}),
         "write_figure": lambda: run.write_figure("fig.png", png),
     }
@@ -289,7 +289,7 @@ def test_the_folder_check_lists_every_bad_trajectory_and_a_broken_json_once(tmp_
     assert [k.controller for k in check.runs] == ["a", "b", "c"]
     assert [p for p in check.problems if p.startswith("trajectories/")] == [
         "trajectories/0_notes.txt: not a trajectory CSV",
-        "trajectories/1bad.csv: trajectory = '1bad': expected a name <controller>__<plant>__<case>",
+        "trajectories/1bad.csv: trajectory = '1bad': expected a name <controller>__<plant_kind>__<case>",
         "trajectories/a__twin__vertex1.csv: columns 't,\ufffd\ufffd', expected " + header,
         "trajectories/b__twin__vertex1.csv: columns 't,theta', expected " + header,
         "trajectories/c__twin__vertex1.csv: non-finite values"]

@@ -8,7 +8,7 @@ are not imported by the program: a bug in the program cannot reach them.
 Backlash, in load-side coordinates: ``delta = theta_d / g_dl - theta_l`` is the
 belt's stretch seen at the load; the belt transmits ``T = K_L D_alpha(delta)``,
 slack inside ``|delta| < alpha``. ``D_alpha = delta + d_alpha`` (eq. 13) defines
-the disturbance ``d_alpha`` of eq. 14; the position inside the gap, logged as
+the disturbance ``d_alpha`` of eq. 14; the position inside the backlash, logged as
 ``backlash_angle``, is ``-d_alpha`` in ``[-alpha, alpha]``.
 
 LuGre, rotational form on one disc, speed ``v`` in rad/s at that disc::
@@ -43,7 +43,7 @@ def backlash_disturbance(delta, alpha: float):
 
 
 def backlash_angle(delta, alpha: float):
-    """Position inside the gap, ``-d_alpha`` (rad, load side), in ``[-alpha, alpha]``."""
+    """Position inside the backlash, ``-d_alpha`` (rad, load side), in ``[-alpha, alpha]``."""
     return np.clip(np.asarray(delta, dtype=float), -alpha, alpha)
 
 

@@ -2,7 +2,7 @@
 
 The drive follows 0 -> +amplitude -> -amplitude -> +amplitude at ``speed`` rad/s under a
 stiff PD law, slowly enough that the load is quasi-static and the lost motion between
-drive and load is the backlash gap.
+drive and load is the backlash.
 """
 
 from __future__ import annotations

@@ -15,7 +15,7 @@ from twin.validation.budget import CONFIGS, ENTRIES, compute_budget
 pytestmark = pytest.mark.xdist_group("validation_budget")
 
 # A run where every effect acts: a 6 rad step saturates the 0.5 N m motor, a 2 ms controller
-# period makes the sampling visible; 0.6 s covers the transient through the gap.
+# period makes the sampling visible; 0.6 s covers the transient through the backlash.
 ACTIVE = dataclasses.replace(Scenario(duration=0.6), reference=6.0, control_period=2e-3)
 # "Zero" and "non-zero" in encoder counts (16000 per turn, ECP 220), not in the code's settings:
 # with the effect off the twin (MuJoCo's Euler step) and the reduced model (RK4) differ

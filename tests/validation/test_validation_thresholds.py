@@ -37,13 +37,13 @@ def test_bad_thresholds_are_refused(field, value, expected):
 
 
 def _pair(gap, status=PairStatus.COMPARED, controller="c", case="nominal"):
-    return PairResidual(controller=controller, case=case, status=status, max_gap_rad=gap, rms_gap_rad=gap,
+    return PairResidual(controller=controller, case=case, status=status, max_mismatch_rad=gap, rms_mismatch_rad=gap,
                         twin_failure=None, reduced_failure=None if status is PairStatus.COMPARED else "x")
 
 
 def _consistency(lin, pairs):
     return ConsistencyResult(linearization=(LinearizationResidual("nominal", lin, lin, lin),),
-                             closed_loop=tuple(pairs), linearization_tolerance=0.01, gap_tolerance=1e-3)
+                             closed_loop=tuple(pairs), linearization_tolerance=0.01, mismatch_tolerance=1e-3)
 
 
 def test_consistency_verdicts_hold_below_and_fail_above_their_tolerances():

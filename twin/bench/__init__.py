@@ -14,7 +14,7 @@ May use every part but ``commands`` and ``cli``.
    number of physics steps, and the reduced model's run of the same length.
    The raw baseline *replays the run's torques*: it steps the very states the
    closed loop stepped (MuJoCo's cost depends on the state: an engaged slack
-   hinge is a constraint to solve, a slack at rest in the middle of its gap
+   hinge is a constraint to solve, a slack at rest in the middle of its backlash
    is none), so ``twin_over_raw`` is the controller and bookkeeping overhead
    alone. ``replay_exact`` says the replay ended in the run's final state
    bit for bit. One ``mj_step(nstep=N)`` call from rest at zero torque is

@@ -57,10 +57,10 @@ def bench_closed_loop(scenario: Scenario, design, *, repeats: int, case: str | N
     steps = loop.samples * loop.substeps
 
     def twin_run():
-        return run_closed_loop(scenario=scenario, design=design, plant="twin", case=c)
+        return run_closed_loop(scenario=scenario, design=design, plant_kind="twin", case=c)
 
     def build():
-        twin = build_twin(plant=scenario.plant, case=c, effects=effects, timestep=scenario.physics_timestep,
+        twin = build_twin(plant=scenario.plant, case=c, effects=effects, physics_timestep=scenario.physics_timestep,
                           integrator=scenario.physics_integrator, scene=False)
         return twin, TwinPhysics.from_twin(twin)
 
@@ -78,7 +78,7 @@ def bench_closed_loop(scenario: Scenario, design, *, repeats: int, case: str | N
         for key, fn in (("twin", twin_run), ("raw", lambda: replay_torques(model, ids, torques, loop.substeps)),
                         ("rest", rest), ("build", build),
                         ("reduced", lambda: run_closed_loop(scenario=scenario, design=design,
-                                                            plant="reduced", case=c))):
+                                                            plant_kind="reduced", case=c))):
             seconds, result = timed(fn)
             best[key] = min(best[key], seconds)
             if key == "raw":

@@ -59,8 +59,8 @@ def bench_monte_carlo(scenario: Scenario, designs, *, samples: int, workers: int
     mc = scenario.monte_carlo_scenario()  # the Monte Carlo's own step and integrator
     loop = LoopSettings.from_scenario(mc, mc.effects)
     hinf = designs[paper_names()[0]]  # the paper's proposed design
-    torques = run_closed_loop(scenario=mc, design=hinf, plant="twin", case=nominal).tau[:-1].tolist()
-    model = stripped_twin_model(plant=mc.plant, case=nominal, effects=mc.effects, timestep=mc.physics_timestep,
+    torques = run_closed_loop(scenario=mc, design=hinf, plant_kind="twin", case=nominal).tau[:-1].tolist()
+    model = stripped_twin_model(plant=mc.plant, case=nominal, effects=mc.effects, physics_timestep=mc.physics_timestep,
                                 integrator=mc.physics_integrator)
     ids = twin_ids(model)
     stepping_s = best_time(lambda: replay_torques(model, ids, torques, loop.substeps), repeats=3)

@@ -113,7 +113,7 @@ def measure_throughput(*, samples: int = 8, duration: float = 5.0, workers: int 
     t0 = time.perf_counter()
     for sim in sims:
         try:
-            run_closed_loop(scenario=replace(at_step, plant=sim.plant), design=sim.design, plant="twin",
+            run_closed_loop(scenario=replace(at_step, plant=sim.plant), design=sim.design, plant_kind="twin",
                             case=sim.case)
         except RunDiverged:
             pass

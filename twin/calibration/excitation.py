@@ -13,10 +13,10 @@ angles:
     crosses the breakaway level in both directions at low speed (static and
     Coulomb friction, the Stribeck velocity, the bristle stiffness in the
     presliding before each breakaway) and every reversal opens and closes the
-    backlash gap while the load sticks (the lost motion ``2 alpha``).
+    backlash while the load sticks (the lost motion ``2 alpha``).
 ``steps``
     ``+A, 0, -A, 0``, each held ``step_fraction duration / 4``: the belt
-    mode rings after each edge (K_L, the belt damping), the gap is crossed
+    mode rings after each edge (K_L, the belt damping), the backlash is crossed
     with impacts.
 ``chirp``
     ``A sin(phi(t))`` with the frequency swept linearly over ``band``

@@ -28,12 +28,12 @@ Built on MuJoCo's system-identification toolbox, :mod:`mujoco.sysid`:
 
 Three things the toolbox does not cover, done here:
 
-- the start of the log. The readings do not say where in the gap the machine
+- the start of the log. The readings do not say where in the backlash the machine
   started nor where the encoders' zeros are in the twin's angles (they say
   each only to a count); those are fitted along as nuisance parameters
   (:data:`OFFSETS`), not written to the scenario. Without them a one-count
   error in the load's first reading is a four-count offset of the drive after
-  the gap closes, and the fit bends the friction levels to absorb it;
+  the backlash closes, and the fit bends the friction levels to absorb it;
 - the intervals. ``sysid.calculate_intervals`` assumes independent residuals
   (``s^2 (J^T J)^-1``); encoder readings of a disc that turns slowly or rests
   are not (the same count for many samples). The covariance here is
@@ -79,11 +79,11 @@ from twin.scenario import Scenario
 
 HORIZONS = (0.45, 1.0)  # the fit on growing leading parts of the log (continuation)
 STEP_TOLERANCE = 1e-5  # relative step of the coordinates at which the optimizer stops
-# The nuisance parameters (fitted along, not scenario values): where in the gap the log started
-# (the slack hinge's fraction of its half gap) and the two encoders' zeros in the twin's angles
-# (reading = angle + zero, rad; coordinates in units of a drive-side gap width g_dl alpha and of
+# The nuisance parameters (fitted along, not scenario values): where in the backlash the log started
+# (the slack hinge's fraction of its backlash half-width) and the two encoders' zeros in the twin's angles
+# (reading = angle + zero, rad; coordinates in units of a drive-side backlash width g_dl alpha and of
 # a count, from the log's first readings), within these bounds either way.
-OFFSETS = ("start_in_gap", "drive_zero", "load_zero")
+OFFSETS = ("start_in_backlash", "drive_zero", "load_zero")
 OFFSET_RANGES = (1.0, 2.0, 3.0)
 CONVERGED = ("norm(dx) < tol.", "norm(gradient) < tol.", "insufficient reduction.")
 
@@ -111,7 +111,7 @@ class CalibrationFit:
     bound_hit: np.ndarray  # bool: the estimate is on a bound of its search range
     predicted_prior: np.ndarray  # (n, 2) angles the prior predicts, as the log reads them
     predicted_fit: np.ndarray  # (n, 2) the same for the calibrated twin
-    offsets: np.ndarray  # the nuisance values (:data:`OFFSETS`): gap fraction, drive and load zero (rad)
+    offsets: np.ndarray  # the nuisance values (:data:`OFFSETS`): backlash fraction, drive and load zero (rad)
     offset_half_widths: np.ndarray  # their 95 % half-widths
     iterations: int  # of MuJoCo's optimizer, over the horizons
     stop_reason: str  # why it stopped (its own words)
@@ -158,17 +158,17 @@ class _Start:
     def of(cls, scenario: Scenario, log: MeasuredLog) -> "_Start":
         q = scenario.plant.encoder_resolution
         d0, l0 = rest_angles(log.theta_d, log.theta_l, log.tau)
-        gap = scenario.plant.transmission.g_dl * max(scenario.plant.backlash, q)
-        return cls(d0, l0, encoder_bias(q, log.quantized), np.array([1.0, gap, q]))
+        width = scenario.plant.transmission.g_dl * max(scenario.plant.backlash, q)
+        return cls(d0, l0, encoder_bias(q, log.quantized), np.array([1.0, width, q]))
 
     def nuisance(self, u) -> np.ndarray:
         """Gap fraction and the two encoder zeros (rad) at coordinates ``u``, the zeros about
-        the values that make the first readings exact with the gap centred."""
+        the values that make the first readings exact with the backlash centred."""
         v = np.asarray(u, dtype=float) * self.scale
         return np.array([v[0], self.theta_d - self.bias + v[1], self.theta_l - self.bias + v[2]])
 
     def state(self, model, scenario: Scenario, nuisance) -> np.ndarray:
-        theta_l = 0.0  # the twin's coordinates: load at 0, the drive where the gap fraction puts it
+        theta_l = 0.0  # the twin's coordinates: load at 0, the drive where the backlash fraction puts it
         tr = scenario.plant.transmission
         theta_d = slack_drive_angle(model, transmission=tr, theta_l=theta_l, slack_fraction=nuisance[0])
         return initial_state(model, transmission=tr, theta_d=theta_d, theta_l=theta_l)
@@ -180,8 +180,8 @@ class _Start:
 def predict(scenario: Scenario, log: MeasuredLog, *, case: str, nuisance=None) -> np.ndarray:
     """The angles ``scenario``'s twin gives for ``log``'s torque, as the log's encoders read them.
 
-    ``nuisance``: the gap fraction at the start and the encoders' zeros (rad) (:data:`OFFSETS`);
-    by default the gap centred and the zeros that make the first readings exact.
+    ``nuisance``: the backlash fraction at the start and the encoders' zeros (rad) (:data:`OFFSETS`);
+    by default the backlash centred and the zeros that make the first readings exact.
     """
     start = _Start.of(scenario, log)
     nuisance = start.nuisance(np.zeros(len(OFFSETS))) if nuisance is None else nuisance
@@ -225,7 +225,7 @@ class _Problem:
         self.signals = {"encoder_drive": (SignalType.MjSensor, np.array([0])),
                         "encoder_load": (SignalType.MjSensor, np.array([1]))}
         self.spec = twin_spec(plant=prior.plant, case=prior.box.case(case), effects=prior.effects,
-                              timestep=prior.physics_timestep, integrator=prior.physics_integrator,
+                              physics_timestep=prior.physics_timestep, integrator=prior.physics_integrator,
                               scene=False).spec
         self.begin = _Start.of(prior, log)
         self.start = self.begin.state(self.spec.compile(), prior, self.begin.nuisance(np.zeros(len(OFFSETS))))

@@ -21,7 +21,7 @@ the header, counting from 1) and raises :class:`~twin.errors.ParameterError`:
 a missing or duplicated column, a row with the wrong number of fields, a
 value that is not a finite number, fewer than ``calibration.min_samples``
 rows, time that does not increase or repeats, a sample interval off the
-control period by more than ``calibration.period_tolerance``, a torque beyond
+control period by more than ``calibration.sample_time_tolerance``, a torque beyond
 ``plant.torque_limit``, and an angle that moves by more in one sample than
 the disc can: ``v_max T`` with ``v_max = 2 torque_limit / c_d`` on the drive
 (twice the speed at which the prior's viscous friction alone would balance
@@ -146,13 +146,13 @@ def read_log(path: str | Path, *, scenario: Scenario) -> MeasuredLog:
         what = "duplicated" if intervals[bad[0]] == 0 else "decreasing"
         raise ParameterError(_where(name, "t", r), float(t[r - 1]),
                              f"a time after row {r - 1}'s {float(t[r - 2]):.9g} s (time is {what} here)")
-    bad = np.flatnonzero(np.abs(intervals - sample_time) > settings.period_tolerance * sample_time)
+    bad = np.flatnonzero(np.abs(intervals - sample_time) > settings.sample_time_tolerance * sample_time)
     if bad.size:
         r = int(bad[0]) + 2
         raise ParameterError(_where(name, "t", r), float(t[r - 1]),
                              f"{float(t[r - 2] + sample_time):.9g} s: one control period "
                              f"({sample_time:g} s, within "
-                             f"{100 * settings.period_tolerance:g} %) after row {r - 1} "
+                             f"{100 * settings.sample_time_tolerance:g} %) after row {r - 1} "
                              f"(the sample interval here is {intervals[bad[0]]:.6g} s)")
     limit = scenario.plant.torque_limit
     bad = np.flatnonzero(np.abs(tau) > limit * (1.0 + 1e-9))

@@ -2,7 +2,7 @@
 
 ``calibration.json``::
 
-    source_log, case, log {samples, duration_s, period_s, quantized}
+    source_log, case, log {samples, duration_s, sample_time_s, quantized}
     parameters {name: {scenario_key, unit, prior, estimate, half_width_95, interval_95 [lo, hi],
                        bounds [lo, hi], bound_hit, relative_half_width, identified}}
     correlation {names, matrix}            (null where a variance is infinite)
@@ -12,7 +12,7 @@
                                            ljung_box, p_value, holds}}
     convergence {converged, message, chi2, limit, predicted_decrease_counts2, sum_of_squares_counts2,
                  residual_variance_counts2, coordinates, free_coordinates, chi2_95}
-    nuisance {start_in_gap, drive_zero, load_zero} x {estimate, half_width_95, unit}
+    nuisance {start_in_backlash, drive_zero, load_zero} x {estimate, half_width_95, unit}
     fit {toolbox, optimizer, iterations, stop_reason, polish_steps, rollouts, seconds, horizons,
          correlation_lag_samples}
 
@@ -105,7 +105,7 @@ def calibration_document(fit: CalibrationFit, *, source_log: str) -> dict:
     log = fit.log
     return {
         "source_log": str(source_log), "case": pmap.case,
-        "log": {"samples": len(log), "duration_s": float(log.t[-1]), "period_s": log.sample_time,
+        "log": {"samples": len(log), "duration_s": float(log.t[-1]), "sample_time_s": log.sample_time,
                 "quantized": log.quantized},
         "parameters": params,
         "correlation": {"names": list(pmap.names), "matrix": corr},
@@ -115,7 +115,7 @@ def calibration_document(fit: CalibrationFit, *, source_log: str) -> dict:
         "convergence": fit.convergence.document(),
         "nuisance": {name: {"estimate": float(v), "half_width_95": _finite_or_none(float(h)), "unit": unit}
                      for name, v, h, unit in zip(OFFSETS, fit.offsets, fit.offset_half_widths,
-                                                 ("fraction of the half gap", "rad", "rad"))},
+                                                 ("fraction of the backlash half-width", "rad", "rad"))},
         "fit": {"toolbox": "mujoco.sysid", "optimizer": "mujoco.minimize.least_squares (Levenberg-Marquardt)",
                 "iterations": fit.iterations, "stop_reason": fit.stop_reason, "polish_steps": fit.polish_steps,
                 "rollouts": fit.residual_evaluations,
@@ -147,7 +147,7 @@ def report_markdown(fit: CalibrationFit, doc: dict, *, scenario_file: str) -> st
     flagged = [n for n, p in doc["parameters"].items() if not p["identified"]]
     lines = [f"# belt-twin calibrate: {Path(doc['source_log']).name}", "",
              f"Log `{doc['source_log']}`: {doc['log']['samples']} samples over {doc['log']['duration_s']:.3f} s "
-             f"at {1e3 * doc['log']['period_s']:g} ms, angles "
+             f"at {1e3 * doc['log']['sample_time_s']:g} ms, angles "
              f"{'read in encoder counts' if doc['log']['quantized'] else 'exact (not whole encoder counts)'}; "
              f"inertia case `{doc['case']}`. " + (
                  f"Calibrated scenario: `{scenario_file}` (`belt-twin validate --scenario {scenario_file}`)."
@@ -191,8 +191,8 @@ def report_markdown(fit: CalibrationFit, doc: dict, *, scenario_file: str) -> st
                                ["prior (counts)", *rms["before"]["counts"].values()],
                                ["calibrated (counts)", *rms["after"]["counts"].values()]], fmt=_fmt), "",
               f"Quantization floor of the readings: {rms['quantization_floor_counts']:.3f} counts "
-              f"(q / sqrt(12)). Fitted along (not scenario values): where in the gap the log started, "
-              f"{doc['nuisance']['start_in_gap']['estimate']:+.3f} of the half gap, and the encoders' zeros.", "",
+              f"(q / sqrt(12)). Fitted along (not scenario values): where in the backlash the log started, "
+              f"{doc['nuisance']['start_in_backlash']['estimate']:+.3f} of the backlash half-width, and the encoders' zeros.", "",
               f"![measured, prior and calibrated angles](figures/{ANGLES_FIGURE})", "",
               f"![residuals](figures/{RESIDUALS_FIGURE})", ""]
     return "\n".join(lines)

@@ -149,7 +149,7 @@ def _twin_runs(folder: Path) -> list:
             key = RunKey.from_stem(f.stem)
         except ParameterError:
             continue
-        if key.plant == "twin":
+        if key.plant_kind == "twin":
             runs.append(key)
     return runs
 
@@ -173,7 +173,7 @@ def _available(folder: Path) -> str:
             key = RunKey.from_stem(f.stem)
         except ParameterError:
             continue
-        (runs if key.plant == "twin" else others).append(f"{key.controller}/{key.case}")
+        (runs if key.plant_kind == "twin" else others).append(f"{key.controller}/{key.case}")
     if runs:
         return "one of " + ", ".join(runs) + " (--controller NAME --case CASE)"
     if others:

@@ -24,7 +24,7 @@ def register(sub) -> None:
     p.add_argument("--plant", required=True, help="twin or reduced")
     p.add_argument("--case", required=True, help="vertex1..vertex4 (vertex1: the paper's case)")
     p.add_argument("--out", metavar="DIR", default=None,
-                   help="run folder (default: runs/<controller>__<plant>__<case>)")
+                   help="run folder (default: runs/<controller>__<plant_kind>__<case>)")
     add_design_argument(p)
     p.set_defaults(func=run)
 
@@ -32,7 +32,7 @@ def register(sub) -> None:
 def run(args) -> int:
     from controllers.registry import controller_names
     from twin.design.designs import controllers_json
-    from twin.engine.loop import plant_kind
+    from twin.engine.loop import as_plant_kind
     from twin.engine.scalar import run_closed_loop
     from twin.runs.metrics import METRIC_KEYS, trajectory_metrics
     from twin.paper.report import metrics_section
@@ -42,7 +42,7 @@ def run(args) -> int:
     if args.controller not in controller_names() and getattr(args, "design", None) is None:
         raise ParameterError("--controller", args.controller, "one of " + ", ".join(controller_names()))
     try:
-        plant = plant_kind(args.plant)
+        kind = as_plant_kind(args.plant)
     except ParameterError as err:
         raise ParameterError("--plant", err.value, err.expected) from None
     scenario = scenario_from_args(args)
@@ -50,19 +50,19 @@ def run(args) -> int:
         case = scenario.box.case(args.case)
     except ParameterError as err:
         raise ParameterError("--case", err.value, err.expected) from None
-    key = RunKey(args.controller, plant.value, case.name)
+    key = RunKey(args.controller, kind.value, case.name)
     out = f"runs/{key.stem}" if args.out is None else args.out  # --out "": refused, not the default
     designs = designs_from_args(args, scenario, [args.controller])  # refused before the folder is made
     with atomic_run_folder(out) as run:
         run.write_scenario(scenario)
         design = designs.designs[args.controller]
         run.write_bytes(CONTROLLERS_FILE, controllers_json(designs.designs))
-        traj = run_closed_loop(scenario=scenario, design=design, plant=plant, case=case)
-        run.write_trajectory(traj, controller=key.controller, plant=key.plant, case=key.case)
+        traj = run_closed_loop(scenario=scenario, design=design, plant_kind=kind, case=case)
+        run.write_trajectory(traj, controller=key.controller, plant_kind=key.plant_kind, case=key.case)
         metrics = {key: trajectory_metrics(traj)}
         run.write_metrics(metrics, designs)
         run.write_text(REPORT_FILE, "\n".join(
-            [f"# belt-twin simulate: {args.controller} on the {plant.value} at {case.name}", "",
+            [f"# belt-twin simulate: {args.controller} on the {kind.value} at {case.name}", "",
              *designs.report_section()] + metrics_section(metrics, [case.name])[1:]) + "\n")
         write_session(run.partial, title=run.final.name)
         final = run.final

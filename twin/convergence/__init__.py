@@ -32,7 +32,7 @@ The reference. The twin's error is first order in the step for both
 integrators, because the stop's contact force switches on with a jump at
 each impact (a discontinuous right-hand side): halving an RK4 step from
 2.5e-5 s to 3.1e-6 s halves the change each time (8.8e-6, 4.3e-6, 2.2e-6 rad,
-robust_lq at vertex4, largest at the gap crossing t = 2.23 s), so a plain run
+robust_lq at vertex4, largest at the backlash crossing t = 2.23 s), so a plain run
 meeting 1e-6 rad would need about 4e-7 s (1.3e7 RK4 steps a run). The
 reference is therefore the Richardson extrapolation ``R(h) = 2 y(h/2) - y(h)``
 of RK4 runs, which cancels that first-order term: halving ``h`` from 2.5e-5 s

@@ -16,7 +16,7 @@ design-model check is "not run" and it is never "certified"
 Python API::
 
     design = user_design(scenario, "mine", control.ss(A, B, C, D, T, inputs=["theta_l", "reference"]))
-    run_closed_loop(scenario=scenario, design=design, plant="twin", case=scenario.box.paper_case())
+    run_closed_loop(scenario=scenario, design=design, plant_kind="twin", case=scenario.box.paper_case())
 
 In a ``controllers.json`` its entry is ``{"law": "state_space", "A": ..., "B": ...,
 "C": ..., "D": ..., "inputs": [...], "outputs": ["torque"], "sample_time": ...}``

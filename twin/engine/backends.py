@@ -89,7 +89,7 @@ def _scalar(*, scenario: Scenario, sims: Sequence[SimSpec], effects: Effects | S
     for sim, e in zip(sims, per_sim):
         try:
             out.append(completed_run(run_closed_loop(scenario=replace(scenario, plant=sim.plant), design=sim.design,
-                                                     plant="twin", case=sim.case, effects=e, label=sim.label),
+                                                     plant_kind="twin", case=sim.case, effects=e, label=sim.label),
                                      sim.label))
         except RunDiverged as err:
             loop = LoopSettings.from_scenario(scenario, e)

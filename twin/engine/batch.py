@@ -90,14 +90,14 @@ class BatchRun:
         return self.failure is None
 
 
-def stripped_twin_model(*, plant: PlantParams, case: InertiaCase, effects: Effects, timestep: float,
+def stripped_twin_model(*, plant: PlantParams, case: InertiaCase, effects: Effects, physics_timestep: float,
                         integrator: Integrator | str = Integrator.IMPLICITFAST) -> mujoco.MjModel:
     """The twin of :func:`twin.plant.builder.build_twin` without geoms, with collisions and sensors disabled.
 
     The dynamics are the builder's to the bit: inertias are explicit
     (``inertiafromgeom = false``) and no geom collides (``contype = 0``).
     """
-    spec = twin_spec(plant=plant, case=case, effects=effects, timestep=timestep, integrator=integrator,
+    spec = twin_spec(plant=plant, case=case, effects=effects, physics_timestep=physics_timestep, integrator=integrator,
                      scene=False).spec
     for geom in list(spec.geoms):
         spec.delete(geom)
@@ -120,7 +120,7 @@ def _located_failure(scenario: Scenario, sim: "SimSpec", effects: Effects) -> Fa
     from dataclasses import replace
 
     try:
-        run_closed_loop(scenario=replace(scenario, plant=sim.plant), design=sim.design, plant="twin",
+        run_closed_loop(scenario=replace(scenario, plant=sim.plant), design=sim.design, plant_kind="twin",
                         case=sim.case, effects=effects, label=sim.label)
     except RunDiverged as err:
         return Failure(err.time, err.cause)
@@ -203,7 +203,7 @@ def run_twin_batch(*, scenario: Scenario, sims: Sequence[SimSpec],
     groups: list[_Group] = []
     for e in loops:
         index = np.array([i for i, f in enumerate(per_sim) if f == e])
-        models = [stripped_twin_model(plant=sims[i].plant, case=sims[i].case, effects=e, timestep=h,
+        models = [stripped_twin_model(plant=sims[i].plant, case=sims[i].case, effects=e, physics_timestep=h,
                                       integrator=scenario.physics_integrator) for i in index]
         batch = mujoco.batch.Batch(models[0], nsim=len(models), nthread=nthread)
         batch.set_models(models)

@@ -49,8 +49,8 @@ class TrackingTask(control.Task):
     encoder_resolution
         Encoder count (rad) the observations are quantized to; ``None``: exact angles.
     random
-        ``numpy.random.RandomState`` or seed; it draws where in the backlash gap
-        each episode starts (the slack hinge uniformly within its gap, the load
+        ``numpy.random.RandomState`` or seed; it draws where in the backlash
+        each episode starts (the slack hinge uniformly within its backlash, the load
         turned with it so that the belt is relaxed: the episode starts at rest).
     """
 
@@ -70,7 +70,7 @@ class TrackingTask(control.Task):
             else np.random.RandomState(random)
 
     def initialize_episode(self, physics: TwinPhysics) -> None:
-        """At rest; the slack hinge (if any) at a random place inside its gap, the load with it.
+        """At rest; the slack hinge (if any) at a random place inside its backlash, the load with it.
 
         The load belt's stretch is ``(theta_i + slack) / g_il - theta_l``: turning
         the 36-tooth pulley by ``slack`` and the load by ``slack / g_il`` keeps the
@@ -134,7 +134,7 @@ def make_environment(*, scenario: Scenario, case: str | None = None, effects: Ef
     Parameters
     ----------
     scenario
-        Plant, box, reference, duration (the episode's time limit), timestep.
+        Plant, box, reference, duration (the episode's time limit), physics_timestep.
     case
         ``vertex1`` .. ``vertex4``; ``None``: the paper's case (``vertex1``).
     effects

@@ -35,12 +35,12 @@ class PlantKind(enum.StrEnum):
     REDUCED = "reduced"
 
 
-def plant_kind(name: str) -> PlantKind:
+def as_plant_kind(name: str) -> PlantKind:
     """The :class:`PlantKind` called ``name``; :class:`ParameterError` otherwise."""
     try:
         return PlantKind(name)
     except ValueError:
-        raise ParameterError("plant", name, "one of " + ", ".join(p.value for p in PlantKind)) from None
+        raise ParameterError("plant_kind", name, "one of " + ", ".join(p.value for p in PlantKind)) from None
 
 
 @dataclass(frozen=True)

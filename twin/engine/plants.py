@@ -61,7 +61,7 @@ class TwinPlant:
     """
 
     def __init__(self, scenario: Scenario, case: InertiaCase, effects: Effects):
-        twin = build_twin(plant=scenario.plant, case=case, effects=effects, timestep=scenario.physics_timestep,
+        twin = build_twin(plant=scenario.plant, case=case, effects=effects, physics_timestep=scenario.physics_timestep,
                           integrator=scenario.physics_integrator, scene=False)
         self.physics = TwinPhysics.from_twin(twin)
         self.model, self.data = self.physics.mj_model, self.physics.mj_data
@@ -149,7 +149,7 @@ class ReducedPlant:
 
     def __init__(self, scenario: Scenario, case: InertiaCase):
         self.sim = ReducedSimulator(scenario.plant, case, scenario.reduced,
-                                    timestep=scenario.physics_timestep)
+                                    physics_timestep=scenario.physics_timestep)
 
     def state(self) -> tuple[float, float, float, float]:
         x = self.sim.state

@@ -14,7 +14,7 @@ The initial state is the log's start, at rest: both discs at their mean
 reading over the log's leading zero-torque samples (plus half a count for
 encoder readings, the middle of the interval a reading stands for), the
 idler geared to the drive, the slack hinge where the load belt is relaxed
-(inside the gap), the bristles relaxed. Where in the gap the machine
+(inside the backlash), the bristles relaxed. Where in the backlash the machine
 started, and the encoders' zeros, are not known from the readings: the
 fit carries them as nuisance parameters (:mod:`twin.calibration.fit`).
 """
@@ -41,7 +41,7 @@ def initial_state(model: mujoco.MjModel, *, transmission, theta_d: float, theta_
     ``model`` is a compiled twin (``TwinModel.model``); ``transmission`` its
     :class:`~twin.scenario.parameters.Transmission`. The idler (when it has a hinge) is
     geared to the drive, the slack hinge (when there is one) put where the load
-    belt is relaxed, clipped to its gap.
+    belt is relaxed, clipped to its backlash.
     """
     ids = twin_ids(model)
     d = mujoco.MjData(model)

@@ -31,7 +31,7 @@ import math
 import numpy as np
 
 from controllers.design import Design
-from twin.engine.loop import RUNAWAY_ANGLE, WARNING_CHECK_SAMPLES, LoopSettings, PlantKind, plant_kind
+from twin.engine.loop import RUNAWAY_ANGLE, WARNING_CHECK_SAMPLES, LoopSettings, PlantKind, as_plant_kind
 from twin.engine.plants import open_plant
 from twin.errors import RunDiverged
 from twin.plant.encoders import quantize_angle
@@ -40,10 +40,10 @@ from twin.scenario import Effects, Scenario
 from twin.scenario.parameters import InertiaCase
 
 
-def run_closed_loop(*, scenario: Scenario, design: Design, plant: str | PlantKind,
+def run_closed_loop(*, scenario: Scenario, design: Design, plant_kind: str | PlantKind,
                     case: InertiaCase, effects: Effects | None = None,
                     label: str | None = None) -> Trajectory:
-    """Run ``design`` on ``plant`` at ``case`` for ``scenario.duration`` from rest.
+    """Run ``design`` on ``plant_kind`` at ``case`` for ``scenario.duration`` from rest.
 
     Parameters
     ----------
@@ -51,7 +51,7 @@ def run_closed_loop(*, scenario: Scenario, design: Design, plant: str | PlantKin
         Reference, duration, periods and plant parameters.
     design
         The controller; a fresh runtime controller is made from it.
-    plant
+    plant_kind
         ``"twin"`` or ``"reduced"``.
     case
         The inertias (``scenario.box.case(name)`` or any point).
@@ -70,7 +70,7 @@ def run_closed_loop(*, scenario: Scenario, design: Design, plant: str | PlantKin
     RunDiverged
         On a non-finite state, a MuJoCo warning or a runaway load angle.
     """
-    kind = plant_kind(plant) if not isinstance(plant, PlantKind) else plant
+    kind = as_plant_kind(plant_kind) if not isinstance(plant_kind, PlantKind) else plant_kind
     effects = scenario.effects if effects is None else effects
     label = label or f"{design.name}/{kind.value}/{case.name}"
     try:

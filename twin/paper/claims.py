@@ -12,9 +12,9 @@ definition it tests and gives the measured numbers.
    effort (the matched designs of :mod:`twin.paper.comparison`) unless the scenario
    asks for the hand-weighted ones.
 2. *The influence of the backlash is suppressed*, judged on ``hinf`` at equal
-   effort (:func:`backlash_sensitivity_verdict`): the plant with the gap
-   against the same plant with the gap closed; ``hinf``'s RMS load-angle
-   deviation and IAE increase caused by the gap must both be the smallest of
+   effort (:func:`backlash_sensitivity_verdict`): the plant with the backlash
+   against the same plant with the backlash closed; ``hinf``'s RMS load-angle
+   deviation and IAE increase caused by the backlash must both be the smallest of
    the three designs.
 3. *Friction occurs at start*, judged on ``hinf``: the friction acts during
    the first part of the manoeuvre, not after it. The paper's Figure 8 shows
@@ -27,7 +27,7 @@ definition it tests and gives the measured numbers.
    (``t90``) is the measured number.
 
 A claim the runs cannot test is *not run* (``holds`` is ``None``), never
-"holds": claim 2 when the gap costs no design anything (no backlash: the runs
+"holds": claim 2 when the backlash costs no design anything (no backlash: the runs
 with and without it are the same), claim 3 when a disc's friction does no
 work (no friction to occur).
 """
@@ -53,7 +53,7 @@ class Verdict:
 
     claim: str
     controller: str  # the controller judged
-    plant: str
+    plant_kind: str  # "twin" or "reduced"
     case: str
     definition: str  # what was tested, in words
     holds: bool | None  # None: not run (the runs cannot test the claim)
@@ -65,14 +65,14 @@ def _settling(m: StepMetrics) -> str:
     return "not settled" if not m.settled else f"{m.settling_time_s:.3f} s"
 
 
-def converges_earlier(metrics: Mapping[str, StepMetrics], *, plant: str, case: str) -> Verdict:
+def converges_earlier(metrics: Mapping[str, StepMetrics], *, plant_kind: str, case: str) -> Verdict:
     """Claim 1 from the ``hinf`` and ``robust_lq`` metrics of one plant and case (IAE first)."""
     h, lq = metrics[JUDGED], metrics["robust_lq"]
     asymptotic = h.overshoot_pct <= 100 * SETTLING_BAND
     earlier = h.iae < lq.iae
     return Verdict(
         "H-infinity converges to the reference asymptotically and earlier than robust LQ",
-        JUDGED, plant, case,
+        JUDGED, plant_kind, case,
         f"at most {100 * SETTLING_BAND:g} % overshoot and a smaller IAE than robust_lq",
         bool(asymptotic and earlier),
         f"IAE {h.iae:.3g} vs robust_lq {lq.iae:.3g} rad s, overshoot {h.overshoot_pct:.2f} %",
@@ -82,26 +82,26 @@ def converges_earlier(metrics: Mapping[str, StepMetrics], *, plant: str, case: s
     )
 
 
-def backlash_sensitivity_verdict(sensitivity: Mapping[str, Mapping], *, plant: str, case: str) -> Verdict:
+def backlash_sensitivity_verdict(sensitivity: Mapping[str, Mapping], *, plant_kind: str, case: str) -> Verdict:
     """Claim 2 measured: the backlash's cost to ``hinf`` against the other designs at equal effort.
 
     ``sensitivity`` maps each design to its ``backlash`` entry
     (:meth:`twin.paper.comparison.front.BacklashSensitivity.to_dict`: the plant with
-    the gap against the same plant with the gap closed). Holds when ``hinf``'s
-    RMS load-angle deviation caused by the gap and its IAE increase are both
+    the backlash against the same plant with the backlash closed). Holds when ``hinf``'s
+    RMS load-angle deviation caused by the backlash and its IAE increase are both
     the smallest of the designs.
     """
     h = sensitivity[JUDGED]
     others = {n: b for n, b in sensitivity.items() if n != JUDGED}
     holds = all(h["rms_deviation_rad"] <= b["rms_deviation_rad"] and h["iae_increase"] <= b["iae_increase"]
                 for b in others.values())
-    tested = any(b["max_deviation_rad"] > 0 for b in sensitivity.values())  # the gap changes some run
+    tested = any(b["max_deviation_rad"] > 0 for b in sensitivity.values())  # the backlash changes some run
     return Verdict(
-        "the influence of the backlash is suppressed", JUDGED, plant, case,
-        "the gap's cost (the plant with the gap against it closed), RMS load-angle deviation and IAE "
+        "the influence of the backlash is suppressed", JUDGED, plant_kind, case,
+        "the backlash's cost (the plant with the backlash against it closed), RMS load-angle deviation and IAE "
         "increase, the smallest of the three designs",
         bool(holds) if tested else None,
-        ("" if tested else "not run: the gap changes no run; ")
+        ("" if tested else "not run: the backlash changes no run; ")
         + f"RMS deviation {h['rms_deviation_rad']:.3g} rad, IAE {h['iae_increase_pct']:+.2f} %",
         "; ".join(f"{n}: RMS deviation {b['rms_deviation_rad']:.3g} rad, IAE {b['iae_increase_pct']:+.2f} %"
                   for n, b in sensitivity.items()),
@@ -122,7 +122,7 @@ def friction_work_time(t: np.ndarray, friction: np.ndarray, omega: np.ndarray,
     return float(t[np.searchsorted(work, share * total)] - t[0]), total
 
 
-def friction_at_start(trajectories: Mapping[str, Trajectory], *, plant: str, case: str) -> Verdict:
+def friction_at_start(trajectories: Mapping[str, Trajectory], *, plant_kind: str, case: str) -> Verdict:
     """Claim 3 from the ``hinf`` trajectory (the others' ``t90`` for context)."""
     traj = trajectories[JUDGED]
     end = START_FRACTION * (traj.t[-1] - traj.t[0])
@@ -135,7 +135,7 @@ def friction_at_start(trajectories: Mapping[str, Trajectory], *, plant: str, cas
     others = "; ".join(f"{name}: drive {d[0]:.2f} s, load {l[0]:.2f} s"
                        for name, (d, l) in ((n, times(tr)) for n, tr in trajectories.items() if n != JUDGED))
     return Verdict(
-        "friction occurs at start", JUDGED, plant, case,
+        "friction occurs at start", JUDGED, plant_kind, case,
         f"{100 * WORK_SHARE:g} % of the energy each disc's friction dissipates (integral |F omega| dt) "
         f"is dissipated in the first {100 * START_FRACTION:g} % of the run (t <= {end:.2f} s)",
         bool(td <= end and tl <= end) if wd > 0 and wl > 0 else None,

@@ -46,12 +46,12 @@ ZOOM_SECONDS = 0.3  # Figure 6's zoomed panel: the start of the step, where the 
 TORQUE_MEAN_SECONDS = 0.02  # Figure 6's moving mean: the torque's shape under the quantization chatter
 
 
-def _style(controller: str, plant: str, controllers: list[str]) -> dict:
+def _style(controller: str, plant_kind: str, controllers: list[str]) -> dict:
     """Twin: a thin solid line on top; reduced model: a wide pale band beneath it (both stay visible)."""
     colour = controller_colour(controller, controllers.index(controller))
-    if plant == "twin":
+    if plant_kind == "twin":
         return dict(color=colour, linestyle="-", linewidth=1.0, zorder=3)
-    return dict(color=colour, linestyle=PLANT_LINESTYLES.get(plant, ":"), linewidth=2.4, alpha=0.45, zorder=2)
+    return dict(color=colour, linestyle=PLANT_LINESTYLES.get(plant_kind, ":"), linewidth=2.4, alpha=0.45, zorder=2)
 
 
 def _moving_mean(t, x, seconds: float):
@@ -73,7 +73,7 @@ def paper_figure(fig_spec: PaperFigure, trajectories: Mapping[tuple[str, str], o
                  torque_limit: float | None = None):
     """One paper figure for ``case`` (a label, e.g. ``vertex1 (the paper's case)``), a matplotlib figure.
 
-    ``trajectories`` maps ``(controller, plant)`` to an object with the
+    ``trajectories`` maps ``(controller, plant_kind)`` to an object with the
     run-folder columns as array attributes (``t``, ``theta_l``, ...). The twin
     is a thin solid line over the reduced model's wide pale band; the legend
     sits outside the axes. Figure 5 adds a panel of twin minus reduced model;
@@ -104,26 +104,26 @@ def paper_figure(fig_spec: PaperFigure, trajectories: Mapping[tuple[str, str], o
             ax.set_title("load angle, twin minus reduced model", fontsize=9)
             ax.sharex(axes[0])
         elif panel == "zoom":
-            for (controller, plant), traj in runs:
+            for (controller, plant_kind), traj in runs:
                 keep = traj.t <= traj.t[0] + ZOOM_SECONDS
-                ax.plot(traj.t[keep], traj.tau[keep], **_style(controller, plant, controllers))
+                ax.plot(traj.t[keep], traj.tau[keep], **_style(controller, plant_kind, controllers))
             ax.set_xlim(0.0, ZOOM_SECONDS)
             ax.set_ylabel(fig_spec.ylabel)
             ax.set_title(f"first {ZOOM_SECONDS:g} s, every sample", fontsize=9)
         else:
-            for (controller, plant), traj in runs:
+            for (controller, plant_kind), traj in runs:
                 y = getattr(traj, panel)
-                style = _style(controller, plant, controllers)
+                style = _style(controller, plant_kind, controllers)
                 if panel == "tau":
                     ax.plot(traj.t, y, **{**style, "linewidth": 0.5, "alpha": 0.25, "label": None})
                     y = _moving_mean(traj.t, y, TORQUE_MEAN_SECONDS)
-                ax.plot(traj.t, y, **style, label=f"{controller} ({plant})")
+                ax.plot(traj.t, y, **style, label=f"{controller} ({plant_kind})")
             if panel == "theta_l" and reference is not None:
                 ax.axhline(reference, color="k", linewidth=0.8, linestyle=":", label="reference")
             if panel == "backlash_angle" and backlash is not None:
                 for sign in (-1, 1):
                     ax.axhline(sign * backlash, color="0.4", linewidth=0.8, linestyle=":",
-                               label=f"half gap +-alpha = {backlash:g} rad" if sign > 0 else None)
+                               label=f"backlash +-alpha = {backlash:g} rad" if sign > 0 else None)
             if panel == "tau":
                 ax.set_title(f"thin: every sample (quantization chatter); bold: {TORQUE_MEAN_SECONDS * 1e3:g} ms "
                              "moving mean", fontsize=9)
@@ -170,7 +170,7 @@ def cases_load_angle(trajectories: Mapping[tuple[str, str, str], object], *, cas
                      reference: float, labels: Mapping[str, str] | None = None):
     """What the inertia case changes: the load angle at ``cases[0]``, then each other case minus it.
 
-    ``trajectories`` maps ``(controller, plant, case)`` to a trajectory. The
+    ``trajectories`` maps ``(controller, plant_kind, case)`` to a trajectory. The
     first panel is the load angle at the first case (the paper's); each
     further panel is ``theta_l(case) - theta_l(cases[0])`` for the same
     controller and plant, so that the effect of the inertias is not lost
@@ -180,14 +180,14 @@ def cases_load_angle(trajectories: Mapping[tuple[str, str, str], object], *, cas
     base = cases[0]
 
     def draw(ax, case):
-        for (controller, plant, c), traj in sorted(trajectories.items()):
+        for (controller, plant_kind, c), traj in sorted(trajectories.items()):
             if c != case:
                 continue
-            style = _style(controller, plant, controllers)
+            style = _style(controller, plant_kind, controllers)
             if case == base:
-                ax.plot(traj.t, traj.theta_l, **style, label=f"{controller} ({plant})")
+                ax.plot(traj.t, traj.theta_l, **style, label=f"{controller} ({plant_kind})")
             else:
-                first = trajectories.get((controller, plant, base))
+                first = trajectories.get((controller, plant_kind, base))
                 if first is not None and len(first.t) == len(traj.t):
                     ax.plot(traj.t, traj.theta_l - first.theta_l, **style)
         if case == base:
@@ -215,4 +215,4 @@ def mismatch_png(trajectories: Mapping[tuple[str, str, str], object], *, cases: 
                         linewidth=1.1, label=controller)
 
     return png_bytes(_case_panels(cases, title="Model mismatch: theta_l(twin) - theta_l(reduced)",
-                                  ylabel="gap (rad)", draw=draw))
+                                  ylabel="mismatch (rad)", draw=draw))

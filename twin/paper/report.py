@@ -69,24 +69,24 @@ def metrics_section(metrics: Mapping[RunKey, StepMetrics], cases: Iterable[str],
     """One table per case: controller x plant rows, the DESIGN metrics as columns."""
     lines: list[str] = []
     for case in cases:
-        rows = [(k.controller, k.plant, *m.to_dict().values())
+        rows = [(k.controller, k.plant_kind, *m.to_dict().values())
                 for k, m in metrics.items() if k.case == case]
         lines += ["", f"### {label(case)}", ""] + markdown_table(("controller", "plant", *METRIC_KEYS), rows)
     return lines
 
 
 def mismatch_section(mismatches: Mapping[tuple[str, str], LoadAngleMismatch]) -> list[str]:
-    """Twin minus reduced: the load-angle gap per controller and case."""
+    """Twin minus reduced: the load-angle mismatch per controller and case."""
     rows = [(controller, case, g.rms_rad, g.max_rad, g.settling_time_diff_s,
              g.steady_state_error_diff_rad, g.limit_cycle_pp_diff_rad)
             for (controller, case), g in mismatches.items()]
-    return markdown_table(("controller", "case", "RMS gap (rad)", "max gap (rad)", "settling diff (s)",
+    return markdown_table(("controller", "case", "RMS mismatch (rad)", "max mismatch (rad)", "settling diff (s)",
                    "steady-state error diff (rad)", "limit cycle diff (rad)"), rows)
 
 
 def verdicts_section(verdicts: Iterable[Verdict], *, label: Callable[[str], str] = str) -> list[str]:
     """One item per claim and plant: the controller judged, the definition tested, the outcome, the numbers."""
-    return [f"- **{v.claim}**: `{v.controller}` on the {v.plant} at {label(v.case)}: "
+    return [f"- **{v.claim}**: `{v.controller}` on the {v.plant_kind} at {label(v.case)}: "
             f"{ {True: 'holds', False: 'does not hold', None: 'not run'}[v.holds]}. Tested: {v.definition}. "
             f"Measured: {v.evidence}."
             for v in verdicts]

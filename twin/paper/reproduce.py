@@ -51,7 +51,7 @@ class ReproduceResult:
 
 
 def run_all(scenario: Scenario, designs, *, progress: Progress, done: Mapping | None = None) -> dict:
-    """Every ``(controller, plant, case)`` trajectory of the scenario, in a stable order.
+    """Every ``(controller, plant_kind, case)`` trajectory of the scenario, in a stable order.
 
     ``done`` holds runs already made (the comparison's twin runs of the same
     designs): they are taken as they are (the runs are deterministic).
@@ -60,12 +60,12 @@ def run_all(scenario: Scenario, designs, *, progress: Progress, done: Mapping | 
     trajectories = {}
     for name, design in designs.items():
         for case in scenario.box.cases():
-            for plant in PLANTS:
+            for plant_kind in PLANTS:
                 progress.restart_clock()
-                key = RunKey(name, plant, case.name)
+                key = RunKey(name, plant_kind, case.name)
                 trajectories[key] = done[key] if key in done else run_closed_loop(
-                    scenario=scenario, design=design, plant=plant, case=case)
-                progress.step(f"{name} on the {plant} at {case.name}")
+                    scenario=scenario, design=design, plant_kind=plant_kind, case=case)
+                progress.step(f"{name} on the {plant_kind} at {case.name}")
     return trajectories
 
 
@@ -121,7 +121,7 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
         trajectories = run_all(scenario, designs, progress=progress, done=twin_runs)
         metrics = {}
         for key, traj in trajectories.items():
-            run.write_trajectory(traj, controller=key.controller, plant=key.plant, case=key.case)
+            run.write_trajectory(traj, controller=key.controller, plant_kind=key.plant_kind, case=key.case)
             metrics[key] = trajectory_metrics(traj)
         run.write_metrics(metrics, design_set)
 
@@ -135,13 +135,13 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
         figures = {}
         paper = scenario.box.paper_case().name
         label = scenario.box.label(paper)
-        by_plant = {(k.controller, k.plant): t for k, t in trajectories.items() if k.case == paper}
+        by_plant = {(k.controller, k.plant_kind): t for k, t in trajectories.items() if k.case == paper}
         for spec in PAPER_FIGURES:
             run.write_figure(spec.filename, paper_figure_png(
                 spec, by_plant, case=label, reference=scenario.reference, backlash=scenario.plant.backlash,
                 torque_limit=scenario.plant.torque_limit))
             figures[f"{spec.title} ({label})"] = f"{FIGURE_DIR}/{spec.filename}"
-        keyed = {(k.controller, k.plant, k.case): t for k, t in trajectories.items()}
+        keyed = {(k.controller, k.plant_kind, k.case): t for k, t in trajectories.items()}
         labels = {c.name: f"{scenario.box.label(c.name)}\nJ_d* {c.J_d_star:.3g}, J_l {c.J_l:.3g} kg m^2"
                   for c in scenario.box.cases()}
         run.write_figure(CASES_FIGURE, cases_load_angle_png(keyed, cases=cases, reference=scenario.reference,
@@ -158,12 +158,12 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
 
         verdicts = []
         sensitivity = backlash_costs(scenario, designs, trajectories, metrics, case=scenario.box.paper_case())
-        for plant in PLANTS:
-            at = {name: metrics[RunKey(name, plant, paper)] for name in designs}
-            verdicts.append(converges_earlier(at, plant=plant, case=paper))
-            verdicts.append(backlash_sensitivity_verdict(sensitivity[plant], plant=plant, case=paper))
-            verdicts.append(friction_at_start({name: trajectories[RunKey(name, plant, paper)] for name in designs},
-                                              plant=plant, case=paper))
+        for plant_kind in PLANTS:
+            at = {name: metrics[RunKey(name, plant_kind, paper)] for name in designs}
+            verdicts.append(converges_earlier(at, plant_kind=plant_kind, case=paper))
+            verdicts.append(backlash_sensitivity_verdict(sensitivity[plant_kind], plant_kind=plant_kind, case=paper))
+            verdicts.append(friction_at_start({name: trajectories[RunKey(name, plant_kind, paper)] for name in designs},
+                                              plant_kind=plant_kind, case=paper))
 
         videos = []
         if video:
@@ -205,7 +205,7 @@ def other_designs_fair_section(doc: Mapping, design_set: DesignSet) -> list[str]
 
 def backlash_costs(scenario: Scenario, designs: Mapping, trajectories: Mapping[RunKey, object],
                    metrics: Mapping[RunKey, StepMetrics], *, case) -> dict[str, dict[str, dict]]:
-    """Per plant and design, what the backlash costs the run at ``case``: the same run with the gap closed.
+    """Per plant and design, what the backlash costs the run at ``case``: the same run with the backlash closed.
 
     The twin with its slack hinge engaged (``physical_backlash = false``), the
     reduced model without its dead zone (``dead_zone = false``):
@@ -217,13 +217,13 @@ def backlash_costs(scenario: Scenario, designs: Mapping, trajectories: Mapping[R
               "reduced": (dataclasses.replace(scenario, reduced=dataclasses.replace(scenario.reduced,
                                                                                      dead_zone=False)), None)}
     out = {}
-    for plant, (sc, effects) in closed.items():
-        out[plant] = {}
+    for plant_kind, (sc, effects) in closed.items():
+        out[plant_kind] = {}
         for name, design in designs.items():
-            key = RunKey(name, plant, case.name)
-            shut = run_closed_loop(scenario=sc, design=design, plant=plant, case=case, effects=effects)
-            out[plant][name] = backlash_sensitivity(trajectories[key], shut, iae_with_gap=metrics[key].iae,
-                                                    iae_gap_closed=trajectory_metrics(shut).iae).to_dict()
+            key = RunKey(name, plant_kind, case.name)
+            shut = run_closed_loop(scenario=sc, design=design, plant_kind=plant_kind, case=case, effects=effects)
+            out[plant_kind][name] = backlash_sensitivity(trajectories[key], shut, iae_with_backlash=metrics[key].iae,
+                                                    iae_backlash_closed=trajectory_metrics(shut).iae).to_dict()
     return out
 
 
@@ -245,7 +245,7 @@ SUMMARY_FILES = (
 
 def key_metrics_table(metrics: Mapping[RunKey, StepMetrics], *, case: str, title: str) -> MetricTable:
     """Every controller on both plants at ``case``: the step metrics that decide the verdicts."""
-    rows = tuple((k.controller, k.plant, cell(m.settling_time_s), cell(m.overshoot_pct),
+    rows = tuple((k.controller, k.plant_kind, cell(m.settling_time_s), cell(m.overshoot_pct),
                   cell(m.steady_state_error_rad), cell(m.limit_cycle_pp_rad), cell(m.peak_torque_nm))
                  for k, m in metrics.items() if k.case == case)
     return MetricTable(title=title, header=("controller", "plant", "settling (s)", "overshoot (%)",
@@ -256,7 +256,7 @@ def key_metrics_table(metrics: Mapping[RunKey, StepMetrics], *, case: str, title
 def verdict_line(v: Verdict) -> VerdictLine:
     """A claim's verdict as one terminal line: the controller judged, the claim, plant, the numbers."""
     return VerdictLine(holds=NOT_RUN if v.holds is None else v.holds, subject=v.controller,
-                       text=f"{v.claim} ({v.plant}): {v.measured}")
+                       text=f"{v.claim} ({v.plant_kind}): {v.measured}")
 
 
 def summary_files(design_set: DesignSet | None) -> tuple[FileEntry, ...]:

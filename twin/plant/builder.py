@@ -28,12 +28,12 @@ How each effect is realized (assets/README.md has the table with units):
   carry their own inertias; the drive disc body carries ``J_d* - J_p/g_di^2``.
   Off: the idler's inertia is lumped into the drive, whose body carries all of
   ``J_d*``. A massless idler has no equation of motion of its own, so with the
-  slack on the gap then acts as the reduced model's dead zone (eq. 11): the
+  slack on the backlash then acts as the reduced model's dead zone (eq. 11): the
   ``load_belt`` tendon with the dead band ``springlength = [-alpha, alpha]``,
-  which is the exact massless limit of a gap in series with the belt. A compliant
+  which is the exact massless limit of a backlash in series with the belt. A compliant
   drive belt with a massless idler is refused (two springs in series around a
   massless node cannot be stepped by MuJoCo). So is ``belt_damping`` with the dead zone: a
-  belt damper in series with the gap acts only while the gap is closed, and MuJoCo's tendon
+  belt damper in series with the backlash acts only while the backlash is closed, and MuJoCo's tendon
   damper acts on the stretch rate everywhere, inside the dead band too (where the belt must
   transmit nothing); the slack hinge carries the damping exactly.
 - A rigid idler without slack (``drive_belt_compliance`` and ``physical_backlash``
@@ -110,7 +110,7 @@ class IdlerModel(enum.StrEnum):
 class BacklashModel(enum.StrEnum):
     """How the twin carries the backlash."""
 
-    SLACK_HINGE = "slack_hinge"  # limited hinge with impacts and free flight across the gap
+    SLACK_HINGE = "slack_hinge"  # limited hinge with impacts and free flight across the backlash
     DEAD_ZONE = "dead_zone"  # the reduced model's dead zone on the load belt (massless idler)
     ENGAGED = "engaged"  # no slack
 
@@ -148,7 +148,7 @@ class TwinModel:
     plant: PlantParams
     case: InertiaCase
     effects: Effects
-    timestep: float
+    physics_timestep: float
     idler: IdlerModel
     backlash_model: BacklashModel
     integrator: Integrator = Integrator.IMPLICITFAST
@@ -192,7 +192,7 @@ def mechanism(effects: Effects) -> TwinMechanism:
         raise ParameterError(
             "effects.belt_damping", True,
             "false when the backlash is the dead zone (effects.idler_inertia false, physical_backlash "
-            "true): inside the gap the belt transmits nothing, and MuJoCo's tendon damper would act "
+            "true): inside the backlash the belt transmits nothing, and MuJoCo's tendon damper would act "
             "there too; turn idler_inertia on for the slack hinge, which carries the belt damping")
     return TwinMechanism(idler, backlash_model)
 
@@ -209,20 +209,20 @@ def drive_body_inertia(plant: PlantParams, case: InertiaCase, idler: IdlerModel)
 
 
 def drive_belt_frequency(plant: PlantParams, case: InertiaCase, idler: IdlerModel) -> float | None:
-    """The drive-belt mode's frequency (rad/s) with the gap open, ``None`` without a compliant drive belt."""
+    """The drive-belt mode's frequency (rad/s) with the backlash open, ``None`` without a compliant drive belt."""
     if idler is not IdlerModel.COMPLIANT:
         return None
     return drive_belt_mode(K_drive_belt=plant.K_drive_belt, J_hub=plant.J_idler_bottom + plant.J_idler_backlash,
                            J_drive=drive_body_inertia(plant, case, idler), g_di=plant.transmission.g_di)
 
 
-def _check(plant, case, effects, timestep, integrator) -> TwinMechanism:
+def _check(plant, case, effects, physics_timestep, integrator) -> TwinMechanism:
     """Every input check, before any MuJoCo call; returns the mechanisms."""
     for name, value, cls in (("plant", plant, PlantParams), ("case", case, InertiaCase),
                              ("effects", effects, Effects)):
         if not isinstance(value, cls):
             raise ParameterError(name, type(value).__name__, f"a {cls.__name__}")
-    require_positive("physics_timestep", timestep)
+    require_positive("physics_timestep", physics_timestep)
     integrator = integrator_of(integrator)
     require_positive("case.J_d_star", case.J_d_star)
     require_positive("case.J_l", case.J_l)
@@ -240,7 +240,7 @@ def _check(plant, case, effects, timestep, integrator) -> TwinMechanism:
         raise ParameterError("plant.backlash", plant.backlash, "> 0 when effects.physical_backlash is on")
     stop = plant.backlash_timeconst if backlash_model is BacklashModel.SLACK_HINGE else None
     zeta = contact.dampratio(plant.backlash_restitution) if stop is not None else 1.0  # refuses a bad one
-    check_step(timestep=timestep, integrator=integrator, stop_timeconst=stop, stop_dampratio=zeta,
+    check_step(physics_timestep=physics_timestep, integrator=integrator, stop_timeconst=stop, stop_dampratio=zeta,
                mode_frequency=drive_belt_frequency(plant, case, idler))
     return chosen
 
@@ -291,7 +291,7 @@ def _set_lugre(actuator, f: LuGre) -> None:
     actuator.dynprm, actuator.biasprm = dynprm, biasprm
 
 
-def twin_spec(*, plant: PlantParams, case: InertiaCase, effects: Effects, timestep: float,
+def twin_spec(*, plant: PlantParams, case: InertiaCase, effects: Effects, physics_timestep: float,
               integrator: Integrator | str = Integrator.IMPLICITFAST, scene: bool = True) -> TwinSpec:
     """The edited, uncompiled spec of the twin (see :func:`build_twin`).
 
@@ -302,12 +302,12 @@ def twin_spec(*, plant: PlantParams, case: InertiaCase, effects: Effects, timest
         switched (add to it, e.g. a test rig, then ``spec.compile()``), and the
         idler and backlash mechanisms it carries.
     """
-    chosen = _check(plant, case, effects, timestep, integrator)
+    chosen = _check(plant, case, effects, physics_timestep, integrator)
     idler, backlash_model = chosen.idler, chosen.backlash_model
     tr = plant.transmission
     spec = mujoco.MjSpec.from_file(str(asset_path("scene.xml" if scene else "belt_drive.xml")))
     spec.compiler.degree = False
-    spec.option.timestep = timestep
+    spec.option.timestep = physics_timestep
     spec.option.integrator = mujoco_integrator(integrator_of(integrator))
     # the stop's time constant is the scenario's (checked against the step above): MuJoCo must not
     # clamp it to 2 steps behind our back (refsafe); with implicitfast the check is that very rule
@@ -348,7 +348,7 @@ def twin_spec(*, plant: PlantParams, case: InertiaCase, effects: Effects, timest
     if idler is IdlerModel.RIGID:
         eq = spec.equality(RIGID_DRIVE_BELT)
         eq.active = True
-        eq.solref = [_RIGID_TIMESTEPS * timestep, 1.0]
+        eq.solref = [_RIGID_TIMESTEPS * physics_timestep, 1.0]
         eq.solimp = [_RIGID_IMPEDANCE, _RIGID_IMPEDANCE, _SOLIMP_WIDTH, 0.5, 2.0]
     else:
         spec.delete(spec.equality(RIGID_DRIVE_BELT))
@@ -386,7 +386,7 @@ def twin_spec(*, plant: PlantParams, case: InertiaCase, effects: Effects, timest
     return TwinSpec(spec, idler, backlash_model)
 
 
-def build_twin(*, plant: PlantParams, case: InertiaCase, effects: Effects, timestep: float,
+def build_twin(*, plant: PlantParams, case: InertiaCase, effects: Effects, physics_timestep: float,
                integrator: Integrator | str = Integrator.IMPLICITFAST, scene: bool = True) -> TwinModel:
     """Compile the twin with ``plant``'s values at inertia ``case`` and ``effects`` switched.
 
@@ -399,8 +399,8 @@ def build_twin(*, plant: PlantParams, case: InertiaCase, effects: Effects, times
     effects
         Which physical effects the twin carries (the loop effects
         ``encoder_quantization`` and ``sampling`` are the runner's).
-    timestep
-        MuJoCo timestep (s), normally ``Scenario.physics_timestep``.
+    physics_timestep
+        MuJoCo physics_timestep (s), normally ``Scenario.physics_timestep``.
     integrator
         MuJoCo's integrator, normally ``Scenario.physics_integrator``.
     scene
@@ -416,10 +416,10 @@ def build_twin(*, plant: PlantParams, case: InertiaCase, effects: Effects, times
     ParameterError
         Before compiling, for any input the model cannot carry, naming the parameter.
     """
-    edited = twin_spec(plant=plant, case=case, effects=effects, timestep=timestep, integrator=integrator,
+    edited = twin_spec(plant=plant, case=case, effects=effects, physics_timestep=physics_timestep, integrator=integrator,
                        scene=scene)
     return TwinModel(model=edited.spec.compile(), plant=plant, case=case, effects=effects,
-                     timestep=float(timestep), idler=edited.idler, backlash_model=edited.backlash_model,
+                     physics_timestep=float(physics_timestep), idler=edited.idler, backlash_model=edited.backlash_model,
                      integrator=integrator_of(integrator))
 
 
@@ -432,11 +432,11 @@ def build_scenario_twin(scenario, case_name: str | None = None, *, effects: Effe
     case = scenario.box.paper_case() if case_name is None else scenario.box.case(case_name)
     return build_twin(plant=scenario.plant, case=case,
                       effects=scenario.effects if effects is None else effects,
-                      timestep=scenario.physics_timestep, integrator=scenario.physics_integrator, scene=scene)
+                      physics_timestep=scenario.physics_timestep, integrator=scenario.physics_integrator, scene=scene)
 
 
 def backlash_penetration_bound(*, plant: PlantParams, impact_speed: float, contact_torque: float) -> float:
-    """Documented bound on how far the slack hinge passes its gap, in load-side rad.
+    """Documented bound on how far the slack hinge passes its backlash stop, in load-side rad.
 
     MuJoCo's soft limit with constant impedance ``d`` obeys, in the slack
     coordinate ``r`` (penetration, idler side), the oscillator
@@ -457,7 +457,7 @@ def backlash_penetration_bound(*, plant: PlantParams, impact_speed: float, conta
     impact_speed
         Largest relative speed of the two idler pulleys at impact (rad/s, idler side).
     contact_torque
-        Largest torque carried through the gap (N m, idler side); the load belt's
+        Largest torque carried through the backlash (N m, idler side); the load belt's
         torque at the idler ``T / g_il`` is an upper bound while engaged.
 
     Returns

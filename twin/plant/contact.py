@@ -2,7 +2,7 @@
 
 MuJoCo's soft limit with ``solref = (tc, zeta)`` and a constant impedance
 ``d`` moves the penetration ``p >= 0`` of a free impact (nothing else acting
-on the two sides of the gap) as ``p'' = -(2/tc) p' - p/(tc zeta)^2``
+on the two sides of the backlash) as ``p'' = -(2/tc) p' - p/(tc zeta)^2``
 (MuJoCo's "Computation: soft constraints": ``b = 2/(d tc)``,
 ``k = d/(d^2 tc^2 zeta^2)``, the constrained acceleration ``-d (b p' + k p)``),
 from ``p(0) = 0``, ``p'(0) = v``. The limit pushes only (its force is

@@ -204,7 +204,7 @@ class TwinPhysics(engine.Physics):
 
     # Backlash, belt, friction, motor.
     def backlash_angle(self) -> float:
-        """Position inside the gap, load side (rad): ``-slack / g_il`` for the slack hinge.
+        """Position inside the backlash, load side (rad): ``-slack / g_il`` for the slack hinge.
 
         Includes the contact penetration (it may pass ``+-backlash`` by that much);
         for the dead-zone twin ``clip(stretch, -backlash, backlash)`` as in the reduced

@@ -35,7 +35,7 @@ RK4 on the linear model (global error ``~ T w (h w)^4 / 120`` on the belt mode
 Accuracy at ``h = 1e-4``, nominal case (``tests/reduced/test_reduced_sim.py``):
 linear (dead zone, LuGre off) against the matrix exponential, 1 s of
 constant torque: 6e-13 rad. Full nonlinear model, 0.5 s of held torques
-``+-0.2`` N m with reversals through the gap and through ``v = 0``, against
+``+-0.2`` N m with reversals through the backlash and through ``v = 0``, against
 Radau at ``rtol = 1e-10``: 3.6e-7 rad (``theta_d``), 8.7e-8 rad
 (``theta_l``), 1.9e-6 rad/s (``omega_d``); the dead zone alone (LuGre off)
 costs 1.0e-7 rad and 3e-6 rad/s. One encoder count is 3.9e-4 rad.
@@ -81,14 +81,14 @@ def mechanical_rate(plant: PlantParams, case: InertiaCase, options: ReducedOptio
 
 
 class ReducedSimulator:
-    """The reduced model stepped at a fixed ``timestep`` under a held torque.
+    """The reduced model stepped at a fixed ``physics_timestep`` under a held torque.
 
     Parameters
     ----------
     plant, case, options
         As for :class:`~twin.reduced.model.ReducedPlant`: parameters, inertia
         case and which nonlinearities (dead zone, LuGre mode) are on.
-    timestep
+    physics_timestep
         Physics step ``h`` in s (the scenario's ``physics_timestep``).
 
     Raises
@@ -106,17 +106,17 @@ class ReducedSimulator:
     """
 
     def __init__(self, plant: PlantParams, case: InertiaCase, options: ReducedOptions, *,
-                 timestep: float):
-        require_positive("physics_timestep", timestep)
+                 physics_timestep: float):
+        require_positive("physics_timestep", physics_timestep)
         rate = mechanical_rate(plant, case, options)
-        if timestep * rate > MAX_STEP_RATE:
+        if physics_timestep * rate > MAX_STEP_RATE:
             raise ParameterError(
-                "physics_timestep", timestep,
+                "physics_timestep", physics_timestep,
                 f"<= {MAX_STEP_RATE / rate:.3g} s for the reduced model at case {case.name} "
                 f"(fastest mechanical rate {rate:.4g} 1/s)")
         self.plant, self.case, self.options = plant, case, options
         self.model = ReducedPlant(plant, case, options)
-        self.timestep = float(timestep)
+        self.physics_timestep = float(physics_timestep)
         self._x = [0.0] * 6
         self._steps = 0
 
@@ -143,7 +143,7 @@ class ReducedSimulator:
     @property
     def time(self) -> float:
         """Simulated time since :meth:`reset`, s."""
-        return self._steps * self.timestep
+        return self._steps * self.physics_timestep
 
     @property
     def steps(self) -> int:
@@ -212,7 +212,7 @@ class ReducedSimulator:
 def _integrate(sim: ReducedSimulator, tau: float, nsteps: int) -> list[float]:
     """The Strang-split steps of the module docstring; returns the new state."""
     p, case, options = sim.plant, sim.case, sim.options
-    h = sim.timestep
+    h = sim.physics_timestep
     hh, h6 = 0.5 * h, h / 6.0
     ig = 1.0 / p.transmission.g_dl
     K = p.K_L

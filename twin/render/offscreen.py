@@ -10,7 +10,7 @@ Replay (the inverse of :class:`twin.plant.physics.TwinPhysics`'s readings, as in
   ``theta_d/g_dl - theta_l - backlash_angle`` (``D_alpha`` of eq. 11);
 - a merged idler (some effects off: no idler hinge) is turned by
   :meth:`~twin.plant.physics.TwinPhysics.pose_visuals`; a dead-zone or engaged
-  backlash has no slack hinge, so the gap is not drawn.
+  backlash has no slack hinge, so the backlash is not drawn.
 
 Rendering speed: on a CPU (Mesa's llvmpipe) drawing is the cost, and the
 shadow pass is much of it: MuJoCo's default shadow map (``quality/shadowsize``)

@@ -38,15 +38,15 @@ class RenderSpeed:
 def benchmark_trajectory(*, seconds: float, reference: float, backlash: float,
                          torque_limit: float, g_dl: float) -> Trajectory:
     """A smooth synthetic twin trajectory for timing: the load moving to ``reference`` with a
-    decaying oscillation, the drive geared to it, the gap swept, the torque within its limit."""
+    decaying oscillation, the drive geared to it, the backlash swept, the torque within its limit."""
     t = np.arange(0.0, seconds + 5e-4, 1e-3)
     s = np.clip(t / max(seconds, 1e-9), 0.0, 1.0)
     theta_l = reference * (0.5 - 0.5 * np.cos(np.pi * s)) + 0.05 * np.sin(12.0 * t) * np.exp(-t)
-    gap = backlash * np.sin(7.0 * t)
+    swept = backlash * np.sin(7.0 * t)
     zeros = np.zeros_like(t)
-    return Trajectory(t=t, ref=np.full_like(t, reference), theta_d=g_dl * (theta_l + gap),
+    return Trajectory(t=t, ref=np.full_like(t, reference), theta_d=g_dl * (theta_l + swept),
                       theta_l=theta_l, omega_d=zeros, omega_l=zeros,
-                      tau=torque_limit * np.sin(3.0 * t), backlash_angle=gap,
+                      tau=torque_limit * np.sin(3.0 * t), backlash_angle=swept,
                       friction_d=zeros, friction_l=zeros)
 
 

@@ -47,7 +47,7 @@ def session_blueprint(folder: ReviewInputs, *, deltas: Iterable[Mismatch] = (), 
                 contents=[mismatch_entity(m.controller, m.case, "theta_l") for m in case_deltas],
                 plot_legend=rrb.PlotLegend(visible=True)))
         side = []
-        if mechanism and any(k.plant == "twin" for k in keys):
+        if mechanism and any(k.plant_kind == "twin" for k in keys):
             side.append(rrb.Spatial3DView(name=f"mechanism (twin), {case}", origin=f"/mechanism/{case}"))
         for entity in (e for e in cameras.values() if e.startswith(f"/camera/{case}/")
                        or not any(e.startswith(f"/camera/{c}/") for c in folder.cases)):

@@ -88,7 +88,7 @@ def summary_markdown(folder: ReviewInputs, deltas: Iterable[Mismatch] = (), *,
                   "|---|---|---|" + "---|" * len(metric_names)]
         for key, m in folder.metrics.items():
             values = m.to_dict()
-            lines.append(f"| {key.controller} | {key.plant} | {key.case} | "
+            lines.append(f"| {key.controller} | {key.plant_kind} | {key.case} | "
                          + " | ".join(_fmt(values[name]) for name in metric_names) + " |")
     deltas = tuple(deltas)
     if deltas:

@@ -52,7 +52,7 @@ _SIGNAL = {s.column: s for s in SIGNALS}
 
 def run_entity(key: RunKey, column: str) -> str:
     """Entity path of trajectory column ``column`` (``theta_l``, ...) of run ``key``."""
-    return f"/{key.plant}/{key.controller}/{key.case}/{_SIGNAL[column].entity}"
+    return f"/{key.plant_kind}/{key.controller}/{key.case}/{_SIGNAL[column].entity}"
 
 
 def mismatch_entity(controller: str, case: str, column: str) -> str:
@@ -103,7 +103,7 @@ class ReviewInputs:
         order = {c: i for i, c in enumerate(self.controller_names)}
         cases = {c: i for i, c in enumerate(self.cases)}
         return tuple(sorted(self.trajectories, key=lambda k: (
-            cases[k.case], order[k.controller], PLANTS.index(k.plant))))
+            cases[k.case], order[k.controller], PLANTS.index(k.plant_kind))))
 
 
 def read_inputs(run_dir: str | Path) -> ReviewInputs:
@@ -122,7 +122,7 @@ def read_inputs(run_dir: str | Path) -> ReviewInputs:
     files = sorted((path / TRAJECTORY_DIR).glob("*.csv")) if (path / TRAJECTORY_DIR).is_dir() else []
     if not files:
         raise ParameterError("run_dir", str(path), f"a run folder with {TRAJECTORY_DIR}/"
-                             "<controller>__<plant>__<case>.csv")
+                             "<controller>__<plant_kind>__<case>.csv")
     trajectories = {RunKey.from_stem(f.stem): read_trajectory(f) for f in files}
     controllers = _read_controllers(path / CONTROLLERS_FILE)
     metrics = read_metrics(path / METRICS_FILE) if (path / METRICS_FILE).is_file() else {}

@@ -132,7 +132,7 @@ def joint_angles(trajectory: Trajectory, *, g_di: float, g_il: float) -> dict[st
     idler hub, is ``-g_il * backlash_angle``: with the load belt's stretch
     ``(idler + slack) / g_il - theta_l`` this makes the stretch
     ``theta_d / g_dl - theta_l - backlash_angle``, i.e. ``D_alpha(delta)`` of
-    eq. 11 when the backlash angle is the position in the gap (the inverse of
+    eq. 11 when the backlash angle is the position in the backlash (the inverse of
     :meth:`twin.plant.physics.TwinPhysics.backlash_angle`, ``-slack / g_il``).
     """
     from twin.plant.builder import DRIVE_JOINT, IDLER_JOINT, LOAD_JOINT, SLACK_JOINT

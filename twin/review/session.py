@@ -93,7 +93,7 @@ def write_session(run_dir: str | Path, *, out: str | Path | None = None,
     if not out.parent.is_dir():
         raise ParameterError("out", str(out), "a path in an existing folder")
     title = title if title is not None else folder.path.resolve().name
-    mechanism = load_mechanism() if any(k.plant == "twin" for k in folder.trajectories) else None
+    mechanism = load_mechanism() if any(k.plant_kind == "twin" for k in folder.trajectories) else None
     deltas = mismatches(folder)
     cameras = _camera_entities(folder)
     blueprint = session_blueprint(folder, deltas=deltas, mechanism=mechanism is not None,
@@ -154,8 +154,8 @@ def _log_series(rec: rr.RecordingStream, folder: ReviewInputs, deltas: tuple[Mis
     for key in keys:
         traj = folder.trajectories[key]
         colour = controller_colour(key.controller, sorted(names).index(key.controller))
-        label = f"{key.controller} {key.plant}"
-        if key.plant == "twin":
+        label = f"{key.controller} {key.plant_kind}"
+        if key.plant_kind == "twin":
             style = rr.SeriesLines(colors=[colour], names=[label], widths=[1.5])
         else:
             style = rr.SeriesPoints(colors=[colour], names=[label], markers=["circle"],
@@ -257,7 +257,7 @@ def _log_properties(rec: rr.RecordingStream, folder: ReviewInputs) -> None:
     for key, m in folder.metrics.items():
         group = by_controller.setdefault(key.controller, {})
         for metric, v in m.to_dict().items():
-            group[f"{key.plant}.{key.case}.{metric}"] = math.nan if v is None else v
+            group[f"{key.plant_kind}.{key.case}.{metric}"] = math.nan if v is None else v
     for controller, group in by_controller.items():
         rec.send_property(_property_name(f"metrics_{controller}"), rr.AnyValues(**group))
 

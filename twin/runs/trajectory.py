@@ -10,7 +10,7 @@ Columns, in this order (docs/run-folder.md):
 ``omega_d``        rad/s   drive disc speed
 ``omega_l``        rad/s   load disc speed
 ``tau``            N m     motor torque applied at the drive disc
-``backlash_angle`` rad     position inside the gap, load side, ``[-alpha, alpha]``
+``backlash_angle`` rad     position inside the backlash, load side, ``[-alpha, alpha]``
 ``friction_d``     N m     LuGre friction torque at the drive disc
 ``friction_l``     N m     LuGre friction torque at the load disc
 =================  ======  ====================================================

@@ -11,7 +11,7 @@ calibrated scenario (with ``fitted``, the parameters that were fitted)::
     max_iterations = 40
     finite_difference_step = 1e-4
     min_samples = 500
-    period_tolerance = 0.01
+    sample_time_tolerance = 0.01
     source_log = ""
     fitted = []
 
@@ -27,12 +27,12 @@ Why the defaults are what they are:
 ``finite_difference_step = 1e-4``
     Relative step of the finite-difference Jacobian. The twin's rollout is
     smooth in its parameters only between events (stick-slip transitions,
-    impacts at the gap); a step far above the rounding level (1e-8) and far
+    impacts at the backlash); a step far above the rounding level (1e-8) and far
     below the parameters' uncertainty (1e-2) averages over those.
 ``min_samples = 500``
     0.5 s at the 1 ms control period: fewer samples cannot hold a breakaway
     and a belt-mode period for several parameters.
-``period_tolerance = 0.01``
+``sample_time_tolerance = 0.01``
     Each sample interval of a log must be the control period within 1 %.
 """
 
@@ -73,13 +73,15 @@ def check_parameter_names(name: str, names) -> tuple[str, ...]:
 class CalibrationSettings:
     """What ``belt-twin calibrate`` fits and when it calls a parameter identified (module docstring)."""
 
+    RENAMED_KEYS = {"period_tolerance": "sample_time_tolerance"}  # settings files of earlier versions
+
     parameters: tuple[str, ...] = DEFAULT_PARAMETERS
     bound_factor: float = 5.0
     interval_fraction: float = 0.1
     max_iterations: int = 40
     finite_difference_step: float = 1e-4
     min_samples: int = 500
-    period_tolerance: float = 0.01
+    sample_time_tolerance: float = 0.01
     source_log: str = ""  # the log a calibrated scenario was fitted to ("" on a prior)
     fitted: tuple[str, ...] = ()  # the parameters fitted to it
 
@@ -92,9 +94,10 @@ class CalibrationSettings:
             raise ParameterError("calibration.bound_factor", self.bound_factor, "a factor > 1")
         require_positive("calibration.interval_fraction", self.interval_fraction)
         require_positive("calibration.finite_difference_step", self.finite_difference_step)
-        require_finite("calibration.period_tolerance", self.period_tolerance)
-        if not 0.0 < self.period_tolerance < 0.5:
-            raise ParameterError("calibration.period_tolerance", self.period_tolerance, "a fraction in (0, 0.5)")
+        require_finite("calibration.sample_time_tolerance", self.sample_time_tolerance)
+        if not 0.0 < self.sample_time_tolerance < 0.5:
+            raise ParameterError("calibration.sample_time_tolerance", self.sample_time_tolerance,
+                                 "a fraction in (0, 0.5)")
         for name, low in (("max_iterations", 1), ("min_samples", 10)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:

@@ -18,8 +18,8 @@ Two dynamics of the twin set how coarse a step may be:
   stability region does not buy a coarser step on the stop.
 - **The drive-belt mode**: the stiff 12T-24T belt between the drive disc and
   the idler hub, ``omega^2 = K_db (1/J_hub + 1/(g_di^2 J_drive))`` with the
-  36-tooth pulley free inside the gap (its highest value: 2.3e3 rad/s at the
-  paper's minimum inertia, 1.7e3 rad/s with the gap closed). MuJoCo integrates
+  36-tooth pulley free inside the backlash (its highest value: 2.3e3 rad/s at the
+  paper's minimum inertia, 1.7e3 rad/s with the backlash closed). MuJoCo integrates
   tendon stiffness explicitly in both integrators, so the stability bound on
   ``omega h`` is 2 (``implicitfast``, semi-implicit Euler) and 2.83 (``rk4``);
   the mode is resolved at half of it, ``omega h <= MODE_OMEGA_H[integrator]``
@@ -66,7 +66,7 @@ def drive_belt_mode(*, K_drive_belt: float, J_hub: float, J_drive: float, g_di: 
     """Natural frequency (rad/s) of the drive belt between the drive body and the idler hub alone.
 
     ``omega^2 = K (1/J_hub + 1/(g_di^2 J_drive))``: the two-inertia mode with
-    the 36-tooth pulley free inside the gap, the highest the twin has.
+    the 36-tooth pulley free inside the backlash, the highest the twin has.
     """
     return math.sqrt(K_drive_belt * (1.0 / J_hub + 1.0 / (g_di**2 * J_drive)))
 
@@ -88,9 +88,9 @@ def largest_step(*, integrator: Integrator, stop_pole: float | None, mode_freque
     return min(steps)
 
 
-def check_step(*, timestep: float, integrator: Integrator, stop_timeconst: float | None,
+def check_step(*, physics_timestep: float, integrator: Integrator, stop_timeconst: float | None,
                stop_dampratio: float = 1.0, mode_frequency: float | None, name: str = "physics_timestep") -> None:
-    """Refuse a ``timestep`` that does not resolve the stop or the drive-belt mode (module docstring).
+    """Refuse a ``physics_timestep`` that does not resolve the stop or the drive-belt mode (module docstring).
 
     Raises
     ------
@@ -102,18 +102,18 @@ def check_step(*, timestep: float, integrator: Integrator, stop_timeconst: float
     if stop_timeconst is not None:
         pole = stop_pole(timeconst=stop_timeconst, dampratio=stop_dampratio)
         bound = STOP_H_LAMBDA / pole
-        if timestep > bound * (1 + rel):
+        if physics_timestep > bound * (1 + rel):
             raise ParameterError(
-                name, timestep,
+                name, physics_timestep,
                 f"<= {bound:.6g} s with {integrator.value}: the backlash stop's time constant "
                 f"plant.backlash_timeconst = {stop_timeconst:.6g} s (damping ratio {stop_dampratio:.3g}, "
                 f"fastest pole {pole:.4g} 1/s) needs h |lambda| <= {STOP_H_LAMBDA:g} "
                 "(a finer step, or a slower stop)")
     if mode_frequency is not None:
         bound = MODE_OMEGA_H[integrator] / mode_frequency
-        if timestep > bound * (1 + rel):
+        if physics_timestep > bound * (1 + rel):
             raise ParameterError(
-                name, timestep,
+                name, physics_timestep,
                 f"<= {bound:.6g} s with {integrator.value}: the drive-belt mode at "
                 f"{mode_frequency:.4g} rad/s needs omega h <= {MODE_OMEGA_H[integrator]:.3g} "
                 "(half the integrator's stability bound)")

@@ -115,7 +115,7 @@ class PlantParams:
     )
     c_d: float = _p(0.004, "N m s/rad", "ECP 220", "viscous friction of the drive disc")
     c_l: float = _p(0.05, "N m s/rad", "ECP 220", "viscous friction of the load disc")
-    backlash: float = _p(0.021, "rad", "paper (1.2 deg, measured)", "half gap alpha, load side (eq. 11)")
+    backlash: float = _p(0.021, "rad", "paper (1.2 deg, measured)", "backlash half-width alpha, load side (eq. 11)")
     backlash_timeconst: float = _p(
         5e-4, "s", "assumed (no published value; the stop's contact time constant, MuJoCo solreflimit)",
         "time constant of the backlash stop at the twin's slack hinge: a property of the stop, "

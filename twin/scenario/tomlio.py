@@ -81,12 +81,20 @@ def dataclass_from_dict(cls, data: dict, prefix: str = "", base=None):
     With ``base`` (an instance of ``cls``) the missing keys take ``base``'s
     values instead: a partial ``[plant.lugre_load]`` table keeps the load's own
     defaults, not those of a bare ``LuGre()``.
+
+    A key that ``cls.RENAMED_KEYS`` maps to its new name (a setting renamed
+    since the file was written) is read as that name: old files keep loading.
     """
     hints = typing.get_type_hints(cls)
     by_name = {f.name: f for f in dataclasses.fields(cls) if f.init and f.metadata.get("toml", True) is not False}
+    renamed = getattr(cls, "RENAMED_KEYS", {})
     kwargs = {}
     for key, value in data.items():
         path = f"{prefix}.{key}" if prefix else key
+        if key in renamed:
+            if renamed[key] in data:
+                raise ParameterError(path, value, f"only one of {key} and {renamed[key]} (its new name)")
+            key = renamed[key]
         if key not in by_name:
             raise ParameterError(path, value, "one of the keys " + ", ".join(sorted(by_name)))
         default = None

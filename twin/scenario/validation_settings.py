@@ -9,7 +9,7 @@ module), saved with every scenario and read back from TOML::
 
     [validation.thresholds]
     linearization_rel_error = 0.01
-    consistency_gap_rad = 0.001
+    consistency_mismatch_rad = 0.001
     mismatch_max_rad = 0.1
     failed_fraction = 0.0
 
@@ -33,13 +33,13 @@ Why the defaults are what they are:
     the continuous matrices it implies agree with the analytic ones to about
     1e-3 at 1e-4 s (measured: README, Model-mismatch validation). 1 % is ten
     times that floor and ten times below the error of a 10 % wrong K_L.
-``consistency_gap_rad = 1e-3``
+``consistency_mismatch_rad = 1e-3``
     About 2.5 encoder counts (16000 counts/rev: 3.9e-4 rad); the consistent
-    pair's closed-loop gap is ~1e-4 rad (integrator error on the belt mode).
+    pair's closed-loop mismatch is ~1e-4 rad (integrator error on the belt mode).
 ``mismatch_max_rad = 0.1``
-    The largest load-angle gap between the twin (every effect on) and the
+    The largest load-angle mismatch between the twin (every effect on) and the
     reduced model's prediction that still counts as "the design model predicts
-    the plant": 6 % of the paper's pi/2 step, about five half-gaps alpha.
+    the plant": 6 % of the paper's pi/2 step, about five backlash half-widths alpha.
 ``failed_fraction = 0.0``
     A CI gate: no Monte Carlo sample may fail (diverge, be unstable, or not
     settle) on the twin.
@@ -56,7 +56,7 @@ Why the defaults are what they are:
 ``fault_K_L_scale = 1e6``
     The fault injected into the samples listed in ``fault_samples``: their
     load belt is made a million times stiffer, far beyond what the 1e-4 s
-    timestep can integrate (``h sqrt(K_L / J) >> 2``), so their twin runs
+    physics step can integrate (``h sqrt(K_L / J) >> 2``), so their twin runs
     diverge. This is the documented way to exercise the failure path (the
     failed sample is listed with its parameters and the sweep goes on).
 """
@@ -90,14 +90,16 @@ def _require_count(name: str, value: int, low: int) -> None:
 class Thresholds:
     """Limits of the validation verdicts (module docstring: why these defaults)."""
 
+    RENAMED_KEYS = {"consistency_gap_rad": "consistency_mismatch_rad"}  # settings files of earlier versions
+
     linearization_rel_error: float = 0.01  # consistency: relative error of the twin's A, B2, belt mode
-    consistency_gap_rad: float = 1e-3  # consistency: max |theta_l twin - reduced| in closed loop
+    consistency_mismatch_rad: float = 1e-3  # consistency: max |theta_l twin - reduced| in closed loop
     mismatch_max_rad: float = 0.1  # max |theta_l twin - reduced| with every effect on
     failed_fraction: float = 0.0  # failed Monte Carlo samples per controller, fraction
 
     def __post_init__(self):
         require_positive("linearization_rel_error", self.linearization_rel_error)
-        require_positive("consistency_gap_rad", self.consistency_gap_rad)
+        require_positive("consistency_mismatch_rad", self.consistency_mismatch_rad)
         require_positive("mismatch_max_rad", self.mismatch_max_rad)
         _require_fraction("failed_fraction", self.failed_fraction)
 

@@ -8,7 +8,7 @@ scenario's ``[validation]`` section (:mod:`twin.scenario.validation_settings`).
 1. :mod:`~twin.validation.consistency`: the twin with every extra effect off
    against the reduced linear model, by linearization and in closed loop.
 2. :mod:`~twin.validation.budget`: each physical effect switched on alone,
-   then all together; its share of the load-angle gap per controller and case.
+   then all together; its share of the load-angle mismatch per controller and case.
 3. :mod:`~twin.validation.montecarlo`: perturbed plants
    (:mod:`~twin.validation.sampling`) on the twin, judged
    (:mod:`~twin.validation.outcome`) and compared with the reduced model's

@@ -5,12 +5,12 @@ assembly of the budget document share that table; split, each part would import 
 
 Starting from the consistent pair (:mod:`twin.validation.consistency`), each
 effect of :class:`~twin.scenario.Effects` is switched on alone on the twin,
-then all together; each entry is the load-angle gap
+then all together; each entry is the load-angle mismatch
 (:class:`~twin.runs.mismatch.LoadAngleMismatch`: RMS, maximum, settling-time,
 steady-state-error and limit-cycle differences) between that twin and a
 reference prediction, for every controller at the four
-vertices. Every entry also carries its *residual*: the same gap with its
-effect off, the level below which a contribution to the gap is not
+vertices. Every entry also carries its *residual*: the same mismatch with its
+effect off, the level below which a contribution to the mismatch is not
 measurable; and its *shift*: the twin with the effect on against the twin
 with it off, the effect's own change of the load angle, free of that
 residual (both twin runs share the integrator's error).
@@ -25,8 +25,8 @@ another base, because the twin cannot carry their effect alone:
 ``idler_inertia``
     A rigidly geared idler is exactly lumped into ``J_d*`` (the builder
     merges it: its inertia alone changes nothing). It matters as a body of
-    its own inside the backlash gap: the entry is the slack hinge with the
-    idler's inertia (impacts, free flight across the gap) against the reduced
+    its own inside the backlash: the entry is the slack hinge with the
+    idler's inertia (impacts, free flight across the backlash) against the reduced
     model *with its dead zone*; off, the twin's backlash is the massless
     dead zone, which that reference reproduces.
 ``drive_belt_compliance``
@@ -43,7 +43,7 @@ model (the Monte Carlo's mismatch, and the ``mismatch.max`` threshold), and
 ``all_vs_nonlinear_reduced`` with the reduced model carrying the scenario's
 own nonlinearities (``scenario.reduced``: dead zone, LuGre), what
 ``belt-twin reproduce`` compares. The dominant effect of a controller is
-the single-effect entry with the largest RMS gap averaged over the cases.
+the single-effect entry with the largest RMS mismatch averaged over the cases.
 
 The references are computed first (:func:`reference_tasks`: the linear
 prediction batched, the scalar reduced-model runs one task each), then the
@@ -112,12 +112,12 @@ class BudgetEntry:
 
 
 ENTRIES = (
-    BudgetEntry("idler_inertia", "idler inertia (its own body in the backlash gap)", "backlash_with_idler",
+    BudgetEntry("idler_inertia", "idler inertia (its own body inside the backlash)", "backlash_with_idler",
                 "physical_backlash", DEAD_ZONE, True),
     BudgetEntry("drive_belt_compliance", "drive belt compliance (idler between two belts)",
                 "drive_belt_compliance", "idler_inertia", LINEAR, True),
     BudgetEntry("belt_damping", "load belt damping c_12", "belt_damping", "none", LINEAR, True),
-    BudgetEntry("physical_backlash", "backlash (the gap as a dead zone)", "physical_backlash", "none",
+    BudgetEntry("physical_backlash", "backlash (the lost motion as a dead zone)", "physical_backlash", "none",
                 LINEAR, True),
     BudgetEntry("lugre", "nonlinear LuGre friction with Stribeck", "lugre", "none", LINEAR, True),
     BudgetEntry("torque_saturation", "torque saturation", "torque_saturation", "none", LINEAR, True),
@@ -194,7 +194,7 @@ def _scalar_reference(scenario: Scenario, sim: SimSpec, options: ReducedOptions,
     """The reduced model with ``options`` through :func:`run_closed_loop`."""
     sc = replace(scenario, reduced=options, plant=reduced_plant(sim.plant, scenario.validation.reduced_K_L_scale))
     try:
-        return completed_run(run_closed_loop(scenario=sc, design=sim.design, plant="reduced", case=sim.case,
+        return completed_run(run_closed_loop(scenario=sc, design=sim.design, plant_kind="reduced", case=sim.case,
                                                effects=effects), sim.label)
     except RunDiverged as err:
         empty = np.empty(0)
@@ -286,8 +286,8 @@ def budget_task(task: BudgetTask) -> dict:
     dict
         ``{config: {controller: {case: cell}}}`` (JSON-ready), a cell holding the
         twin's outcome (``twin``), per reference kind the reference's outcome and
-        the gap (``{"reference": ..., "gap": LoadAngleMismatch dict or None}``), and
-        ``shift``: the gap between this twin and the twin of the entry's off
+        the mismatch (``{"reference": ..., "mismatch": LoadAngleMismatch dict or None}``), and
+        ``shift``: the mismatch between this twin and the twin of the entry's off
         configuration (``None`` where there is none).
     """
     sc = task.scenario
@@ -313,7 +313,7 @@ def budget_task(task: BudgetTask) -> dict:
                 if outcome.completed and ref_outcome.completed:  # the mismatch is None for an unstable reference
                     g = prediction_mismatch(twin, subsample(ref, _stride(sc, effects, kind)),
                                             twin_outcome=outcome, prediction_outcome=ref_outcome, reference=r)
-                cell[kind] = {"reference": ref_outcome.to_dict(), "gap": None if g is None else g.to_dict()}
+                cell[kind] = {"reference": ref_outcome.to_dict(), "mismatch": None if g is None else g.to_dict()}
             shift = None
             if base is not None:
                 off = twins_of[base][i]
@@ -365,16 +365,20 @@ def _cell(results: Mapping[str, dict], config: str, controller: str, case: str) 
 
 def entry_value(results: Mapping[str, dict], config: str | None, controller: str, case: str,
                 kind: str) -> dict:
-    """The gap (or why there is none) of ``config`` against the reference ``kind``."""
+    """The mismatch (or why there is none) of ``config`` against the reference ``kind``.
+
+    A cell checkpointed before the key's rename holds it as ``gap``.
+    """
     if config is None:
-        return {"gap": None, "why": "no residual for this entry"}
+        return {"mismatch": None, "why": "no residual for this entry"}
     cell = _cell(results, config, controller, case)
     ref = cell[kind]
-    if ref["gap"] is not None:
-        return {"gap": ref["gap"], "why": None}
+    mismatch = ref["mismatch"] if "mismatch" in ref else ref.get("gap")
+    if mismatch is not None:
+        return {"mismatch": mismatch, "why": None}
     if cell["twin"]["status"] == "diverged":
-        return {"gap": None, "why": f"twin diverged: {cell['twin']['cause']}"}
-    return {"gap": None, "why": f"reference {ref['reference']['status']}: {ref['reference']['cause']}"}
+        return {"mismatch": None, "why": f"twin diverged: {cell['twin']['cause']}"}
+    return {"mismatch": None, "why": f"reference {ref['reference']['status']}: {ref['reference']['cause']}"}
 
 
 def assemble(results: Mapping[str, dict], *, controllers: Sequence[str], cases: Sequence[str],
@@ -382,14 +386,14 @@ def assemble(results: Mapping[str, dict], *, controllers: Sequence[str], cases: 
     """The ``budget`` section of ``validation.json`` from the merged task results.
 
     ``entries``: one object per :data:`ENTRIES` row with, per controller and
-    case, the gap with the effect on (``on``) and off (``residual``), the
+    case, the mismatch with the effect on (``on``) and off (``residual``), the
     twin's own change when the effect is switched on (``shift``: twin on
     minus twin off, free of the consistency residual) and the twin's status
     with the effect on; ``mean_rms_rad``: per entry and
-    controller, the RMS gap averaged over the cases that have one;
+    controller, the RMS mismatch averaged over the cases that have one;
     ``dominant``: per controller, the single effect with the largest mean RMS;
     ``above_integration_floor`` (per entry and controller): whether the
-    effect's own change (its mean RMS ``shift``, else its mean RMS gap) is above
+    effect's own change (its mean RMS ``shift``, else its mean RMS mismatch) is above
     ``integration_floor_rms_rad``, the RMS load-angle error of the physics step
     itself against a fine reference (``belt-twin convergence``): an entry at
     or below it is not resolved by the step (``None``: no floor given).
@@ -403,7 +407,7 @@ def assemble(results: Mapping[str, dict], *, controllers: Sequence[str], cases: 
                 on = entry_value(results, e.on, c, case, e.reference)
                 off = entry_value(results, e.off, c, case, e.reference)
                 shift = _cell(results, e.on, c, case)["shift"] if e.off is not None else None
-                per[c][case] = {"on": on["gap"], "on_unavailable": on["why"], "residual": off["gap"],
+                per[c][case] = {"on": on["mismatch"], "on_unavailable": on["why"], "residual": off["mismatch"],
                                 "shift": shift, "twin_status": _cell(results, e.on, c, case)["twin"]["status"]}
             rms = [v["on"]["rms_rad"] for v in per[c].values() if v["on"] is not None]
             mean_rms.setdefault(e.name, {})[c] = sum(rms) / len(rms) if rms else None

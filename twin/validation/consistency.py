@@ -19,7 +19,7 @@ controller, with the ideal loop of ``Effects.none()`` (controller at every
 physics step, exact velocities, no saturation), drives the consistent twin
 and the reduced model with ``ReducedOptions(dead_zone=False, lugre="off")``,
 both through :func:`twin.engine.scalar.run_closed_loop`; their load angles
-must agree within ``consistency_gap_rad``. A controller that does not
+must agree within ``consistency_mismatch_rad``. A controller that does not
 stabilize the reduced model (its run diverges) cannot compare the two plants:
 when both runs diverge the pair is reported *not comparable* and left out;
 when only one does, the check fails.
@@ -73,7 +73,7 @@ class LinearizationResidual:
 
 def twin_transition(scenario: Scenario, case: InertiaCase) -> tuple[np.ndarray, np.ndarray]:
     """``(A_d, B_d)`` of the consistent twin at rest, in the order ``[theta_d, theta_l, omega_d, omega_l]``."""
-    m = build_twin(plant=scenario.plant, case=case, effects=Effects.none(), timestep=scenario.physics_timestep,
+    m = build_twin(plant=scenario.plant, case=case, effects=Effects.none(), physics_timestep=scenario.physics_timestep,
                    integrator=scenario.physics_integrator, scene=False).model
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
@@ -112,32 +112,34 @@ def linearization_residual(scenario: Scenario, case: InertiaCase) -> Linearizati
 class PairStatus(enum.StrEnum):
     """How a closed-loop consistency pair came out."""
 
-    COMPARED = "compared"  # both ran to the end: the gap is measured
+    COMPARED = "compared"  # both ran to the end: the mismatch is measured
     NOT_COMPARABLE = "not_comparable"  # both diverged: the controller does not stabilize the pair
     ONE_DIVERGED = "one_diverged"  # only one plant diverged: inconsistent
 
 
 @dataclass(frozen=True)
 class PairResidual:
-    """The closed-loop gap of the consistent pair for one controller and case."""
+    """The closed-loop mismatch of the consistent pair for one controller and case."""
 
     controller: str
     case: str
     status: PairStatus
-    max_gap_rad: float | None  # max |theta_l twin - reduced| (COMPARED only)
-    rms_gap_rad: float | None
+    max_mismatch_rad: float | None  # max |theta_l twin - reduced| (COMPARED only)
+    rms_mismatch_rad: float | None
     twin_failure: str | None  # RunDiverged text, if any
     reduced_failure: str | None
 
     def to_dict(self) -> dict:
         return {"controller": self.controller, "case": self.case, "status": self.status.value,
-                "max_gap_rad": self.max_gap_rad, "rms_gap_rad": self.rms_gap_rad,
+                "max_mismatch_rad": self.max_mismatch_rad, "rms_mismatch_rad": self.rms_mismatch_rad,
                 "twin_failure": self.twin_failure, "reduced_failure": self.reduced_failure}
 
     @classmethod
     def from_dict(cls, d: dict) -> "PairResidual":
         return cls(controller=d["controller"], case=d["case"], status=PairStatus(d["status"]),
-                   max_gap_rad=d["max_gap_rad"], rms_gap_rad=d["rms_gap_rad"],
+                   # the keys' old names (``max_gap_rad``, ``rms_gap_rad``) in checkpoints written before the rename
+                   max_mismatch_rad=d.get("max_mismatch_rad", d.get("max_gap_rad")),
+                   rms_mismatch_rad=d.get("rms_mismatch_rad", d.get("rms_gap_rad")),
                    twin_failure=d["twin_failure"], reduced_failure=d["reduced_failure"])
 
 
@@ -148,12 +150,12 @@ def consistent_reduced_scenario(scenario: Scenario) -> Scenario:
 
 
 def closed_loop_pair(*, scenario: Scenario, design: Design, case: InertiaCase) -> PairResidual:
-    """Run ``design`` on the consistent twin and on the consistent reduced model; their gap."""
+    """Run ``design`` on the consistent twin and on the consistent reduced model; their mismatch."""
     none = Effects.none()
     runs, failures = [], []
-    for plant, sc in (("twin", scenario), ("reduced", consistent_reduced_scenario(scenario))):
+    for plant_kind, sc in (("twin", scenario), ("reduced", consistent_reduced_scenario(scenario))):
         try:
-            runs.append(run_closed_loop(scenario=sc, design=design, plant=plant, case=case, effects=none))
+            runs.append(run_closed_loop(scenario=sc, design=design, plant_kind=plant_kind, case=case, effects=none))
             failures.append(None)
         except RunDiverged as err:
             runs.append(None)
@@ -166,8 +168,8 @@ def closed_loop_pair(*, scenario: Scenario, design: Design, case: InertiaCase) -
     else:
         g = load_angle_difference(twin, reduced)
         status, gmax, grms = PairStatus.COMPARED, float(np.max(np.abs(g))), float(np.sqrt(np.mean(g * g)))
-    return PairResidual(controller=design.name, case=case.name, status=status, max_gap_rad=gmax,
-                        rms_gap_rad=grms, twin_failure=failures[0], reduced_failure=failures[1])
+    return PairResidual(controller=design.name, case=case.name, status=status, max_mismatch_rad=gmax,
+                        rms_mismatch_rad=grms, twin_failure=failures[0], reduced_failure=failures[1])
 
 
 @dataclass(frozen=True)
@@ -177,17 +179,17 @@ class ConsistencyResult:
     linearization: tuple[LinearizationResidual, ...]
     closed_loop: tuple[PairResidual, ...]
     linearization_tolerance: float
-    gap_tolerance: float
+    mismatch_tolerance: float
 
     @property
     def linearization_worst(self) -> float:
         return max(r.worst for r in self.linearization)
 
     @property
-    def gap_worst(self) -> float | None:
-        """Largest gap over the compared pairs (``None``: none compared)."""
-        gaps = [p.max_gap_rad for p in self.closed_loop if p.status is PairStatus.COMPARED]
-        return max(gaps) if gaps else None
+    def worst_mismatch(self) -> float | None:
+        """Largest mismatch over the compared pairs (``None``: none compared)."""
+        mismatches = [p.max_mismatch_rad for p in self.closed_loop if p.status is PairStatus.COMPARED]
+        return max(mismatches) if mismatches else None
 
     @property
     def problems(self) -> tuple[str, ...]:
@@ -201,10 +203,10 @@ class ConsistencyResult:
             if p.status is PairStatus.ONE_DIVERGED:
                 out.append(f"closed loop {p.controller} at {p.case}: only one plant diverged "
                            f"({p.twin_failure or p.reduced_failure})")
-            elif p.status is PairStatus.COMPARED and p.max_gap_rad > self.gap_tolerance:
-                out.append(f"closed loop {p.controller} at {p.case}: max gap {p.max_gap_rad:.3g} rad > "
-                           f"{self.gap_tolerance:g} rad")
-        if self.closed_loop and self.gap_worst is None and not any(
+            elif p.status is PairStatus.COMPARED and p.max_mismatch_rad > self.mismatch_tolerance:
+                out.append(f"closed loop {p.controller} at {p.case}: max mismatch {p.max_mismatch_rad:.3g} rad > "
+                           f"{self.mismatch_tolerance:g} rad")
+        if self.closed_loop and self.worst_mismatch is None and not any(
                 p.status is PairStatus.ONE_DIVERGED for p in self.closed_loop):
             out.append("closed loop: no controller stabilizes the consistent pair, nothing was compared")
         return tuple(out)
@@ -218,9 +220,9 @@ class ConsistencyResult:
             "passed": self.passed,
             "problems": list(self.problems),
             "linearization_tolerance": self.linearization_tolerance,
-            "gap_tolerance_rad": self.gap_tolerance,
+            "mismatch_tolerance_rad": self.mismatch_tolerance,
             "linearization_worst": self.linearization_worst,
-            "gap_worst_rad": self.gap_worst,
+            "worst_mismatch_rad": self.worst_mismatch,
             "linearization": [r.to_dict() for r in self.linearization],
             "closed_loop": [p.to_dict() for p in self.closed_loop],
         }

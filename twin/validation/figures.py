@@ -1,9 +1,9 @@
 """The validation's figures (matplotlib, headless), from the ``validation.json`` document.
 
 - :func:`budget_png`: the mismatch budget at a glance: per effect, one bar per
-  controller for the RMS and the maximum load-angle gap (averaged over the
+  controller for the RMS and the maximum load-angle mismatch (averaged over the
   cases), on a log scale, with each entry's residual (its effect off) marked;
-- :func:`mismatch_png`: the Monte Carlo distribution of the maximum gap per
+- :func:`mismatch_png`: the Monte Carlo distribution of the maximum mismatch per
   controller, with the threshold;
 - :func:`samples_png`: every sample in the inertia plane per controller,
   coloured by the twin's settling time (one scale per controller), failed
@@ -36,13 +36,13 @@ def _mean(values):
 
 
 def budget_png(budget: Mapping, controllers: Sequence[str]) -> bytes:
-    """Horizontal bars: entries x controllers, RMS (left) and max (right) gap, log scale."""
+    """Horizontal bars: entries x controllers, RMS (left) and max (right) mismatch, log scale."""
     entries = budget["entries"]
     fig, axes = plt.subplots(1, 2, figsize=(12, 0.5 * len(entries) + 0.25 * len(entries) * len(controllers) / 3 + 1.5),
                              sharey=True, squeeze=False)
     height = 0.8 / max(1, len(controllers))
     y = np.arange(len(entries))
-    for ax, metric, title in ((axes[0, 0], "rms_rad", "RMS gap (rad)"), (axes[0, 1], "max_rad", "max gap (rad)")):
+    for ax, metric, title in ((axes[0, 0], "rms_rad", "RMS mismatch (rad)"), (axes[0, 1], "max_rad", "max mismatch (rad)")):
         for j, name in enumerate(controllers):
             on = [_mean([c["on"][metric] if c["on"] else None for c in e["results"][name].values()])
                   for e in entries]
@@ -69,7 +69,7 @@ def budget_png(budget: Mapping, controllers: Sequence[str]) -> bytes:
 
 
 def mismatch_png(summary_records: Sequence[dict], controllers: Sequence[str], *, limit: float) -> bytes:
-    """Histogram of the Monte Carlo ``max |theta_l gap|`` per controller, log bins, the threshold."""
+    """Histogram of the Monte Carlo ``max |theta_l mismatch|`` per controller, log bins, the threshold."""
     fig, ax = plt.subplots(figsize=(8, 3.6))
     values = {name: [r["controllers"][name]["mismatch"]["max_rad"] for r in summary_records
                      if r["controllers"][name]["mismatch"] is not None] for name in controllers}

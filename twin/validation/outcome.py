@@ -1,4 +1,4 @@
-"""One closed-loop run judged: ok, not settled, unstable or diverged; and the gap to a prediction.
+"""One closed-loop run judged: ok, not settled, unstable or diverged; and the mismatch to a prediction.
 
 Status of a run, checked in this order:
 
@@ -15,7 +15,7 @@ Status of a run, checked in this order:
 ``ok``
     Settled.
 
-The gap between a twin run and a prediction is
+The mismatch between a twin run and a prediction is
 :func:`twin.runs.mismatch.load_angle_mismatch` on the two runs' common control instants.
 """
 

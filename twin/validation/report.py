@@ -49,8 +49,8 @@ def consistency_section(c: Mapping) -> list[str]:
                      [(r["case"], r["A_rel_error"], r["B_rel_error"], r["belt_mode_rel_error"])
                       for r in c["linearization"]]),
              "", "### Closed loop (the same controller on both plants, ideal loop)", "",
-             *_table(("controller", "case", "status", "max gap (rad)", "RMS gap (rad)", "note"),
-                     [(p["controller"], p["case"], p["status"], p["max_gap_rad"], p["rms_gap_rad"],
+             *_table(("controller", "case", "status", "max mismatch (rad)", "RMS mismatch (rad)", "note"),
+                     [(p["controller"], p["case"], p["status"], p["max_mismatch_rad"], p["rms_mismatch_rad"],
                        p["twin_failure"] or p["reduced_failure"] or "") for p in c["closed_loop"]])]
     if c["problems"]:
         lines += ["", "**Consistency fails:**", ""] + [f"- {p}" for p in c["problems"]]
@@ -60,16 +60,16 @@ def consistency_section(c: Mapping) -> list[str]:
 def budget_section(b: Mapping, controllers: Sequence[str], figure: str | None) -> list[str]:
     lines = ["Each effect switched on alone on the twin (then all together), against the reduced "
              "linear model under the ideal loop (controller at every physics step, exact velocities, "
-             "no saturation); `idler_inertia` is measured inside the backlash gap against the reduced "
+             "no saturation); `idler_inertia` is measured inside the backlash against the reduced "
              "model with its dead zone, `drive_belt_compliance` with the idler as a body of its own "
-             "(see `twin/validation/budget.py`). *Residual*: the same gap with the effect off (the "
+             "(see `twin/validation/budget.py`). *Residual*: the same mismatch with the effect off (the "
              "consistency floor); *shift*: the twin with the effect on minus the twin with it off.", ""]
     floor = b.get("integration_floor_rms_rad")
     if floor is not None:
-        lines += [f"*Above the floor*: whether the entry's own change (its shift, else its gap) is above the "
+        lines += [f"*Above the floor*: whether the entry's own change (its shift, else its mismatch) is above the "
                   f"integration floor, the physics step's own RMS load-angle error ({floor:.3g} rad, "
                   "`belt-twin convergence`); an entry at or below it is not resolved by the step.", ""]
-    head = ["effect"] + [f"{c}: RMS gap (residual) [shift]" for c in controllers] + ["above the floor"]
+    head = ["effect"] + [f"{c}: RMS mismatch (residual) [shift]" for c in controllers] + ["above the floor"]
     rows = []
     for e in b["entries"]:
         row = [e["name"]]
@@ -84,7 +84,7 @@ def budget_section(b: Mapping, controllers: Sequence[str], figure: str | None) -
                              for c in controllers))
         rows.append(row)
     n_cases = len(next(iter(b["entries"][0]["results"].values()), {})) if b["entries"] else 0
-    lines += [f"Mean RMS load-angle gap over the {n_cases} cases (rad):", "", *_table(head, rows), ""]
+    lines += [f"Mean RMS load-angle mismatch over the {n_cases} cases (rad):", "", *_table(head, rows), ""]
     lines += ["**Dominant effect**: " + "; ".join(f"{c}: `{b['dominant'][c] or 'n/a'}`" for c in controllers), ""]
     if figure:
         lines += [f"![Mismatch budget]({figure})", ""]

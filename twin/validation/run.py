@@ -115,7 +115,7 @@ def _consistency(scenario, designs, executor, *, checkpoint, stored, progress, c
     th = scenario.validation.thresholds
     return ConsistencyResult(linearization=linearization,
                              closed_loop=tuple(PairResidual.from_dict(v) for v in pairs.values()),
-                             linearization_tolerance=th.linearization_rel_error, gap_tolerance=th.consistency_gap_rad)
+                             linearization_tolerance=th.linearization_rel_error, mismatch_tolerance=th.consistency_mismatch_rad)
 
 
 def _budget(scenario, designs, executor, *, checkpoint, stored, progress, counts) -> dict:
@@ -157,7 +157,7 @@ def _folder_runs(scenario, designs, executor, progress) -> dict[RunKey, Trajecto
         if twin is not None:
             out[RunKey(name, "twin", case)] = twin
         if pred.ok:
-            zero = 0.0 * pred.t  # the consistent reduced model has no gap and no LuGre
+            zero = 0.0 * pred.t  # the consistent reduced model has no backlash and no LuGre
             out[RunKey(name, "reduced", case)] = Trajectory(
                 t=twin.t if twin is not None and twin.t.shape == pred.t.shape else pred.t,
                 ref=zero + scenario.reference, theta_d=pred.theta_d, theta_l=pred.theta_l, omega_d=pred.omega_d,
@@ -284,7 +284,7 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
                 figures["samples"] = f"{FIGURE_DIR}/{SAMPLES_FIGURE}"
         metrics = {}
         for key, traj in folder.items():
-            run.write_trajectory(traj, controller=key.controller, plant=key.plant, case=key.case)
+            run.write_trajectory(traj, controller=key.controller, plant_kind=key.plant_kind, case=key.case)
             metrics[key] = trajectory_metrics(traj)
         run.write_metrics(metrics, design_set)
         run.write_text(REPORT_FILE, validation_report(scenario=scenario, document=document, figures=figures,

@@ -7,7 +7,7 @@ depend on ``(seed, i)`` only, never on how many samples there are, which
 worker draws it or in which order. Per sample, in this order:
 
 1. ``J_d*``, ``J_l``: uniform over the inertia box (eq. 29-30);
-2. the backlash half gap ``alpha``: times ``1 + b u``, ``u ~ U(-1, 1)``,
+2. the backlash half-width ``alpha``: times ``1 + b u``, ``u ~ U(-1, 1)``,
    ``b = backlash_pct / 100``;
 3. the LuGre levels of the drive (``F_c`` and ``F_s`` by one factor, so that
    ``F_s >= F_c`` holds), then of the load: ``1 + f u`` each;

@@ -37,7 +37,7 @@ def _median_max(dist: Mapping) -> str:
 
 
 def key_table(document: Mapping) -> MetricTable | None:
-    """Per controller: the dominant effect and its mean RMS gap, the Monte Carlo outcome and mismatch."""
+    """Per controller: the dominant effect and its mean RMS mismatch, the Monte Carlo outcome and mismatch."""
     budget, mc = document.get("budget"), document.get("monte_carlo")
     if budget is None or mc is None:
         return None
@@ -50,7 +50,7 @@ def key_table(document: Mapping) -> MetricTable | None:
                      f"{s['statuses']['ok']}/{s['samples']}" if s["samples"] else NOT_RUN,
                      _median_max(s["mismatch"].get("max_rad"))))
     return MetricTable(title="Key numbers", header=(
-        "controller", "dominant effect", "its mean RMS gap (rad)", "samples ok",
+        "controller", "dominant effect", "its mean RMS mismatch (rad)", "samples ok",
         "mismatch max: median / worst (rad)"), rows=tuple(rows))
 
 

@@ -36,7 +36,7 @@ def twin_task(payload) -> dict:
     """``(scenario, design, case)``: the twin's trajectory with the scenario's effects (``None``: diverged)."""
     scenario, design, case = payload
     try:
-        trajectory = run_closed_loop(scenario=scenario, design=design, plant="twin", case=case)
+        trajectory = run_closed_loop(scenario=scenario, design=design, plant_kind="twin", case=case)
     except RunDiverged:
         trajectory = None
     return {twin_key(design.name, case.name): trajectory}

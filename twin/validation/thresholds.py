@@ -7,8 +7,8 @@ documented defaults there). One verdict per check:
     Worst relative error of the twin's linearization (``A``, ``B2``, belt
     mode) over the cases, against ``linearization_rel_error``.
 ``consistency.closed_loop``
-    Worst closed-loop gap of the consistent pair over the compared
-    controllers and cases, against ``consistency_gap_rad``; fails when only
+    Worst closed-loop mismatch of the consistent pair over the compared
+    controllers and cases, against ``consistency_mismatch_rad``; fails when only
     one plant of a pair diverged or when nothing could be compared.
 ``mismatch.max`` (per controller)
     Largest ``max |theta_l twin - reduced|`` with every effect on, the reduced
@@ -78,14 +78,14 @@ def consistency_verdicts(result: ConsistencyResult, thresholds: Thresholds) -> l
     lin = result.linearization_worst
     problems = result.problems
     loop_problems = [p for p in problems if p.startswith("closed loop")]
-    gap = result.gap_worst
+    worst = result.worst_mismatch
     pairs = result.closed_loop
     compared = [p for p in pairs if p.status is PairStatus.COMPARED]
     skipped = [p for p in pairs if p.status is PairStatus.NOT_COMPARABLE]
     controllers = list(dict.fromkeys(p.controller for p in pairs))
     unrun = [c for c in controllers if not any(p.controller == c for p in compared)
              and all(p.status is PairStatus.NOT_COMPARABLE for p in pairs if p.controller == c)]
-    detail = (f"worst max |theta_l gap| over {len(compared)} of {len(pairs)} controller x case pairs, "
+    detail = (f"worst max |theta_l mismatch| over {len(compared)} of {len(pairs)} controller x case pairs, "
               f"those compared ({', '.join(c for c in controllers if c not in unrun) or 'none'})")
     if skipped:
         detail += "; not comparable (both plants diverged): " + ", ".join(f"{p.controller} at {p.case}"
@@ -94,9 +94,9 @@ def consistency_verdicts(result: ConsistencyResult, thresholds: Thresholds) -> l
         Verdict("consistency.linearization", "all", lin, thresholds.linearization_rel_error,
                 lin <= thresholds.linearization_rel_error,
                 f"worst relative error of the twin's A, B2 and belt mode over {len(result.linearization)} cases"),
-        Verdict("consistency.closed_loop", "all", gap, thresholds.consistency_gap_rad, not loop_problems,
+        Verdict("consistency.closed_loop", "all", worst, thresholds.consistency_mismatch_rad, not loop_problems,
                 "; ".join(loop_problems) if loop_problems else detail),  # nothing compared is a problem
-        *(Verdict("consistency.closed_loop", c, None, thresholds.consistency_gap_rad, None,
+        *(Verdict("consistency.closed_loop", c, None, thresholds.consistency_mismatch_rad, None,
                   f"not run: no pair of {c} comparable, both plants diverged at "
                   + ", ".join(p.case for p in pairs if p.controller == c)) for c in unrun),
     ]

@@ -43,8 +43,8 @@ def over_baselines(designs: Mapping[str, Mapping], *, budget: float, acceptance:
                          "iae_ratio_worst_vertex": wv["iae"] / bwv["iae"],
                          "worst_vertex_at_equal_effort": at,
                          "settling_time_s": pc["settling_time_s"], "baseline_settling_time_s": bpc["settling_time_s"],
-                         "backlash_iae_increase_pct": d["backlash"]["iae_increase_pct"],
-                         "baseline_backlash_iae_increase_pct": base["backlash"]["iae_increase_pct"]}
+                         "backlash_iae_increase_pct": d["backlash_sensitivity"]["iae_increase_pct"],
+                         "baseline_backlash_iae_increase_pct": base["backlash_sensitivity"]["iae_increase_pct"]}
     return out
 
 

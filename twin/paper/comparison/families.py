@@ -59,7 +59,7 @@ def family_entry(m: MatchedDesign, dense: Sequence) -> dict:
 
 def lmi_family(matched: Mapping[str, MatchedDesign], dense: Mapping[str, Sequence], paper_case: str) -> dict:
     """The ``comparison.json`` section of the LMI family: every design, and claim 1 judged on it (for comparison)."""
-    v = converges_earlier({n: m.twin_metrics for n, m in matched.items()}, plant="twin", case=paper_case)
+    v = converges_earlier({n: m.twin_metrics for n, m in matched.items()}, plant_kind="twin", case=paper_case)
     return {"synthesis": "lmi",
             "designs": {n: family_entry(m, dense[n]) for n, m in matched.items()},
             "claim_1": {"holds": v.holds, "measured": v.measured,

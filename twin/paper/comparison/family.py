@@ -71,8 +71,8 @@ def effort_effects(scenario: Scenario):
     return dataclasses.replace(scenario.effects, encoder_quantization=False)
 
 
-def step_run(scenario: Scenario, design: Design, plant: str, case: InertiaCase, *,
+def step_run(scenario: Scenario, design: Design, plant_kind: str, case: InertiaCase, *,
              effects=None) -> tuple[Trajectory, StepMetrics]:
-    """The scenario's step on ``plant`` at ``case``: trajectory and metrics."""
-    traj = run_closed_loop(scenario=scenario, design=design, plant=plant, case=case, effects=effects)
+    """The scenario's step on ``plant_kind`` at ``case``: trajectory and metrics."""
+    traj = run_closed_loop(scenario=scenario, design=design, plant_kind=plant_kind, case=case, effects=effects)
     return traj, trajectory_metrics(traj)

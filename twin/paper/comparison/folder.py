@@ -61,7 +61,7 @@ def compare(scenario: Scenario, out: str | Path, *, workers: int | None = 1,
         for name, d in comparison.designs.items():
             for case, (traj, m) in d.runs.items():
                 key = RunKey(name, "twin", case)
-                run.write_trajectory(traj, controller=name, plant="twin", case=case)
+                run.write_trajectory(traj, controller=name, plant_kind="twin", case=case)
                 metrics[key] = m
         run.write_metrics(metrics, design_set)
         doc, section = write_comparison(run, comparison)

@@ -20,9 +20,9 @@ reports its status, not its bound; the partition that makes the matched
 designs' bound tight costs up to 13 dilated solves a point).
 
 **Backlash sensitivity.** The matched design on the twin at the paper's case
-with the gap against the same twin with the gap closed (the slack hinge
+with the backlash against the same twin with the backlash closed (the slack hinge
 engaged, ``physical_backlash = false``): the IAE increase (rad s and %) and
-the RMS and largest load-angle deviation the gap causes.
+the RMS and largest load-angle deviation the backlash causes.
 """
 
 from __future__ import annotations
@@ -111,42 +111,42 @@ def front_point_task(scenario: Scenario, name: str, W_e: float, matched: float,
 class BacklashSensitivity:
     """What the backlash costs a design on the twin at the paper's case (module docstring)."""
 
-    iae_with_gap: float  # rad s
-    iae_gap_closed: float  # rad s
-    rms_deviation_rad: float  # RMS of theta_l(gap) - theta_l(closed)
+    iae_with_backlash: float  # rad s
+    iae_backlash_closed: float  # rad s
+    rms_deviation_rad: float  # RMS of theta_l(backlash) - theta_l(closed)
     max_deviation_rad: float
 
     @property
     def iae_increase(self) -> float:
-        return self.iae_with_gap - self.iae_gap_closed
+        return self.iae_with_backlash - self.iae_backlash_closed
 
     @property
     def iae_increase_pct(self) -> float:
-        return 100.0 * self.iae_increase / self.iae_gap_closed if self.iae_gap_closed > 0 else math.inf
+        return 100.0 * self.iae_increase / self.iae_backlash_closed if self.iae_backlash_closed > 0 else math.inf
 
     def to_dict(self) -> dict:
-        return {"iae_with_gap": self.iae_with_gap, "iae_gap_closed": self.iae_gap_closed,
+        return {"iae_with_backlash": self.iae_with_backlash, "iae_backlash_closed": self.iae_backlash_closed,
                 "iae_increase": self.iae_increase, "iae_increase_pct": self.iae_increase_pct,
                 "rms_deviation_rad": self.rms_deviation_rad, "max_deviation_rad": self.max_deviation_rad}
 
 
-def backlash_sensitivity(with_gap: Trajectory, gap_closed: Trajectory, *, iae_with_gap: float,
-                         iae_gap_closed: float) -> BacklashSensitivity:
+def backlash_sensitivity(with_backlash: Trajectory, backlash_closed: Trajectory, *, iae_with_backlash: float,
+                         iae_backlash_closed: float) -> BacklashSensitivity:
     """The sensitivity from the two runs (same sample instants)."""
-    d = np.asarray(with_gap.theta_l) - np.asarray(gap_closed.theta_l)
-    return BacklashSensitivity(iae_with_gap=float(iae_with_gap), iae_gap_closed=float(iae_gap_closed),
+    d = np.asarray(with_backlash.theta_l) - np.asarray(backlash_closed.theta_l)
+    return BacklashSensitivity(iae_with_backlash=float(iae_with_backlash), iae_backlash_closed=float(iae_backlash_closed),
                                rms_deviation_rad=float(np.sqrt(np.mean(d * d))),
                                max_deviation_rad=float(np.abs(d).max()))
 
 
-def case_run_task(scenario: Scenario, design: Design, case: InertiaCase, gap_closed: bool = False,
+def case_run_task(scenario: Scenario, design: Design, case: InertiaCase, backlash_closed: bool = False,
                   exact_angles: bool = False) -> tuple[Trajectory, StepMetrics]:
     """The matched design's step on the twin at ``case`` (a task for any executor).
 
-    ``gap_closed``: the backlash's slack hinge engaged; ``exact_angles``: no
+    ``backlash_closed``: the backlash's slack hinge engaged; ``exact_angles``: no
     encoder counts (:func:`~twin.paper.comparison.family.effort_effects`, the fronts' runs).
     """
     effects = effort_effects(scenario) if exact_angles else scenario.effects
-    if gap_closed:
+    if backlash_closed:
         effects = dataclasses.replace(effects, physical_backlash=False)
     return step_run(scenario, design, "twin", case, effects=effects)

@@ -42,11 +42,11 @@ class Evaluation:
     """One point of the map ``W_e -> peak torque``."""
 
     W_e: float
-    plant: str  # "reduced" or "twin"
+    plant_kind: str  # "reduced" or "twin"
     peak_torque_nm: float
 
     def to_dict(self) -> dict:
-        return {"W_e": self.W_e, "plant": self.plant, "peak_torque_nm": self.peak_torque_nm}
+        return {"W_e": self.W_e, "plant_kind": self.plant_kind, "peak_torque_nm": self.peak_torque_nm}
 
 
 @dataclass(frozen=True, eq=False)
@@ -65,12 +65,12 @@ class MatchedDesign:
     twin_metrics: StepMetrics
 
 
-def _peak(scenario: Scenario, name: str, W_e: float, plant: str, *, horizon: float | None = None):
+def _peak(scenario: Scenario, name: str, W_e: float, plant_kind: str, *, horizon: float | None = None):
     d = family_design(scenario, name, W_e, certified=False)
     run = scenario
     if horizon is not None and horizon < run.duration:
         run = dataclasses.replace(run, duration=horizon)
-    traj, m = step_run(run, d, plant, scenario.box.paper_case(), effects=effort_effects(scenario))
+    traj, m = step_run(run, d, plant_kind, scenario.box.paper_case(), effects=effort_effects(scenario))
     return d, traj, m
 
 

@@ -98,7 +98,7 @@ def matched_table(doc: Mapping) -> list[str]:
     IAE), backlash, certificates."""
     rows = []
     for name, d in doc["designs"].items():
-        pc, wv, b, c = d["metrics"]["paper_case"], d["metrics"]["worst_vertex"], d["backlash"], d["certificate"]
+        pc, wv, b, c = d["metrics"]["paper_case"], d["metrics"]["worst_vertex"], d["backlash_sensitivity"], d["certificate"]
         exact, counts = d["effort"]["paper_case"]["exact_angles"], d["effort"]["paper_case"]["encoder_counts"]
         sat = lambda e: " (saturated)" if e["saturated"] else ""  # noqa: E731
         rows.append((name, d["W_e"], f"{_fmt(exact['peak_torque_nm'])}{sat(exact)}",
@@ -196,7 +196,7 @@ def _hinf_law(fam: Mapping) -> str:
 
 def equal_effort_verdicts(doc: Mapping) -> list[str]:
     """The comparison's verdicts, one item each (judged on the effort runs)."""
-    return [f"- {v['claim']} (`{v['controller']}`, {v['plant']} at {v['case']}, effort runs): "
+    return [f"- {v['claim']} (`{v['controller']}`, {v['plant_kind']} at {v['case']}, effort runs): "
             f"{'**holds**' if v['holds'] else '**does not hold**'}. Tested: {v['definition']} "
             f"Measured: {v['evidence']}." for v in doc["verdicts"]]
 
@@ -225,7 +225,7 @@ def fair_comparison_section(doc: Mapping, *, figure: str, same_designs: bool = T
         f"`W_e` found by a bracketed root search on the nonlinear reduced model and confirmed on the twin. "
         f"Everything below is judged on {fam['judged_on']}: at the paper's case "
         f"`{doc['paper_case']}` and at each design's worst vertex (largest IAE); backlash: the same twin "
-        f"with the gap closed. "
+        f"with the backlash closed. "
         + ("The same designs with encoder counts (`trajectories/`) peak higher: a one-count step is a velocity "
            "spike the law turns into a torque spike; both peaks and " if same_designs else "Both peaks and ")
         + f"the torque energy ({doc['torque_energy']}) are given. A run is saturated when "
@@ -295,7 +295,7 @@ def compare_summary(doc: Mapping, *, folder, seconds: float, designs: tuple[str,
 
     rows = []
     for name, d in doc["designs"].items():
-        pc, b, c = d["metrics"]["paper_case"], d["backlash"], d["certificate"]
+        pc, b, c = d["metrics"]["paper_case"], d["backlash_sensitivity"], d["certificate"]
         counts = d["effort"]["paper_case"]["encoder_counts"]
         rows.append((name, cell(d["W_e"], 4), cell(d["twin_peak_torque_nm"]),
                      cell(counts["peak_torque_nm"]) + (" sat." if counts["saturated"] else ""), cell(pc["iae"]),

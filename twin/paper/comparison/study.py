@@ -9,7 +9,7 @@ and the runs with every effect of the scenario (encoder counts included). Everyt
 the comparison judges is judged on the effort runs, the runs whose effort was matched:
 each design's worst vertex (largest IAE among
 :meth:`~twin.scenario.parameters.InertiaBox.vertices`), the metrics, the backlash
-sensitivity (against the same exact-angle twin with the gap closed), the verdicts
+sensitivity (against the same exact-angle twin with the backlash closed), the verdicts
 and the fronts (:mod:`twin.paper.comparison.front`). The encoder-count runs are kept
 beside them with their own effort: a one-count step of an angle is a velocity
 spike the law turns into a torque spike, so their peak is the counts' noise on top
@@ -60,7 +60,7 @@ class DesignComparison:
     worst_vertex: str
     runs: dict[str, tuple[Trajectory, StepMetrics]]  # case name -> the twin run (scenario effects)
     effort_runs: dict[str, tuple[Trajectory, StepMetrics]]  # case name -> the twin run, exact angles
-    backlash: BacklashSensitivity
+    backlash_sensitivity: BacklashSensitivity
     front: tuple[FrontPoint, ...]
 
     def effort(self, case: str, torque_limit: float, *, exact_angles: bool = True) -> Effort:
@@ -154,7 +154,7 @@ class Comparison:
                             "worst_vertex": self.metrics(name, "worst_vertex").to_dict()},
                 "metrics_encoder_counts": {w: self.metrics(name, w, exact_angles=False).to_dict()
                                            for w in ("paper_case", "worst_vertex")},
-                "backlash": d.backlash.to_dict(),
+                "backlash_sensitivity": d.backlash_sensitivity.to_dict(),
                 "synthesis": None if design.synthesis_record is None else design.synthesis_record.to_dict(),
                 "sampled_loop": None if self.sampled is None else self.sampled[name],
                 "certificate": {
@@ -188,9 +188,9 @@ class Comparison:
         paper's case); a baseline beside them (the PID) is measured, not judged."""
         paper = [n for n in self.designs if controller_kind(n).paper]
         at = {name: self.metrics(name, "paper_case") for name in paper}
-        judged = [converges_earlier(at, plant="twin", case=self.paper_case),
-                  backlash_sensitivity_verdict({n: self.designs[n].backlash.to_dict() for n in paper},
-                                               plant="twin", case=self.paper_case)]
+        judged = [converges_earlier(at, plant_kind="twin", case=self.paper_case),
+                  backlash_sensitivity_verdict({n: self.designs[n].backlash_sensitivity.to_dict() for n in paper},
+                                               plant_kind="twin", case=self.paper_case)]
         return [dataclasses.replace(v, definition=f"{v.definition} Judged on the effort runs (exact angles), "
                                                   f"at equal effort.") for v in judged]
 
@@ -271,12 +271,12 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
             worst[name] = max(vertices, key=lambda c: effort_runs[(name, c.name)][1].iae)
             front_f[name] = [ex.submit(front_point_task, scenario, name, W, matched[name].W_e, (paper, worst[name]))
                              for W in front_weights(scenario, matched[name].W_e) if W != matched[name].W_e]
-        backlash = {}
+        sensitivity = {}
         for name in names:
-            gap_traj, gap_m = effort_runs[(name, paper.name)]
+            with_traj, with_m = effort_runs[(name, paper.name)]
             closed_traj, closed_m = closed_f[name].result()
-            backlash[name] = backlash_sensitivity(gap_traj, closed_traj, iae_with_gap=gap_m.iae,
-                                                  iae_gap_closed=closed_m.iae)
+            sensitivity[name] = backlash_sensitivity(with_traj, closed_traj, iae_with_backlash=with_m.iae,
+                                                     iae_backlash_closed=closed_m.iae)
             progress.step(f"{name}: backlash sensitivity")
         fronts = {}
         for name in names:
@@ -299,7 +299,7 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
     designs = {name: DesignComparison(matched=matched[name], worst_vertex=worst[name].name,
                                       runs={c.name: runs[(name, c.name)] for c in cases},
                                       effort_runs={c.name: effort_runs[(name, c.name)] for c in cases},
-                                      backlash=backlash[name], front=fronts[name]) for name in names}
+                                      backlash_sensitivity=sensitivity[name], front=fronts[name]) for name in names}
     dense = {n: dense_servo_models(scenario, n) for n in names}
     cross = cross_objectives({n: matched[n].design for n in names if matched[n].design.bound is not None}, dense,
                              gains={n: matched[n].design for n in names})

@@ -99,7 +99,7 @@ def _check_controllers(data, problems: list[str]) -> set[str]:
 
 def _check_metrics(data, problems: list[str]) -> set[RunKey]:
     keys: set[RunKey] = set()
-    layout = "{controller: {plant: {case: {" + ", ".join(METRIC_KEYS) + "}}}}"
+    layout = "{controller: {plant_kind: {case: {" + ", ".join(METRIC_KEYS) + "}}}}"
     if not isinstance(data, dict) or not all(
             isinstance(p, dict) and (k == DESIGN_SET_KEY or all(isinstance(c, dict) for c in p.values()))
             for k, p in data.items()):
@@ -110,11 +110,11 @@ def _check_metrics(data, problems: list[str]) -> set[RunKey]:
             if not isinstance(plants.get("source"), str) or not isinstance(plants.get("designs"), dict):
                 problems.append(f"{METRICS_FILE}: {DESIGN_SET_KEY}: expected its source and designs")
             continue
-        for plant, cases in plants.items():
+        for plant_kind, cases in plants.items():
             for case, values in cases.items():
-                where = f"{METRICS_FILE}: {controller}/{plant}/{case}"
+                where = f"{METRICS_FILE}: {controller}/{plant_kind}/{case}"
                 try:
-                    keys.add(RunKey(controller, plant, case))
+                    keys.add(RunKey(controller, plant_kind, case))
                 except ParameterError as err:
                     problems.append(f"{where}: {err}")
                 if not isinstance(values, dict) or set(values) != set(METRIC_KEYS):
@@ -195,7 +195,7 @@ def check_run_folder(path: str | Path, *, required_files: Iterable[str] = RUN_FO
         ``ok`` when nothing is wrong. Checked: the marker; required files
         non-empty; ``scenario.toml`` loads; ``controllers.json`` and
         ``metrics.json`` have the layout and keys of :mod:`twin.runs.folder.jsonio`;
-        every trajectory is named ``<controller>__<plant>__<case>.csv``, has
+        every trajectory is named ``<controller>__<plant_kind>__<case>.csv``, has
         exactly :data:`~twin.runs.trajectory.TRAJECTORY_COLUMNS` and finite values;
         metrics and trajectories name the same runs and only controllers of
         ``controllers.json``; with a ``comparison.json``, ``effort/`` holds the

@@ -2,7 +2,7 @@
 
 Layout (insertion order kept, non-finite floats as ``null``):
 
-- ``metrics.json``: ``{controller: {plant: {case: {metric: value}}}}`` with
+- ``metrics.json``: ``{controller: {plant_kind: {case: {metric: value}}}}`` with
   the keys of :data:`twin.runs.metrics.METRIC_KEYS` (:func:`metrics_document`),
   and first, where the writer names them, the designs that ran under
   :data:`DESIGN_SET_KEY` (:meth:`twin.design.design_set.DesignSet.to_dict`:
@@ -78,14 +78,14 @@ DESIGN_SET_KEY = "design_set"  # metrics.json's entry naming the designs that ra
 
 
 def metrics_document(metrics: Mapping[RunKey, StepMetrics], design_set=None) -> dict:
-    """The ``metrics.json`` object ``{controller: {plant: {case: metrics}}}``, in insertion order.
+    """The ``metrics.json`` object ``{controller: {plant_kind: {case: metrics}}}``, in insertion order.
 
     ``design_set`` (a :class:`~twin.design.design_set.DesignSet` or its dict) comes first,
     under :data:`DESIGN_SET_KEY`.
     """
     doc: dict = {} if design_set is None else {DESIGN_SET_KEY: json_ready(design_set)}
     for key, m in metrics.items():
-        doc.setdefault(key.controller, {}).setdefault(key.plant, {})[key.case] = m.to_dict()
+        doc.setdefault(key.controller, {}).setdefault(key.plant_kind, {})[key.case] = m.to_dict()
     return doc
 
 
@@ -102,19 +102,19 @@ def read_metrics(path: str | Path) -> dict[RunKey, StepMetrics]:
         data = json.loads(path.read_text(encoding="utf-8"), parse_constant=reject_json_constant)
     except (OSError, ValueError) as err:
         raise ParameterError("metrics", str(path), f"a readable metrics.json ({err})") from None
-    expected = "{controller: {plant: {case: {" + ", ".join(METRIC_KEYS) + "}}}}"
+    expected = "{controller: {plant_kind: {case: {" + ", ".join(METRIC_KEYS) + "}}}}"
     out = {}
     try:
         for controller, plants in data.items():
             if controller == DESIGN_SET_KEY:
                 continue
-            for plant, cases in plants.items():
+            for plant_kind, cases in plants.items():
                 for case, values in cases.items():
                     m = StepMetrics.from_dict(values)
                     if not all(v is None or (isinstance(v, (int, float)) and not isinstance(v, bool))
                                for v in values.values()):
                         raise ParameterError("metrics", values, "numbers or null")
-                    out[RunKey(controller, plant, case)] = m
+                    out[RunKey(controller, plant_kind, case)] = m
     except (AttributeError, ParameterError):
         raise ParameterError("metrics", str(path), expected) from None
     return out

@@ -52,23 +52,23 @@ class RunKey:
     """
 
     controller: str
-    plant: str
+    plant_kind: str
     case: str
 
     def __post_init__(self):
-        for name in ("controller", "plant", "case"):
+        for name in ("controller", "plant_kind", "case"):
             value = getattr(self, name)
             if not (isinstance(value, str) and _NAME.match(value) and "__" not in value
                     and not value.startswith(".")):
                 raise ParameterError(name, value, "a name of letters, digits, '_', '.', '-' "
                                                   "without '__' or a leading '.'")
-        if self.plant not in PLANTS:
-            raise ParameterError("plant", self.plant, "one of " + ", ".join(PLANTS))
+        if self.plant_kind not in PLANTS:
+            raise ParameterError("plant_kind", self.plant_kind, "one of " + ", ".join(PLANTS))
 
     @property
     def stem(self) -> str:
-        """``<controller>__<plant>__<case>``."""
-        return f"{self.controller}__{self.plant}__{self.case}"
+        """``<controller>__<plant_kind>__<case>``."""
+        return f"{self.controller}__{self.plant_kind}__{self.case}"
 
     @property
     def trajectory_path(self) -> str:
@@ -77,8 +77,8 @@ class RunKey:
 
     @classmethod
     def from_stem(cls, stem: str) -> "RunKey":
-        """Parse ``<controller>__<plant>__<case>``; :class:`ParameterError` otherwise."""
+        """Parse ``<controller>__<plant_kind>__<case>``; :class:`ParameterError` otherwise."""
         parts = stem.split("__")
         if len(parts) != 3:
-            raise ParameterError("trajectory", stem, "a name <controller>__<plant>__<case>")
+            raise ParameterError("trajectory", stem, "a name <controller>__<plant_kind>__<case>")
         return cls(*parts)

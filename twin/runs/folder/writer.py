@@ -78,10 +78,10 @@ class RunFolderWriter:
         save_scenario(scenario, path)
         return path
 
-    def write_trajectory(self, trajectory: Trajectory, *, controller: str, plant: str,
+    def write_trajectory(self, trajectory: Trajectory, *, controller: str, plant_kind: str,
                          case: str) -> Path:
-        """Write ``trajectories/<controller>__<plant>__<case>.csv``."""
-        key = RunKey(controller, plant, case)
+        """Write ``trajectories/<controller>__<plant_kind>__<case>.csv``."""
+        key = RunKey(controller, plant_kind, case)
         path = self.path_for(key.trajectory_path)
         trajectory.write_csv(path)
         return path
