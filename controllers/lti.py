@@ -39,6 +39,14 @@ def _sigma_max(A, B, C, D, w: float) -> float:
     return float(np.linalg.svd(G, compute_uv=False)[0])
 
 
+def _sigma_max_at(A, B, C, D, ws: Sequence[float]) -> float:
+    """``max over w in ws`` of :func:`_sigma_max`, the frequencies in one stacked solve (the same LAPACK calls)."""
+    n = A.shape[0]
+    w = np.asarray(ws, dtype=float)[:, None, None]
+    X = np.linalg.solve(1j * w * np.eye(n) - A, np.broadcast_to(B, (w.shape[0], *B.shape)))
+    return float(np.linalg.svd(C @ X + D, compute_uv=False)[:, 0].max())
+
+
 def level_crossings(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, g: float,
                     rtol: float = 1e-8) -> np.ndarray:
     """The frequencies ``w >= 0`` (sorted) where a singular value of ``C (jwI - A)^-1 B + D`` equals ``g``.
@@ -89,8 +97,8 @@ def hinf_norm(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray | None 
     B, C = B / scale[:, None], C * scale[None, :]
     poles = np.linalg.eigvals(A)
     candidates = [0.0] + [abs(p) for p in poles]
-    lower = max([float(np.linalg.svd(D, compute_uv=False)[0]) if D.size else 0.0]
-                + [_sigma_max(A, B, C, D, w) for w in candidates])
+    lower = max(float(np.linalg.svd(D, compute_uv=False)[0]) if D.size else 0.0,
+                _sigma_max_at(A, B, C, D, candidates))
     if lower == 0.0:
         return 0.0
     for _ in range(max_iterations):
@@ -98,7 +106,7 @@ def hinf_norm(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray | None 
         if w.size == 0:
             return lower
         mids = [0.5 * (a + b) for a, b in zip(w[:-1], w[1:])] or [float(w[0])]
-        new = max(_sigma_max(A, B, C, D, m) for m in list(mids) + list(w))
+        new = _sigma_max_at(A, B, C, D, list(mids) + list(w))
         if not new > lower * (1.0 + rtol):
             return max(lower, new)
         lower = new

@@ -152,9 +152,11 @@ def apply_options(*, spec: HinfSpec | LQSpec, vertices: Sequence[ServoModel], de
     loop = spec.objective_loop
     lmi_worst = worst = worst_case(points, output, K, cov)
     if spec.refine:
+        t_call = time.perf_counter()
         r = refine(points=points, n_vertices=len(vertices), output=output, K0=K, scaling=scaling,
                    region=spec.region, sample_time=sample_time, fed_back=fed_back, initial_covariance=cov,
                    loop=loop)
+        reused = r.seconds - (time.perf_counter() - t_call)  # > 0: handed back from the memo, at its own time
         lmi_objective, objective, accepted, its = r.start_worst, r.worst, r.accepted, r.iterations
         boxes = 0
         if r.accepted:
@@ -173,10 +175,11 @@ def apply_options(*, spec: HinfSpec | LQSpec, vertices: Sequence[ServoModel], de
         lmi_objective = objective = (worst if loop == "continuous" else
                                      worst_case(points, output, K, cov, loop=loop, sample_time=sample_time))
         accepted, its, boxes = False, 0, 0
+        reused = 0.0
     record = SynthesisRecord(
         lyapunov=spec.lyapunov, refined=spec.refine, objective="lq_cost" if lq else "hinf_norm",
         objective_loop=loop, lmi_objective_worst=lmi_objective, objective_worst=objective,
         lmi_bound=lmi_bound, lmi_worst=lmi_worst, bound=bound, worst=worst, points=len(points), boxes=boxes,
         refinement_accepted=accepted, refinement_iterations=its, lmi_time_s=lmi_time,
-        refinement_time_s=time.perf_counter() - t1)
+        refinement_time_s=time.perf_counter() - t1 + max(reused, 0.0))
     return K, bound, record

@@ -31,13 +31,25 @@ and the pole region at every point:
 
 Everything runs in the scaled coordinates of :mod:`controllers.scaling`
 (the norm is invariant, the cost is ``T0`` times the scaled one).
+
+The refinement is a deterministic function of its inputs, and a search asks
+for the same one more than once (the effort matching designs its root
+uncertified, then confirms it on the twin, then certifies it): each process
+keeps the last :data:`MEMO_SIZE` refinements, keyed on every input's bytes,
+and hands back the same result (:attr:`Refinement.seconds` is the time it took
+when it ran).
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
+import pickle
+import time
 import warnings
+from collections import OrderedDict
 from collections.abc import Sequence
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,6 +69,7 @@ MAX_ITERATIONS = 40  # descent steps per round
 # halvings of the proximal weight before a descent stops (6 stopped the sampled hinf_backlash at
 # W_e 20.2 at 4.48 against its neighbours' 3.97: the weight had grown over the accepted steps)
 BACKTRACKS = 12
+MEMO_SIZE = 64  # refinements a process keeps (a few kB each)
 REGION_INSET = 1e-6  # the refined poles keep this fraction inside the region (strictly in it)
 
 
@@ -173,14 +186,16 @@ def _direction(f0, G, c, H, mu):
     return r.x[:-1], float(r.x[-1])
 
 
-def _descend(K, active, *, f, free, margins, margin_jac):
+def _descend(K, active, *, f, value, free, margins, margin_jac):
     """A proximal bundle-type descent on ``max_{i in active} f_i`` from ``K``, every iterate in the region.
 
     Each step minimizes the linearized max (the active points' values and
     gradients) plus ``|d|^2 / (2 mu)``, the region's eigenvalue margins
     linearized as constraints; it is taken if the true max falls by a tenth
     of the predicted fall and the region holds at every active point (else
-    ``mu`` is halved). Returns the last accepted gain and the steps taken.
+    ``mu`` is halved). A trial step needs only the values (``value``); the
+    pieces (``f``) only where a step is taken. Returns the last accepted gain
+    and the steps taken.
     """
     mu = 1e-2 * max(1.0, float(np.abs(K[0, free]).max()))
     steps = 0
@@ -202,7 +217,7 @@ def _descend(K, active, *, f, free, margins, margin_jac):
         for _ in range(BACKTRACKS):
             Kn = K.copy()
             Kn[0, free] += d
-            Fn = max(f(i, Kn)[0] for i in active)
+            Fn = max(value(i, Kn) for i in active)
             if Fn <= F * (1.0 + 0.1 * model) and all(margins(Kn, i).min() >= 0 for i in active):
                 K, steps = Kn, steps + 1
                 mu *= 2.0
@@ -226,11 +241,15 @@ class Refinement:
     accepted: bool  # False: the refinement did not improve and K is K_start
     rounds: int
     iterations: int
+    seconds: float = math.nan  # wall time the refinement took when it ran (also when handed back from the memo)
 
     @property
     def improvement(self) -> float:
         """``1 - worst / start_worst``: the fraction the refinement took off the true worst case."""
         return 1.0 - self.worst / self.start_worst
+
+
+_MEMO: OrderedDict[bytes, Refinement] = OrderedDict()
 
 
 def refine(*, points: Sequence[ServoModel], n_vertices: int, output: PerformanceOutput, K0: np.ndarray,
@@ -243,10 +262,33 @@ def refine(*, points: Sequence[ServoModel], n_vertices: int, output: Performance
     runs (state sampled at ``sample_time``, torque held:
     :mod:`controllers.sampled_objective`), or ``"continuous"``, the
     continuous-time design model's. The pole region is the continuous-time
-    design model's in both. The gains are physical (``u = K x_e``).
+    design model's in both. The gains are physical (``u = K x_e``). The same
+    inputs give the same result, from the process's memo (module docstring).
     """
     if loop not in OBJECTIVE_LOOPS:
         raise ValueError(f"loop {loop!r}: one of {', '.join(OBJECTIVE_LOOPS)}")
+    args = dict(points=tuple(points), n_vertices=int(n_vertices), output=output,
+                K0=np.atleast_2d(np.asarray(K0, dtype=float)), scaling=scaling, region=region,
+                sample_time=float(sample_time), fed_back=None if fed_back is None else tuple(bool(b) for b in fed_back),
+                initial_covariance=None if initial_covariance is None else tuple(float(c) for c in initial_covariance),
+                loop=loop)
+    key = hashlib.sha256(pickle.dumps(args, protocol=pickle.HIGHEST_PROTOCOL)).digest()
+    if key in _MEMO:
+        _MEMO.move_to_end(key)
+        return _MEMO[key]
+    t0 = time.perf_counter()
+    r = _refine(**args)
+    for a in (r.K_start, r.K):
+        a.setflags(write=False)
+    r = dataclasses.replace(r, seconds=time.perf_counter() - t0)
+    _MEMO[key] = r
+    while len(_MEMO) > MEMO_SIZE:
+        _MEMO.popitem(last=False)
+    return r
+
+
+def _refine(*, points, n_vertices, output, K0, scaling, region, sample_time, fed_back, initial_covariance,
+            loop) -> Refinement:
     sc = scaling
     pts = [sc.servo(m) for m in points]
     out = sc.output(output)
@@ -266,7 +308,8 @@ def refine(*, points: Sequence[ServoModel], n_vertices: int, output: Performance
         K[0, free] = p
         return K
 
-    cache: dict = {}
+    cache: dict = {}  # (point, gain) -> (value, pieces)
+    norms: dict = {}  # (point, gain) -> value, of the gains whose pieces were not asked for
     sampled = loop == "sampled"
     held = [HeldPoint.of(m, out, sample_time / sc.time) for m in pts] if sampled else None
 
@@ -280,19 +323,24 @@ def refine(*, points: Sequence[ServoModel], n_vertices: int, output: Performance
                                else lq_value_and_gradient(pts[i], out, K, cov))
                 cache[key] = (value, [(value, grad)])
             else:
-                cache[key] = sampled_hinf_pieces(held[i], out, K) if sampled else hinf_pieces(pts[i], out, K)
+                cache[key] = (sampled_hinf_pieces(held[i], out, K, value=norms.pop(key, None)) if sampled
+                              else hinf_pieces(pts[i], out, K))
         return cache[key]
 
     def value(i, K):
-        hit = cache.get((i, K.tobytes()))
+        key = (i, K.tobytes())
+        hit = cache.get(key)
         if hit is not None:
             return hit[0]
         if lq:
             return f(i, K)[0]
-        if sampled:
-            return sampled_hinf_value(held[i], out, K)
-        m = pts[i]
-        return hinf_norm(m.A + m.B2 @ K, m.B1, out.C2 + out.D2 @ K)
+        if key not in norms:
+            if len(norms) > 4096:
+                norms.clear()
+            m = pts[i]
+            norms[key] = (sampled_hinf_value(held[i], out, K) if sampled
+                          else hinf_norm(m.A + m.B2 @ K, m.B1, out.C2 + out.D2 @ K))
+        return norms[key]
 
     def evaluate_all(K):
         return np.array([value(i, K) for i in range(len(pts))])
@@ -308,7 +356,7 @@ def refine(*, points: Sequence[ServoModel], n_vertices: int, output: Performance
     best_K, best_all = K0_hat, start
     rounds = iterations = 0
     for rounds in range(1, MAX_ROUNDS + 1):
-        K, its = _descend(best_K, active, f=f, free=free, margins=lambda K, i: region_margins(
+        K, its = _descend(best_K, active, f=f, value=value, free=free, margins=lambda K, i: region_margins(
             pts[i].A + pts[i].B2 @ K, region, radius, sc.time), margin_jac=lambda K, i: _region_jacobian(
             pts[i], K, region, radius, sc.time, free))
         iterations += its

@@ -103,13 +103,16 @@ def sampled_hinf_value(p: HeldPoint, output: PerformanceOutput, K: np.ndarray) -
     return discrete_hinf_norm(A, p.G1, C, np.zeros((C.shape[0], p.G1.shape[1])))
 
 
-def sampled_hinf_pieces(p: HeldPoint, output: PerformanceOutput, K: np.ndarray, rel: float = PEAK_BAND):
+def sampled_hinf_pieces(p: HeldPoint, output: PerformanceOutput, K: np.ndarray, rel: float = PEAK_BAND,
+                        value: float | None = None):
     """The sampled loop's norm and ``(sigma, gradient)`` at every peak within ``rel`` of it.
 
-    ``inf`` and no useful piece if the loop is not Schur stable.
+    ``inf`` and no useful piece if the loop is not Schur stable. ``value``:
+    the norm, if :func:`sampled_hinf_value` already computed it for ``K``.
     """
     A, C = p.loop(output, K)
-    value = discrete_hinf_norm(A, p.G1, C, np.zeros((C.shape[0], p.G1.shape[1])))
+    if value is None:
+        value = discrete_hinf_norm(A, p.G1, C, np.zeros((C.shape[0], p.G1.shape[1])))
     if not math.isfinite(value):
         return value, [(value, np.zeros_like(K))]
     n = A.shape[0]

@@ -202,3 +202,28 @@ def test_a_sub_box_never_certifies_more_than_its_parent(monkeypatch):
     monkeypatch.setattr(vl, "analyse", analyse)
     bound, _, boxes = vl.box_analysis([], np.zeros((1, 2)), goal=1.5, max_boxes=5, margin=1e-6, tolerance=1e-7)
     assert boxes == 5 and bound == 2.0  # not 3.0: the parent's certificate covers its quarter
+
+
+def test_a_refinement_asked_again_is_handed_back_and_a_changed_input_is_solved(monkeypatch):
+    """The memo (controllers.refinement): the same inputs, the same result once computed; any change, a new solve."""
+    import controllers.refinement as rf
+
+    solved = []
+
+    def fake(**args):  # the refinement itself: counts its calls, returns a result built from K0
+        solved.append(args["K0"].copy())
+        K = 2.0 * args["K0"]
+        return rf.Refinement(K_start=args["K0"].copy(), K=K, start_worst=2.0, worst=1.0, worst_point=0,
+                             accepted=True, rounds=1, iterations=3)
+
+    monkeypatch.setattr(rf, "_refine", fake)
+    monkeypatch.setattr(rf, "_MEMO", type(rf._MEMO)())
+    kw = dict(points=[np.eye(2)], n_vertices=1, output=None, scaling=None, region=PoleRegion(), sample_time=1e-3)
+    first = rf.refine(K0=np.array([[1.0, 2.0]]), **kw)
+    again = rf.refine(K0=np.array([[1.0, 2.0]]), **kw)
+    assert again is first and len(solved) == 1 and first.seconds >= 0.0
+    assert not first.K.flags.writeable  # a caller cannot change what the memo hands to the next one
+    other = rf.refine(K0=np.array([[1.0, 2.0 + 1e-15]]), **kw)
+    changed_loop = rf.refine(K0=np.array([[1.0, 2.0]]), loop="continuous", **kw)
+    assert len(solved) == 3 and other is not first and changed_loop is not first
+    np.testing.assert_array_equal(other.K, 2.0 * np.array([[1.0, 2.0 + 1e-15]]))
