@@ -227,3 +227,47 @@ def test_a_refinement_asked_again_is_handed_back_and_a_changed_input_is_solved(m
     changed_loop = rf.refine(K0=np.array([[1.0, 2.0]]), loop="continuous", **kw)
     assert len(solved) == 3 and other is not first and changed_loop is not first
     np.testing.assert_array_equal(other.K, 2.0 * np.array([[1.0, 2.0 + 1e-15]]))
+
+
+@pytest.mark.parametrize("failures, expected", [
+    (0, [(1.0, 1.0)]),
+    (1, [(1.0, 1.0), (1.0, 10.0)]),
+    (2, [(1.0, 1.0), (1.0, 10.0), (100.0, 10.0)]),
+])
+def test_the_analysis_loosens_the_tolerance_before_it_widens_the_margin(monkeypatch, failures, expected):
+    """The retry ladder (ANALYSIS_ATTEMPTS): the solver's tolerance alone first, the margin only if that fails.
+
+    The wider margin raises the bound (4.74 against 4.16 on a sub-box of the matched hinf_backlash), so a
+    ladder that widened it first would certify looser bounds than it needs to. The solves are stubbed:
+    the first ``failures`` attempts fail, the next succeeds; the (margin, tolerance) of each are recorded.
+    """
+    import types
+
+    import controllers.vertex_lmi as vl
+    from controllers.errors import DesignError
+
+    asked = []
+
+    def solve(problem, dec, *, margin, tolerance, **_):
+        asked.append((margin / 1e-3, tolerance / 1e-8))
+        if len(asked) <= failures:
+            raise DesignError("hinf", "optimal_inaccurate")
+        return "point"
+
+    problem = types.SimpleNamespace(scaled_gain=lambda K: K, _decision=lambda kind: _Decision(), regions=(),
+                                    _P=lambda dec, v: None, physical_bound=lambda b: b)
+    monkeypatch.setattr(vl, "_solve", solve)
+    monkeypatch.setattr(vl, "_checked", lambda *a, **k: -1e-9)
+    bound = vl.analyse(problem, np.zeros((1, 3)), margin=1e-3, tolerance=1e-8).bound
+    assert [(round(m, 9), round(t, 9)) for m, t in asked] == expected and bound == pytest.approx(4.0 * (1 + 1e-6))
+
+
+class _Decision:
+    """The decision variables of a stubbed analysis: any name, the bound 4."""
+
+    def __getitem__(self, name):
+        return name
+
+    @staticmethod
+    def value(name, v):
+        return np.array([[4.0]])
