@@ -272,3 +272,100 @@ def test_the_damping_check_passes_at_the_cone_and_fails_just_inside_it():
     assert at.vertices[0].min_damping == pytest.approx(0.5, rel=1e-11)
     below = _certify_one(m, K, output, sample_time=T, region=PoleRegion(min_damping=0.5 * (1 + 1e-7)))
     assert len(below.failures) == 1 and below.failures[0].startswith("vertex1: damping 0.5 < min_damping")
+
+
+def test_the_decay_and_disc_margins_refuse_a_stable_loop_between_them_and_plain_stability():
+    """Poles placed by hand (slowest real part -20 1/s, fastest |s| = 60 rad/s): a stable loop, so plain
+    stability passes it; a decay margin of 25 1/s and a disc of 50 rad/s, both beyond it, each refuse it,
+    and a margin of 15 1/s or a disc of 70 rad/s, both short of it, do not."""
+    m, K, output = _two_inertia_design(0.5)
+    ev = np.linalg.eigvals(m.A + m.B2 @ K[None, :])
+    assert ev.real.max() == pytest.approx(-20.0, rel=1e-9) and np.abs(ev).max() == pytest.approx(60.0, rel=1e-9)
+    T = 1e-3
+    plain = _certify_one(m, K, output, sample_time=T, region=PoleRegion.none())
+    assert plain.ok, plain.failures
+    inside = _certify_one(m, K, output, sample_time=T,
+                          region=PoleRegion(min_decay_rate=15.0, max_pole_magnitude_per_sample=70.0 * T))
+    assert inside.ok, inside.failures
+    slow = _certify_one(m, K, output, sample_time=T,
+                        region=PoleRegion(min_decay_rate=25.0, max_pole_magnitude_per_sample=math.inf))
+    assert len(slow.failures) == 1 and slow.failures[0].startswith("vertex1: slowest pole decays at 20 1/s"), \
+        slow.failures
+    fast = _certify_one(m, K, output, sample_time=T,
+                        region=PoleRegion(min_decay_rate=0.0, max_pole_magnitude_per_sample=50.0 * T))
+    assert len(fast.failures) == 1 and fast.failures[0].startswith("vertex1: fastest pole 60 rad/s outside"), \
+        fast.failures
+
+
+def test_the_loop_certificate_s_decay_margin_refuses_a_loop_between_it_and_plain_stability():
+    """The runtime loop's spectral radius rho (the hand-built sampled loop, estimated velocities) is a decay
+    of -ln(rho)/T 1/s: a stated margin 20 % above it must refuse the loop although rho < 1, one 20 % below
+    must pass it, and the bound reported is exp(-margin T)."""
+    from controllers.loop_certificate import LoopPlant, OperatingPoint, certify_loop
+
+    m, K, _ = _two_inertia_design(0.5)
+    T = 5e-3
+    rho = float(np.abs(np.linalg.eigvals(_hand_sampled_loop(m, K, T, estimated=True))).max())
+    assert 0.9 < rho < 1.0  # stable, decaying at about 6 1/s (the backward difference slows it)
+    decay = -math.log(rho) / T
+    plant = LoopPlant("vertex1", m.A[:4, :4], m.B2[:4])
+
+    def cert(rate):
+        return certify_loop(K=K, state_names=_NAMES, sample_time=T, bristle_poles=None, velocity="estimated",
+                            velocity_filter_time_constant=0.0, bristle_friction=None,
+                            operating_points=[OperatingPoint("rest", (0.0, 0.0))], plants={"rest": [plant]},
+                            friction_free=[plant], min_decay_rate=rate, delays=(0,))
+
+    below, above = cert(0.8 * decay), cert(1.2 * decay)
+    assert all(c.spectral_radius == pytest.approx(rho, rel=1e-9) for c in below.checks)
+    assert below.ok, below.failures
+    assert not above.ok and len(above.failures) == 2, above.failures  # with and without friction (the same plant)
+    assert "sampled spectral radius" in above.failures[0]
+    assert above.radius_bound == pytest.approx(math.exp(-1.2 * decay * T), rel=1e-12)
+
+
+def _lsim_settling(m, K, reference: float, horizon: float, time_step: float) -> tuple[float, float, float]:
+    """``(settling, overshoot_pct, peak_torque)`` of the step by scipy.signal.lsim on a grid of ``time_step``:
+    settling is the end of the last sample outside the 2 % band of theta_l around the reference."""
+    t = np.arange(0.0, horizon + time_step / 2, time_step)
+    A = m.A + m.B2 @ K
+    n = A.shape[0]
+    _, y, _ = sig.lsim((A, m.B1[:, [1]], np.vstack([K, np.eye(n)[[1]]]), np.zeros((2, 1))),
+                       np.full_like(t, reference), t)
+    out = np.nonzero(np.abs(y[:, 1] - reference) > 0.02 * abs(reference))[0]
+    settling = (out[-1] + 1) * time_step if out.size else 0.0
+    return settling, 100 * (y[:, 1].max() - reference) / reference, float(np.abs(y[:, 0]).max())
+
+
+@pytest.mark.parametrize("zeta", [0.2, 0.7])
+def test_step_figures_of_the_certificate_match_lsim_and_the_closed_form(zeta):
+    """The certificate's settling time, overshoot and peak torque against scipy.signal.lsim on the same grid
+    (settling to one grid step); the lightly damped loop (its slowest pole pair at 40 rad/s with damping zeta)
+    settles after at least the pair's 2 % envelope time ln(50) / (zeta 40) less one period of the pair."""
+    m, k, output = _two_inertia_design(zeta)
+    K = k[None, :]
+    reference, time_step = 0.1, 2.5e-4
+    res = step_response(m, K, reference=reference, time_step=time_step)
+    settling, overshoot, peak = _lsim_settling(m, K, reference, res.horizon, time_step)
+    assert res.settling_time == pytest.approx(settling, abs=1.01 * time_step)
+    assert res.overshoot_pct == pytest.approx(overshoot, abs=1e-6)
+    assert res.peak_torque == pytest.approx(peak, rel=1e-6)
+    assert res.settling_time < 0.5 * res.horizon  # the horizon does not cut the settling short
+    if zeta == 0.2:  # the pair dominates: its envelope bounds the settling from below
+        wd = 40.0 * math.sqrt(1 - zeta ** 2)
+        assert res.settling_time > math.log(50) / (zeta * 40.0) - 2 * math.pi / wd
+    # the certificate reports the same figures it simulates
+    p = _certify_one(m, k, output, sample_time=1e-3, region=PoleRegion.none()).vertices[0]
+    assert p.step.settling_time == pytest.approx(settling, abs=1e-3)
+    assert p.step.overshoot_pct == pytest.approx(overshoot, abs=0.05)
+
+
+def test_step_figures_of_a_paper_design_match_lsim(designs):
+    """The settling time of a paper design's step (the certificate's figure) against lsim, to one grid step."""
+    reference, ds = designs
+    d = ds["hinf_backlash"]
+    m, K = d.vertices[2], d.K[None, :]
+    res = step_response(m, K, reference=reference, time_step=2.5e-4)
+    settling, overshoot, _ = _lsim_settling(m, K, reference, res.horizon, 2.5e-4)
+    assert 0.05 < settling < res.horizon
+    assert res.settling_time == pytest.approx(settling, abs=1.01 * 2.5e-4)

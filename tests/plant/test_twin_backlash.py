@@ -127,6 +127,62 @@ def _free_impact(restitution: float, h: float, integrator: str = "implicitfast",
     return -float(d.qvel[ids.qvel_slack]) / v0
 
 
+def _free_stop(restitution: float, h: float, *, v0: float, torque: float, seconds: float):
+    """The slack hinge alone (belts, viscous friction and LuGre removed, as in :func:`_free_impact`): the
+    36-tooth pulley at its stop (``v0 > 0``: half a step before it, closing at ``v0`` rad/s), ``torque`` N m
+    between the two idler pulleys. Returns the penetration beyond the stop at every step (idler side, rad)
+    and the largest relative speed of the pulleys (rad/s)."""
+    plant = dataclasses.replace(PLANT, backlash_restitution=restitution)
+    twin = build_twin(plant=plant, case=BOX.paper_case(), effects=Effects(lugre=False), physics_timestep=h,
+                      scene=False)
+    m = twin.model
+    m.tendon_stiffness[:] = 0.0
+    m.tendon_damping[:] = 0.0
+    m.dof_damping[:] = 0.0
+    d = mujoco.MjData(m)
+    ids = TwinPhysics.from_twin(twin).ids
+    gap = twin.idler_backlash
+    d.qpos[ids.qpos_slack] = gap - 0.5 * v0 * h
+    d.qvel[ids.qvel_slack] = v0
+    d.qfrc_applied[ids.qvel_slack] = torque  # a joint's force: equal and opposite on its two bodies
+    penetration, speed = np.empty(round(seconds / h)), 0.0
+    for k in range(penetration.size):
+        mujoco.mj_step(m, d)
+        penetration[k] = d.qpos[ids.qpos_slack] - gap
+        speed = max(speed, abs(float(d.qvel[ids.qvel_slack])))
+    return penetration, speed
+
+
+def test_the_penetration_bound_is_the_measured_penetration_of_a_free_impact_and_of_a_pressed_stop():
+    """The bound's two parts, each alone on the default (critically damped) stop: a free impact at 1 rad/s
+    reaches the impact part ``v tc / e`` (measured 0.983 of it at 1e-5 s), a torque of 0.01 N m pressing the
+    stop settles at the resting part ``(1 - d) T_c (1/J_top + 1/J_hub) tc^2`` (measured 1 - 3e-9 of it); and
+    with the measured closing speed and torque the whole bound holds over the pressed stop's transient.
+    A bound 3 times too large, or one that drops the idler-to-load ratio, fails."""
+    g_il = PLANT.transmission.g_il
+    h = 1e-5
+    impact, _ = _free_stop(PLANT.backlash_restitution, h, v0=1.0, torque=0.0, seconds=0.003)
+    bound = backlash_penetration_bound(plant=PLANT, impact_speed=1.0, contact_torque=1e-12)
+    measured = impact.max() / g_il  # load side, the bound's unit
+    assert 0.95 * bound <= measured <= bound
+    assert bound == pytest.approx(PLANT.backlash_timeconst / np.e / g_il, rel=1e-6)  # the resting part is nil
+    pressed, speed = _free_stop(PLANT.backlash_restitution, h, v0=0.0, torque=0.01, seconds=0.02)
+    resting = backlash_penetration_bound(plant=PLANT, impact_speed=1e-12, contact_torque=0.01)
+    assert pressed[-1] / g_il == pytest.approx(resting, rel=1e-4)  # settled: 40 time constants
+    assert pressed.max() / g_il <= backlash_penetration_bound(plant=PLANT, impact_speed=speed, contact_torque=0.01)
+
+
+@pytest.mark.parametrize("e", [0.5, 0.05])
+def test_the_penetration_bound_of_a_stop_that_is_not_critically_damped_holds_within_its_stated_slack(e):
+    """Away from critical damping the impact part is ``v tc`` (no closed form used): it holds, and the free
+    impact reaches a stated share of it (0.18 at e = 0.5, 0.43 at e = 0.05, measured at 1e-5 s)."""
+    plant = dataclasses.replace(PLANT, backlash_restitution=e)
+    impact, _ = _free_stop(e, 1e-5, v0=1.0, torque=0.0, seconds=0.003)
+    bound = backlash_penetration_bound(plant=plant, impact_speed=1.0, contact_torque=1e-12)
+    measured = impact.max() / PLANT.transmission.g_il
+    assert {0.5: 0.17, 0.05: 0.41}[e] * bound <= measured <= bound
+
+
 @pytest.mark.parametrize("e", [PLANT.backlash_restitution, 0.5, 0.05])
 def test_the_stop_has_the_restitution_of_its_parameter(e):
     """At h = tc/500 the measured restitution is the parameter's (twin.plant.contact's closed form) to 0.002."""

@@ -141,6 +141,92 @@ def test_a_failing_final_rename_puts_the_earlier_run_back(good, monkeypatch):
     assert list(good.parent.iterdir()) == [good]
 
 
+def test_a_first_write_shows_nothing_under_its_name_until_it_is_complete(tmp_path):
+    """The folder does not exist yet: while the run writes, its name is absent and only the hidden partial
+    sibling holds the files; the name appears, complete, when the block ends."""
+    out = tmp_path / "new" / "paper"
+    with atomic_run_folder(out) as run:
+        _write_complete(run)
+        assert not out.exists()
+        assert [p.name for p in out.parent.iterdir()] == [run.partial.name]
+        assert run.partial.name.startswith(".paper.") and run.partial.name.endswith(".partial")
+        written = sorted(p.relative_to(run.partial).as_posix() for p in run.partial.rglob("*"))
+    assert sorted(p.relative_to(out).as_posix() for p in out.rglob("*")) == written
+    assert [p.name for p in out.parent.iterdir()] == ["paper"]
+    assert check_run_folder(out).ok
+
+
+@pytest.mark.parametrize("error", [OSError(28, "No space left on device"), KeyboardInterrupt()],
+                         ids=["disk-full", "interrupted"])
+def test_a_first_write_that_fails_at_its_final_rename_leaves_nothing(tmp_path, monkeypatch, error):
+    """The last step of a first write (the partial folder renamed to the new name) fails or is interrupted:
+    no folder under the name, no half-written one beside it, and the parents it created are gone."""
+    out = tmp_path / "a" / "b" / "paper"
+    real_rename = os.rename
+
+    def failing_rename(src, dst):
+        if Path(dst) == out or out in Path(dst).parents:  # the first move of anything to the new name
+            raise error
+        return real_rename(src, dst)
+
+    monkeypatch.setattr(os, "rename", failing_rename)
+    monkeypatch.setattr(os, "replace", failing_rename)
+    with pytest.raises(type(error)):
+        with atomic_run_folder(out) as run:
+            _write_complete(run)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_first_write_that_fails_while_committing_its_marker_leaves_nothing(tmp_path, monkeypatch):
+    """The marker (the list of what the run wrote) is the commit's last file: a failure writing it leaves
+    neither the new folder nor the partial one (a folder without its marker could never be replaced)."""
+    import twin.runs.folder.writer as writer
+
+    out = tmp_path / "paper"
+    real = writer.write_bytes_atomic
+
+    def failing(payload, path):
+        if Path(path).name == RUN_MARKER:
+            raise OSError(28, "No space left on device")
+        return real(payload, path)
+
+    monkeypatch.setattr(writer, "write_bytes_atomic", failing)
+    with pytest.raises(OSError, match="No space left"):
+        with atomic_run_folder(out) as run:
+            _write_complete(run)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_first_write_of_a_file_that_fails_mid_write_leaves_no_file(tmp_path, monkeypatch):
+    """The run folder's files are written by a temporary sibling and a rename: a file that does not exist yet
+    and whose write fails half-way (the disk full after some bytes) is not created, nor its temporary."""
+    from twin.scenario import tomlio
+
+    path = tmp_path / "metrics.json"
+    real_fdopen = os.fdopen
+
+    class HalfWrite:
+        def __init__(self, fh):
+            self.fh = fh
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            self.fh.close()
+            return False
+
+        def write(self, payload):
+            self.fh.write(payload[: len(payload) // 2])
+            self.fh.flush()
+            raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(tomlio.os, "fdopen", lambda fd, mode: HalfWrite(real_fdopen(fd, mode)))
+    with pytest.raises(OSError, match="No space left"):
+        tomlio.write_bytes_atomic(b"{" + b"0" * 4096 + b"}", path)
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_a_folder_that_is_not_a_run_folder_is_never_replaced(tmp_path):
     out = tmp_path / "mine"
     out.mkdir()

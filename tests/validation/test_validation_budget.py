@@ -65,3 +65,17 @@ def test_entries_cover_every_effect_alone_and_together(budget):
             assert {k for k in on if on[k] != off[k]} == {e.name}
     assert all(vars(CONFIGS["all"]).values())
     assert budget["dominant"]["robust_lq"] in single
+
+
+def test_each_entry_s_shift_is_against_the_twin_its_residual_measures(budget):
+    """The shift (twin with the effect on minus the twin with it off) and the two mismatches to the one
+    reference obey the triangle inequality, sample by sample and so in their maxima:
+    ``|on - residual| <= shift <= on + residual`` (the off twin's instants include the on twin's).
+    A shift taken against another twin than the residual's (one with more effects removed) breaks it."""
+    for entry in budget["entries"]:
+        if entry["residual_effects"] is None:
+            continue
+        for case, cell in entry["results"]["robust_lq"].items():
+            on, residual, shift = (cell[k]["max_rad"] for k in ("on", "residual", "shift"))
+            slack = 1e-12 * max(on, residual)
+            assert on - residual - slack <= shift <= on + residual + slack, (entry["name"], case, on, residual, shift)
