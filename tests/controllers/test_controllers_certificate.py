@@ -369,3 +369,43 @@ def test_step_figures_of_a_paper_design_match_lsim(designs):
     settling, overshoot, _ = _lsim_settling(m, K, reference, res.horizon, 2.5e-4)
     assert 0.05 < settling < res.horizon
     assert res.settling_time == pytest.approx(settling, abs=1.01 * 2.5e-4)
+
+
+def test_the_quantization_bound_is_reached_by_the_worst_encoder_errors():
+    """The runtime controller's own step() on the ZOH plant, with errors of at most one count added to both
+    measured angles: the sequence of signs of the loop's impulse responses (measured on that simulation,
+    one unit error at sample 1) moves theta_l at the last sample by the certificate's quantization bound, to
+    1e-4 (the horizon's tail), and no sequence can move it further (the bound is the l1 norm, attained)."""
+    from controllers.runtime import RuntimeController
+
+    m, K, output = _two_inertia_design(0.7)
+    T, q, steps = 1e-3, 1e-3, 1500  # the estimated-velocity loop decays at about 17 1/s: e^-25 at the end
+    from scipy.linalg import expm
+
+    E = expm(np.block([[m.A[:4, :4], m.B2[:4]], [np.zeros((1, 5))]]) * T)
+    Phi, Gam = E[:4, :4], E[:4, 4]
+
+    def theta_l(errors: np.ndarray) -> np.ndarray:
+        """theta_l at every sample, reference 0 from rest, ``errors[k] = (e_d, e_l)`` added at sample k."""
+        ctl = RuntimeController(K=K, state_names=_NAMES, sample_time=T, velocity="estimated")
+        x, out = np.zeros(4), np.empty(len(errors))
+        for k, (e_d, e_l) in enumerate(errors):
+            out[k] = x[1]
+            u = ctl.step(float(x[0] + e_d), float(x[1] + e_l), 0.0)
+            x = Phi @ x + Gam * u
+        return out
+
+    impulse = {}
+    for j in (0, 1):
+        errors = np.zeros((steps + 1, 2))
+        errors[1, j] = q
+        impulse[j] = theta_l(errors)[1:] / q  # h[i]: theta_l i samples after the unit error (h[0] = 0)
+    worst = np.zeros((steps + 1, 2))
+    for j in (0, 1):  # e[k] = sign(h[N - k]) at samples 1..N moves theta_l(N) by sum |h|
+        worst[1:, j] = q * np.sign(impulse[j][::-1])
+    reached = theta_l(worst)[-1]
+    bound = _certify_one(m, K, output, sample_time=T, region=PoleRegion.none()).vertices[0].quantization_bound
+    l1 = q * sum(np.abs(h).sum() for h in impulse.values())
+    assert reached == pytest.approx(l1, rel=1e-9)  # the loop is linear: the worst sequence adds up
+    assert bound == pytest.approx(reached, rel=1e-8), (bound, reached)
+    assert np.abs(impulse[0][-50:]).max() < 1e-9 * np.abs(impulse[0]).max()  # the horizon holds the response

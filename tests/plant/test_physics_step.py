@@ -127,3 +127,37 @@ def test_the_scenario_refuses_a_monte_carlo_step_off_the_control_grid_and_an_unk
         dataclasses.replace(SCENARIO, validation=dataclasses.replace(SCENARIO.validation, monte_carlo=mc))
     with pytest.raises(ParameterError, match="physics_integrator = 'euler'"):
         dataclasses.replace(SCENARIO, physics_integrator="euler")
+
+
+@pytest.mark.parametrize("case_name", ["vertex1", "vertex4"])
+def test_the_drive_belt_frequency_that_sizes_the_step_is_the_twin_s_own_mode(case_name):
+    """The frequency the step check is sized by (``drive_belt_frequency``) against the twin itself: the
+    drive belt alone (the load belt, every damper and friction removed, the 36-tooth pulley free inside the
+    backlash), the drive disc displaced by 1 mrad and released, its idler's speed oscillates at the stated
+    frequency to 1e-4 (measured 3e-5 over six periods at 1e-6 s)."""
+    import math
+
+    import mujoco
+
+    from twin.plant.builder import IdlerModel, drive_belt_frequency
+    from twin.plant.physics import TwinPhysics
+
+    plant, case, h = PlantParams(), SCENARIO.box.case(case_name), 1e-6
+    twin = build_twin(plant=plant, case=case, effects=Effects(lugre=False, belt_damping=False), physics_timestep=h,
+                      scene=False)
+    m = twin.model
+    ids = TwinPhysics.from_twin(twin).ids
+    m.tendon_stiffness[ids.load_belt] = 0.0
+    m.tendon_damping[:] = 0.0
+    m.dof_damping[:] = 0.0
+    d = mujoco.MjData(m)
+    d.qpos[ids.qpos_drive] = 1e-3
+    omega = drive_belt_frequency(plant, case, IdlerModel.COMPLIANT)
+    speed = np.empty(round(6 * 2 * math.pi / omega / h))
+    for k in range(speed.size):
+        mujoco.mj_step(m, d)
+        speed[k] = d.qvel[ids.qvel_idler]
+    crossings = np.nonzero(np.diff(np.sign(speed - speed.mean())) != 0)[0]
+    period = 2 * h * (crossings[-1] - crossings[0]) / (crossings.size - 1)
+    assert crossings.size >= 11
+    assert 2 * math.pi / period == pytest.approx(omega, rel=1e-4)
