@@ -366,7 +366,7 @@ def test_step_figures_of_a_paper_design_match_lsim(designs):
     d = ds["hinf_backlash"]
     m, K = d.vertices[2], d.K[None, :]
     res = step_response(m, K, reference=reference, time_step=2.5e-4)
-    settling, overshoot, _ = _lsim_settling(m, K, reference, res.horizon, 2.5e-4)
+    settling, _, _ = _lsim_settling(m, K, reference, res.horizon, 2.5e-4)
     assert 0.05 < settling < res.horizon
     assert res.settling_time == pytest.approx(settling, abs=1.01 * 2.5e-4)
 

@@ -5,9 +5,9 @@ costs (:func:`twin.paper.reproduce.backlash_costs`) each compare a run with the 
 against "the same plant with the backlash removed". A reference that forgot to remove it
 would be the run itself, and every cost zero. Here the reference is checked on its own
 trajectory: its ``backlash_angle`` stays at 0 (the twin's slack hinge engaged, the reduced
-model without its dead zone), while the run with the backlash crosses the gap (its
+model without its dead zone), while the run with the backlash crosses the backlash (its
 ``backlash_angle`` reaches the half-width ``alpha``), and the two load angles part by more
-than half the half-width: from rest at the middle of the gap, the closed plant's load moves
+than half the half-width: from rest in the middle of the backlash, the closed plant's load moves
 at once while the other's waits for the drive to take up the lost motion.
 """
 
@@ -28,7 +28,7 @@ from twin.scenario import Scenario
 # its module-scoped fixtures are built once: the whole file runs on one xdist worker (pyproject.toml)
 pytestmark = pytest.mark.xdist_group("backlash_reference_runs")
 
-# 0.6 s of the paper's step: the transient through the gap (0.14 s of twin, 0.06 s of reduced model a run)
+# 0.6 s of the paper's step: the transient through the backlash (0.14 s of twin, 0.06 s of reduced model a run)
 SCENARIO = Scenario(duration=0.6)
 ALPHA = SCENARIO.plant.backlash
 
@@ -43,18 +43,18 @@ def _parted(a, b) -> float:
 
 
 @pytest.mark.parametrize("exact_angles", [True, False], ids=["exact-angles", "quantized"])
-def test_the_comparison_s_backlash_closed_run_never_enters_the_gap(design, exact_angles):
+def test_the_comparison_s_backlash_closed_run_never_enters_the_backlash(design, exact_angles):
     case = SCENARIO.box.paper_case()
     closed, _ = case_run_task(SCENARIO, design, case, True, exact_angles)
-    with_gap, _ = case_run_task(SCENARIO, design, case, False, exact_angles)
+    with_backlash, _ = case_run_task(SCENARIO, design, case, False, exact_angles)
     assert np.abs(np.asarray(closed.backlash_angle)).max() == 0.0  # the slack hinge engaged throughout
-    assert np.abs(np.asarray(with_gap.backlash_angle)).max() >= 0.95 * ALPHA  # the gap is crossed
-    assert _parted(with_gap, closed) > 0.5 * ALPHA
+    assert np.abs(np.asarray(with_backlash.backlash_angle)).max() >= 0.95 * ALPHA  # the backlash is crossed
+    assert _parted(with_backlash, closed) > 0.5 * ALPHA
 
 
 def test_reproduce_s_backlash_costs_are_against_runs_with_the_backlash_closed(design, monkeypatch):
     """Both plants: the reference runs ``backlash_costs`` makes (seen by wrapping its ``run_closed_loop``)
-    never enter the gap, and the costs it reports are those of the two trajectories, recomputed here."""
+    never enter the backlash, and the costs it reports are those of the two trajectories, recomputed here."""
     case = SCENARIO.box.paper_case()
     run = reproduce_module.run_closed_loop
     full = {pk: run(scenario=SCENARIO, design=design, plant_kind=pk, case=case) for pk in ("twin", "reduced")}

@@ -141,14 +141,14 @@ def _free_stop(restitution: float, h: float, *, v0: float, torque: float, second
     m.dof_damping[:] = 0.0
     d = mujoco.MjData(m)
     ids = TwinPhysics.from_twin(twin).ids
-    gap = twin.idler_backlash
-    d.qpos[ids.qpos_slack] = gap - 0.5 * v0 * h
+    idler_backlash = twin.idler_backlash
+    d.qpos[ids.qpos_slack] = idler_backlash - 0.5 * v0 * h
     d.qvel[ids.qvel_slack] = v0
     d.qfrc_applied[ids.qvel_slack] = torque  # a joint's force: equal and opposite on its two bodies
     penetration, speed = np.empty(round(seconds / h)), 0.0
     for k in range(penetration.size):
         mujoco.mj_step(m, d)
-        penetration[k] = d.qpos[ids.qpos_slack] - gap
+        penetration[k] = d.qpos[ids.qpos_slack] - idler_backlash
         speed = max(speed, abs(float(d.qvel[ids.qvel_slack])))
     return penetration, speed
 
