@@ -16,7 +16,7 @@ so the quadratic weights of the LQ design are the squares, ``Q = diag(W_x^2,
 W_e^2)`` and ``R = W_u^2``. Units: ``z`` is dimensionless per unit of the state
 (rad, rad/s, rad s) and of the torque (N m).
 
-Why the defaults are what they are (numbers in README "Controllers"):
+Why the defaults are what they are (numbers in docs/controllers.md, "Designing the paper's three controllers"):
 
 - The bounded real lemma alone drives the polytopic H-infinity optimum to a
   high-gain limit (gains ~1e6, poles ~ -1e8). The :class:`PoleRegion` (common
@@ -284,7 +284,7 @@ class LoopCertificateSpec:
         most ``exp(-min_decay_rate T)`` (``1 - 1e-5`` at 1 ms). Small on
         purpose: at rest the integrator works against the bristles'
         pre-sliding stiffness, a creep mode of 0.01-0.06 1/s in every design
-        (README "Certificate of the loop that runs"). A stability test, not a
+        (docs/comparison.md, "Certificate of the loop that runs"). A stability test, not a
         robustness margin (:mod:`controllers.margins`).
     """
 
@@ -303,7 +303,7 @@ class LoopCertificateSpec:
 def _hinf_default() -> HinfSpec:
     # The linearized friction acts like viscous damping F_c / |omega_avg| (0.1 N m s/rad
     # at the drive): on this model the step must be slow to stay within the limit. A
-    # velocity weight 0.2 damps it; W_e = 1.5 spends 0.44 N m (README "Controllers").
+    # velocity weight 0.2 damps it; W_e = 1.5 spends 0.44 N m (docs/controllers.md).
     return HinfSpec(W_x=(0.1, 0.1, 0.2, 0.2, 0.01, 0.01), W_e=1.5, W_u=1.0)
 
 
@@ -348,7 +348,7 @@ class DesignSpec:
         the plant's bristles saturate at ``g(v)/sigma0``, and the gains that
         cancel the linearized friction then act as negative damping: with
         ``"linear"`` the paper's ``hinf`` limit-cycles on the nonlinear plants
-        (README "Controllers").
+        (docs/controllers.md).
     torque_margin
         The input bound: the unsaturated reference step on the linear design
         model may need at most this fraction of the torque limit at the

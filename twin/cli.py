@@ -46,7 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run ``belt-twin``; returns the exit code (README, "Faults and exit codes").
+    """Run ``belt-twin``; returns the exit code (docs/faults.md).
 
     0 ok, 1 a threshold failed, 2 bad input, 3 a run diverged, 130 interrupted
     (SIGINT or SIGTERM). Every failure is one line on stderr; library warnings

@@ -37,7 +37,7 @@ def conjunction(entry: dict) -> bool:
 
 def test_design_writes_controllers_and_scenario(tmp_path, capsys):
     """The matched design set (the default), of the LMI family: the files and words are the refined family's
-    too (whose matching costs 20 s here; it is tests/paper/test_comparison.py's and the README's)."""
+    too (whose matching costs 20 s here; it is tests/paper/test_comparison.py's and docs/comparison.md's)."""
     scenario = dataclasses.replace(Scenario(name="lmi"), comparison=ComparisonSettings(synthesis="lmi"))
     save_scenario(scenario, tmp_path / "lmi.toml")
     out = tmp_path / "run" / "nested"

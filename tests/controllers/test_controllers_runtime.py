@@ -244,7 +244,7 @@ def test_reset_starts_from_rest():
     assert ctl.step(0.3, 0.1, 1.0) == first == pytest.approx(1.0 * 0.3 + 2.0 * 0.1)
 
 
-# --- found by mutation testing (README, "Mutation testing") ----------------------------------
+# --- found by mutation testing (docs/maintainers/mutation.md) ----------------------------------
 
 
 def test_refusals_name_the_gains_and_the_curves():

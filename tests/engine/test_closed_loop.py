@@ -129,7 +129,7 @@ def test_unknown_plant_is_refused(designs):
 
 
 def test_the_lugre_bristle_observer_settles_hinf_where_the_paper_filter_limit_cycles():
-    """Why ``design.bristle_observer`` defaults to ``lugre`` (README "Controllers"):
+    """Why ``design.bristle_observer`` defaults to ``lugre`` (docs/controllers.md, "Friction compensation"):
 
     with the paper's eq. 22 lag the gains that cancel the linearized friction
     act as negative damping at the step's speeds and ``hinf`` hunts over

@@ -1,6 +1,6 @@
 """The physics step per purpose: each chosen step meets its criterion, unresolvable steps are refused.
 
-The full study is ``belt-twin convergence`` (README, "The physics step"); here
+The full study is ``belt-twin convergence`` (docs/physics-step.md); here
 one controller at one case, against the same kind of reference: the
 Richardson extrapolation ``2 y(h/2) - y(h)`` of RK4 runs at 2.5e-5 s (its
 halving changes the load angle by 1.9e-7 rad on this run, measured by the

@@ -323,7 +323,7 @@ def test_a_batch_with_the_parameter_fields_expanded_steps_each_twin_exactly():
     assert len({float(q[3]) for q in qpos}) == len(models)  # the parameters made a difference
 
 
-# --- found by mutation testing (README, "Mutation testing") ----------------------------------
+# --- found by mutation testing (docs/maintainers/mutation.md) ----------------------------------
 
 
 def test_builder_refusals_say_what_was_expected():

@@ -170,7 +170,7 @@ def test_trajectory_metrics_use_the_final_reference():
     assert trajectory_metrics(tr).settling_time_s == pytest.approx(T * math.log(50), abs=1e-6)
 
 
-# --- found by mutation testing (README, "Mutation testing") ----------------------------------
+# --- found by mutation testing (docs/maintainers/mutation.md) ----------------------------------
 
 
 def test_metrics_do_not_depend_on_when_the_record_starts():

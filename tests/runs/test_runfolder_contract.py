@@ -1,7 +1,7 @@
 """The run folder's refusals and checks, message by message (one clear line naming
 the parameter, the value and what was expected; every problem of a folder listed).
 
-Found by mutation testing (``mutmut``, README "Mutation testing"): the other run-folder tests
+Found by mutation testing (``mutmut``, docs/maintainers/mutation.md): the other run-folder tests
 asserted that an error was raised, not what it said, and the folder check's problem list only
 by count.
 """

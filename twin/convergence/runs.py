@@ -24,7 +24,7 @@ LADDER = tuple([(Integrator.IMPLICITFAST, h) for h in (2.5e-5, 5e-5, 1e-4, 2e-4,
 
 @dataclass(frozen=True)
 class StudySettings:
-    """What the study runs (defaults: the full study of the README)."""
+    """What the study runs (defaults: the full study of docs/physics-step.md)."""
 
     ladder: tuple[tuple[Integrator, float], ...] = LADDER
     reference_integrator: Integrator = Integrator.RK4

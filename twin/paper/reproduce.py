@@ -231,7 +231,7 @@ def backlash_costs(scenario: Scenario, designs: Mapping, trajectories: Mapping[R
 SUMMARY_FILES = (
     FileEntry(REPORT_FILE, "the verdicts, the tables and the figures"),
     FileEntry(FIGURE_DIR, "the paper's Figures 5-8, every case, the mismatch"),
-    FileEntry(TRAJECTORY_DIR, "every run at the control rate (columns in the README)"),
+    FileEntry(TRAJECTORY_DIR, "every run at the control rate (columns in docs/run-folder.md)"),
     FileEntry(METRICS_FILE, "step metrics of every run"),
     FileEntry(MISMATCH_FILE, "twin minus reduced model per controller and case"),
     FileEntry(CONTROLLERS_FILE, "gains, objectives and certificates"),

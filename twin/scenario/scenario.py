@@ -100,7 +100,7 @@ class Scenario:
     duration: float = 5.0  # s
     control_period: float = 1e-3  # s, sample period of the controller (assumed)
     # s, MuJoCo timestep and reduced-model step of the reference runs (reproduce, simulate, design
-    # checks, validate's consistency and budget); chosen by `belt-twin convergence` (README)
+    # checks, validate's consistency and budget); chosen by `belt-twin convergence` (docs/physics-step.md)
     physics_timestep: float = 1e-4
     physics_integrator: Integrator = Integrator.IMPLICITFAST  # MuJoCo's integrator of those runs
     effects: Effects = field(default_factory=Effects)

@@ -31,7 +31,7 @@ Why the defaults are what they are:
     The twin's one-step map is MuJoCo's ``implicitfast`` integrator, not the
     exact flow, and ``mjd_transitionFD`` differentiates by finite differences:
     the continuous matrices it implies agree with the analytic ones to about
-    1e-3 at 1e-4 s (measured: README, Model-mismatch validation). 1 % is ten
+    1e-3 at 1e-4 s (measured: docs/validation.md). 1 % is ten
     times that floor and ten times below the error of a 10 % wrong K_L.
 ``consistency_mismatch_rad = 1e-3``
     About 2.5 encoder counts (16000 counts/rev: 3.9e-4 rad); the consistent
@@ -52,7 +52,7 @@ Why the defaults are what they are:
     (``Scenario.physics_timestep``): chosen by ``belt-twin convergence``,
     where its largest load-angle error against the fine reference stays
     below 1 % of ``mismatch_max_rad`` and it flips no sample's verdict on a
-    subset run at the fine step (README, "The physics step").
+    subset run at the fine step (docs/physics-step.md).
 ``fault_K_L_scale = 1e6``
     The fault injected into the samples listed in ``fault_samples``: their
     load belt is made a million times stiffer, far beyond what the 1e-4 s
@@ -156,7 +156,7 @@ class ValidationSettings:
 
     reduced_K_L_scale: float = 1.0
     # rad: RMS load-angle error of the reference-run step (implicitfast, 1e-4 s) against the fine reference,
-    # every controller at the four vertices, exact angles (belt-twin convergence; README "The physics step");
+    # every controller at the four vertices, exact angles (belt-twin convergence; docs/physics-step.md);
     # each budget entry says whether it is above it. Re-measure it when changing physics_timestep.
     integration_floor_rms_rad: float = 2.2e-5
     thresholds: Thresholds = field(default_factory=Thresholds)
