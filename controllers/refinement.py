@@ -18,8 +18,9 @@ and the pole region at every point:
   ``L`` the closed loop's Gramian of ``Sigma0``; of an eigenvalue, ``w^H B2 dK v / (w^H v)``;
 - a step is taken if the active points' true max falls by a tenth of the
   predicted fall and the region holds at every active point; otherwise the
-  proximal weight is halved (a shorter step), up to :data:`BACKTRACKS`
-  times, before the descent stops;
+  proximal weight is halved (a shorter step), up to
+  :data:`controllers.descent.BACKTRACKS` times, before the descent stops
+  (:mod:`controllers.descent`);
 - after each descent every point is evaluated; a grid point worse than the
   active set's max joins it and the problem is solved again;
 - a descent's last gain is accepted only if its true max over every point
@@ -46,17 +47,15 @@ import hashlib
 import math
 import pickle
 import time
-import warnings
 from collections import OrderedDict
 from collections.abc import Sequence
-import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.linalg as sla
-from scipy.optimize import minimize
 
 from controllers.augmentation import PerformanceOutput, ServoModel
+from controllers.descent import descend
 from controllers.lti import hinf_norm, interval_maxima, is_hurwitz
 from controllers.sampled_objective import (PEAK_BAND, HeldPoint, sampled_hinf_pieces, sampled_hinf_value,
                                            sampled_lq_value_and_gradient)
@@ -65,10 +64,6 @@ from controllers.spec import OBJECTIVE_LOOPS, PoleRegion
 
 ACTIVE_GRID_POINTS = 2  # worst grid points that join the vertices in the first active set
 MAX_ROUNDS = 3  # solves, each adding the grid points worse than the active set's max
-MAX_ITERATIONS = 40  # descent steps per round
-# halvings of the proximal weight before a descent stops (6 stopped the sampled hinf_backlash at
-# W_e 20.2 at 4.48 against its neighbours' 3.97: the weight had grown over the accepted steps)
-BACKTRACKS = 12
 MEMO_SIZE = 64  # refinements a process keeps (a few kB each)
 REGION_INSET = 1e-6  # the refined poles keep this fraction inside the region (strictly in it)
 
@@ -168,67 +163,6 @@ def _region_jacobian(m: ServoModel, K: np.ndarray, region: PoleRegion, radius: f
     return np.array(rows)[:, free]
 
 
-def _direction(f0, G, c, H, mu):
-    """``min_d max_i (f0_i + G_i d) + |d|^2 / (2 mu)`` subject to ``c + H d >= 0``: the step of the model."""
-    m = G.shape[1]
-    x0 = np.zeros(m + 1)
-    cons = [{"type": "ineq", "fun": lambda x: x[-1] - f0 - G @ x[:-1], "jac": lambda x: np.hstack(
-        [-G, np.ones((len(f0), 1))])}]
-    if len(c):
-        cons.append({"type": "ineq", "fun": lambda x: c + H @ x[:-1],
-                     "jac": lambda x: np.hstack([H, np.zeros((len(c), 1))])})
-    x0[-1] = float(np.max(f0))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        r = minimize(lambda x: x[-1] + x[:-1] @ x[:-1] / (2 * mu), x0,
-                     jac=lambda x: np.r_[x[:-1] / mu, 1.0], constraints=cons, method="SLSQP",
-                     options={"maxiter": 100, "ftol": 1e-12})
-    return r.x[:-1], float(r.x[-1])
-
-
-def _descend(K, active, *, f, value, free, margins, margin_jac):
-    """A proximal bundle-type descent on ``max_{i in active} f_i`` from ``K``, every iterate in the region.
-
-    Each step minimizes the linearized max (the active points' values and
-    gradients) plus ``|d|^2 / (2 mu)``, the region's eigenvalue margins
-    linearized as constraints; it is taken if the true max falls by a tenth
-    of the predicted fall and the region holds at every active point (else
-    ``mu`` is halved). A trial step needs only the values (``value``); the
-    pieces (``f``) only where a step is taken. Returns the last accepted gain
-    and the steps taken.
-    """
-    mu = 1e-2 * max(1.0, float(np.abs(K[0, free]).max()))
-    steps = 0
-    for _ in range(MAX_ITERATIONS):
-        vals = [p for i in active for p in f(i, K)[1]]
-        F = max(f(i, K)[0] for i in active)
-        f0 = np.array([v for v, _ in vals]) / F - 1.0
-        G = np.array([g[0, free] for _, g in vals]) / F
-        cs, Hs = [], []
-        for i in active:
-            c = margins(K, i)
-            near = c < 0.2 * np.abs(c).max() + 1e-12
-            cs.append(c[near])
-            Hs.append(margin_jac(K, i)[near])
-        c, H = np.concatenate(cs), np.vstack(Hs)
-        d, model = _direction(f0, G, c, H, mu)
-        if not model < -1e-7:
-            break
-        for _ in range(BACKTRACKS):
-            Kn = K.copy()
-            Kn[0, free] += d
-            Fn = max(value(i, Kn) for i in active)
-            if Fn <= F * (1.0 + 0.1 * model) and all(margins(Kn, i).min() >= 0 for i in active):
-                K, steps = Kn, steps + 1
-                mu *= 2.0
-                break
-            mu *= 0.5
-            d, model = _direction(f0, G, c, H, mu)
-        else:
-            break
-    return K, steps
-
-
 @dataclass(frozen=True, eq=False)
 class Refinement:
     """The result of :func:`refine`: gains (physical) and the true worst case before and after."""
@@ -280,7 +214,7 @@ def refine(*, points: Sequence[ServoModel], n_vertices: int, output: Performance
     r = _refine(**args)
     for a in (r.K_start, r.K):
         a.setflags(write=False)
-    r = dataclasses.replace(r, seconds=time.perf_counter() - t0)
+    r = replace(r, seconds=time.perf_counter() - t0)
     _MEMO[key] = r
     while len(_MEMO) > MEMO_SIZE:
         _MEMO.popitem(last=False)
@@ -356,7 +290,7 @@ def _refine(*, points, n_vertices, output, K0, scaling, region, sample_time, fed
     best_K, best_all = K0_hat, start
     rounds = iterations = 0
     for rounds in range(1, MAX_ROUNDS + 1):
-        K, its = _descend(best_K, active, f=f, value=value, free=free, margins=lambda K, i: region_margins(
+        K, its = descend(best_K, active, f=f, value=value, free=free, margins=lambda K, i: region_margins(
             pts[i].A + pts[i].B2 @ K, region, radius, sc.time), margin_jac=lambda K, i: _region_jacobian(
             pts[i], K, region, radius, sc.time, free))
         iterations += its
