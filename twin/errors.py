@@ -20,14 +20,50 @@ class ParameterError(ValueError):
         self.name = name
         self.value = value
         self.expected = expected
-        super().__init__(f"{name} = {value!r}: expected {expected}")
+        super().__init__(f"{name} = {written(value)}: expected {expected}")
 
     def __reduce__(self):  # picklable: raised in a worker process, re-raised in the caller
         return (type(self), (self.name, self.value, self.expected))
 
     def within(self, prefix: str) -> "ParameterError":
-        """The same error with ``prefix.`` put before the parameter name."""
-        return ParameterError(f"{prefix}.{self.name}", self.value, self.expected)
+        """The same error with the parameter named inside the section ``prefix``.
+
+        One prefix per setting: a name that already starts with the section's last
+        parts (a section that names its own fields, ``comparison.budget_fraction``
+        within ``comparison``, ``loop.grid_points`` within ``design.loop``) is not
+        prefixed with them again.
+        """
+        return ParameterError(qualified(prefix, self.name), self.value, self.expected)
+
+
+def qualified(prefix: str, name: str) -> str:
+    """``prefix.name`` without repeating the parts of ``prefix`` that ``name`` starts with."""
+    if not prefix:
+        return name
+    outer, inner = prefix.split("."), name.split(".")
+    for k in range(min(len(outer), len(inner) - 1), 0, -1):
+        if outer[-k:] == inner[:k]:
+            return ".".join(outer[:-k] + inner)
+    return f"{prefix}.{name}"
+
+
+def written(value: object) -> str:
+    """``value`` as a person writes it: ``nan``, ``0.25``, ``[1.0, 2.0]``, ``'text'``; never a numpy repr.
+
+    A numpy scalar prints as the Python number it holds (``np.float64(nan)`` as ``nan``), an
+    array as the list of its numbers; lists, tuples and dicts element by element.
+    """
+    if type(value).__module__ == "numpy":  # numpy is not imported here: errors stays light
+        tolist = getattr(value, "tolist", None)
+        if tolist is not None:
+            value = tolist()  # a scalar's Python number, an array's nested list
+    if isinstance(value, list):
+        return "[" + ", ".join(written(v) for v in value) + "]"
+    if isinstance(value, tuple):
+        return "(" + ", ".join(written(v) for v in value) + ("," if len(value) == 1 else "") + ")"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{written(k)}: {written(v)}" for k, v in value.items()) + "}"
+    return repr(value)
 
 
 def require_positive(name: str, value: float) -> None:

@@ -228,3 +228,43 @@ def test_osmesa_without_its_library_exits_2_naming_the_package(run_dir):
     else:  # OSMesa installed here: it renders
         assert done.returncode == 0, done.stderr
         assert (run_dir / "video" / "hinf__twin__vertex1.mp4").is_file()
+
+
+# --------------------------------------------------------------------------- where the video goes
+
+
+def test_out_in_a_read_only_folder_is_one_line_exit_2_before_any_frame(run_dir, tmp_path, monkeypatch, capsys):
+    from support.folders import read_only_folder
+
+    why = read_only_folder(tmp_path / "ro", monkeypatch)
+    monkeypatch.setattr("twin.render.gl_backend.ensure_backend", lambda: pytest.fail("reached the GL backend"))
+    before = contents(run_dir)
+    assert main(["render", str(run_dir), "--out", str(tmp_path / "ro" / "x.mp4")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (f"belt-twin render: error: --out = '{tmp_path / 'ro' / 'x.mp4'}': expected a writable folder "
+                   f"({why})")
+    assert list((tmp_path / "ro").iterdir()) == [] and contents(run_dir) == before
+
+
+def test_a_users_file_is_not_overwritten_without_force_and_a_rendered_video_is(run_dir, tmp_path, capsys):
+    from twin.render.settings import VIDEO_COMMENT, rendered_by_belt_twin
+
+    mine = tmp_path / "mine.mp4"
+    mine.write_bytes(b"my holiday video")
+    args = ["render", str(run_dir), "--size", "96x64", "--fps", "4", "--out", str(mine)]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"--out = '{mine}'" in err and "--force replaces it" in err, err
+    assert mine.read_bytes() == b"my holiday video" and not list(tmp_path.glob(".mine.mp4*"))  # no temporary
+    assert main(args + ["--force"]) == 0
+    with av.open(str(mine)) as container:
+        assert container.metadata["comment"] == VIDEO_COMMENT
+        assert container.streams.video[0].frames == 3  # 0.5 s at 4 fps, both ends
+    assert rendered_by_belt_twin(mine)
+    assert main(args) == 0  # belt-twin's own video: replaced without --force
+    # the default path in the run folder: a file of the user's there is refused the same way
+    default = run_dir / "video" / "hinf__twin__vertex1.mp4"
+    default.parent.mkdir()
+    default.write_bytes(b"not a render")
+    assert main(["render", str(run_dir), "--size", "96x64", "--fps", "4"]) == 2
+    assert "RUN_DIR = " in capsys.readouterr().err and default.read_bytes() == b"not a render"

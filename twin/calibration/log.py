@@ -12,6 +12,7 @@ anywhere), ``tau`` the motor torque applied at the drive disc over
 ``[t, t + T)`` in N m, ``theta_d`` and ``theta_l`` the drive and load disc
 angles in rad. Other columns are allowed and ignored, so a run folder's
 ``trajectories/*.csv`` (whose ``tau`` is the applied torque) is a log too.
+The file is UTF-8; a byte-order mark at its start (as spreadsheets write it) is skipped.
 Angles that are whole encoder counts of the scenario's resolution (to 1e-6
 count) are taken as encoder readings (``floor(theta / q) q``, see
 :mod:`twin.plant.encoders`); other angles as exact.
@@ -88,7 +89,7 @@ def max_angle_steps(scenario: Scenario) -> tuple[float, float]:
 
 def _read_rows(path: Path) -> tuple[list[str], list[list[str]]]:
     try:
-        with path.open(newline="", encoding="utf-8") as fh:
+        with path.open(newline="", encoding="utf-8-sig") as fh:  # a byte-order mark (Excel's CSV) is skipped
             rows = list(csv.reader(fh))
     except (OSError, UnicodeDecodeError) as err:
         raise ParameterError("log", str(path), f"a readable CSV file ({getattr(err, 'strerror', None) or err})") from None

@@ -14,7 +14,8 @@ from pathlib import Path
 
 from twin.commands import add_scenario_argument, scenario_from_args
 from twin.errors import ParameterError
-from twin.scenario.tomlio import write_bytes_atomic
+from twin.process.cores import worker_count
+from twin.scenario.tomlio import check_writable_folder, write_bytes_atomic
 
 
 def register(sub) -> None:
@@ -37,8 +38,8 @@ def run(args) -> int:
             raise ParameterError("--json", args.json, "a file in an existing folder")
         if out.is_dir():
             raise ParameterError("--json", args.json, "a file, not a folder")
-    if args.workers is not None and args.workers < 1:
-        raise ParameterError("--workers", args.workers, "a whole number of worker processes >= 1")
+        check_writable_folder(out.parent, name="--json", value=args.json)  # before the bench, not after it
+    worker_count(args.workers)  # 1 .. 4 x the usable cores: refused before any work
     from twin.bench import bench_table, run_bench  # the physics and synthesis stack: imported when used
     from twin.process.progress import Progress
 

@@ -14,7 +14,7 @@ and ``report.md``, atomically.
 from __future__ import annotations
 
 from twin.commands import add_scenario_argument, scenario_from_args
-from twin.errors import ParameterError
+from twin.process.cores import worker_count
 
 
 def register(sub) -> None:
@@ -33,8 +33,7 @@ def run(args) -> int:
     from twin.process.progress import Progress
     from twin.presentation.summary import print_summary
 
-    if args.workers is not None and args.workers < 1:
-        raise ParameterError("--workers", args.workers, "a whole number of workers >= 1")
+    worker_count(args.workers)  # 1 .. 4 x the usable cores: refused before any work
     scenario = scenario_from_args(args)
     progress = Progress(0, enabled=not args.quiet)
     result = compare(scenario, args.out, workers=args.workers, progress=progress)

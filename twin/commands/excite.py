@@ -42,10 +42,24 @@ def with_excitation_overrides(scenario, args):
         return scenario
     try:
         settings = ExcitationSettings(**{**dataclasses.asdict(scenario.excitation), **changes})
+        check_excitation_length(settings, scenario)
     except ParameterError as err:
         raise ParameterError("--" + err.name.split(".", 1)[-1].replace("_", "-").split("[")[0],
                              err.value, err.expected) from None
     return dataclasses.replace(scenario, excitation=settings)
+
+
+def check_excitation_length(settings, scenario) -> None:
+    """The profile is a run of the twin (the prior prediction): bounded like every run, before it is made.
+
+    Raises
+    ------
+    ParameterError
+        ``excitation.duration``: more than :data:`~twin.scenario.scenario.MAX_RUN_STEPS` physics steps.
+    """
+    from twin.scenario.scenario import check_run_length
+
+    check_run_length("excitation.duration", settings.duration, scenario.physics_timestep)
 
 
 def run(args) -> int:
@@ -57,12 +71,13 @@ def run(args) -> int:
 
     scenario = with_excitation_overrides(scenario_from_args(args), args)
     settings = scenario.excitation
+    check_excitation_length(settings, scenario)  # a [excitation] duration of the scenario file
     check_band_covers(settings, {c.name: belt_mode(scenario.plant, c.J_d_star, c.J_l)[0]
                                  for c in scenario.box.vertices()})
-    profile = excitation_profile(settings, sample_time=scenario.control_period,
-                                 torque_limit=scenario.plant.torque_limit)
-    travel = prior_travel(scenario, profile)
-    with atomic_run_folder(args.out) as run:
+    with atomic_run_folder(args.out) as run:  # a folder that cannot be written is refused before the work
+        profile = excitation_profile(settings, sample_time=scenario.control_period,
+                                     torque_limit=scenario.plant.torque_limit)
+        travel = prior_travel(scenario, profile)
         run.write_scenario(scenario)
         run.write_bytes(PROFILE_FILE, profile.to_csv_bytes())
         run.write_bytes(PREDICTION_FILE, travel.prediction_csv)

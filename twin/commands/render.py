@@ -43,6 +43,9 @@ def register(sub) -> None:
                    help="no time, load angle, reference and torque drawn on the frames")
     p.add_argument("--reflections", action="store_true",
                    help="draw the floor's reflection (slower on a CPU)")
+    p.add_argument("--force", action="store_true",
+                   help="replace an existing file at the video's path that belt-twin did not render "
+                        "(refused without it; a video belt-twin rendered is replaced either way)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.set_defaults(func=run)
 
@@ -58,6 +61,8 @@ def _number(text: str):
 def run(args) -> int:
     from twin.render.gl_backend import ensure_backend
     from twin.render import check_fps, check_out_path, parse_size, video_relpath
+    from twin.render.settings import check_replaceable
+    from twin.scenario.tomlio import check_writable_folder
     from twin.runs.folder import SCENARIO_FILE, TRAJECTORY_DIR, VIDEO_DIR
 
     # Every check that needs no GL first: bad input fails fast and writes nothing.
@@ -81,8 +86,11 @@ def run(args) -> int:
     made_dir = False
     if args.out is None:
         out = run_dir / video_relpath(controller=key.controller, case=key.case)
+        check_writable_folder(video_dir if video_dir.is_dir() else run_dir, name="RUN_DIR", value=run_dir)
     else:
         out = check_out_path(args.out, name="--out")
+        check_writable_folder(out.parent, name="--out", value=args.out)
+    check_replaceable(out, force=args.force, name="--out" if args.out is not None else "RUN_DIR")
 
     backend = ensure_backend()  # MUJOCO_GL, else EGL then OSMesa; none: what to install
     from twin.render import StderrProgress, VideoRenderer

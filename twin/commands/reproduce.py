@@ -12,7 +12,7 @@ paper's Figures 5-8, the mismatch figures, ``report.md`` and ``session.rrd``.
 from __future__ import annotations
 
 from twin.commands import add_design_argument, add_scenario_argument, designs_from_args, scenario_from_args
-from twin.errors import ParameterError
+from twin.process.cores import worker_count
 
 
 def register(sub) -> None:
@@ -33,8 +33,7 @@ def run(args) -> int:
     from twin.paper.reproduce import (reproduce, reproduce_summary)  # the physics and synthesis stack: when used
     from twin.presentation.summary import print_summary
 
-    if args.workers is not None and args.workers < 1:
-        raise ParameterError("--workers", args.workers, "a whole number of workers >= 1")
+    worker_count(args.workers)  # 1 .. 4 x the usable cores: refused before any work
     scenario = scenario_from_args(args)
     designs = None  # the scenario's: resolved from the comparison reproduce runs (twin.paper.design_set)
     if args.design is not None or args.allow_uncertified:  # checked (loop certificate recomputed) before anything runs

@@ -20,16 +20,29 @@ def cores() -> int:
     return os.cpu_count() or 1
 
 
+#: Most worker processes per usable core: more only adds processes and memory (each worker holds
+#: its own MuJoCo model and numpy stack), never speed.
+WORKERS_PER_CORE = 4
+
+
+def max_workers() -> int:
+    """The most worker processes a command starts: :data:`WORKERS_PER_CORE` x :func:`cores`."""
+    return WORKERS_PER_CORE * cores()
+
+
 def worker_count(workers: int | None, *, name: str = "--workers") -> int:
     """``workers`` worker processes, or one per core (:func:`cores`) for ``None``.
 
     Raises
     ------
     ParameterError
-        ``name``: not a whole number >= 1.
+        ``name``: not a whole number from 1 to :func:`max_workers`.
     """
     if workers is None:
         return cores()
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ParameterError(name, workers, "a whole number of workers >= 1")
+    if workers > max_workers():
+        raise ParameterError(name, workers, f"at most {max_workers()} workers "
+                                            f"({WORKERS_PER_CORE} x the {cores()} usable cores)")
     return workers

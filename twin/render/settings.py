@@ -16,6 +16,8 @@ DEFAULT_SIZE = (640, 480)  # width, height (px)
 DEFAULT_FPS = 30.0
 MIN_SIDE, MAX_SIDE = 32, 4096  # px per side; even numbers only (yuv420p halves both)
 MAX_FPS = 240.0
+#: The MP4 ``comment`` tag every video of ``belt-twin render`` carries: a file with it may be replaced.
+VIDEO_COMMENT = "written by belt-twin render"
 
 
 def video_relpath(*, controller: str, case: str) -> str:
@@ -73,3 +75,29 @@ def check_out_path(path, *, name: str = "out") -> Path:
     if not out.parent.is_dir():
         raise ParameterError(name, str(path), "a path in an existing folder")
     return out
+
+
+def rendered_by_belt_twin(path: Path) -> bool:
+    """Whether ``path`` is an MP4 that ``belt-twin render`` wrote (its ``comment`` tag, :data:`VIDEO_COMMENT`)."""
+    import av  # PyAV: only when a video is made or checked
+
+    try:
+        with av.open(str(path)) as container:
+            return container.metadata.get("comment") == VIDEO_COMMENT
+    except (OSError, av.FFmpegError, UnicodeDecodeError):
+        return False
+
+
+def check_replaceable(path: Path, *, force: bool, name: str = "--out") -> None:
+    """Refuse to overwrite an existing file that belt-twin did not render, unless ``force``.
+
+    Raises
+    ------
+    ParameterError
+        ``name``: the file exists and is not a video of ``belt-twin render``.
+    """
+    if force or not (path.exists() or path.is_symlink()):
+        return
+    if path.is_symlink() or not path.is_file() or not rendered_by_belt_twin(path):
+        raise ParameterError(name, str(path), "a new file or a video belt-twin rendered (this file exists and "
+                                              "was not written by belt-twin: --force replaces it)")

@@ -35,7 +35,7 @@ from twin.render.gl_backend import GLBackend, ensure_backend
 from twin.render.offscreen import OffscreenContext, SHADOW_SIZE, TwinPoser, camera_names
 from twin.render.overlay import Overlay
 from twin.render.progress import ProgressCallback
-from twin.render.settings import (DEFAULT_FPS, DEFAULT_SIZE, check_fps, check_out_path, check_size,
+from twin.render.settings import (DEFAULT_FPS, DEFAULT_SIZE, VIDEO_COMMENT, check_fps, check_out_path, check_size,
                                   video_relpath)
 from twin.runs.trajectory import Trajectory
 from twin.scenario.tomlio import temp_path_beside
@@ -212,6 +212,7 @@ class VideoRenderer:
         try:
             with av.open(str(tmp), mode="w", format="mp4",
                          options={"movflags": "+faststart"}) as container:
+                container.metadata["comment"] = VIDEO_COMMENT  # ours: render may replace it
                 stream = container.add_stream(VIDEO_CODEC, rate=rate, options=dict(ENCODER_OPTIONS))
                 stream.width, stream.height, stream.pix_fmt = self.width, self.height, PIXEL_FORMAT
                 stream.codec_context.time_base = Fraction(rate.denominator, rate.numerator)

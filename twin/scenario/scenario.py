@@ -84,6 +84,20 @@ class ReducedOptions:
 MAX_RUN_STEPS = 1_000_000
 
 
+def check_run_length(name: str, duration: float, physics_timestep: float) -> None:
+    """Refuse a run longer than :data:`MAX_RUN_STEPS` physics steps (before anything is allocated).
+
+    Raises
+    ------
+    ParameterError
+        ``name``: more than ``MAX_RUN_STEPS`` steps of ``physics_timestep`` (100 s at 1e-4 s).
+    """
+    if not duration / physics_timestep <= MAX_RUN_STEPS:
+        raise ParameterError(name, duration,
+                             f"at most {MAX_RUN_STEPS} physics steps of {physics_timestep} s per run "
+                             f"(duration <= {MAX_RUN_STEPS * physics_timestep:g} s)")
+
+
 def _is_multiple(sample_time: float, step: float) -> bool:
     n = round(sample_time / step)
     return n >= 1 and math.isclose(n * step, sample_time, rel_tol=1e-9, abs_tol=0.0)
@@ -134,10 +148,7 @@ class Scenario:
             )
         if self.duration < self.control_period:
             raise ParameterError("duration", self.duration, f">= control_period = {self.control_period}")
-        if not self.duration / self.physics_timestep <= MAX_RUN_STEPS:
-            raise ParameterError("duration", self.duration,
-                                 f"at most {MAX_RUN_STEPS} physics steps of {self.physics_timestep} s per run "
-                                 f"(duration <= {MAX_RUN_STEPS * self.physics_timestep:g} s)")
+        check_run_length("duration", self.duration, self.physics_timestep)
         reflected = self.plant.J_idler_reflected
         if not self.box.J_d_star[0] > reflected:  # J_d* = J_d + J_p/g_di^2 with J_d > 0 (eq. 6)
             raise ParameterError("box.J_d_star", self.box.J_d_star,

@@ -104,20 +104,18 @@ def dataclass_from_dict(cls, data: dict, prefix: str = "", base=None):
     try:
         return dataclasses.replace(base, **kwargs) if base is not None else cls(**kwargs)
     except ParameterError as err:  # a section that names its own fields in full is not prefixed again
-        raise (err.within(prefix) if prefix and not err.name.startswith(f"{prefix}.") else err) from None
+        raise err.within(prefix) from None  # one prefix: a section naming its own fields is not prefixed again
     except ValueError as err:  # another package's error of the same shape (controllers.errors.SpecError)
         if not all(hasattr(err, a) for a in ("name", "value", "expected")):
             raise
-        name = f"{prefix}.{err.name}" if prefix else err.name
-        raise ParameterError(name, err.value, err.expected) from None
+        raise ParameterError(err.name, err.value, err.expected).within(prefix) from None
 
 
 def read_toml(path: str | Path, *, name: str) -> dict:
     """Parse a TOML file; a missing or malformed file raises :class:`ParameterError`."""
     path = Path(path)
     try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh)
+        return tomllib.loads(path.read_bytes().decode("utf-8-sig"))  # a byte-order mark is skipped
     except FileNotFoundError:
         raise ParameterError(name, str(path), "an existing TOML file") from None
     except OSError as err:  # a folder, no permission, ...
@@ -132,6 +130,25 @@ def write_toml_atomic(data: dict, path: str | Path) -> None:
 
 
 FILE_MODE = 0o644  # run-folder files are readable by others, as a plain open() would leave them
+
+
+def check_writable_folder(folder: str | Path, *, name: str, value) -> None:
+    """Refuse a folder no file can be written in (read-only mount, no permission), before any work.
+
+    The check every write makes before its work starts (run folders, videos, the bench's JSON): a
+    hidden temporary file is created there and removed, so the answer is the file system's own.
+
+    Raises
+    ------
+    ParameterError
+        ``name`` = ``value``: "a writable folder (<why>)", e.g. ``Read-only file system``.
+    """
+    try:
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=temp_prefix("write-check"), suffix=".tmp")
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as err:
+        raise ParameterError(name, str(value), f"a writable folder ({err.strerror or err})") from None
 
 
 def temp_prefix(name: str) -> str:

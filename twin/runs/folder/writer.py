@@ -29,7 +29,7 @@ from twin.runs.folder.layout import (FIGURE_DIR, FOLDER_MODE, METRICS_FILE, PNG_
 from twin.runs.metrics import StepMetrics
 from twin.runs.trajectory import Trajectory
 from twin.scenario import Scenario, save_scenario
-from twin.scenario.tomlio import stale_siblings, temp_prefix, write_bytes_atomic
+from twin.scenario.tomlio import check_writable_folder, stale_siblings, temp_prefix, write_bytes_atomic
 
 
 def _relative(relpath: str) -> PurePosixPath:
@@ -222,6 +222,11 @@ def atomic_run_folder(out: str | os.PathLike) -> Iterator[RunFolderWriter]:
     final = Path(os.path.abspath(os.fspath(out)))
     _check_target(final, out)
     created = _make_parents(final.parent, out)
+    try:
+        check_writable_folder(final.parent, name="--out", value=out)
+    except ParameterError:
+        _remove_empty(created)
+        raise
     remove_stale_partials(final)
     try:
         partial = Path(tempfile.mkdtemp(dir=final.parent, prefix=temp_prefix(final.name), suffix=".partial"))
