@@ -87,6 +87,11 @@ def _synthesis_options(spec) -> None:
 
 #: Largest ``DesignSpec.grid_points``: the certificate's work grows with its square.
 MAX_GRID_POINTS = 30
+#: Largest ``LoopSpec.grid_points`` (the loop certificate's dense grid, 11 by default): its work grows
+#: with the square too, each point a sampled loop's eigenvalues, far cheaper than an LMI's.
+MAX_LOOP_GRID_POINTS = 101
+#: Largest ``DesignSpec.partition_boxes``: each sub-box is an LMI problem of the refined gain's certificate.
+MAX_PARTITION_BOXES = 256
 
 @dataclass(frozen=True)
 class PoleRegion:
@@ -293,8 +298,9 @@ class LoopCertificateSpec:
 
     def __post_init__(self):
         g = self.grid_points
-        if isinstance(g, bool) or not isinstance(g, int) or g < 2:
-            raise SpecError("loop.grid_points", g, "a whole number >= 2")
+        if isinstance(g, bool) or not isinstance(g, int) or not 2 <= g <= MAX_LOOP_GRID_POINTS:
+            raise SpecError("loop.grid_points", g, f"a whole number in 2..{MAX_LOOP_GRID_POINTS} (per axis: "
+                                                   "the loop certificate checks grid_points**2 plants)")
         if _finite("loop.min_decay_rate", self.min_decay_rate) < 0:
             raise SpecError("loop.min_decay_rate", self.min_decay_rate, "a decay rate >= 0 (1/s)")
         object.__setattr__(self, "min_decay_rate", float(self.min_decay_rate))
@@ -427,8 +433,8 @@ class DesignSpec:
             raise SpecError("backoff", self.backoff, "a fraction in [0, 0.5] above the optimum (0: off)")
         object.__setattr__(self, "backoff", b)
         n = self.partition_boxes
-        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-            raise SpecError("partition_boxes", n, "a whole number of sub-boxes >= 1")
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_PARTITION_BOXES:
+            raise SpecError("partition_boxes", n, f"a whole number of sub-boxes in 1..{MAX_PARTITION_BOXES}")
         if not isinstance(self.linear_torque_check, bool):
             raise SpecError("linear_torque_check", self.linear_torque_check, "true or false")
         if not isinstance(self.loop, LoopCertificateSpec):

@@ -57,6 +57,32 @@ def test_the_run_bound_is_one_constant_for_runs_and_the_excitation():
     check_run_length("duration", 250.0, 2.5e-4)
 
 
+@pytest.mark.parametrize("section, key, bound", [
+    ("design.loop", "grid_points", "2..101"),
+    ("design", "partition_boxes", "1..256"),
+    ("comparison", "max_evaluations", "2..256"),
+    ("comparison", "twin_confirmations", "1..32"),
+    ("comparison", "front_points", "2..64"),
+    ("calibration", "max_iterations", "1..1000"),
+    ("validation.monte_carlo", "chunk_size", "1..100000"),
+])
+def test_every_count_of_a_scenario_has_an_upper_bound(section, key, bound, tmp_path):
+    (tmp_path / "s.toml").write_text(f"[{section}]\n{key} = 1000000000000\n")
+    with pytest.raises(ParameterError) as info:
+        load_scenario(tmp_path / "s.toml")
+    assert info.value.name == f"{section}.{key}" and bound in info.value.expected, str(info.value)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--threads", "1000"], "--threads = 1000: expected at most"),
+    (["--subset-samples", "1000000"], "--subset-samples = 1000000: expected at most 100000 samples"),
+])
+def test_the_convergence_counts_are_bounded_before_any_design(argv, message, isolated, capsys):
+    assert main(["convergence", "--out", "C", *argv]) == 2
+    assert message in _one_line(capsys)
+    assert list(isolated[1].iterdir()) == []
+
+
 # ------------------------------------------------------------------ --workers
 
 
@@ -101,7 +127,7 @@ def test_bench_json_in_a_read_only_folder_is_refused_before_the_bench(isolated, 
 @pytest.mark.parametrize("toml, message", [
     # a section whose checks name their own fields in full: one prefix
     ("[comparison]\nbudget_fraction = 2.0\n", "comparison.budget_fraction = 2.0: expected "),
-    ("[design.loop]\ngrid_points = -1\n", "design.loop.grid_points = -1: expected a whole number >= 2"),
+    ("[design.loop]\ngrid_points = -1\n", "design.loop.grid_points = -1: expected a whole number in 2..101"),
     ("[design.loop]\nmin_decay_rate = -1.0\n", "design.loop.min_decay_rate = -1.0: expected a decay rate >= 0"),
     ("[excitation]\nduration = nan\n", "excitation.duration = nan: expected a finite real number"),
 ])

@@ -123,7 +123,7 @@ TOML_CASES = [
     ("plant = 3\n", "plant", 3, "a table"),
     # sections whose settings name their own fields in full: the section named once, not twice
     ("[comparison]\nreproduce_designs = \"Matched\"\n", "comparison.reproduce_designs", "Matched", "matched, hand"),
-    ("[comparison]\nfront_points = 1\n", "comparison.front_points", 1, "whole number >= 2"),
+    ("[comparison]\nfront_points = 1\n", "comparison.front_points", 1, "whole number in 2..64"),
     ("[calibration]\nbound_factor = 0.5\n", "calibration.bound_factor", 0.5, "> 1"),
     ("[excitation]\nramp_fraction = 2.0\n", "excitation.ramp_fraction", 2.0, "(0, 1)"),
 ]

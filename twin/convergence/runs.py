@@ -10,8 +10,10 @@ from dataclasses import dataclass, replace
 
 from twin.convergence.accuracy import pointwise
 from twin.errors import ParameterError, require_positive
+from twin.process.cores import WORKERS_PER_CORE, cores, max_workers
 from twin.scenario import Scenario
 from twin.scenario.integration import Integrator, integrator
+from twin.scenario.validation_settings import MAX_SAMPLES
 from twin.engine.backends import run_batch
 from twin.engine.batch import BatchRun, SimSpec
 
@@ -48,6 +50,12 @@ class StudySettings:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < (1 if name == "threads" else 0):
                 raise ParameterError(name, v, "a whole number >= " + ("1" if name == "threads" else "0"))
+        # bounded before any work: threads like worker processes, the verdict check like the Monte Carlo
+        if self.threads > max_workers():
+            raise ParameterError("threads", self.threads, f"at most {max_workers()} threads "
+                                                          f"({WORKERS_PER_CORE} x the {cores()} usable cores)")
+        if self.subset_samples > MAX_SAMPLES:
+            raise ParameterError("subset_samples", self.subset_samples, f"at most {MAX_SAMPLES} samples")
 
 
 @dataclass(frozen=True, eq=False)

@@ -69,6 +69,10 @@ def check_parameter_names(name: str, names) -> tuple[str, ...]:
     return tuple(names)
 
 
+#: The most optimizer iterations per part of the log a fit may ask for.
+MAX_ITERATIONS = 1000
+
+
 @dataclass(frozen=True)
 class CalibrationSettings:
     """What ``belt-twin calibrate`` fits and when it calls a parameter identified (module docstring)."""
@@ -102,6 +106,9 @@ class CalibrationSettings:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise ParameterError(f"calibration.{name}", value, f"a whole number >= {low}")
+        if self.max_iterations > MAX_ITERATIONS:
+            raise ParameterError("calibration.max_iterations", self.max_iterations,
+                                 f"a whole number in 1..{MAX_ITERATIONS} (each iteration replays the log)")
         if not isinstance(self.source_log, str):
             raise ParameterError("calibration.source_log", self.source_log, "a path as text")
 

@@ -85,9 +85,13 @@ def _weights(name: str, value) -> tuple[float, ...]:
     return tuple(float(w) for w in value)
 
 
-def _whole(name: str, value, low: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise ParameterError(name, value, f"a whole number >= {low}")
+#: The most runs of each kind one matching or front may ask for (each is a design and a run on a plant).
+MAX_EVALUATIONS, MAX_TWIN_CONFIRMATIONS, MAX_FRONT_POINTS = 256, 32, 64
+
+
+def _whole(name: str, value, low: int, high: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise ParameterError(name, value, f"a whole number in {low}..{high}")
 
 
 @dataclass(frozen=True)
@@ -155,6 +159,6 @@ class ComparisonSettings:
             raise ParameterError(f"{p}.synthesis", self.synthesis, "one of " + ", ".join(SYNTHESES))
         if not isinstance(self.baselines, bool):
             raise ParameterError(f"{p}.baselines", self.baselines, "true or false")
-        _whole(f"{p}.max_evaluations", self.max_evaluations, 2)
-        _whole(f"{p}.twin_confirmations", self.twin_confirmations, 1)
-        _whole(f"{p}.front_points", self.front_points, 2)
+        _whole(f"{p}.max_evaluations", self.max_evaluations, 2, MAX_EVALUATIONS)
+        _whole(f"{p}.twin_confirmations", self.twin_confirmations, 1, MAX_TWIN_CONFIRMATIONS)
+        _whole(f"{p}.front_points", self.front_points, 2, MAX_FRONT_POINTS)

@@ -133,6 +133,8 @@ class MonteCarloSettings:
         for name in ("backlash_pct", "friction_pct", "stiffness_pct"):
             _require_percent(name, getattr(self, name))
         _require_count("chunk_size", self.chunk_size, 1)
+        if self.chunk_size > MAX_SAMPLES:  # a task's records are held at once: bounded like the samples
+            raise ParameterError("chunk_size", self.chunk_size, f"a whole number in 1..{MAX_SAMPLES}")
         if not isinstance(self.fault_samples, (tuple, list)):
             raise ParameterError("fault_samples", self.fault_samples, "a list of sample indices >= 0")
         for i, index in enumerate(self.fault_samples):
