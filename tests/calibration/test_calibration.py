@@ -305,9 +305,18 @@ def test_a_fit_that_does_not_converge_writes_nothing(closed_loop_log, capsys):
     prior.write_text((root / "prior.toml").read_text().replace("max_iterations = 40", "max_iterations = 1"))
     out = root / "not_converged"
     assert main(["calibrate", str(log), "--scenario", str(prior), "--out", str(out), "--parameters", "K_L"]) == 1
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "did not converge" in err and "best residual RMS" in err, err
+    lines = capsys.readouterr().err.strip().splitlines()
+    failure = [line for line in lines if line.startswith("belt-twin calibrate:")]
+    assert failure == [lines[-1]] and "did not converge" in failure[0] and "best residual RMS" in failure[0], lines
     assert not out.exists() and not list(root.glob(".not_converged*"))
+    # the progress before it: what is fitted, then one line per iteration (residual, what moved, the time)
+    assert lines[0].startswith("calibrate: fitting K_L to ") and lines[0].endswith(" samples (one line per "
+                                                                                  "optimizer iteration)")
+    [step] = [line for line in lines if ", iteration 1: residual RMS " in line]
+    after, before = (float(v) for v in step.split("residual RMS ")[1].split(" counts (from ")[:1]
+                     + step.split(" counts (from ")[1].split(")")[:1])
+    assert 0 < after <= before, step  # the optimizer's step is accepted only when it lowers the residual
+    assert "moved: K_L " in step and " s elapsed, at most 0 more iterations" in step, step
 
 
 @pytest.mark.xdist_group("closed_loop_log")

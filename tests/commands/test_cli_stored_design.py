@@ -108,6 +108,11 @@ def test_allow_uncertified_runs_it_flagged_in_the_summary_and_metrics(stored, tm
     assert "design set: stored (--allow-uncertified)" in printed
     assert "hinf: W_e = " in printed and "NOT CERTIFIED: " in printed
     assert "loop certificate with friction FAILS" in printed
+    # the summary's verdict says it too, and a reduced-model run's next step to a video is a twin run
+    [verdict] = [line for line in printed.splitlines() if line.startswith("  FAILS  hinf  not certified: ")]
+    assert "loop certificate with friction FAILS" in verdict, verdict
+    assert "Next: belt-twin simulate --controller hinf --plant twin --case vertex2 (a video needs a twin run)" \
+        in printed.splitlines()
     metrics = json.loads((out / "metrics.json").read_text())
     flags = metrics["design_set"]
     assert flags["source"] == "stored" and flags["allow_uncertified"] and not flags["certified"]

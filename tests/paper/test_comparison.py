@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -15,6 +17,8 @@ from twin.cli import main
 from twin.errors import ParameterError
 from twin.paper.comparison.folder import compare
 from twin.paper.comparison.matching import match_design
+from twin.paper.comparison.study import comparison_steps
+from twin.process.progress import Progress
 from twin.paper.report import MARGIN_HEADER
 from twin.runs.metrics import METRIC_KEYS
 from twin.runs.trajectory import read_trajectory
@@ -30,11 +34,27 @@ SMALL = dataclasses.replace(Scenario(name="small"), duration=1.5,
                             comparison=ComparisonSettings(front_points=2, front_span=(0.5, 3.0)))
 
 
+#: The comparison's progress lines (the ``folder`` fixture's run).
+PROGRESS = io.StringIO()
+
+
 @pytest.fixture(scope="module")
 def folder(tmp_path_factory):
     out = tmp_path_factory.mktemp("compare") / "run"
-    result = compare(SMALL, out, workers=1)
+    result = compare(SMALL, out, workers=1, progress=Progress(0, stream=PROGRESS))
     return result.path
+
+
+def test_the_progress_counts_every_step_it_says_with_each_ones_own_time(folder):
+    lines = PROGRESS.getvalue().splitlines()
+    n = comparison_steps(SMALL)
+    counted = [re.match(r"\[\s*(\d+)/(\d+)\] (.*) \((\d+\.\d\d) s\)$", line) for line in lines]
+    assert all(counted) and len(counted) == n, lines  # every line an item, timed
+    assert [int(m.group(1)) for m in counted] == list(range(1, n + 1))
+    assert {int(m.group(2)) for m in counted} == {n}  # the total said from the start is the total counted
+    # each item's own time, measured where it ran: a run of 1.5 s of twin takes more than 5 ms, also when its
+    # result is collected long after it finished (before, such lines said "(0.00 s)")
+    assert min(float(m.group(4)) for m in counted) >= 0.01, lines
 
 
 @pytest.fixture(scope="module")
@@ -209,7 +229,22 @@ def test_simulate_runs_the_matched_design_bit_for_bit(folder, tmp_path, isolated
     assert named["source"] == "matched" and named["designs"]["hinf"]["W_e"] == W_e != SMALL.design.hinf.W_e
     compared = json.loads((folder / "metrics.json").read_text())["design_set"]
     assert named["designs"]["hinf"] == compared["designs"]["hinf"]  # the same record as compare's
-    assert f"hinf: W_e = {W_e:.4g}, certified" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert f"hinf: W_e = {W_e:.4g}, certified" in printed
+    # the summary: what ran, the design set, the certificate, the metrics with their units, what next
+    lines = printed.splitlines()
+    assert lines[0] == "belt-twin simulate: hinf on the twin at vertex2"
+    assert lines[lines.index("Designs") + 1].startswith("  design set: matched, ")
+    assert "  holds  hinf  certified: every check of the design holds" in lines
+    metrics = json.loads((out / "metrics.json").read_text())["hinf"]["twin"]["vertex2"]
+    start = lines.index("Step metrics") + 3  # the title, the header and its rule
+    rows = {line[2:28].strip(): line[28:].split() for line in lines[start:start + len(METRIC_KEYS)]}
+    assert rows["peak torque"] == [f"{metrics['peak_torque_nm']:.4g}", "N", "m"]
+    assert rows["integral of |error|"] == [f"{metrics['iae']:.4g}", "rad", "s"]
+    assert rows["overshoot"][-1] == "%" and rows["settling time (2 % band)"][-1] == "s"
+    assert [line for line in lines if line.startswith("Next: ")] == [
+        f"Next: belt-twin review {out}", f"Next: belt-twin render {out}",
+        "Next: belt-twin compare (every controller at equal effort)"]
 
 
 def _left_rectangles(traj) -> float:

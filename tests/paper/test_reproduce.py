@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import io
 import json
+import re
 
 import numpy as np
 import pytest
@@ -10,7 +12,9 @@ import pytest
 from controllers.registry import controller_names, paper_names
 from twin.cli import main
 from twin.paper.figures import PAPER_FIGURES
+from twin.paper.comparison.study import comparison_steps
 from twin.paper.reproduce import CASES_FIGURE, MISMATCH_FIGURE, reproduce
+from twin.process.progress import Progress
 from twin.plant.builder import backlash_penetration_bound
 from twin.runs.folder import CONTROLLER_KEYS, VERTEX_KEYS, check_run_folder, read_metrics
 from twin.runs.trajectory import TRAJECTORY_COLUMNS, read_trajectory
@@ -33,6 +37,11 @@ def home(tmp_path_factory):
         yield home
 
 
+#: The ``run_dir`` fixture's progress lines.
+PROGRESS = io.StringIO()
+SMALL = Scenario(duration=DURATION, comparison=ComparisonSettings(front_points=2, synthesis="lmi", baselines=False))
+
+
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory, home):
     out = tmp_path_factory.mktemp("runs") / "paper"
@@ -41,10 +50,27 @@ def run_dir(tmp_path_factory, home):
     # contract, which is the same for both families, at half the refined family's cost (this fixture and
     # the determinism re-run were 48 s and 45 s of the suite with it); the paper's designs alone
     # (``baselines = false``: the PID baseline's matching and front are tests/paper/test_comparison.py's)
-    result = reproduce(Scenario(duration=DURATION, comparison=ComparisonSettings(front_points=2, synthesis="lmi",
-                                                                                 baselines=False)), out)
+    result = reproduce(SMALL, out, progress=Progress(0, stream=PROGRESS))
     assert result.path == out.resolve() or result.path == out
     return out, result
+
+
+def test_the_progress_counts_to_the_steps_it_announces_and_names_them(run_dir):
+    _, result = run_dir
+    lines = PROGRESS.getvalue().splitlines()
+    n_comparison, n_designs = comparison_steps(SMALL), len(paper_names())
+    total = n_comparison + n_designs + result.runs
+    assert result.runs == n_designs * 4 * 2  # the summary's "24 runs": designs x cases x plants
+    assert lines[0] == (f"reproduce: {total} steps: the fair comparison's {n_comparison} (matching, twin runs, "
+                        f"backlash, fronts), then {n_designs} designs and {result.runs} runs")
+    counted = [re.match(r"\[\s*(\d+)/(\d+)\] (.*)$", line) for line in lines[1:]]
+    assert all(counted) and [int(m.group(1)) for m in counted] == list(range(1, total + 1)), lines
+    assert {int(m.group(2)) for m in counted} == {total}
+    # a step with work of its own shows its time, never a "(0.00 s)" that measured nothing
+    times = [re.search(r"\((\d+\.\d\d) s\)$", m.group(3)) for m in counted]
+    assert all(float(t.group(1)) > 0 for t in times if t), lines
+    assert sum(t is None for t in times) == n_designs + sum("(the fair comparison's run)" in m.group(3)
+                                                            for m in counted)
 
 
 def test_the_run_folder_holds_the_whole_contract(run_dir):

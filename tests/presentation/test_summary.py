@@ -57,3 +57,18 @@ def test_progress_reports_given_seconds_and_counts_resumed_items():
     p.skip(0, "nothing")
     p.step("b", seconds=0.5)
     assert out.getvalue().splitlines() == ["[1/5] a (1.25 s)", "[4/5] budget: 3 resumed", "[5/5] b (0.50 s)"]
+
+
+def test_an_item_without_work_of_its_own_shows_no_time_and_a_timed_task_its_own():
+    import time
+
+    from twin.process.progress import timed
+
+    out = io.StringIO()
+    p = Progress(2, stream=out)
+    p.step("hinf: W_e = 1.5, certified", timed=False)
+    (value, seconds) = timed(lambda x, *, y: (time.sleep(0.02), x + y)[1], 1, y=2)
+    assert value == 3 and 0.02 <= seconds < 1.0  # measured around the call, wherever it ran
+    p.step("a run", seconds=seconds)
+    lines = out.getvalue().splitlines()
+    assert lines[0] == "[1/2] hinf: W_e = 1.5, certified" and lines[1] == f"[2/2] a run ({seconds:.2f} s)"

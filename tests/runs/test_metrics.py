@@ -10,7 +10,7 @@ import pytest
 from scipy.optimize import brentq
 
 from twin.errors import ParameterError
-from twin.runs.metrics import METRIC_KEYS, StepMetrics, settling_time, step_metrics
+from twin.runs.metrics import METRIC_KEYS, METRIC_WORDS, StepMetrics, settling_time, step_metrics
 
 DT = 1e-3
 T_END = 5.0
@@ -229,3 +229,12 @@ def test_a_torque_of_another_length_is_refused_by_name():
     with pytest.raises(ParameterError) as info:
         step_metrics(t=[0.0, 1.0], reference=1.0, theta_l=[0.0, 1.0], tau=[0.0, 0.0, 0.0])
     assert str(info.value) == "tau = '3 samples': expected 2 samples, as many as t"
+
+
+def test_every_metric_has_its_words_and_the_unit_its_name_says():
+    assert tuple(METRIC_WORDS) == METRIC_KEYS  # the summary's rows, in the metrics' order
+    suffix_units = {"_s": "s", "_pct": "%", "_rad": "rad", "_nm": "N m"}
+    for key, (words, unit) in METRIC_WORDS.items():
+        suffix = next((s for s in suffix_units if key.endswith(s)), None)
+        assert unit == (suffix_units[suffix] if suffix else "rad s"), (key, unit)  # iae: rad s
+        assert words and words == words.strip()

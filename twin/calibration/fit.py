@@ -67,6 +67,7 @@ from functools import partial
 import numpy as np
 from scipy.special import stdtrit
 
+from twin.calibration.progress import IterationProgress, optimizer_hook
 from twin.calibration.convergence import Convergence, convergence
 from twin.calibration.intervals import correlation_lag, sandwich_covariance, value_intervals
 from twin.calibration.log import MeasuredLog
@@ -270,7 +271,7 @@ class _Problem:
                                        modify_residual=self._modify_residual, resample_true=False)
 
 
-def fit_log(prior: Scenario, log: MeasuredLog, *, case: str | None = None, names=None) -> CalibrationFit:
+def fit_log(prior: Scenario, log: MeasuredLog, *, case: str | None = None, names=None, progress=None) -> CalibrationFit:
     """Fit ``names`` (default: ``prior.calibration.parameters``) of ``prior``'s twin to ``log``.
 
     Parameters
@@ -285,6 +286,8 @@ def fit_log(prior: Scenario, log: MeasuredLog, *, case: str | None = None, names
         paper's case, both inertias at their minimum).
     names
         Parameters to fit (:data:`~twin.scenario.calibration_settings.FITTABLE`).
+    progress
+        ``progress(line)`` gets one line per optimizer iteration (:mod:`twin.calibration.progress`).
 
     Raises
     ------
@@ -303,8 +306,8 @@ def fit_log(prior: Scenario, log: MeasuredLog, *, case: str | None = None, names
     problem = _Problem(prior, log, pmap, case)
     params, begin = problem.params, problem.begin
 
-    t0 = time.perf_counter()
-    iterations, reason, x_all = 0, "", params.as_vector()
+    t0, iterations, reason, x_all = time.perf_counter(), 0, "", params.as_vector()
+    report = IterationProgress.of(progress, pmap, max_iterations=settings.max_iterations, horizons=len(HORIZONS))
     with _quiet_absl():
         for fraction in HORIZONS:
             n = max(settings.min_samples // 2, int(round(fraction * len(log))))
@@ -313,7 +316,7 @@ def fit_log(prior: Scenario, log: MeasuredLog, *, case: str | None = None, names
             buf = io.StringIO()
             fitted, result = sysid.optimize(params, residual_fn, optimizer="mujoco", verbose=False,
                                             max_iters=settings.max_iterations, eps=settings.finite_difference_step,
-                                            xtol=STEP_TOLERANCE, output=buf)
+                                            xtol=STEP_TOLERANCE, output=buf, **optimizer_hook(report, n, x_all))
             reason, done = _stop_reason(buf.getvalue())
             iterations += done
             x_all = np.asarray(fitted.as_vector(), dtype=float)

@@ -25,7 +25,7 @@ def register(sub) -> None:
     p.add_argument("--quick", action="store_true", help="every measurement on small sizes (CI)")
     p.add_argument("--json", metavar="FILE", default=None, help="also write every figure to FILE (JSON)")
     p.add_argument("--workers", type=int, default=None,
-                   help="worker processes of the all-cores Monte Carlo (default: every local core)")
+                   help="worker processes of the all-cores Monte Carlo (default: every local core; at most 4 per core)")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=run)
 

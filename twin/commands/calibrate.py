@@ -34,6 +34,7 @@ def register(sub) -> None:
                    help="inertia case the machine was at when logged (default: vertex1, the paper's case)")
     p.add_argument("--parameters", metavar="NAMES", default=None,
                    help="comma-separated parameters to fit (default: the scenario's calibration.parameters)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines (one per optimizer iteration)")
     p.set_defaults(func=run)
 
 
@@ -50,6 +51,7 @@ def run(args) -> int:
     from twin.errors import ParameterError
     from twin.runs.folder import SCENARIO_FILE, atomic_run_folder
     from twin.presentation.summary import print_summary
+    from twin.process.progress import Progress
 
     prior = scenario_from_args(args)
     case = prior.box.paper_case().name if args.case is None else args.case
@@ -61,9 +63,12 @@ def run(args) -> int:
     if args.parameters is not None:
         names = check_parameter_names("--parameters", [n.strip() for n in args.parameters.split(",") if n.strip()])
     log = read_log(args.log, scenario=prior)
+    progress = Progress(0, enabled=not args.quiet)
+    progress.note(f"calibrate: fitting {', '.join(names or prior.calibration.parameters)} to {len(log)} samples "
+                  "(one line per optimizer iteration)")
     try:
         with atomic_run_folder(args.out) as run:
-            fit = fit_log(prior, log, case=case, names=names)
+            fit = fit_log(prior, log, case=case, names=names, progress=None if args.quiet else progress.note)
             source = str(Path(log.path).resolve())
             doc = calibration_document(fit, source_log=source)
             explained = trusted(doc)

@@ -23,7 +23,7 @@ def register(sub) -> None:
     add_scenario_argument(p)
     p.add_argument("--out", metavar="DIR", default="runs/compare", help="run folder (default: runs/compare)")
     p.add_argument("--workers", type=int, default=None,
-                   help="worker processes (default: every core; 1: in this process)")
+                   help="worker processes (default: every core; 1: in this process; at most 4 per core)")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=run)
 

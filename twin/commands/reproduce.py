@@ -23,7 +23,8 @@ def register(sub) -> None:
     p.add_argument("--video", action="store_true", help="also render the twin runs at the paper's case to MP4")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.add_argument("--workers", type=int, default=None,
-                   help="worker processes of the fair comparison (default: every core; 1: in this process)")
+                   help="worker processes of the fair comparison (default: every core; 1: in this process; "
+                        "at most 4 per core)")
     add_design_argument(p)
     p.set_defaults(func=run)
 

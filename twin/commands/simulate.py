@@ -8,7 +8,9 @@ from ``--design DIR/controllers.json`` (written by ``design``, ``compare`` or
 certificate is recomputed: a loop that is not certified is refused unless
 ``--allow-uncertified``). Writes ``scenario.toml``, ``controllers.json`` (the
 one design), ``metrics.json`` (with the design set), the trajectory CSV,
-``report.md`` and ``session.rrd``, atomically.
+``report.md`` and ``session.rrd``, atomically, and prints a summary: the design
+set, whether the design is certified, the step metrics with their units, the
+files and what to run next (review, render, compare).
 """
 
 from __future__ import annotations
@@ -34,7 +36,8 @@ def run(args) -> int:
     from twin.design.designs import controllers_json
     from twin.engine.loop import as_plant_kind
     from twin.engine.scalar import run_closed_loop
-    from twin.runs.metrics import METRIC_KEYS, trajectory_metrics
+    from twin.runs.metrics import trajectory_metrics
+    from twin.presentation.summary import print_summary
     from twin.paper.report import metrics_section
     from twin.review import write_session
     from twin.runs.folder import CONTROLLERS_FILE, REPORT_FILE, RunKey, atomic_run_folder
@@ -66,10 +69,38 @@ def run(args) -> int:
              *designs.report_section()] + metrics_section(metrics, [case.name])[1:]) + "\n")
         write_session(run.partial, title=run.final.name)
         final = run.final
-    m = metrics[key]
-    for line in designs.lines():
-        print(line)
-    print(", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}"
-                    for k, v in zip(METRIC_KEYS, m.to_dict().values())))
-    print(f"wrote {final}")
+    print_summary(simulate_summary(key, metrics[key], designs, final))
     return 0
+
+
+def simulate_summary(key, metrics, designs, folder):
+    """The terminal summary (:mod:`twin.presentation.summary`): the design set, the certificate, the
+    step metrics with their units, the files and what to run next."""
+    from twin.presentation.summary import FileEntry, MetricTable, Summary, VerdictLine, cell
+    from twin.runs.folder import CONTROLLERS_FILE, METRICS_FILE, REPORT_FILE
+    from twin.design.design_set import CHECK_WORDS, OUTCOME
+    from twin.runs.metrics import METRIC_WORDS
+
+    name = key.controller
+    failed = designs.failed_checks(name)
+    certificate = VerdictLine(holds=designs.certified(name), subject=name,
+                              text="certified: every check of the design holds" if not failed else
+                              "not certified: " + "; ".join(f"{CHECK_WORDS[c.name]} {OUTCOME[c.holds]}"
+                                                            for c in failed) + " (Designs above)")
+    values = metrics.to_dict()
+    rows = tuple((words, "not settled" if values[k] is None else cell(values[k], 4), unit)
+                 for k, (words, unit) in METRIC_WORDS.items())
+    files = (FileEntry(REPORT_FILE, "the design set and the metrics"),
+             FileEntry(METRICS_FILE, "the step metrics, with the design set"),
+             FileEntry(CONTROLLERS_FILE, "the design run (gains, certificates): simulate --design reads it"),
+             FileEntry("trajectories", "the run, one row per control period"),
+             FileEntry("session.rrd", "the Rerun recording"),
+             FileEntry("scenario.toml", "the scenario, every parameter resolved"))
+    render = (f"belt-twin render {folder}" if key.plant_kind == "twin" else
+              f"belt-twin simulate --controller {name} --plant twin --case {key.case} (a video needs a twin run)")
+    return Summary(command="simulate", headline=f"{name} on the {key.plant_kind} at {key.case}", folder=folder,
+                   designs=designs.lines(), verdicts=(certificate,),
+                   table=MetricTable(title="Step metrics", header=("metric", "value", "unit"), rows=rows),
+                   files=files,
+                   next_steps=(f"belt-twin review {folder}", render,
+                               "belt-twin compare (every controller at equal effort)"))

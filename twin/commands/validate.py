@@ -33,7 +33,8 @@ def register(sub) -> None:
                    help="Dask scheduler address (tcp://host:8786); without it --executor dask starts a "
                         "local cluster on 127.0.0.1")
     p.add_argument("--workers", metavar="N", type=int, default=None,
-                   help="worker processes of the local pool or local Dask cluster (default: every core)")
+                   help="worker processes of the local pool or local Dask cluster (default: every core; at "
+                        "most 4 per core)")
     p.add_argument("--out", metavar="DIR", default="runs/validation", help="run folder (default: runs/validation)")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=run)

@@ -63,8 +63,13 @@ def run_all(scenario: Scenario, designs, *, progress: Progress, done: Mapping | 
             for plant_kind in PLANTS:
                 progress.restart_clock()
                 key = RunKey(name, plant_kind, case.name)
-                trajectories[key] = done[key] if key in done else run_closed_loop(
-                    scenario=scenario, design=design, plant_kind=plant_kind, case=case)
+                if key in done:  # no work of its own: no time shown
+                    trajectories[key] = done[key]
+                    progress.step(f"{name} on the {plant_kind} at {case.name} (the fair comparison's run)",
+                                  timed=False)
+                    continue
+                trajectories[key] = run_closed_loop(scenario=scenario, design=design, plant_kind=plant_kind,
+                                                    case=case)
                 progress.step(f"{name} on the {plant_kind} at {case.name}")
     return trajectories
 
@@ -96,12 +101,20 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
     """
     from twin.paper.comparison.folder import write_comparison
     from twin.paper.comparison.presentation import counts_effort_note
-    from twin.paper.comparison.study import run_comparison
+    from twin.paper.comparison.study import comparison_steps, run_comparison
+
+    from controllers.registry import default_names
 
     cases = tuple(c.name for c in scenario.box.cases())
-    n_runs = 3 * len(cases) * len(PLANTS)
+    n_designs = len(default_names()) if designs is None else len(designs.designs)
+    n_runs = n_designs * len(cases) * len(PLANTS)
     progress = progress or Progress(0, enabled=False)
-    progress.total = 3 + n_runs + (3 if video else 0)
+    progress.total = n_designs + n_runs + (n_designs if video else 0)  # run_comparison adds its own steps
+    n_comparison = comparison_steps(scenario)
+    # the words and the counter agree: every step counted is named here
+    progress.note(f"reproduce: {progress.total + n_comparison} steps: the fair comparison's {n_comparison} "
+                  f"(matching, twin runs, backlash, fronts), then {n_designs} designs and {n_runs} runs"
+                  + (f", then {n_designs} videos" if video else ""))
     with atomic_run_folder(out) as run:
         run.write_scenario(scenario)
         t0 = time.perf_counter()
@@ -113,8 +126,8 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
         design_set, designs = designs, dict(designs.designs)
         twin_runs = {RunKey(name, "twin", case): traj for name, d in comparison.designs.items()
                      if designs.get(name) is d.design for case, (traj, _) in d.runs.items()}
-        for name in designs:
-            progress.step(design_set.design_line(name))
+        for name in designs:  # designed (or matched) above: no time of its own
+            progress.step(design_set.design_line(name), timed=False)
         run.write_bytes(CONTROLLERS_FILE, controllers_json(designs))
         controllers = {name: d.to_dict() for name, d in designs.items()}
 

@@ -85,6 +85,17 @@ class StepMetrics:
 
 METRIC_KEYS = tuple(f.name for f in fields(StepMetrics))
 
+#: Each metric in words and its unit, for a person (the terminal summaries), in :data:`METRIC_KEYS` order.
+METRIC_WORDS = {
+    "settling_time_s": ("settling time (2 % band)", "s"),
+    "overshoot_pct": ("overshoot", "%"),
+    "steady_state_error_rad": ("steady-state error", "rad"),
+    "iae": ("integral of |error|", "rad s"),
+    "peak_torque_nm": ("peak torque", "N m"),
+    "limit_cycle_pp_rad": ("oscillation peak to peak", "rad"),
+    "tail_drift_rad": ("drift over the tail", "rad"),
+}
+
 
 def _as_signal(name: str, value, n: int | None) -> np.ndarray:
     try:

@@ -44,7 +44,7 @@ from twin.paper.comparison.families import lmi_family, lmi_settings, sampled_nor
 from twin.paper.comparison.front import (BacklashSensitivity, FrontPoint, backlash_sensitivity,
                                          case_run_task, certificate_status, front_point_task, front_weights)
 from twin.paper.comparison.matching import MatchedDesign, match_design
-from twin.process.progress import Progress
+from twin.process.progress import Progress, timed
 from twin.design.loop_models import with_margins
 from twin.design.designs import dense_servo_models
 from twin.runs.metrics import METRIC_KEYS, StepMetrics
@@ -205,6 +205,16 @@ def _executor(workers: int | None):
     return open_executor("local", workers=workers)
 
 
+def comparison_steps(scenario: Scenario) -> int:
+    """The progress lines :func:`run_comparison` counts: per design its matching, its twin runs at
+    every case (with and without exact angles), its backlash sensitivity and its front's points;
+    then the LMI family's matchings."""
+    names = controller_names() if scenario.comparison.baselines else paper_names()
+    n_cases, n_front = len(scenario.box.cases()), len(front_weights(scenario, 1.0)) - 1
+    lmi = 0 if lmi_settings(scenario) is None else len(paper_names())
+    return len(names) * (2 * n_cases + 1 + n_front) + lmi
+
+
 def run_comparison(scenario: Scenario, *, workers: int | None = 1,
                    progress: Progress | None = None) -> Comparison:
     """The effort-matched comparison of ``scenario`` (module docstring).
@@ -232,10 +242,12 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
     vertices = scenario.box.vertices()
     n_front = len(front_weights(scenario, 1.0)) - 1
     progress.total += len(names) * (2 * len(cases) + 1 + n_front)  # match, case runs, backlash, front
+    # (the LMI family's matchings are added below: comparison_steps counts both)
     with _executor(workers) as ex:
-        matched_f = {name: ex.submit(match_design, scenario, name) for name in names}
+        # every task through timed: each progress line shows the task's own time, measured where it ran
+        matched_f = {name: ex.submit(timed, match_design, scenario, name) for name in names}
         lmi = lmi_settings(scenario)  # the paper's LMI family, matched beside the refined one
-        lmi_f = {} if lmi is None else {name: ex.submit(match_design, lmi, name) for name in paper_names()}
+        lmi_f = {} if lmi is None else {name: ex.submit(timed, match_design, lmi, name) for name in paper_names()}
         progress.total += len(lmi_f)
         # Each design's runs follow its own matching, its front its own runs (the workers stay busy while
         # the slower matchings finish); the results are keyed by design, so the order they finish in
@@ -249,13 +261,14 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
             if f.exception() is not None:
                 failed[name] = f.exception()
                 continue
-            matched[name] = m = f.result()
+            m, seconds = f.result()
+            matched[name] = m
             order.append(name)
-            progress.step(f"matched {name}: W_e = {m.W_e:.4g}, twin peak {m.twin_peak:.3g} N m")
+            progress.step(f"matched {name}: W_e = {m.W_e:.4g}, twin peak {m.twin_peak:.3g} N m", seconds=seconds)
             # the effort run at the paper's case is the matching's accepted twin run (the same loop)
-            runs_f.update({(name, c.name, exact): ex.submit(case_run_task, scenario, m.design, c, False, exact)
+            runs_f.update({(name, c.name, exact): ex.submit(timed, case_run_task, scenario, m.design, c, False, exact)
                            for c in cases for exact in (True, False) if not (exact and c.name == paper.name)})
-            closed_f[name] = ex.submit(case_run_task, scenario, m.design, paper, True, True)
+            closed_f[name] = ex.submit(timed, case_run_task, scenario, m.design, paper, True, True)
             margins_f[name] = ex.submit(with_margins, scenario, m.design)
         if failed:
             raise failed[next(n for n in names if n in failed)]
@@ -266,24 +279,27 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
         for name in order:
             for (n, case, exact), f in runs_f.items():
                 if n == name:
-                    (effort_runs if exact else runs)[(name, case)] = f.result()
-                    progress.step(f"{name} on the twin at {case}" + (", exact angles" if exact else ""))
+                    (effort_runs if exact else runs)[(name, case)], seconds = f.result()
+                    progress.step(f"{name} on the twin at {case}" + (", exact angles" if exact else ""),
+                                  seconds=seconds)
             worst[name] = max(vertices, key=lambda c: effort_runs[(name, c.name)][1].iae)
-            front_f[name] = [ex.submit(front_point_task, scenario, name, W, matched[name].W_e, (paper, worst[name]))
+            front_f[name] = [ex.submit(timed, front_point_task, scenario, name, W, matched[name].W_e,
+                                       (paper, worst[name]))
                              for W in front_weights(scenario, matched[name].W_e) if W != matched[name].W_e]
         sensitivity = {}
         for name in names:
             with_traj, with_m = effort_runs[(name, paper.name)]
-            closed_traj, closed_m = closed_f[name].result()
+            (closed_traj, closed_m), seconds = closed_f[name].result()
             sensitivity[name] = backlash_sensitivity(with_traj, closed_traj, iae_with_backlash=with_m.iae,
                                                      iae_backlash_closed=closed_m.iae)
-            progress.step(f"{name}: backlash sensitivity")
+            progress.step(f"{name}: backlash sensitivity", seconds=seconds)
         fronts = {}
         for name in names:
             points = []
             for f in front_f[name]:
-                points.append(f.result())
-                progress.step(f"{name}: front at W_e = {points[-1].W_e:.4g}")
+                point, seconds = f.result()
+                points.append(point)
+                progress.step(f"{name}: front at W_e = {point.W_e:.4g}", seconds=seconds)
             m = matched[name]
             status, reason = certificate_status(m.design)
             (pc_traj, pc_m), (wv_traj, wv_m) = effort_runs[(name, paper.name)], effort_runs[(name, worst[name].name)]
@@ -294,8 +310,8 @@ def run_comparison(scenario: Scenario, *, workers: int | None = 1,
         matched = {name: dataclasses.replace(matched[name], design=margins_f[name].result()) for name in names}
         lmi_matched = {}
         for name, f in lmi_f.items():
-            lmi_matched[name] = f.result()
-            progress.step(f"LMI family: matched {name}, W_e = {lmi_matched[name].W_e:.4g}")
+            lmi_matched[name], seconds = f.result()
+            progress.step(f"LMI family: matched {name}, W_e = {lmi_matched[name].W_e:.4g}", seconds=seconds)
     designs = {name: DesignComparison(matched=matched[name], worst_vertex=worst[name].name,
                                       runs={c.name: runs[(name, c.name)] for c in cases},
                                       effort_runs={c.name: effort_runs[(name, c.name)] for c in cases},
