@@ -14,7 +14,7 @@ and ``report.md``, atomically.
 from __future__ import annotations
 
 from twin.commands import add_scenario_argument, scenario_from_args
-from twin.errors import ParameterError
+from twin.process.cores import worker_count
 
 
 def register(sub) -> None:
@@ -23,7 +23,7 @@ def register(sub) -> None:
     add_scenario_argument(p)
     p.add_argument("--out", metavar="DIR", default="runs/compare", help="run folder (default: runs/compare)")
     p.add_argument("--workers", type=int, default=None,
-                   help="worker processes (default: every core; 1: in this process)")
+                   help="worker processes (default: every core; 1: in this process; at most 4 per core)")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=run)
 
@@ -33,8 +33,7 @@ def run(args) -> int:
     from twin.process.progress import Progress
     from twin.presentation.summary import print_summary
 
-    if args.workers is not None and args.workers < 1:
-        raise ParameterError("--workers", args.workers, "a whole number of workers >= 1")
+    worker_count(args.workers)  # 1 .. 4 x the usable cores: refused before any work
     scenario = scenario_from_args(args)
     progress = Progress(0, enabled=not args.quiet)
     result = compare(scenario, args.out, workers=args.workers, progress=progress)
