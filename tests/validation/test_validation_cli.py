@@ -96,6 +96,26 @@ def test_the_run_folder_is_complete(runs):
     assert json.loads((path / "metrics.json").read_text())["design_set"] == doc["design_set"]
 
 
+def test_the_statistics_answer_from_the_records(runs):
+    from scipy.stats import binomtest
+
+    path = runs["local1"].path
+    doc = json.loads((path / VALIDATION_FILE).read_text())
+    stats, limit = doc["statistics"], doc["thresholds"]["mismatch_max_rad"]
+    assert (stats["samples"], stats["threshold_rad"], stats["sampling"]) == (SAMPLES, limit, "random")
+    for name in doc["controllers"]:
+        mismatches = [r["controllers"][name]["mismatch"] for r in doc["monte_carlo"]["records"]]
+        k = sum(1 for g in mismatches if g is None or g["max_rad"] > limit)  # the diverged fault sample counts
+        e = stats["controllers"][name]["max_rad"]["exceedance"]
+        ci = binomtest(k, SAMPLES).proportion_ci(confidence_level=0.95, method="exact")
+        assert (e["exceedances"], e["samples"], e["low"], e["high"]) == (k, SAMPLES, ci.low, ci.high) and k >= 1
+        assert stats["controllers"][name]["max_rad"]["unmeasured"] == sum(g is None for g in mismatches)
+        median = stats["controllers"][name]["rms_rad"]["quantiles"][0]
+        assert median["q"] == 0.5 and median["estimate"] in [g["rms_rad"] for g in mismatches if g]
+    report = (path / "report.md").read_text()
+    assert "### The answer, with its confidence" in report and "Clopper-Pearson" in report
+
+
 def test_same_seed_same_validation_json_whatever_the_executor(runs):
     files = {k: (r.path / VALIDATION_FILE).read_bytes() for k, r in runs.items()}
     assert files["local1"] == files["local2"] == files["dask"]
@@ -134,6 +154,7 @@ def test_a_wrong_reduced_model_fails_the_consistency_with_exit_1(home, tmp_path,
     assert code == 1
     doc = json.loads((out / VALIDATION_FILE).read_text())
     assert not doc["consistency"]["passed"] and doc["budget"] is None and doc["monte_carlo"] is None
+    assert doc["statistics"] is None
     lin = {v["check"]: v for v in doc["verdicts"]}["consistency.linearization"]
     assert not lin["holds"] and lin["value"] > 0.02  # a 5 % stiffer belt: A off by ~5 %
     assert "Not run: the consistency check failed." in (out / "report.md").read_text()
@@ -185,6 +206,7 @@ def test_no_samples_is_a_monte_carlo_not_run_never_holds(home, tmp_path, capsys)
     assert "Not run: 0 samples" in report
     for s in doc["monte_carlo"]["summary"]["controllers"].values():  # of no sample: null, not 0
         assert s["samples"] == 0 and s["failed"] is None and s["failed_fraction"] is None
+    assert doc["statistics"] is None  # no answer of no sample
 
 
 def test_a_bad_validation_setting_is_exit_2(home, tmp_path, capsys):

@@ -10,7 +10,8 @@ import pytest
 
 from twin.errors import ParameterError
 from twin.scenario import Scenario, load_scenario, save_scenario
-from twin.scenario.validation_settings import MonteCarloSettings, Thresholds, ValidationSettings
+from twin.scenario.validation_settings import (MonteCarloSettings, Sampling, StatisticsSettings, Thresholds,
+                                               ValidationSettings)
 from twin.validation.consistency import ConsistencyResult, LinearizationResidual, PairResidual, PairStatus
 from twin.validation.thresholds import (consistency_verdicts, exit_code, failure_verdicts,
                                         mismatch_verdicts)
@@ -19,12 +20,37 @@ from twin.validation.thresholds import (consistency_verdicts, exit_code, failure
 def test_the_validation_section_round_trips_through_toml(tmp_path):
     settings = ValidationSettings(reduced_K_L_scale=1.05,
                                   thresholds=Thresholds(mismatch_max_rad=0.2, failed_fraction=0.1),
-                                  monte_carlo=MonteCarloSettings(samples=7, seed=9, fault_samples=(4, 1)))
+                                  monte_carlo=MonteCarloSettings(samples=7, seed=9, fault_samples=(4, 1),
+                                                                 sampling="sobol"),
+                                  statistics=StatisticsSettings(confidence=0.9, quantiles=(0.99, 0.5),
+                                                                sensitivity_bins=4))
     scenario = dataclasses.replace(Scenario(), validation=settings)
     save_scenario(scenario, tmp_path / "s.toml")
-    assert "[validation.monte_carlo]" in (tmp_path / "s.toml").read_text()
+    text = (tmp_path / "s.toml").read_text()
+    assert "[validation.monte_carlo]" in text and 'sampling = "sobol"' in text and "[validation.statistics]" in text
     back = load_scenario(tmp_path / "s.toml")
     assert back == scenario and back.validation.monte_carlo.fault_samples == (1, 4)
+    assert back.validation.monte_carlo.sampling is Sampling.SOBOL and back.validation.statistics.quantiles == (0.5, 0.99)
+
+
+@pytest.mark.parametrize("make, name, expected", [
+    (lambda: MonteCarloSettings(sampling="halton"), "sampling", "one of random, sobol"),
+    (lambda: StatisticsSettings(confidence=1.0), "confidence", "a probability in (0, 1)"),
+    (lambda: StatisticsSettings(quantiles=(0.5, 1.2)), "quantiles[1]", "a probability in (0, 1)"),
+    (lambda: StatisticsSettings(quantiles=()), "quantiles", "a non-empty list"),
+    (lambda: StatisticsSettings(sensitivity_bins=1), "sensitivity_bins", "a whole number >= 2"),
+])
+def test_bad_sampling_and_statistics_settings_are_refused_naming_the_setting(make, name, expected):
+    with pytest.raises(ParameterError, match=re.escape(expected)) as info:
+        make()
+    assert info.value.name == name
+
+
+def test_a_bad_statistics_setting_in_toml_names_its_section(tmp_path):
+    (tmp_path / "s.toml").write_text("[validation.statistics]\nconfidence = 95\n")
+    with pytest.raises(ParameterError) as info:
+        load_scenario(tmp_path / "s.toml")
+    assert info.value.name == "validation.statistics.confidence" and info.value.value == 95
 
 
 @pytest.mark.parametrize("field, value, expected", [

@@ -24,6 +24,12 @@ module), saved with every scenario and read back from TOML::
     fault_K_L_scale = 1000000.0
     physics_timestep = 0.0002
     physics_integrator = "implicitfast"
+    sampling = "random"
+
+    [validation.statistics]
+    confidence = 0.95
+    quantiles = [0.5, 0.95, 0.99]
+    sensitivity_bins = 10
 
 Why the defaults are what they are:
 
@@ -53,6 +59,18 @@ Why the defaults are what they are:
     where its largest load-angle error against the fine reference stays
     below 1 % of ``mismatch_max_rad`` and it flips no sample's verdict on a
     subset run at the fine step (README, "The physics step").
+``sampling = "random"``
+    Each sample from its own random stream; ``"sobol"`` draws the samples'
+    uniforms from one scrambled Sobol' sequence instead (:mod:`twin.validation.sampling`).
+``confidence = 0.95``, ``quantiles = [0.5, 0.95, 0.99]``
+    The Monte Carlo's statistics (:mod:`twin.validation.statistics`): the
+    exceedance probability's interval and the quantiles' intervals at 95 %, the
+    median and the upper tail a threshold is about.
+``sensitivity_bins = 10``
+    Bins of the first-order sensitivity index (the binned conditional variance):
+    with 10 bins its bias is about 1 % of the index for a smooth influence and,
+    at 100 samples, each bin still holds 10 (fewer bins when a bin would hold
+    fewer than 5 samples).
 ``fault_K_L_scale = 1e6``
     The fault injected into the samples listed in ``fault_samples``: their
     load belt is made a million times stiffer, far beyond what the 1e-4 s
@@ -63,6 +81,8 @@ Why the defaults are what they are:
 
 from __future__ import annotations
 
+import enum
+import math
 from dataclasses import dataclass, field
 
 from twin.errors import ParameterError, require_finite, require_positive
@@ -109,6 +129,42 @@ class Thresholds:
 MAX_SAMPLES = 100_000
 
 
+class Sampling(enum.StrEnum):
+    """How the Monte Carlo's uniforms are drawn (:mod:`twin.validation.sampling`)."""
+
+    RANDOM = "random"  # each sample from its own random stream (SeedSequence(seed, spawn_key=(i,)))
+    SOBOL = "sobol"  # point i of one scrambled Sobol' sequence seeded from seed
+
+
+def sampling(value, name: str = "sampling") -> Sampling:
+    """The :class:`Sampling` called ``value``; :class:`ParameterError` naming ``name`` otherwise."""
+    try:
+        return Sampling(value)
+    except ValueError:
+        raise ParameterError(name, value, "one of " + ", ".join(s.value for s in Sampling)) from None
+
+
+@dataclass(frozen=True)
+class StatisticsSettings:
+    """The Monte Carlo's statistics (:mod:`twin.validation.statistics`; module docstring: why these defaults)."""
+
+    confidence: float = 0.95  # of every interval: the exceedance probability's and the quantiles'
+    quantiles: tuple[float, ...] = (0.5, 0.95, 0.99)  # of each mismatch metric, with their intervals
+    sensitivity_bins: int = 10  # bins of the first-order sensitivity index (fewer if a bin held < 5 samples)
+
+    def __post_init__(self):
+        require_finite("confidence", self.confidence)
+        if not 0.0 < self.confidence < 1.0:
+            raise ParameterError("confidence", self.confidence, "a probability in (0, 1), such as 0.95")
+        if not isinstance(self.quantiles, (tuple, list)) or not self.quantiles:
+            raise ParameterError("quantiles", self.quantiles, "a non-empty list of probabilities in (0, 1)")
+        for i, q in enumerate(self.quantiles):
+            if isinstance(q, bool) or not isinstance(q, (int, float)) or not math.isfinite(q) or not 0.0 < q < 1.0:
+                raise ParameterError(f"quantiles[{i}]", q, "a probability in (0, 1)")
+        object.__setattr__(self, "quantiles", tuple(sorted({float(q) for q in self.quantiles})))
+        _require_count("sensitivity_bins", self.sensitivity_bins, 2)
+
+
 @dataclass(frozen=True)
 class MonteCarloSettings:
     """How the Monte Carlo samples are drawn and run (:mod:`twin.validation.sampling`)."""
@@ -123,6 +179,7 @@ class MonteCarloSettings:
     fault_K_L_scale: float = 1e6  # the fault: K_L times this (the twin's integration diverges)
     physics_timestep: float = 2e-4  # s, the Monte Carlo's MuJoCo step (belt-twin convergence)
     physics_integrator: Integrator = Integrator.IMPLICITFAST  # MuJoCo's integrator of the Monte Carlo runs
+    sampling: Sampling = Sampling.RANDOM  # how the samples' uniforms are drawn: random streams or Sobol' points
 
     def __post_init__(self):
         _require_count("samples", self.samples, 0)
@@ -141,6 +198,7 @@ class MonteCarloSettings:
         require_positive("fault_K_L_scale", self.fault_K_L_scale)
         require_positive("physics_timestep", self.physics_timestep)
         object.__setattr__(self, "physics_integrator", integrator(self.physics_integrator, "physics_integrator"))
+        object.__setattr__(self, "sampling", sampling(self.sampling))
 
 
 @dataclass(frozen=True)
@@ -161,10 +219,12 @@ class ValidationSettings:
     integration_floor_rms_rad: float = 2.2e-5
     thresholds: Thresholds = field(default_factory=Thresholds)
     monte_carlo: MonteCarloSettings = field(default_factory=MonteCarloSettings)
+    statistics: StatisticsSettings = field(default_factory=StatisticsSettings)
 
     def __post_init__(self):
         require_positive("reduced_K_L_scale", self.reduced_K_L_scale)
         require_positive("integration_floor_rms_rad", self.integration_floor_rms_rad)
-        for name, cls in (("thresholds", Thresholds), ("monte_carlo", MonteCarloSettings)):
+        for name, cls in (("thresholds", Thresholds), ("monte_carlo", MonteCarloSettings),
+                          ("statistics", StatisticsSettings)):
             if not isinstance(getattr(self, name), cls):
                 raise ParameterError(name, getattr(self, name), f"a {cls.__name__}")

@@ -12,7 +12,9 @@ scenario's ``[validation]`` section (:mod:`twin.scenario.validation_settings`).
 3. :mod:`~twin.validation.montecarlo`: perturbed plants
    (:mod:`~twin.validation.sampling`) on the twin, judged
    (:mod:`~twin.validation.outcome`) and compared with the reduced model's
-   prediction (:mod:`~twin.engine.reduced_batch`).
+   prediction (:mod:`~twin.engine.reduced_batch`); its answer as statistics
+   (:mod:`~twin.validation.mismatch_statistics`, the math in
+   :mod:`~twin.validation.statistics`).
 4. :mod:`~twin.validation.thresholds`: the verdicts and the exit code, from
    the scenario's ``[validation]`` section (:mod:`~twin.scenario.validation_settings`).
 

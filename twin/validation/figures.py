@@ -3,8 +3,9 @@
 - :func:`budget_png`: the mismatch budget at a glance: per effect, one bar per
   controller for the RMS and the maximum load-angle mismatch (averaged over the
   cases), on a log scale, with each entry's residual (its effect off) marked;
-- :func:`mismatch_png`: the Monte Carlo distribution of the maximum mismatch per
-  controller, with the threshold;
+- :func:`mismatch_png`: the Monte Carlo distributions of the max and the RMS
+  mismatch per controller, with the threshold, the exceedance probability's
+  interval and the quantiles (:mod:`twin.validation.mismatch_statistics`);
 - :func:`samples_png`: every sample in the inertia plane per controller,
   coloured by the twin's settling time (one scale per controller), failed
   samples marked.
@@ -68,26 +69,52 @@ def budget_png(budget: Mapping, controllers: Sequence[str]) -> bytes:
     return png_bytes(fig)
 
 
-def mismatch_png(summary_records: Sequence[dict], controllers: Sequence[str], *, limit: float) -> bytes:
-    """Histogram of the Monte Carlo ``max |theta_l mismatch|`` per controller, log bins, the threshold."""
-    fig, ax = plt.subplots(figsize=(8, 3.6))
-    values = {name: [r["controllers"][name]["mismatch"]["max_rad"] for r in summary_records
-                     if r["controllers"][name]["mismatch"] is not None] for name in controllers}
-    every = [v for vs in values.values() for v in vs if v > 0]
-    if every:
-        bins = np.logspace(np.log10(min(every)) - 0.1, np.log10(max(max(every), limit)) + 0.1, 40)
-        for j, name in enumerate(controllers):
-            if values[name]:
-                ax.hist(values[name], bins=bins, histtype="step", linewidth=1.5,
-                        color=controller_colour(name, j), label=f"{name} ({len(values[name])})")
-        ax.set_xscale("log")
-    ax.axvline(limit, color="k", linestyle="--", linewidth=1, label=f"threshold {limit:g} rad")
-    ax.set_xlabel("max |theta_l twin - reduced| (rad)")
-    ax.set_ylabel("samples")
-    ax.set_title("Monte Carlo: mismatch of the reduced linear model (same controller, same loop), "
-                 "every effect on", fontsize=9)
-    ax.legend(fontsize=7)
-    ax.grid(True, alpha=0.3)
+def _pct(p: float) -> str:
+    return f"{100 * p:.3g} %"
+
+
+def mismatch_png(summary_records: Sequence[dict], controllers: Sequence[str], *, limit: float,
+                 statistics: Mapping | None = None) -> bytes:
+    """Histograms of the Monte Carlo mismatch per controller, max (left) and RMS (right), log bins, the threshold.
+
+    With ``statistics`` (the ``statistics`` section of ``validation.json``) each
+    controller's legend entry gives ``P(mismatch > threshold)`` with its interval,
+    and its quantiles are marked (ticks at the top, the design's colour), the
+    unmeasured samples (an unbounded mismatch) counted in the legend.
+    """
+    metrics = (("max_rad", "max"), ("rms_rad", "RMS"))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 3.6 + 0.18 * len(controllers)), squeeze=False)
+    for ax, (metric, label) in zip(axes[0], metrics):
+        values = {name: [r["controllers"][name]["mismatch"][metric] for r in summary_records
+                         if r["controllers"][name]["mismatch"] is not None] for name in controllers}
+        every = [v for vs in values.values() for v in vs if v > 0]
+        top = blended_transform_factory(ax.transData, ax.transAxes)
+        if every:
+            bins = np.logspace(np.log10(min(every)) - 0.1, np.log10(max(max(every), limit)) + 0.1, 40)
+            for j, name in enumerate(controllers):
+                colour = controller_colour(name, j)
+                text = f"{name} ({len(values[name])})"
+                if statistics is not None:
+                    s = statistics["controllers"][name][metric]
+                    e = s["exceedance"]
+                    text = (f"{name}: P(> {limit:g}) = {e['exceedances']}/{e['samples']}, "
+                            f"{statistics['confidence']:.0%} CI [{_pct(e['low'])}, {_pct(e['high'])}]"
+                            + (f", {s['unmeasured']} unmeasured" if s["unmeasured"] else ""))
+                    for qi in s["quantiles"]:
+                        if qi["estimate"] is not None and qi["estimate"] > 0:
+                            ax.plot([qi["estimate"]] * 2, [0.92, 1.0], color=colour, linewidth=1.5, transform=top)
+                if values[name]:
+                    ax.hist(values[name], bins=bins, histtype="step", linewidth=1.5, color=colour, label=text)
+            ax.set_xscale("log")
+        ax.axvline(limit, color="k", linestyle="--", linewidth=1, label=f"threshold {limit:g} rad")
+        ax.set_xlabel(f"{label} |theta_l twin - reduced| over a run (rad)")
+        ax.set_ylabel("samples")
+        ax.legend(fontsize=6, loc="upper center", bbox_to_anchor=(0.5, -0.24), frameon=False)
+        ax.grid(True, alpha=0.3)
+    quantiles = ("" if statistics is None else "; ticks at the top: the quantiles "
+                 + ", ".join(f"{q['q']:g}" for q in next(iter(statistics["controllers"].values()))["max_rad"]["quantiles"]))
+    fig.suptitle("Monte Carlo: mismatch of the reduced linear model (same controller, same loop), every effect on"
+                 + quantiles, fontsize=9)
     return png_bytes(fig)
 
 

@@ -39,7 +39,7 @@ from twin.engine.backends import run_batch
 from twin.engine.batch import SimSpec
 from twin.validation.outcome import RunStatus, judge, prediction_mismatch
 from twin.engine.reduced_batch import predict_batch
-from twin.validation.sampling import draw_sample
+from twin.validation.sampling import Sample, draw_sample
 
 #: Quantiles of the distributions in ``validation.json``.
 QUANTILES = (0.05, 0.5, 0.95)
@@ -65,13 +65,25 @@ def sample_key(index: int) -> str:
     return f"mc/{index}"
 
 
+def chunk_sims(scenario: Scenario, designs: Mapping[str, Design],
+               indices: Sequence[int]) -> tuple[list[Sample], list[SimSpec]]:
+    """The samples ``indices`` and their runs, sample by sample, every design of ``designs`` in order.
+
+    Common random numbers: each sample is drawn once and every design runs on
+    that same plant and inertia case, so that two designs' mismatches differ by
+    the designs and not by the draws.
+    """
+    samples = [draw_sample(scenario, i) for i in indices]
+    sims = [SimSpec(plant=s.plant, case=s.case, design=design, label=f"{name}/{s.name}")
+            for s in samples for name, design in designs.items()]
+    return samples, sims
+
+
 def run_chunk(task: ChunkTask) -> dict[str, dict]:
     """The records of ``task``'s samples, keyed by :func:`sample_key` (JSON-ready)."""
     sc = task.scenario.monte_carlo_scenario()  # the Monte Carlo's own physics step and integrator
     r = sc.reference
-    samples = [draw_sample(sc, i) for i in task.indices]
-    sims = [SimSpec(plant=s.plant, case=s.case, design=design, label=f"{name}/{s.name}")
-            for s in samples for name, design in task.designs.items()]
+    samples, sims = chunk_sims(sc, task.designs, task.indices)
     twins = run_batch(scenario=sc, sims=sims)
     predictions = predict_batch(scenario=sc, sims=sims, K_L_scale=sc.validation.reduced_K_L_scale,
                                 effects=sc.effects)

@@ -8,6 +8,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from twin.presentation.tables import markdown_table
 from twin.scenario import Scenario
 from twin.validation.budget import ENTRIES
+from twin.validation.mismatch_statistics import INFLUENCE_PARAMETERS, dominant_parameter
 from twin.validation.sampling import SAMPLE_PARAMETERS
 
 
@@ -108,11 +109,63 @@ def budget_section(b: Mapping, controllers: Sequence[str], figure: str | None) -
     return lines
 
 
+def _interval(low, high) -> str:
+    return f"[{_fmt(low) if low is not None else '-inf'}, {_fmt(high) if high is not None else 'unbounded'}]"
+
+
+def _two(x) -> str:
+    return "—" if x is None else f"{x:.2f}"
+
+
+def _percent(p) -> str:
+    return "—" if p is None else f"{100 * p:.3g} %"
+
+
+def statistics_section(stats: Mapping, controllers: Sequence[str]) -> list[str]:
+    """The Monte Carlo's answer: exceedance probability, quantiles, influence of each drawn parameter."""
+    conf = f"{stats['confidence']:.0%}"
+    thr = stats["threshold_rad"]
+    lines = ["### The answer, with its confidence", "",
+             f"Over {stats['samples']} samples ({stats['sampling']} sampling), at {conf} confidence: "
+             f"P(mismatch > {thr:g} rad) with its exact Clopper-Pearson interval, the quantiles with their "
+             "distribution-free (order-statistic) intervals (*unbounded*: too few samples to bound that side); "
+             "both assume independent, identically distributed samples. A sample without a measured mismatch "
+             "(the twin diverged, or the prediction does not converge) counts as an unbounded one "
+             "(`twin/validation/mismatch_statistics.py`).", ""]
+    first = next(iter(stats["controllers"].values()))
+    qs = [q["q"] for q in first["max_rad"]["quantiles"]]
+    rows = []
+    for c in controllers:
+        for metric in stats["metrics"]:
+            m = stats["controllers"][c][metric]
+            e = m["exceedance"]
+            rows.append((c, metric, m["unmeasured"], f"{e['exceedances']}/{e['samples']}",
+                         f"{_percent(e['estimate'])} [{_percent(e['low'])}, {_percent(e['high'])}]",
+                         *(f"{_fmt(q['estimate'])} {_interval(q['low'], q['high'])}" for q in m["quantiles"])))
+    lines += _table(("controller", "mismatch", "unmeasured", f"> {thr:g} rad", f"P(> {thr:g} rad) [{conf}]",
+                     *(f"q{100 * q:g} (rad) [{conf}]" for q in qs)), rows)
+    lines += ["", "Influence of each drawn parameter on the mismatch: Spearman's rank correlation / the "
+              "first-order sensitivity index (the share of the mismatch's variance that the parameter alone "
+              "explains, binned conditional variance over the samples with a measured mismatch; "
+              "`twin/validation/statistics.py`). The static LuGre levels move with the Coulomb ones.", ""]
+    rows = []
+    for c in controllers:
+        for metric in stats["metrics"]:
+            m = stats["controllers"][c][metric]
+            inf = m["influence"]
+            rows.append((c, metric, inf["samples"], inf["bins"], dominant_parameter(m) or "—",
+                         *(f"{_two(inf['parameters'][p]['spearman'])} / {_two(inf['parameters'][p]['first_order'])}"
+                           for p in INFLUENCE_PARAMETERS)))
+    lines += _table(("controller", "mismatch", "samples", "bins", "largest index", *INFLUENCE_PARAMETERS), rows)
+    return lines + [""]
+
+
 def monte_carlo_section(mc: Mapping, scenario: Scenario, controllers: Sequence[str],
-                        figures: Sequence[tuple[str, str]]) -> list[str]:
+                        figures: Sequence[tuple[str, str]], statistics: Mapping | None = None) -> list[str]:
     s = scenario.validation.monte_carlo
     summary = mc["summary"]
-    lines = [f"{mc['samples']} samples, seed {s.seed}: inertias uniform over the box, backlash "
+    lines = [f"{mc['samples']} samples ({s.sampling.value} sampling, the same samples for every design), "
+             f"seed {s.seed}: inertias uniform over the box, backlash "
              f"+-{s.backlash_pct:g} %, LuGre levels +-{s.friction_pct:g} % per disc, belt stiffnesses "
              f"+-{s.stiffness_pct:g} % (uniform); the twin with the scenario's effects, at the Monte Carlo's "
              f"physics step ({s.physics_integrator.value} at {s.physics_timestep:g} s; the reference runs: "
@@ -137,6 +190,8 @@ def monte_carlo_section(mc: Mapping, scenario: Scenario, controllers: Sequence[s
                     rows.append((c, f"{label}: {k}", d["count"],
                                  f"{_fmt(d['q05'])} / {_fmt(d['q50'])} / {_fmt(d['q95'])} / {_fmt(d['max'])}"))
     lines += _table(("controller", "quantity", "samples", "q05 / q50 / q95 / max"), rows) + [""]
+    if statistics is not None:
+        lines += statistics_section(statistics, controllers)
     for title, path in figures:
         lines += [f"![{title}]({path})", ""]
     failures = summary["failures"]
@@ -178,7 +233,8 @@ def validation_report(*, scenario: Scenario, document: Mapping, figures: Mapping
         figs = [(t, figures[k]) for k, t in (("mismatch", "Monte Carlo mismatch"),
                                               ("samples", "Monte Carlo samples")) if k in figures]
         if document["monte_carlo"]["samples"]:
-            lines += monte_carlo_section(document["monte_carlo"], scenario, controllers, figs)
+            lines += monte_carlo_section(document["monte_carlo"], scenario, controllers, figs,
+                                         document.get("statistics"))
         else:
             lines += ["Not run: 0 samples (`validation.monte_carlo.samples`, `--samples`).", ""]
     lines += ["## Reproduce", "", "```sh",

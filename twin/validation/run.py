@@ -21,9 +21,13 @@ The run folder (built atomically, :func:`twin.runs.folder.atomic_run_folder`)::
 (:mod:`twin.validation.consistency`), ``budget``
 (:func:`twin.validation.budget.assemble`) and ``monte_carlo`` (``samples``,
 ``seed``, ``summary`` of :func:`twin.validation.montecarlo.summarize` and
-``records``, one per sample); ``budget`` and ``monte_carlo`` are ``null``
-when the consistency check fails (their verdicts then say "not run", as the
-Monte Carlo's do with no samples). Nothing in it depends on the executor,
+``records``, one per sample) and ``statistics``
+(:func:`twin.validation.mismatch_statistics.mismatch_statistics`: per design
+the exceedance probability of the mismatch threshold with its interval, the
+quantiles with theirs, each drawn parameter's influence); ``budget``,
+``monte_carlo`` and ``statistics`` are ``null`` when the consistency check
+fails (their verdicts then say "not run", as the Monte Carlo's do with no
+samples; ``statistics`` is ``null`` too with no samples). Nothing in it depends on the executor,
 the number of workers, the chunking or the wall clock.
 
 Every task (a consistency pair, a budget configuration, a chunk of samples)
@@ -61,6 +65,7 @@ from twin.validation.consistency import ConsistencyResult, PairResidual, lineari
 from twin.process.executors import ExecutorKind, check_executor, open_executor
 from twin.validation.figures import (BUDGET_FIGURE, MISMATCH_FIGURE, SAMPLES_FIGURE, budget_png, mismatch_png,
                                      samples_png)
+from twin.validation.mismatch_statistics import mismatch_statistics
 from twin.validation.montecarlo import chunk_tasks, sample_key, summarize
 from twin.engine.reduced_batch import predict_batch
 from twin.validation.report import validation_report
@@ -242,7 +247,7 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
                                        progress=progress, counts=counts)
             folder = _folder_runs(scenario, designs, ex, progress)
             verdicts = consistency_verdicts(consistency, scenario.validation.thresholds)
-            budget_doc, mc_doc = None, None
+            budget_doc, mc_doc, statistics = None, None, None
             if consistency.passed:
                 budget_doc = _budget(scenario, designs, ex, checkpoint=checkpoint, stored=stored,
                                      progress=progress, counts=counts)
@@ -260,7 +265,12 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
                 th = scenario.validation.thresholds
                 verdicts += mismatch_verdicts(budget=budget_doc, records=records, controllers=names, thresholds=th)
                 verdicts += failure_verdicts(summary, names, th)
-                mc_doc = {"samples": mc.samples, "seed": mc.seed, "summary": summary, "records": records}
+                mc_doc = {"samples": mc.samples, "seed": mc.seed, "sampling": mc.sampling.value, "summary": summary,
+                          "records": records}
+                if records:
+                    statistics = mismatch_statistics(records, names, threshold=th.mismatch_max_rad,
+                                                     settings=scenario.validation.statistics,
+                                                     sampling=mc.sampling.value)
             else:
                 verdicts += not_run_verdicts(names, scenario.validation.thresholds, "the consistency check failed")
         code = exit_code(verdicts)
@@ -270,7 +280,7 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
                     "not_run": sorted({v.check for v in verdicts if v.holds is None}),
                     "thresholds": asdict(scenario.validation.thresholds),
                     "verdicts": [v.to_dict() for v in verdicts], "consistency": consistency.to_dict(),
-                    "budget": budget_doc, "monte_carlo": mc_doc}
+                    "budget": budget_doc, "monte_carlo": mc_doc, "statistics": statistics}
         run.write_json(VALIDATION_FILE, document)
         figures = {}
         if budget_doc is not None:
@@ -278,7 +288,8 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
             figures["budget"] = f"{FIGURE_DIR}/{BUDGET_FIGURE}"
             if mc_doc["records"]:
                 run.write_figure(MISMATCH_FIGURE, mismatch_png(mc_doc["records"], names,
-                                                               limit=scenario.validation.thresholds.mismatch_max_rad))
+                                                               limit=scenario.validation.thresholds.mismatch_max_rad,
+                                                               statistics=statistics))
                 run.write_figure(SAMPLES_FIGURE, samples_png(mc_doc["records"], names))
                 figures["mismatch"] = f"{FIGURE_DIR}/{MISMATCH_FIGURE}"
                 figures["samples"] = f"{FIGURE_DIR}/{SAMPLES_FIGURE}"

@@ -6,6 +6,7 @@ import math
 from collections.abc import Mapping
 
 from twin.presentation.summary import NOT_RUN, FileEntry, MetricTable, Summary, VerdictLine, cell
+from twin.validation.mismatch_statistics import dominant_parameter
 from twin.runs.folder import (CONTROLLERS_FILE, FIGURE_DIR, METRICS_FILE, REPORT_FILE, SCENARIO_FILE,
                               SESSION_FILE, TRAJECTORY_DIR)
 
@@ -48,10 +49,28 @@ def key_table(document: Mapping) -> MetricTable | None:
         s = mc["summary"]["controllers"][name]
         rows.append((name, dominant or "-", cell(rms if rms is None or math.isfinite(rms) else None),
                      f"{s['statuses']['ok']}/{s['samples']}" if s["samples"] else NOT_RUN,
-                     _median_max(s["mismatch"].get("max_rad"))))
+                     _median_max(s["mismatch"].get("max_rad")), *_answer(document.get("statistics"), name)))
+    stats = document.get("statistics")
+    conf = f"{stats['confidence']:.0%}" if stats else "95 %"
+    limit = f"{stats['threshold_rad']:g}" if stats else "threshold"
     return MetricTable(title="Key numbers", header=(
         "controller", "dominant effect", "its mean RMS mismatch (rad)", "samples ok",
-        "mismatch max: median / worst (rad)"), rows=tuple(rows))
+        "mismatch max: median / worst (rad)", f"P(max > {limit} rad), {conf} interval",
+        "q95 of max (rad)", "most influential parameter"), rows=tuple(rows))
+
+
+def _answer(stats: Mapping | None, name: str) -> tuple[str, str, str]:
+    """The exceedance interval, the 95 % quantile with its interval and the largest index, of ``name``'s max."""
+    if stats is None:
+        return NOT_RUN, NOT_RUN, NOT_RUN
+    m = stats["controllers"][name]["max_rad"]
+    e = m["exceedance"]
+    q95 = next((q for q in m["quantiles"] if q["q"] == 0.95), None)
+    quantile = "-" if q95 is None or q95["estimate"] is None else (
+        f"{cell(q95['estimate'])} [{cell(q95['low']) if q95['low'] is not None else '-inf'}, "
+        f"{cell(q95['high']) if q95['high'] is not None else 'unbounded'}]")
+    return (f"{e['exceedances']}/{e['samples']}: [{100 * e['low']:.3g}, {100 * e['high']:.3g}] %", quantile,
+            dominant_parameter(m) or "-")
 
 
 def validation_summary(*, path, seconds: float, computed: int, resumed: int, document: Mapping,
