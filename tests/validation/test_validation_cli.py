@@ -177,6 +177,7 @@ def test_a_wrong_reduced_model_fails_the_consistency_with_exit_1(home, tmp_path,
     (["--workers", "0"], "--workers = 0: expected a whole number of workers >= 1"),
     (["--scheduler", "tcp://127.0.0.1:1"], "--scheduler = 'tcp://127.0.0.1:1': expected no scheduler"),
     (["--samples", "-1"], "--samples = -1: expected a whole number >= 0"),
+    (["--samples", "64", "--until-decided"], "--samples = 64: expected no --samples with --until-decided"),
 ])
 def test_bad_input_is_exit_2_and_leaves_nothing(home, tmp_path, capsys, args, message):
     out = tmp_path / "out"

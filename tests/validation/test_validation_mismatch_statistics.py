@@ -52,8 +52,8 @@ def test_the_exceedances_count_the_unmeasured_samples_as_unbounded(doc):
 
 
 def test_the_quantiles_are_order_statistics_with_their_ranks(doc):
-    values = sorted(math.inf if r["controllers"]["a"]["mismatch"] is None else r["controllers"]["a"]["mismatch"]["max_rad"]
-                    for r in _records())
+    mismatches = [r["controllers"]["a"]["mismatch"] for r in _records()]
+    values = sorted(math.inf if g is None else g["max_rad"] for g in mismatches)
     for q in doc["controllers"]["a"]["max_rad"]["quantiles"]:
         assert q["low"] == values[q["low_rank"] - 1] and q["coverage"] >= 0.95
         assert q["high"] is None or q["high"] == values[q["high_rank"] - 1]

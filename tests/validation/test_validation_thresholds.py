@@ -10,8 +10,8 @@ import pytest
 
 from twin.errors import ParameterError
 from twin.scenario import Scenario, load_scenario, save_scenario
-from twin.scenario.validation_settings import (MonteCarloSettings, Sampling, StatisticsSettings, Thresholds,
-                                               ValidationSettings)
+from twin.scenario.validation_settings import (MonteCarloSettings, QuestionSettings, Sampling, StatisticsSettings,
+                                               Thresholds, ValidationSettings)
 from twin.validation.consistency import ConsistencyResult, LinearizationResidual, PairResidual, PairStatus
 from twin.validation.thresholds import (consistency_verdicts, exit_code, failure_verdicts,
                                         mismatch_verdicts)
@@ -23,14 +23,17 @@ def test_the_validation_section_round_trips_through_toml(tmp_path):
                                   monte_carlo=MonteCarloSettings(samples=7, seed=9, fault_samples=(4, 1),
                                                                  sampling="sobol"),
                                   statistics=StatisticsSettings(confidence=0.9, quantiles=(0.99, 0.5),
-                                                                sensitivity_bins=4))
+                                                                sensitivity_bins=4),
+                                  question=QuestionSettings(stop_when_decided=True, metric="rms_rad",
+                                                            exceedance_limit=0.05, batch_samples=64, max_samples=512))
     scenario = dataclasses.replace(Scenario(), validation=settings)
     save_scenario(scenario, tmp_path / "s.toml")
     text = (tmp_path / "s.toml").read_text()
     assert "[validation.monte_carlo]" in text and 'sampling = "sobol"' in text and "[validation.statistics]" in text
     back = load_scenario(tmp_path / "s.toml")
     assert back == scenario and back.validation.monte_carlo.fault_samples == (1, 4)
-    assert back.validation.monte_carlo.sampling is Sampling.SOBOL and back.validation.statistics.quantiles == (0.5, 0.99)
+    assert back.validation.monte_carlo.sampling is Sampling.SOBOL
+    assert back.validation.statistics.quantiles == (0.5, 0.99)
 
 
 @pytest.mark.parametrize("make, name, expected", [
@@ -39,6 +42,9 @@ def test_the_validation_section_round_trips_through_toml(tmp_path):
     (lambda: StatisticsSettings(quantiles=(0.5, 1.2)), "quantiles[1]", "a probability in (0, 1)"),
     (lambda: StatisticsSettings(quantiles=()), "quantiles", "a non-empty list"),
     (lambda: StatisticsSettings(sensitivity_bins=1), "sensitivity_bins", "a whole number >= 2"),
+    (lambda: QuestionSettings(metric="mean_rad"), "metric", "one of max_rad, rms_rad"),
+    (lambda: QuestionSettings(exceedance_limit=0.0), "exceedance_limit", "a probability in (0, 1)"),
+    (lambda: QuestionSettings(stop_when_decided=1), "stop_when_decided", "true or false"),
 ])
 def test_bad_sampling_and_statistics_settings_are_refused_naming_the_setting(make, name, expected):
     with pytest.raises(ParameterError, match=re.escape(expected)) as info:

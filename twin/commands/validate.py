@@ -24,7 +24,13 @@ def register(sub) -> None:
     add_scenario_argument(p)
     add_design_argument(p)
     p.add_argument("--samples", metavar="N", type=int, default=None,
-                   help="Monte Carlo samples (default: the scenario's validation.monte_carlo.samples, 100)")
+                   help="Monte Carlo samples, a fixed sample (default: the scenario's validation.monte_carlo.samples, "
+                        "100)")
+    p.add_argument("--until-decided", action="store_true",
+                   help="run the Monte Carlo in batches and stop once every design's question "
+                        "([validation.question]: P(max mismatch > mismatch_max_rad) < 1 %% by default) is decided at "
+                        "the statistics' confidence (95 %%), at most [validation.question] max_samples; "
+                        "not with --samples, a fixed sample")
     p.add_argument("--seed", metavar="S", type=int, default=None,
                    help="Monte Carlo seed (default: the scenario's validation.monte_carlo.seed, 0)")
     p.add_argument("--executor", choices=[k.value for k in ExecutorKind], default=ExecutorKind.LOCAL.value,
@@ -46,7 +52,8 @@ def run(args) -> int:
     from twin.validation.run import check_scenario, validate, with_overrides  # the physics stack: when used
     from twin.validation.summary import validation_summary
 
-    scenario = with_overrides(scenario_from_args(args), samples=args.samples, seed=args.seed)
+    scenario = with_overrides(scenario_from_args(args), samples=args.samples, seed=args.seed,
+                              until_decided=args.until_decided)
     check_scenario(scenario)  # bad input first: before the designs are made
     check_executor(args.executor, workers=args.workers, scheduler=args.scheduler)
     progress = Progress(0, enabled=not args.quiet)

@@ -31,6 +31,13 @@ module), saved with every scenario and read back from TOML::
     quantiles = [0.5, 0.95, 0.99]
     sensitivity_bins = 10
 
+    [validation.question]
+    stop_when_decided = false
+    metric = "max_rad"
+    exceedance_limit = 0.01
+    batch_samples = 128
+    max_samples = 1024
+
 Why the defaults are what they are:
 
 ``linearization_rel_error = 0.01``
@@ -71,6 +78,16 @@ Why the defaults are what they are:
     with 10 bins its bias is about 1 % of the index for a smooth influence and,
     at 100 samples, each bin still holds 10 (fewer bins when a bin would hold
     fewer than 5 samples).
+``stop_when_decided = false``, ``metric = "max_rad"``, ``exceedance_limit = 0.01``
+    The question the Monte Carlo can stop on (``belt-twin validate --until-decided``,
+    :mod:`twin.validation.question`): is ``P(max mismatch > mismatch_max_rad)``
+    below 1 %? Off by default: ``samples`` is then a fixed sample.
+``batch_samples = 128``, ``max_samples = 1024``
+    The batch schedule: the question is checked after every 128 samples, at
+    most 8 times (the union bound spends ``(1 - confidence) / 8`` on each look).
+    With no exceedance, 1 % at 95 % is decided after 512 samples: the first
+    look where ``1 - (0.05 / 8)**(1 / n) < 0.01``; powers of two suit
+    ``sampling = "sobol"``.
 ``fault_K_L_scale = 1e6``
     The fault injected into the samples listed in ``fault_samples``: their
     load belt is made a million times stiffer, far beyond what the 1e-4 s
@@ -165,6 +182,37 @@ class StatisticsSettings:
         _require_count("sensitivity_bins", self.sensitivity_bins, 2)
 
 
+#: The mismatch metrics a question can be about (keys of a Monte Carlo record's ``mismatch``).
+QUESTION_METRICS = ("max_rad", "rms_rad")
+
+
+@dataclass(frozen=True)
+class QuestionSettings:
+    """The question the Monte Carlo stops on once decided (:mod:`twin.validation.question`)."""
+
+    stop_when_decided: bool = False  # run in batches, stop once every design's question is decided
+    metric: str = "max_rad"  # the mismatch metric asked about: max_rad or rms_rad
+    exceedance_limit: float = 0.01  # the question: is P(metric > mismatch_max_rad) below this?
+    batch_samples: int = 128  # samples between two looks
+    max_samples: int = 1024  # the last look: undecided there, the run stops undecided
+
+    def __post_init__(self):
+        if not isinstance(self.stop_when_decided, bool):
+            raise ParameterError("stop_when_decided", self.stop_when_decided, "true or false")
+        if self.metric not in QUESTION_METRICS:
+            raise ParameterError("metric", self.metric, "one of " + ", ".join(QUESTION_METRICS))
+        require_finite("exceedance_limit", self.exceedance_limit)
+        if not 0.0 < self.exceedance_limit < 1.0:
+            raise ParameterError("exceedance_limit", self.exceedance_limit, "a probability in (0, 1), such as 0.01")
+        _require_count("batch_samples", self.batch_samples, 1)
+        _require_count("max_samples", self.max_samples, 1)
+        if self.max_samples > MAX_SAMPLES:
+            raise ParameterError("max_samples", self.max_samples, f"a whole number in 1..{MAX_SAMPLES}")
+        if self.batch_samples > self.max_samples:
+            raise ParameterError("batch_samples", self.batch_samples,
+                                 f"at most max_samples = {self.max_samples}")
+
+
 @dataclass(frozen=True)
 class MonteCarloSettings:
     """How the Monte Carlo samples are drawn and run (:mod:`twin.validation.sampling`)."""
@@ -220,11 +268,12 @@ class ValidationSettings:
     thresholds: Thresholds = field(default_factory=Thresholds)
     monte_carlo: MonteCarloSettings = field(default_factory=MonteCarloSettings)
     statistics: StatisticsSettings = field(default_factory=StatisticsSettings)
+    question: QuestionSettings = field(default_factory=QuestionSettings)
 
     def __post_init__(self):
         require_positive("reduced_K_L_scale", self.reduced_K_L_scale)
         require_positive("integration_floor_rms_rad", self.integration_floor_rms_rad)
         for name, cls in (("thresholds", Thresholds), ("monte_carlo", MonteCarloSettings),
-                          ("statistics", StatisticsSettings)):
+                          ("statistics", StatisticsSettings), ("question", QuestionSettings)):
             if not isinstance(getattr(self, name), cls):
                 raise ParameterError(name, getattr(self, name), f"a {cls.__name__}")

@@ -14,7 +14,9 @@ scenario's ``[validation]`` section (:mod:`twin.scenario.validation_settings`).
    (:mod:`~twin.validation.outcome`) and compared with the reduced model's
    prediction (:mod:`~twin.engine.reduced_batch`); its answer as statistics
    (:mod:`~twin.validation.mismatch_statistics`, the math in
-   :mod:`~twin.validation.statistics`).
+   :mod:`~twin.validation.statistics`); the samples run in batches
+   (:mod:`~twin.validation.batches`) until the question is decided
+   (:mod:`~twin.validation.question`) when asked to.
 4. :mod:`~twin.validation.thresholds`: the verdicts and the exit code, from
    the scenario's ``[validation]`` section (:mod:`~twin.scenario.validation_settings`).
 

@@ -111,8 +111,9 @@ def mismatch_png(summary_records: Sequence[dict], controllers: Sequence[str], *,
         ax.set_ylabel("samples")
         ax.legend(fontsize=6, loc="upper center", bbox_to_anchor=(0.5, -0.24), frameon=False)
         ax.grid(True, alpha=0.3)
-    quantiles = ("" if statistics is None else "; ticks at the top: the quantiles "
-                 + ", ".join(f"{q['q']:g}" for q in next(iter(statistics["controllers"].values()))["max_rad"]["quantiles"]))
+    first = None if statistics is None else next(iter(statistics["controllers"].values()))
+    quantiles = ("" if first is None else "; ticks at the top: the quantiles "
+                 + ", ".join(f"{q['q']:g}" for q in first["max_rad"]["quantiles"]))
     fig.suptitle("Monte Carlo: mismatch of the reduced linear model (same controller, same loop), every effect on"
                  + quantiles, fontsize=9)
     return png_bytes(fig)

@@ -76,7 +76,8 @@ def metric_statistics(records: Sequence[Mapping], name: str, metric: str, *, thr
 
 def dominant_parameter(metric: Mapping) -> str | None:
     """The parameter with the largest first-order index of a metric's statistics (``None`` if none is estimated)."""
-    indices = {p: v["first_order"] for p, v in metric["influence"]["parameters"].items() if v["first_order"] is not None}
+    indices = {p: v["first_order"] for p, v in metric["influence"]["parameters"].items()
+               if v["first_order"] is not None}
     return max(indices, key=indices.get) if indices else None
 
 

@@ -160,8 +160,25 @@ def statistics_section(stats: Mapping, controllers: Sequence[str]) -> list[str]:
     return lines + [""]
 
 
+def question_section(q: Mapping, controllers: Sequence[str]) -> list[str]:
+    """The question the run stopped on, each design's decision and the looks taken."""
+    what = f"P({q['metric']} > {q['threshold_rad']:g} rad) < {q['exceedance_limit']:g}"
+    lines = ["### The question: " + what, "",
+             f"Looked at after {', '.join(map(str, q['schedule']))} samples, each look a one-sided "
+             f"Clopper-Pearson bound at {q['level_per_look']:.3g} (the union bound over the {len(q['schedule'])} "
+             f"looks: every decision right with probability >= {q['confidence']:.0%}, per design; "
+             "`twin/validation/question.py`). "
+             + (f"Every design decided: stopped after {q['stopped_at']} samples."
+                if q["decided"] else f"Not every design decided after {q['stopped_at']} samples."), ""]
+    rows = [(c, d["decision"], d["decided_at"] or "—", d["exceedances"], f"[{_fmt(d['low'])}, {_fmt(d['high'])}]")
+            for c, d in ((c, q["controllers"][c]) for c in controllers)]
+    lines += _table(("controller", "decision", "after samples", "above the threshold", "bounds (L, U)"), rows)
+    return lines + [""]
+
+
 def monte_carlo_section(mc: Mapping, scenario: Scenario, controllers: Sequence[str],
-                        figures: Sequence[tuple[str, str]], statistics: Mapping | None = None) -> list[str]:
+                        figures: Sequence[tuple[str, str]], statistics: Mapping | None = None,
+                        question: Mapping | None = None) -> list[str]:
     s = scenario.validation.monte_carlo
     summary = mc["summary"]
     lines = [f"{mc['samples']} samples ({s.sampling.value} sampling, the same samples for every design), "
@@ -190,6 +207,8 @@ def monte_carlo_section(mc: Mapping, scenario: Scenario, controllers: Sequence[s
                     rows.append((c, f"{label}: {k}", d["count"],
                                  f"{_fmt(d['q05'])} / {_fmt(d['q50'])} / {_fmt(d['q95'])} / {_fmt(d['max'])}"))
     lines += _table(("controller", "quantity", "samples", "q05 / q50 / q95 / max"), rows) + [""]
+    if question is not None:
+        lines += question_section(question, controllers)
     if statistics is not None:
         lines += statistics_section(statistics, controllers)
     for title, path in figures:
@@ -234,7 +253,7 @@ def validation_report(*, scenario: Scenario, document: Mapping, figures: Mapping
                                               ("samples", "Monte Carlo samples")) if k in figures]
         if document["monte_carlo"]["samples"]:
             lines += monte_carlo_section(document["monte_carlo"], scenario, controllers, figs,
-                                         document.get("statistics"))
+                                         document.get("statistics"), document.get("question"))
         else:
             lines += ["Not run: 0 samples (`validation.monte_carlo.samples`, `--samples`).", ""]
     lines += ["## Reproduce", "", "```sh",

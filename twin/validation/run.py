@@ -27,11 +27,15 @@ the exceedance probability of the mismatch threshold with its interval, the
 quantiles with theirs, each drawn parameter's influence); ``budget``,
 ``monte_carlo`` and ``statistics`` are ``null`` when the consistency check
 fails (their verdicts then say "not run", as the Monte Carlo's do with no
-samples; ``statistics`` is ``null`` too with no samples). Nothing in it depends on the executor,
+samples; ``statistics`` is ``null`` too with no samples), and ``question``
+(:meth:`twin.validation.question.Question.to_dict`: the decisions, the looks
+and the sample count it stopped at) when the Monte Carlo stops once decided
+(``[validation.question] stop_when_decided``, ``--until-decided``), ``null``
+otherwise. Nothing in it depends on the executor,
 the number of workers, the chunking or the wall clock.
 
-Every task (a consistency pair, a budget configuration, a chunk of samples)
-runs on the executor; each finished result is checkpointed
+Every task (a consistency pair, a budget configuration, a chunk of samples,
+in batches: :mod:`twin.validation.batches`) runs on the executor; each finished result is checkpointed
 (:mod:`twin.engine.checkpoint`) so that an interrupted run, started
 again with the same scenario, computes only what is missing.
 """
@@ -66,7 +70,9 @@ from twin.process.executors import ExecutorKind, check_executor, open_executor
 from twin.validation.figures import (BUDGET_FIGURE, MISMATCH_FIGURE, SAMPLES_FIGURE, budget_png, mismatch_png,
                                      samples_png)
 from twin.validation.mismatch_statistics import mismatch_statistics
-from twin.validation.montecarlo import chunk_tasks, sample_key, summarize
+from twin.validation.question import question_verdicts
+from twin.validation.montecarlo import summarize
+from twin.validation.batches import planned_chunks, run_samples
 from twin.engine.reduced_batch import predict_batch
 from twin.validation.report import validation_report
 from twin.engine.sweep import SweepCounts, Task, run_tasks
@@ -89,14 +95,28 @@ class ValidationResult:
     document: Mapping = field(repr=False, default_factory=dict)  # validation.json, as written
 
 
-def with_overrides(scenario: Scenario, *, samples: int | None = None, seed: int | None = None) -> Scenario:
-    """``scenario`` with the command line's ``--samples`` and ``--seed`` written into its validation section."""
+def with_overrides(scenario: Scenario, *, samples: int | None = None, seed: int | None = None,
+                   until_decided: bool = False) -> Scenario:
+    """``scenario`` with the command line's ``--samples``, ``--seed`` and ``--until-decided`` written into its
+    validation section.
+
+    ``--samples N`` is a fixed sample of ``N``: it turns the question's stopping
+    rule off (``[validation.question] stop_when_decided``); ``--until-decided``
+    turns it on, and the two together are refused (a fixed sample, or one that
+    stops when decided).
+    """
+    if until_decided and samples is not None:
+        raise ParameterError("--samples", samples, "no --samples with --until-decided (a fixed sample, or one "
+                                                   "that stops when decided: [validation.question] max_samples)")
     mc = scenario.validation.monte_carlo
     try:
         mc = replace(mc, **{k: v for k, v in (("samples", samples), ("seed", seed)) if v is not None})
     except ParameterError as err:
         raise ParameterError(f"--{err.name}", err.value, err.expected) from None
-    return replace(scenario, validation=replace(scenario.validation, monte_carlo=mc))
+    question = scenario.validation.question
+    if until_decided or samples is not None:
+        question = replace(question, stop_when_decided=until_decided)
+    return replace(scenario, validation=replace(scenario.validation, monte_carlo=mc, question=question))
 
 
 def check_scenario(scenario: Scenario) -> None:
@@ -192,7 +212,7 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
     ----------
     scenario
         The scenario; ``scenario.validation`` holds the thresholds and the
-        Monte Carlo settings (:func:`with_overrides` for ``--samples``/``--seed``).
+        Monte Carlo settings (:func:`with_overrides` for ``--samples``/``--seed``/``--until-decided``).
     out
         The run folder (replaced if it is an earlier run folder).
     executor, workers, scheduler
@@ -241,31 +261,25 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
         n_pairs = len(names) * len(cases)
         references = budget_mod.reference_tasks(scenario, designs, budget_mod.needed_references(budget_mod.CONFIGS))
         progress.total = (2 * n_pairs + len(references) + len(budget_mod.TASK_GROUPS)
-                          + len(chunk_tasks(scenario, designs, range(mc.samples))))
+                          + planned_chunks(scenario, designs))
         with open_executor(executor, workers=workers, scheduler=scheduler, preload=work.PRELOAD) as ex:
             consistency = _consistency(scenario, designs, ex, checkpoint=checkpoint, stored=stored,
                                        progress=progress, counts=counts)
             folder = _folder_runs(scenario, designs, ex, progress)
             verdicts = consistency_verdicts(consistency, scenario.validation.thresholds)
-            budget_doc, mc_doc, statistics = None, None, None
+            budget_doc, mc_doc, statistics, question_doc = None, None, None, None
             if consistency.passed:
                 budget_doc = _budget(scenario, designs, ex, checkpoint=checkpoint, stored=stored,
                                      progress=progress, counts=counts)
-                missing = [i for i in range(mc.samples) if sample_key(i) not in stored]
-                tasks = [Task(work.chunk_task, t, tuple(sample_key(i) for i in t.indices),
-                              f"Monte Carlo: samples {t.indices[0]}..{t.indices[-1]}")
-                         for t in chunk_tasks(scenario, designs, missing)]
-                planned = len(chunk_tasks(scenario, designs, range(mc.samples)))
-                progress.total += max(0, len(tasks) - planned)  # resumed samples may chunk differently
-                progress.skip(planned - len(tasks), "Monte Carlo chunks")
-                found = run_tasks(ex, tasks, checkpoint=checkpoint, progress=progress, counts=counts)
-                counts.resumed += mc.samples - len(missing)
-                records = [found[k] if k in found else stored[k] for k in map(sample_key, range(mc.samples))]
-                summary = summarize(records, names)
                 th = scenario.validation.thresholds
+                records, question_doc = run_samples(scenario, designs, ex, checkpoint=checkpoint, stored=stored,
+                                                    progress=progress, counts=counts)
+                summary = summarize(records, names)
                 verdicts += mismatch_verdicts(budget=budget_doc, records=records, controllers=names, thresholds=th)
                 verdicts += failure_verdicts(summary, names, th)
-                mc_doc = {"samples": mc.samples, "seed": mc.seed, "sampling": mc.sampling.value, "summary": summary,
+                if question_doc is not None:
+                    verdicts += question_verdicts(question_doc, names)
+                mc_doc = {"samples": len(records), "seed": mc.seed, "sampling": mc.sampling.value, "summary": summary,
                           "records": records}
                 if records:
                     statistics = mismatch_statistics(records, names, threshold=th.mismatch_max_rad,
@@ -280,7 +294,8 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
                     "not_run": sorted({v.check for v in verdicts if v.holds is None}),
                     "thresholds": asdict(scenario.validation.thresholds),
                     "verdicts": [v.to_dict() for v in verdicts], "consistency": consistency.to_dict(),
-                    "budget": budget_doc, "monte_carlo": mc_doc, "statistics": statistics}
+                    "budget": budget_doc, "monte_carlo": mc_doc, "statistics": statistics,
+                    "question": question_doc}
         run.write_json(VALIDATION_FILE, document)
         figures = {}
         if budget_doc is not None:

@@ -31,6 +31,10 @@ oracle without a plant:
     ``1 / bins**2`` of the index for a smooth ``E[Y | X_i]``. No model of ``Y`` is
     assumed; the inputs must be independent of each other (they are:
     :mod:`twin.validation.sampling`).
+:func:`batch_schedule`, :func:`decide`
+    A question ``p < limit?`` checked after every batch, valid although it is
+    checked repeatedly: one-sided Clopper-Pearson bounds at
+    ``(1 - confidence) / looks`` each (the union bound over the batch schedule).
 """
 
 from __future__ import annotations
@@ -159,3 +163,38 @@ def first_order_index(x, y, *, bins: int) -> float | None:
         ssw += float(np.sum((yb - yb.mean()) ** 2))
     s = (ssb - (k - 1) * ssw / (n - k)) / sst
     return float(min(1.0, max(0.0, s)))
+
+
+# ------------------------------------------------------------------ a question decided by looks over a batch schedule
+
+
+def batch_schedule(batch: int, cap: int) -> tuple[int, ...]:
+    """The sample counts at which a sequential question is looked at: ``batch, 2 batch, ..., cap``."""
+    if batch < 1 or cap < 1:
+        raise ValueError(f"batch = {batch!r}, cap = {cap!r}: expected whole numbers >= 1")
+    return tuple(range(batch, cap, batch)) + (cap,)
+
+
+def one_sided_bounds(k: int, n: int, level: float) -> tuple[float, float]:
+    """The one-sided Clopper-Pearson bounds ``(L, U)`` of ``p`` from ``k`` of ``n``, each missing with
+    probability at most ``level``: ``P(p < L) <= level`` and ``P(p > U) <= level`` (the two-sided exact
+    interval at ``1 - 2 level``)."""
+    if not 0.0 < level < 0.5:
+        raise ValueError(f"level = {level!r}: expected a number in (0, 0.5)")
+    ci = stats.binomtest(k, n).proportion_ci(confidence_level=1.0 - 2.0 * level, method="exact")
+    return float(ci.low), float(ci.high)
+
+
+def decide(k: int, n: int, *, limit: float, level: float) -> tuple[str, float, float]:
+    """Whether ``p < limit`` is decided by ``k`` of ``n``: ``("below" | "above" | "undecided", L, U)``.
+
+    ``below`` when the upper bound ``U < limit``, ``above`` when the lower
+    bound ``L > limit``, each bound at ``level`` (:func:`one_sided_bounds`).
+    Checked at ``B`` looks with ``level = (1 - confidence) / B`` (the union
+    bound over the looks), a decision is wrong with probability at most
+    ``1 - confidence``, whenever it is taken: a wrong ``below`` needs ``U`` to
+    miss ``p`` from below at some look, ``B`` events of probability ``<= level``
+    each, whatever their dependence; likewise a wrong ``above``.
+    """
+    low, high = one_sided_bounds(k, n, level)
+    return ("below" if high < limit else "above" if low > limit else "undecided"), low, high

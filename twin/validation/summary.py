@@ -84,6 +84,10 @@ def validation_summary(*, path, seconds: float, computed: int, resumed: int, doc
         verdict = f"every threshold that ran holds, not run: {', '.join(not_run)}"
     else:
         verdict = "every threshold holds"
+    question = document.get("question")
+    if question is not None:
+        verdict += (f"; the Monte Carlo stopped after {question['stopped_at']} samples, "
+                    + ("every design's question decided" if question["decided"] else "not every question decided"))
     return Summary(
         command="validate",
         headline=f"{verdict} (exit code {document['exit_code']}); {seconds:.1f} s, "

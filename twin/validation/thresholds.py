@@ -19,6 +19,10 @@ documented defaults there). One verdict per check:
 ``monte_carlo.failed`` (per controller)
     Fraction of the Monte Carlo samples whose twin run is not ``ok``, against
     ``failed_fraction``.
+``question.exceedance`` (per controller, only when the Monte Carlo stops once decided)
+    The question of ``[validation.question]``: holds when decided below
+    ``exceedance_limit``, fails when decided above, not run when undecided
+    after ``max_samples`` (:func:`twin.validation.question.question_verdicts`).
 
 A check that did not run is "not run" (``holds`` is ``None``), never "holds":
 the Monte Carlo with no samples (``--samples 0``), and, when the consistency
