@@ -17,6 +17,7 @@ from twin.process.progress import Progress
 from twin.scenario import Scenario, load_scenario
 from twin.scenario.validation_settings import QuestionSettings
 from twin.validation.batches import sample_batches
+from twin.validation.question import Question, question_verdicts
 from twin.validation.run import VALIDATION_FILE, validate, with_overrides
 from twin.validation.statistics import batch_schedule, decide, one_sided_bounds
 
@@ -104,6 +105,29 @@ def test_samples_is_a_fixed_sample_and_until_decided_runs_the_schedule():
         with_overrides(base, samples=40, until_decided=True)
     with pytest.raises(ParameterError, match="at most max_samples"):
         QuestionSettings(batch_samples=200, max_samples=100)
+
+
+def _records(n: int, above: dict[str, float]) -> list[dict]:
+    """``n`` records; design ``d``'s max mismatch is above 0.1 rad on every ``1 / above[d]``-th sample."""
+    return [{"controllers": {d: {"mismatch": {"max_rad": 0.2 if rate and i % round(1 / rate) == 0 else 0.01,
+                                              "rms_rad": 0.005}} for d, rate in above.items()}} for i in range(n)]
+
+
+def test_a_design_decided_above_fails_and_one_never_decided_is_not_run():
+    settings = QuestionSettings(stop_when_decided=True, exceedance_limit=0.01, batch_samples=200, max_samples=600)
+    question = Question(["clean", "bad", "near"], settings=settings, threshold=0.1, confidence=0.95)
+    rates = {"clean": 0.0, "bad": 0.1, "near": 0.01}
+    decided = [question.add(_records(n, rates)) for n in (200, 400, 600)]
+    doc = question.to_dict()
+    assert decided == [False, False, False] and doc["stopped_at"] == 600 and not doc["decided"]
+    assert doc["controllers"]["bad"]["decision"] == "above" and doc["controllers"]["bad"]["decided_at"] == 200
+    # 0 of n below 1 % at 0.05 / 3 per look: 1 - (0.05 / 3)**(1 / n) < 0.01 first at n = 408, the look at 600
+    assert doc["controllers"]["clean"]["decision"] == "below" and doc["controllers"]["clean"]["decided_at"] == 600
+    assert doc["controllers"]["near"]["decision"] == "undecided" and doc["controllers"]["near"]["exceedances"] == 6
+    verdicts = {v.subject: v for v in question_verdicts(doc, ["clean", "bad", "near"])}
+    assert verdicts["clean"].holds is True and verdicts["clean"].value < 0.01
+    assert verdicts["bad"].holds is False and verdicts["bad"].value > 0.01
+    assert verdicts["near"].holds is None and "undecided after 600 samples" in verdicts["near"].detail
 
 
 # ------------------------------------------------------------------ a run that stops when decided, and resumes

@@ -106,6 +106,7 @@ def mismatch_png(summary_records: Sequence[dict], controllers: Sequence[str], *,
                 if values[name]:
                     ax.hist(values[name], bins=bins, histtype="step", linewidth=1.5, color=colour, label=text)
             ax.set_xscale("log")
+            ax.set_ylim(0, ax.get_ylim()[1] * 1.15)  # room for the quantile ticks above the histograms
         ax.axvline(limit, color="k", linestyle="--", linewidth=1, label=f"threshold {limit:g} rad")
         ax.set_xlabel(f"{label} |theta_l twin - reduced| over a run (rad)")
         ax.set_ylabel("samples")
