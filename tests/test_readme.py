@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import functools
 import os
 import re
 import subprocess
@@ -139,9 +140,14 @@ def _help_of(parser, argv: list[str]) -> str:
     return out.getvalue()
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def helps() -> dict[str, str]:
     """``belt-twin --help`` (key ``""``) and every subcommand's ``--help`` it lists, in this process."""
+    return _helps()
+
+
+@functools.cache
+def _helps() -> dict[str, str]:  # parsed once per worker (the README's block runs spread over the workers)
     from twin.cli import build_parser
 
     parser = build_parser()

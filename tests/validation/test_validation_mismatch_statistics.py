@@ -32,8 +32,8 @@ def _records():
     return records
 
 
-@pytest.fixture(scope="module")
-def doc():
+@pytest.fixture
+def doc():  # cheap: built for each test
     return mismatch_statistics(_records(), ["a", "b"], threshold=THRESHOLD, settings=StatisticsSettings(),
                                sampling="random")
 
