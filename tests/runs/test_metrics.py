@@ -238,3 +238,71 @@ def test_every_metric_has_its_words_and_the_unit_its_name_says():
         suffix = next((s for s in suffix_units if key.endswith(s)), None)
         assert unit == (suffix_units[suffix] if suffix else "rad s"), (key, unit)  # iae: rad s
         assert words and words == words.strip()
+
+
+# --- survivors of the complete mutation run of twin/runs/metrics.py (docs/maintainers/mutation.md) ---------
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(theta_l=[0.0, math.nan, 1.0]), "theta_l = 'non-finite samples': expected finite samples "
+                                         "(a diverged run has no metrics)"),
+    (dict(reference=True), "reference = True: expected a finite angle in rad"),
+    (dict(reference="1"), "reference = '1': expected a finite angle in rad"),
+    (dict(reference=math.nan), "reference = nan: expected a finite angle in rad"),
+    (dict(band=1.0), "band = 1.0: expected a fraction in (0, 1)"),
+    (dict(band=1.5), "band = 1.5: expected a fraction in (0, 1)"),
+    (dict(tail=0.0), "tail = 0.0: expected a fraction in (0, 1)"),
+    (dict(reference=0.25, theta_l=[0.25, 1.0, 1.0]), "reference = 0.25: expected different from "
+                                                     "theta_l[0] = np.float64(0.25) (a step)"),
+])
+def test_every_step_refusal_names_the_parameter_its_value_and_what_was_expected(kwargs, message):
+    args = dict(t=[0.0, 1.0, 2.0], reference=1.0, theta_l=[0.0, 1.0, 1.0], tau=[0.0, 0.0, 0.0]) | kwargs
+    with pytest.raises(ParameterError) as info:
+        step_metrics(**args)
+    assert str(info.value) == message
+
+
+def test_an_error_on_the_band_edge_is_inside_the_band():
+    """|e| <= bound is settled: 0.25 is exact in binary, the step is 1, the band 0.25."""
+    assert settling_time(np.array([0.0, 1.0, 2.0]), np.array([1.0, 0.25, 0.25]), 0.25) == pytest.approx(1.0)
+    m = step_metrics(t=[0.0, 1.0, 2.0, 3.0], reference=1.0, theta_l=[0.0, 0.75, 0.75, 0.75], tau=[0.0] * 4,
+                     band=0.25, tail=0.5)
+    assert m.settling_time_s == pytest.approx(1.0)
+
+
+def test_settling_as_the_steady_state_window_begins_counts_as_settled():
+    """In the band from exactly t = 2 s, the tail's first sample (0..4 s, tail 0.5, band 0.25): settled, at 2 s."""
+    t = [0.0, 1.0, 2.0, 3.0, 4.0]
+    m = step_metrics(t=t, reference=1.0, theta_l=[0.0, 0.5, 0.75, 0.75, 0.75], tau=[0.0] * 5, band=0.25, tail=0.5)
+    assert m.settling_time_s == 2.0
+    late = step_metrics(t=t, reference=1.0, theta_l=[0.0, 0.5, 0.7, 0.75, 0.75], tau=[0.0] * 5, band=0.25,
+                        tail=0.5)
+    assert late.settling_time_s is None  # the band is left after 2 s, inside the window
+
+
+def test_the_steady_state_error_is_the_tail_mean_whatever_the_tail_lasts():
+    """An error from 0.1 to 0.2 over a tail of two samples 0.5 s apart: its mean 0.15 (not the last, 0.2,
+    nor the integral times the duration, 0.0375)."""
+    m = step_metrics(t=[0.0, 2.0, 2.5], reference=1.0, theta_l=[0.0, 0.9, 0.8], tau=[0.0] * 3, tail=0.25)
+    assert m.steady_state_error_rad == pytest.approx(0.15, rel=1e-12)
+
+
+def test_the_oscillation_of_a_signal_below_zero():
+    """From -1 up to 0 (a rise of 1) and down to -0.5 (a fall of 0.5): the smaller, 0.5."""
+    from twin.runs.metrics import oscillation
+
+    assert oscillation(np.array([-1.0, 0.0, -0.5])) == 0.5
+
+
+def test_trajectory_metrics_pass_the_band_and_tail_on():
+    from twin.runs.metrics import trajectory_metrics
+
+    class Record:
+        t = np.linspace(0.0, 4.0, 401)
+        ref = np.ones_like(t)
+        theta_l = 1.0 - np.exp(-t)
+        tau = np.zeros_like(t)
+
+    wide = trajectory_metrics(Record(), band=0.1)
+    assert wide.settling_time_s == pytest.approx(math.log(10.0), rel=1e-4)
+    assert wide != trajectory_metrics(Record())
