@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 
 import pytest
@@ -349,3 +350,46 @@ def test_metrics_name_the_design_set_first_and_read_back_as_runs_only(tmp_path):
     path.write_text(json.dumps(doc))
     assert read_metrics(path) == metrics
     assert list(metrics_document(metrics)) == ["hinf"]  # no set named: the plain layout
+
+
+def test_every_refused_target_is_one_line_naming_out_and_why(tmp_path):
+    """The run folder's refusals, word for word (a survivor class of the complete mutation run)."""
+    (tmp_path / "file.txt").write_text("the user's")
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("the user's")
+    os.symlink(tmp_path / "mine", tmp_path / "link")
+    holds = "a new folder, an empty one or an earlier run folder (this one holds other files; not replaced)"
+    cases = [("/", "a writable folder (a folder name is needed)"),
+             (tmp_path / "link", "a writable folder (it is a symbolic link)"),
+             (tmp_path / "file.txt", "a writable folder (it exists and is not a folder)"),
+             (tmp_path / "mine", holds),
+             (tmp_path / "file.txt" / "sub", f"a writable folder ({tmp_path / 'file.txt'} is not a folder)")]
+    for out, expected in cases:
+        with pytest.raises(ParameterError) as info:
+            with atomic_run_folder(out):
+                pass
+        assert str(info.value) == f"--out = {str(out)!r}: expected {expected}", out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file.txt", "link", "mine"]  # nothing written
+    assert [p.name for p in (tmp_path / "mine").iterdir()] == ["notes.txt"]
+
+
+def _law(**changes) -> dict:
+    """A user's state-space law entry of controllers.json, every key present (``None``: the key dropped)."""
+    record = {"law": "state_space", "A": [[0.5]], "B": [[1.0, 0.0]], "C": [[1.0]], "D": [[0.0, 2.0]],
+              "inputs": ["theta_l", "reference"], "outputs": ["torque"], "sample_time": 1e-3,
+              "loop_certificate": {"ok": True}} | changes
+    return {k: v for k, v in record.items() if v is not None}
+
+
+@pytest.mark.parametrize("record, problems", [
+    (_law(), []),
+    (_law(inputs=None, loop_certificate=None), ["controllers.json: mine: missing keys inputs, loop_certificate"]),
+    (_law(B=[[1.0, math.nan]]), ["controllers.json: mine: B not matrices of finite numbers"]),
+    (_law(A="0.5", D=[["x", 1.0]]), ["controllers.json: mine: A, D not matrices of finite numbers"]),
+    (_law(C=None, D=[1.0]), ["controllers.json: mine: missing keys C; D not matrices of finite numbers"]),
+    ([1, 2], ["controllers.json: mine: expected an object"]),
+])
+def test_the_controllers_check_lists_each_problem_of_a_users_law(record, problems):
+    found: list[str] = []
+    assert _check_controllers({"mine": record}, found) == {"mine"}
+    assert found == problems
