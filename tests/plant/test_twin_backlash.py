@@ -104,6 +104,18 @@ def test_impacts_under_random_torque_stay_within_the_documented_penetration():
     assert overshoot / PLANT.transmission.g_il <= bound
 
 
+def _slack_hinge_alone(restitution: float, h: float, integrator: str = "implicitfast"):
+    """``(twin, model, data, ids)`` of the twin with its belts, viscous friction and LuGre removed."""
+    plant = dataclasses.replace(PLANT, backlash_restitution=restitution)
+    twin = build_twin(plant=plant, case=BOX.paper_case(), effects=Effects(lugre=False), physics_timestep=h,
+                      integrator=integrator, scene=False)
+    m = twin.model
+    m.tendon_stiffness[:] = 0.0
+    m.tendon_damping[:] = 0.0
+    m.dof_damping[:] = 0.0
+    return twin, m, mujoco.MjData(m), TwinPhysics.from_twin(twin).ids
+
+
 def _free_impact(restitution: float, h: float, integrator: str = "implicitfast", v0: float = 1.0,
                  phase: float = 0.5) -> float:
     """The restitution measured on the twin's slack hinge: belts, viscous friction and LuGre removed.
@@ -112,15 +124,7 @@ def _free_impact(restitution: float, h: float, integrator: str = "implicitfast",
     ``v0`` relative to the hub; nothing else acts, so after the contact the
     relative speed is constant: ``e = -v_after / v0``.
     """
-    plant = dataclasses.replace(PLANT, backlash_restitution=restitution)
-    twin = build_twin(plant=plant, case=BOX.paper_case(), effects=Effects(lugre=False), physics_timestep=h,
-                      integrator=integrator, scene=False)
-    m = twin.model
-    m.tendon_stiffness[:] = 0.0
-    m.tendon_damping[:] = 0.0
-    m.dof_damping[:] = 0.0
-    d = mujoco.MjData(m)
-    ids = TwinPhysics.from_twin(twin).ids
+    twin, m, d, ids = _slack_hinge_alone(restitution, h, integrator)
     d.qpos[ids.qpos_slack] = twin.idler_backlash - phase * v0 * h
     d.qvel[ids.qvel_slack] = v0
     mujoco.mj_step(m, d, nstep=round(0.01 / h))  # the contact lasts about 2 tc = 1 ms
@@ -132,15 +136,7 @@ def _free_stop(restitution: float, h: float, *, v0: float, torque: float, second
     36-tooth pulley at its stop (``v0 > 0``: half a step before it, closing at ``v0`` rad/s), ``torque`` N m
     between the two idler pulleys. Returns the penetration beyond the stop at every step (idler side, rad)
     and the largest relative speed of the pulleys (rad/s)."""
-    plant = dataclasses.replace(PLANT, backlash_restitution=restitution)
-    twin = build_twin(plant=plant, case=BOX.paper_case(), effects=Effects(lugre=False), physics_timestep=h,
-                      scene=False)
-    m = twin.model
-    m.tendon_stiffness[:] = 0.0
-    m.tendon_damping[:] = 0.0
-    m.dof_damping[:] = 0.0
-    d = mujoco.MjData(m)
-    ids = TwinPhysics.from_twin(twin).ids
+    twin, m, d, ids = _slack_hinge_alone(restitution, h)
     idler_backlash = twin.idler_backlash
     d.qpos[ids.qpos_slack] = idler_backlash - 0.5 * v0 * h
     d.qvel[ids.qvel_slack] = v0
