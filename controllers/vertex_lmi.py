@@ -70,6 +70,13 @@ RETRY_TOLERANCE = 10.0  # ... and this times the solver tolerance (the re-evalua
 # (margin, tolerance) factors of an analysis' attempts: the looser tolerance alone first (the wider margin
 # raises the bound: measured 4.74 against 4.16 on a sub-box of the matched hinf_backlash), then both
 ANALYSIS_ATTEMPTS = ((1.0, 1.0), (1.0, RETRY_TOLERANCE), (RETRY_MARGIN, RETRY_TOLERANCE))
+# An analysis' optimum lies on the boundary of its active LMIs: re-evaluated there, one is often positive
+# by 1e-9 (equilibrated). Before any retry, the LMIs are solved once more with the bound fixed this
+# fraction above the optimum and no objective: an interior-point method then ends near the analytic
+# centre of that feasible set, strictly inside every LMI. Measured on the fronts of the paper's
+# scenario: the certified bound 0.05 % above the optimum instead of the retries' 3-14 %, in two solves
+# instead of three.
+ANALYSIS_BACKOFF = 1e-3
 
 
 @dataclass(frozen=True, eq=False)
@@ -237,10 +244,17 @@ class Problem:
 
 
 def _solve(problem: Problem, dec: Decision, *, K, slacks, margin: float, tolerance: float, design: str, what: str,
-           inaccurate: bool = False):
-    """Solve; ``inaccurate=True`` also returns an ``optimal_inaccurate`` point (for a caller that re-evaluates it)."""
+           inaccurate: bool = False, fixed_bound: float | None = None):
+    """Solve; ``inaccurate=True`` also returns an ``optimal_inaccurate`` point (for a caller that re-evaluates it).
+
+    ``fixed_bound``: no objective, the bound held below this value (scaled): the feasibility problem
+    whose interior-point solution lies near the analytic centre (:data:`ANALYSIS_BACKOFF`).
+    """
     items = problem._lmis(K=K, slacks=slacks, P=problem._P(dec), bound=dec["bound"])
-    v, report = solve_lmis(decision=dec, objective=dec["bound"], lmis=items, margin=margin, tolerance=tolerance)
+    if fixed_bound is not None:
+        items.append(("bound held", dec["bound"] - fixed_bound))
+    v, report = solve_lmis(decision=dec, objective=None if fixed_bound is not None else dec["bound"], lmis=items,
+                           margin=margin, tolerance=tolerance)
     if not (report.optimal or (inaccurate and v is not None and report.status == "optimal_inaccurate")):
         raise DesignError(design, f"{what}: {failure(report)}")
     return v
@@ -261,13 +275,15 @@ def analyse(problem: Problem, K: np.ndarray, *, margin: float, tolerance: float,
 
     The solver's bound is raised by ``rtol`` and every LMI is re-evaluated at
     ``K_hat`` computed from ``K``; if one is not negative definite there (the
-    optimum lies on the boundary of the active LMIs) or the solve was not
-    optimal, the LMIs are solved again with :data:`RETRY_TOLERANCE` times the
-    solver's tolerance, then, if that fails too, with :data:`RETRY_MARGIN`
-    times the margin ``eps`` as well (:data:`ANALYSIS_ATTEMPTS`), and
-    re-evaluated each time. A retry's point is used even
-    if Clarabel calls it ``optimal_inaccurate``: for a fixed gain the bound is
-    certified by the re-evaluated LMIs (every one negative definite at that
+    optimum lies on the boundary of the active LMIs), the LMIs are solved once
+    more with the bound held :data:`ANALYSIS_BACKOFF` above the optimum and no
+    objective (a point near the centre of what is left), and re-evaluated at
+    that bound. If that fails too, or the first solve reached no bound, the
+    LMIs are solved again with :data:`RETRY_TOLERANCE` times the solver's
+    tolerance, then with :data:`RETRY_MARGIN` times the margin ``eps`` as well
+    (:data:`ANALYSIS_ATTEMPTS`), and re-evaluated each time. A point is used
+    even if Clarabel calls it ``optimal_inaccurate``: for a fixed gain the bound
+    is certified by the re-evaluated LMIs (every one negative definite at that
     point), not by the solver's status; the bound may then be a little above
     the least one.
 
@@ -281,18 +297,34 @@ def analyse(problem: Problem, K: np.ndarray, *, margin: float, tolerance: float,
     dec = problem._decision("fixed")
     slack_names = ("perf", *problem.regions)
     what = "vertex-dependent analysis"
-    for attempt, (wider, looser) in enumerate(ANALYSIS_ATTEMPTS):
-        try:
-            v = _solve(problem, dec, K=K_hat, slacks={c: dec[f"F_{c}"] for c in slack_names},
-                       margin=margin * wider, tolerance=tolerance * looser, design=design, what=what,
-                       inaccurate=attempt > 0)
-            slacks = {c: dec.value(f"F_{c}", v) for c in slack_names}
-            b = float(dec.value("bound", v)[0, 0]) * (1.0 + rtol)
-            residual = _checked(problem, K_hat, problem._P(dec, v), slacks, b, design=design, what=what)
-            break
+    reached = []  # the bound each solve reached (scaled), checked or not
+
+    def attempt(wider: float, looser: float, *, inaccurate: bool, fixed_bound: float | None = None):
+        v = _solve(problem, dec, K=K_hat, slacks={c: dec[f"F_{c}"] for c in slack_names},
+                   margin=margin * wider, tolerance=tolerance * looser, design=design, what=what,
+                   inaccurate=inaccurate, fixed_bound=fixed_bound)
+        slacks = {c: dec.value(f"F_{c}", v) for c in slack_names}
+        if fixed_bound is None:
+            reached.append(float(dec.value("bound", v)[0, 0]))
+        b = fixed_bound if fixed_bound is not None else reached[-1] * (1.0 + rtol)
+        return b, slacks, _checked(problem, K_hat, problem._P(dec, v), slacks, b, design=design, what=what)
+
+    try:
+        b, slacks, residual = attempt(1.0, 1.0, inaccurate=True)
+    except DesignError:
+        try:  # the backed-off centre (ANALYSIS_BACKOFF), when the first solve reached a bound
+            if not reached:
+                raise
+            b, slacks, residual = attempt(1.0, 1.0, inaccurate=True,
+                                          fixed_bound=reached[0] * (1.0 + ANALYSIS_BACKOFF))
         except DesignError:
-            if attempt == len(ANALYSIS_ATTEMPTS) - 1:
-                raise  # inaccurate, or the optimum on an LMI's boundary: the next attempt widens
+            for i, (wider, looser) in enumerate(ANALYSIS_ATTEMPTS[1:], start=1):
+                try:
+                    b, slacks, residual = attempt(wider, looser, inaccurate=True)
+                    break
+                except DesignError:
+                    if i == len(ANALYSIS_ATTEMPTS) - 1:
+                        raise  # inaccurate, or the optimum on an LMI's boundary: the next attempt widens
     return VertexBound(K=np.atleast_2d(np.asarray(K, dtype=float)), bound=problem.physical_bound(b),
                        residual=residual, slacks=slacks)
 

@@ -262,6 +262,40 @@ def test_the_analysis_loosens_the_tolerance_before_it_widens_the_margin(monkeypa
     assert [(round(m, 9), round(t, 9)) for m, t in asked] == expected and bound == pytest.approx(4.0 * (1 + 1e-6))
 
 
+@pytest.mark.parametrize("centre_holds, expected", [
+    (True, [(1.0, 1.0, None), (1.0, 1.0, 4.0 * (1 + 1e-3))]),
+    (False, [(1.0, 1.0, None), (1.0, 1.0, 4.0 * (1 + 1e-3)), (1.0, 10.0, None)]),
+])
+def test_an_optimum_on_an_lmis_boundary_is_backed_off_before_any_retry(monkeypatch, centre_holds, expected):
+    """The first solve reaches bound 4 but fails the re-evaluation: the LMIs are solved again with the bound
+    held ANALYSIS_BACKOFF above 4 and no objective, and that bound is the certified one; only if that point
+    fails too does the retry ladder start (its looser tolerance first)."""
+    import types
+
+    import controllers.vertex_lmi as vl
+    from controllers.errors import DesignError
+
+    assert vl.ANALYSIS_BACKOFF == 1e-3
+    asked = []
+
+    def solve(problem, dec, *, margin, tolerance, fixed_bound=None, **_):
+        asked.append((margin / 1e-3, tolerance / 1e-8, fixed_bound))
+        return "point"
+
+    def checked(problem, K_hat, P, slacks, b, **_):
+        if len(asked) == 1 or (len(asked) == 2 and not centre_holds):
+            raise DesignError("hinf", "a dilated LMI is not negative definite at the solution")
+        return -1e-9
+
+    problem = types.SimpleNamespace(scaled_gain=lambda K: K, _decision=lambda kind: _Decision(), regions=(),
+                                    _P=lambda dec, v: None, physical_bound=lambda b: b)
+    monkeypatch.setattr(vl, "_solve", solve)
+    monkeypatch.setattr(vl, "_checked", checked)
+    bound = vl.analyse(problem, np.zeros((1, 3)), margin=1e-3, tolerance=1e-8).bound
+    assert [(round(m, 9), round(t, 9), f) for m, t, f in asked] == expected
+    assert bound == pytest.approx(4.0 * (1 + 1e-3) if centre_holds else 4.0 * (1 + 1e-6), rel=1e-12)
+
+
 class _Decision:
     """The decision variables of a stubbed analysis: any name, the bound 4."""
 
