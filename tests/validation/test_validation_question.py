@@ -113,7 +113,7 @@ def _records(n: int, above: dict[str, float]) -> list[dict]:
                                               "rms_rad": 0.005}} for d, rate in above.items()}} for i in range(n)]
 
 
-def test_a_design_decided_above_fails_and_one_never_decided_is_not_run():
+def test_a_design_decided_above_fails_and_one_never_decided_is_undecided():
     settings = QuestionSettings(stop_when_decided=True, exceedance_limit=0.01, batch_samples=200, max_samples=600)
     question = Question(["clean", "bad", "near"], settings=settings, threshold=0.1, confidence=0.95)
     rates = {"clean": 0.0, "bad": 0.1, "near": 0.01}
@@ -128,6 +128,13 @@ def test_a_design_decided_above_fails_and_one_never_decided_is_not_run():
     assert verdicts["clean"].holds is True and verdicts["clean"].value < 0.01
     assert verdicts["bad"].holds is False and verdicts["bad"].value > 0.01
     assert verdicts["near"].holds is None and "undecided after 600 samples" in verdicts["near"].detail
+    # it ran: "undecided", never "not run" (that word is for a check that did not run)
+    assert verdicts["near"].outcome == "undecided" and verdicts["near"].to_dict()["outcome"] == "undecided"
+    assert "not run" not in verdicts["near"].detail and verdicts["clean"].outcome == "holds"
+    from twin.validation.summary import verdict_line
+    from twin.presentation.summary import OUTCOME_WORDS
+
+    assert OUTCOME_WORDS[verdict_line(verdicts["near"].to_dict()).holds] == "undecided"
 
 
 # ------------------------------------------------------------------ a run that stops when decided, and resumes

@@ -40,14 +40,15 @@ from typing import TextIO
 
 #: How a verdict line starts, by outcome (``None``: a measurement, no pass/fail; ``NOT_RUN``: did not run).
 NOT_RUN = "not run"
-OUTCOME_WORDS = {True: "holds", False: "FAILS", None: "info", NOT_RUN: "not run"}
+UNDECIDED = "undecided"  # ran, and its answer is not decided at the stated confidence
+OUTCOME_WORDS = {True: "holds", False: "FAILS", None: "info", NOT_RUN: "not run", UNDECIDED: "undecided"}
 
 
 @dataclass(frozen=True)
 class VerdictLine:
     """One verdict: whether it holds, whom it judges, what was tested and measured (one line)."""
 
-    holds: bool | None | str  # True, False, None (a measurement) or NOT_RUN
+    holds: bool | None | str  # True, False, None (a measurement), NOT_RUN or UNDECIDED
     subject: str  # the controller judged, or "all"
     text: str  # the definition tested and the measured number, short
 

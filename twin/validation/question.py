@@ -98,7 +98,8 @@ class Question:
 
 
 def question_verdicts(question: Mapping, controllers: Sequence[str]) -> list[Verdict]:
-    """``question.exceedance`` per design: holds when decided below, fails when above, not run when undecided."""
+    """``question.exceedance`` per design: holds when decided below, fails when above, undecided (neither, and
+    not "not run": it ran) when the samples allowed did not decide it."""
     out = []
     for name in controllers:
         q = question["controllers"][name]
@@ -106,8 +107,9 @@ def question_verdicts(question: Mapping, controllers: Sequence[str]) -> list[Ver
                 f"at {question['confidence']:.0%}")
         if q["decision"] == "undecided":
             out.append(Verdict("question.exceedance", name, None, question["exceedance_limit"], None,
-                               f"not run: {what} undecided after {question['stopped_at']} samples "
-                               f"({q['exceedances']} above; bounds [{q['low']:.3g}, {q['high']:.3g}])"))
+                               f"{what} undecided after {question['stopped_at']} samples "
+                               f"({q['exceedances']} above; bounds [{q['low']:.3g}, {q['high']:.3g}])",
+                               undecided=True))
             continue
         below = q["decision"] == "below"
         value = q["high"] if below else q["low"]

@@ -231,10 +231,12 @@ def validation_report(*, scenario: Scenario, document: Mapping, figures: Mapping
     controllers = document["controllers"]
     passed = document["passed"]
     not_run = document.get("not_run") or []
+    undecided = document.get("undecided") or []
     lines = [f"# belt-twin validate: scenario `{scenario.name}`", "",
-             f"**{'FAIL' if not passed else 'PASS of what ran' if not_run else 'PASS'}** "
+             f"**{'FAIL' if not passed else 'PASS of what ran' if not_run or undecided else 'PASS'}** "
              f"(exit code {document['exit_code']})"
-             + (f"; not run: {', '.join(not_run)}" if not_run else "") + ". "
+             + (f"; not run: {', '.join(not_run)}" if not_run else "")
+             + (f"; undecided: {', '.join(undecided)}" if undecided else "") + ". "
              f"{scenario.duration:g} s runs of a {scenario.reference:.4g} rad step, controller every "
              f"{scenario.control_period * 1e3:g} ms, physics step {scenario.physics_timestep * 1e3:g} ms; "
              f"controllers {', '.join(controllers)}; the reduced model's K_L x "

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
-from twin.presentation.summary import NOT_RUN, FileEntry, MetricTable, Summary, VerdictLine, cell
+from twin.presentation.summary import NOT_RUN, UNDECIDED, FileEntry, MetricTable, Summary, VerdictLine, cell
 from twin.validation.mismatch_statistics import dominant_parameter
 from twin.runs.folder import (CONTROLLERS_FILE, FIGURE_DIR, METRICS_FILE, REPORT_FILE, SCENARIO_FILE,
                               SESSION_FILE, TRAJECTORY_DIR)
@@ -26,7 +26,8 @@ SUMMARY_FILES = (
 def verdict_line(v: Mapping) -> VerdictLine:
     """One threshold verdict of ``validation.json`` as a terminal line."""
     if v["holds"] is None:
-        return VerdictLine(holds=NOT_RUN, subject=v["subject"], text=f"{v['check']}: {v['detail']}")
+        word = UNDECIDED if v.get("outcome") == UNDECIDED else NOT_RUN
+        return VerdictLine(holds=word, subject=v["subject"], text=f"{v['check']}: {v['detail']}")
     value = "unbounded" if v["unbounded"] else cell(v["value"])
     relation = "<=" if v["holds"] else ">"
     return VerdictLine(holds=v["holds"], subject=v["subject"],
@@ -78,10 +79,12 @@ def validation_summary(*, path, seconds: float, computed: int, resumed: int, doc
     """The summary of a finished validation whose ``validation.json`` is ``document``;
     ``designs`` the :class:`~twin.design.design_set.DesignSet` it ran."""
     not_run = document.get("not_run") or []
+    undecided = document.get("undecided") or []
     if not document["passed"]:
         verdict = "a threshold is exceeded"
-    elif not_run:
-        verdict = f"every threshold that ran holds, not run: {', '.join(not_run)}"
+    elif not_run or undecided:
+        verdict = "every threshold that ran holds" + "".join(
+            f", {word}: {', '.join(checks)}" for word, checks in ((NOT_RUN, not_run), (UNDECIDED, undecided)) if checks)
     else:
         verdict = "every threshold holds"
     question = document.get("question")

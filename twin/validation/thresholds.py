@@ -46,6 +46,7 @@ from twin.validation.montecarlo import worst_mismatch
 
 EXIT_OK, EXIT_EXCEEDED = 0, 1
 NOT_RUN = "not run"
+UNDECIDED = "undecided"  # a question that ran and stopped without its answer (not "not run")
 
 
 @dataclass(frozen=True)
@@ -56,12 +57,17 @@ class Verdict:
     subject: str  # a controller name, or "all"
     value: float | None
     limit: float
-    holds: bool | None  # None: not run
+    holds: bool | None  # None: not run, or (undecided) run without an answer
     detail: str
+    undecided: bool = False  # ran, and its answer is not decided at the stated confidence (holds None)
+
+    def __post_init__(self):
+        if self.undecided and self.holds is not None:
+            raise ValueError("an undecided verdict neither holds nor fails")
 
     @property
     def outcome(self) -> str:
-        return {True: "holds", False: "FAILS", None: NOT_RUN}[self.holds]
+        return UNDECIDED if self.undecided else {True: "holds", False: "FAILS", None: NOT_RUN}[self.holds]
 
     def to_dict(self) -> dict:
         return {"check": self.check, "subject": self.subject,
