@@ -62,10 +62,13 @@ def test_wheel_contains_the_packages_and_the_assets(wheel):
             zf.read(next(n for n in names if n.endswith(".dist-info/METADATA"))).decode())
     assert re.search(r"^belt-twin = twin\.cli:main$", entry_points, re.M)
     requires = metadata.get_all("Requires-Dist")
-    mujoco = [r.replace(" ", "") for r in requires if r.startswith("mujoco")]
+    mujoco = [r.replace(" ", "") for r in requires if r.startswith("mujoco") and "extra" not in r]
     assert len(mujoco) == 1 and mujoco[0].startswith("mujoco[sysid]")  # the toolbox: calibrate
     assert set(mujoco[0].removeprefix("mujoco[sysid]").split(",")) == {">=4.0.1", "<4.2"}  # the pin of pyproject
-    assert "test" in metadata.get_all("Provides-Extra")
+    assert {"test", "gpu"} <= set(metadata.get_all("Provides-Extra"))
+    # the GPU backend's MuJoCo Warp, of the MuJoCo minor the base pins, only with the gpu extra
+    written = [r.replace(" ", "").replace('"', "'") for r in requires]
+    assert [r for r in written if "extra=='gpu'" in r] == ["mujoco-warp==4.1.*;extra=='gpu'"]
 
 
 def test_installed_wheel_finds_its_own_assets(wheel, tmp_path):
@@ -98,6 +101,8 @@ def test_pyproject_declares_the_distribution():
     test_extra = " ".join(project["optional-dependencies"]["test"])
     for dep in ("pytest", "hypothesis", "hatchling"):
         assert dep in test_extra
+    assert "mujoco-warp" not in test_extra  # the tests pass without a GPU or its backend
+    assert project["optional-dependencies"]["gpu"] == ["mujoco-warp==4.1.*"]
 
 
 def _readme_commands() -> list[str]:

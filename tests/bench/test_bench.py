@@ -69,7 +69,7 @@ def test_quick_bench_exits_0_writes_the_json_and_prints_the_table(quick):
                  "Monte Carlo sweep, all cores", f"belt-twin validate --samples {TARGET_SAMPLES}, projected",
                  "its C stepping alone at", "share of the one-process sweep outside C",
                  "of which Rerun logging", "rendering", "calibration: 1 parameter,",
-                 "one rollout of the log"):
+                 "one rollout of the log", "Monte Carlo on the warp backend"):
         assert line in proc.stdout
     for name in paper_names():
         assert f"synthesis {name}: first / repeated" in proc.stdout
@@ -124,6 +124,8 @@ def test_the_figures_count_what_the_quick_sizes_ask(quick):
     assert 0.0 <= mc["outside_c_share"] <= 1.0
     assert mc["command_samples"] == mc["samples"]
     assert mc["command_s"] < mc["command_projected_s"]  # the measured command is a part of the projection
+    warp = data["warp"]  # timed on a CUDA device only, of the quick sizes' samples
+    assert warp["samples"] == mc["samples"] and (warp["status"] == "ran") == (warp["sweep_s"] is not None)
     assert 0 <= mc["fixed_s"] <= mc["command_s"] and mc["fixed_s"] < mc["command_floor_s"]
     cb = data["calibration"]  # a 1 s synthetic log, K_L alone
     assert cb["samples"] == 1000 and cb["parameters"] == 1

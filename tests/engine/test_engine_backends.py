@@ -187,8 +187,9 @@ def test_vectorized_predictions_equal_one_by_one_predictions(designs, effects):
     assert len(together) >= 6
 
 
-# every registered backend is checked against the scalar one
-BATCHED = [name for name in backend_names() if name != "scalar"]
+# every registered CPU backend is checked against the scalar one (the warp backend, where it is installed,
+# computes in single precision: its parity is the Monte Carlo's accuracy rule, tests/engine/test_warp_backend.py)
+BATCHED = [name for name in backend_names() if name not in ("scalar", "warp")]
 
 
 @pytest.mark.parametrize("backend", BATCHED)
@@ -216,8 +217,8 @@ def test_a_run_that_diverges_fails_alike_on_each_backend(designs, backend):
 
 
 def test_an_unknown_backend_is_refused_by_name():
-    with pytest.raises(ParameterError, match="backend.*'warp'.*one of mujoco-batch, scalar"):
-        run_batch(scenario=SHORT, sims=[], backend="warp")
+    with pytest.raises(ParameterError, match="backend.*'tpu'.*one of mujoco-batch, scalar"):
+        run_batch(scenario=SHORT, sims=[], backend="tpu")
     with pytest.raises(ParameterError, match="backend"):
         register_backend("scalar", lambda **kw: [])  # a name is registered once
 

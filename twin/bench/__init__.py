@@ -28,6 +28,11 @@ May use every part but ``commands`` and ``cli``.
    all local cores. Beside them, the floor: ``mj_step`` alone for one run on
    the batch's model, times the runs of :data:`TARGET_SAMPLES` samples,
    spread perfectly over the cores.
+   Then the ``warp`` backend (:func:`bench_warp`): :data:`TARGET_SAMPLES`
+   samples (the quick sizes' under ``--quick``) as MuJoCo Warp worlds, the
+   twin alone and the validation's sweep as one chunk, timed only where a
+   CUDA device is present ("not run: no CUDA device" otherwise: never a CPU
+   figure in a GPU row).
 4. **Reproduce** (:func:`bench_reproduce`): the whole
    :func:`twin.paper.reproduce.reproduce` into a temporary folder, and
    :func:`twin.review.write_session` of that same run folder timed on its own:
@@ -61,10 +66,11 @@ from twin.bench.reproduce import ReproduceBench, bench_reproduce
 from twin.bench.run import check_targets, run_bench
 from twin.bench.synthesis import SynthesisBench, bench_synthesis
 from twin.bench.timing import TARGET_SAMPLES, BenchSizes, best_time, timed
+from twin.bench.warp import WarpBench, bench_warp
 
 __all__ = [
     "TARGET_SAMPLES", "BenchSizes", "best_time", "timed", "SynthesisBench", "bench_synthesis",
     "ClosedLoopBench", "bench_closed_loop", "MonteCarloBench", "bench_monte_carlo", "CalibrationBench",
     "bench_calibration", "ReproduceBench", "bench_reproduce", "RenderBench", "bench_render", "Machine",
-    "TargetCheck", "BenchReport", "bench_table", "check_targets", "run_bench",
+    "TargetCheck", "BenchReport", "bench_table", "check_targets", "run_bench", "WarpBench", "bench_warp",
 ]

@@ -17,6 +17,7 @@ from twin.bench.render import RenderBench
 from twin.bench.reproduce import ReproduceBench
 from twin.bench.synthesis import SynthesisBench
 from twin.bench.timing import BenchSizes, TARGET_SAMPLES
+from twin.bench.warp import WarpBench
 
 
 @dataclass(frozen=True)
@@ -77,6 +78,7 @@ class BenchReport:
     calibration: CalibrationBench
     targets: tuple[TargetCheck, ...]
     total_s: float
+    warp: WarpBench | None = None  # the Warp backend, timed on a CUDA device only
 
     def to_dict(self) -> dict:
         """JSON-ready: nested dicts and lists; ``synthesis`` keyed by controller."""
@@ -89,6 +91,17 @@ class BenchReport:
 def _target_text(t: TargetCheck) -> str:
     mark = "n/a (quick)" if t.met is None else ("met" if t.met else "MISSED")
     return f"<= {t.limit:g} {t.unit}: {mark}"
+
+
+def warp_rows(w: WarpBench, targets: dict[str, str]) -> list[tuple[str, str, str]]:
+    """The Warp backend's rows: its times where it ran on a CUDA device, else why not (never a CPU figure)."""
+    label = f"Monte Carlo on the warp backend ({w.samples} samples x {w.controllers} runs of {w.seconds:g} s)"
+    if not w.ran:
+        return [(label, w.status, "")]
+    return [(label, f"{w.twin_s:.2f} s ({w.us_per_world_step:.3f} us per world-step)", f"twin runs only, {w.device}"),
+            ("  the sweep on it, one chunk", f"{w.sweep_s:.2f} s",
+             targets.get(f"monte_carlo_warp_{TARGET_SAMPLES}", "with the predictions")),
+            ("  its first call (kernels loaded or compiled)", f"{w.warm_up_s:.2f} s", "")]
 
 
 def bench_table(report: BenchReport) -> str:
@@ -135,6 +148,7 @@ def bench_table(report: BenchReport) -> str:
          targets[f"monte_carlo_{TARGET_SAMPLES}"]),
         ("  its floor: that fixed part + the C stepping floor", f"{mc.command_floor_s:.1f} s",
          f"{mc.integrator} {mc.physics_step:g} s, {mc.workers} processes"),
+        *(warp_rows(r.warp, targets) if r.warp is not None else []),
         (f"reproduce ({rp.runs} runs of {rp.seconds:g} s)", f"{rp.reproduce_s:.2f} s", targets["reproduce"]),
         ("  of which the fair comparison", f"{rp.comparison_s:.2f} s ({100 * rp.comparison_s / rp.reproduce_s:.1f} %)",
          ""),

@@ -19,6 +19,7 @@ from twin.bench.report import BenchReport, Machine, TargetCheck, cpu_model, load
 from twin.bench.reproduce import ReproduceBench, bench_reproduce
 from twin.bench.synthesis import bench_synthesis
 from twin.bench.timing import BenchSizes, TARGET_SAMPLES, shorter_scenario
+from twin.bench.warp import WarpBench, bench_warp
 from twin.errors import ParameterError
 from twin.process.progress import Progress
 from twin.scenario import Scenario
@@ -26,8 +27,9 @@ from twin.process.cores import cores
 
 
 def check_targets(*, quick: bool, synthesis, closed_loop: ClosedLoopBench, monte_carlo: MonteCarloBench,
-                  reproduce: ReproduceBench) -> tuple[TargetCheck, ...]:
-    """The issue's targets against the figures (``met = None`` when ``quick``)."""
+                  reproduce: ReproduceBench, warp: WarpBench | None = None) -> tuple[TargetCheck, ...]:
+    """The issue's targets against the figures (``met = None`` when ``quick``); the Warp backend's only where
+    it ran (on a CUDA device)."""
 
     def check(name, value, limit, unit):
         return TargetCheck(name, float(value), float(limit), unit, None if quick else bool(value <= limit))
@@ -37,6 +39,8 @@ def check_targets(*, quick: bool, synthesis, closed_loop: ClosedLoopBench, monte
     checks += [check(f"refinement_{s.controller}", s.refinement_s, 3.0, "s") for s in synthesis]
     checks.append(check(f"monte_carlo_{TARGET_SAMPLES}", monte_carlo.command_projected_s, 60.0, "s"))
     checks.append(check("reproduce", reproduce.reproduce_s, 60.0, "s"))
+    if warp is not None and warp.ran:  # the whole Monte Carlo sweep of TARGET_SAMPLES on one GPU
+        checks.append(check(f"monte_carlo_warp_{TARGET_SAMPLES}", warp.sweep_s, 10.0, "s"))
     return tuple(checks)
 
 
@@ -60,7 +64,7 @@ def run_bench(scenario: Scenario | None = None, *, quick: bool = False, workers:
         raise ParameterError("scenario", type(scenario).__name__, "a Scenario")
     sizes = (BenchSizes.quick if quick else BenchSizes.full)(scenario, workers=workers)
     progress = progress or Progress(0, enabled=False)
-    progress.total = 6
+    progress.total = 7
     start, load_before = time.perf_counter(), load_average()
 
     synthesis, designs = bench_synthesis(scenario, repeats=sizes.synthesis_repeats)
@@ -72,6 +76,10 @@ def run_bench(scenario: Scenario | None = None, *, quick: bool = False, workers:
                   f"reduced {closed_loop.reduced_s:.3f} s")
     monte_carlo = bench_monte_carlo(run, designs, samples=sizes.samples, workers=sizes.workers)
     progress.step(f"Monte Carlo: {monte_carlo.sweep_all_cores_per_s:.2f} samples/s on {sizes.workers} workers")
+    # on a GPU the sample count is the target's own (a GPU's time hardly grows with the worlds)
+    warp = bench_warp(run, designs, samples=sizes.samples if quick else TARGET_SAMPLES)
+    progress.step("Monte Carlo on the warp backend: " + (f"{warp.sweep_s:.2f} s on {warp.device}" if warp.ran
+                                                          else warp.status))
     rep = shorter_scenario(scenario, sizes.reproduce_duration)
     if quick:  # the fair comparison's fronts at two points, the LMI family, no baseline, the loop certificate
         # on a 3 x 3 grid: every step of reproduce at a fraction of its cost (its figure is no target here)
@@ -90,8 +98,8 @@ def run_bench(scenario: Scenario | None = None, *, quick: bool = False, workers:
                       python=sys.version.split()[0], mujoco=mujoco.__version__, numpy=np.__version__,
                       load_before=load_before, load_after=load_average())
     targets = check_targets(quick=quick, synthesis=synthesis, closed_loop=closed_loop,
-                            monte_carlo=monte_carlo, reproduce=reproduce)
+                            monte_carlo=monte_carlo, reproduce=reproduce, warp=warp)
     return BenchReport(quick=quick, scenario=scenario.name, sizes=sizes, machine=machine,
                        synthesis=synthesis, closed_loop=closed_loop, monte_carlo=monte_carlo,
                        reproduce=reproduce, render=render, calibration=calibration, targets=targets,
-                       total_s=time.perf_counter() - start)
+                       total_s=time.perf_counter() - start, warp=warp)

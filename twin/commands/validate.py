@@ -33,6 +33,10 @@ def register(sub) -> None:
                         "not with --samples, a fixed sample")
     p.add_argument("--seed", metavar="S", type=int, default=None,
                    help="Monte Carlo seed (default: the scenario's validation.monte_carlo.seed, 0)")
+    p.add_argument("--backend", metavar="NAME", default=None,
+                   help="engine backend stepping the Monte Carlo: mujoco-batch (MuJoCo in C on the CPU) or warp "
+                        "(MuJoCo Warp on a GPU, pip install -e \".[gpu]\"; docs/validation.md) (default: the "
+                        "scenario's validation.monte_carlo.backend, mujoco-batch)")
     p.add_argument("--executor", choices=[k.value for k in ExecutorKind], default=ExecutorKind.LOCAL.value,
                    help="local process pool (default) or a Dask distributed cluster")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
@@ -49,12 +53,15 @@ def register(sub) -> None:
 def run(args) -> int:
     from twin.process.progress import Progress
     from twin.presentation.summary import print_summary
+    from twin.engine.backends import check_backend
     from twin.process.executors import check_executor
     from twin.validation.run import check_scenario, validate, with_overrides  # the physics stack: when used
     from twin.validation.summary import validation_summary
 
     scenario = with_overrides(scenario_from_args(args), samples=args.samples, seed=args.seed,
-                              until_decided=args.until_decided)
+                              until_decided=args.until_decided, backend=args.backend)
+    if args.backend is not None:
+        check_backend(args.backend, "--backend")  # named as the user wrote it
     check_scenario(scenario)  # bad input first: before the designs are made
     check_executor(args.executor, workers=args.workers, scheduler=args.scheduler)
     progress = Progress(0, enabled=not args.quiet)

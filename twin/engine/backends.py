@@ -9,8 +9,12 @@ per simulation, in their order, whichever backend steps them:
     the controllers in numpy.
 ``scalar``
     :func:`twin.engine.scalar.run_closed_loop`, one run after the other.
+``warp`` (registered where MuJoCo Warp is installed: ``pip install -e ".[gpu]"``)
+    :func:`twin.engine.warp_backend.run_warp_batch`: every run a world of
+    MuJoCo Warp, on a GPU where there is one; its parity with ``mujoco-batch``
+    is the Monte Carlo's accuracy rule, not the bit (single precision).
 
-They agree bit for bit on every completed run (``tests/engine/test_engine_backends.py``).
+The two CPU backends agree bit for bit on every completed run (``tests/engine/test_engine_backends.py``).
 A run that diverges carries the same :class:`~twin.engine.batch.Failure` (time and
 cause) in both; the batched backend keeps the rows before it, the scalar one
 holds ``nan`` in every row (the scalar loop raises, its rows are not returned).
@@ -22,6 +26,7 @@ this module; the studies call :func:`run_batch` and never import a backend.
 
 from __future__ import annotations
 
+import importlib.util
 from collections.abc import Sequence
 from dataclasses import replace
 from typing import Protocol
@@ -63,6 +68,33 @@ def backend_names() -> tuple[str, ...]:
     return tuple(_BACKENDS)
 
 
+#: What the ``warp`` backend needs where it is not installed.
+WARP_INSTALL = 'MuJoCo Warp: pip install -e ".[gpu]" provides it'
+#: Backends known but not installed here: name -> what provides them.
+_MISSING: dict[str, str] = {}
+
+
+def check_backend(backend: object, parameter: str = "backend") -> str:
+    """``backend`` if it is a registered backend; else :class:`ParameterError` naming ``parameter``, the value,
+    the backends there are and, for a known one that is not installed, what installs it."""
+    if isinstance(backend, str) and backend in _BACKENDS:
+        return backend
+    if isinstance(backend, str) and backend in _MISSING:
+        raise ParameterError(parameter, backend, f"an installed backend ({', '.join(_BACKENDS)}): "
+                                                 f"{backend} needs {_MISSING[backend]}")
+    missing = "".join(f"; {name} needs {what}" for name, what in _MISSING.items())
+    raise ParameterError(parameter, backend, "one of " + ", ".join(_BACKENDS) + missing)
+
+
+def backend_device(backend: str) -> str:
+    """Where ``backend`` steps, in words (``CPU``; the Warp backend's device: ``cuda:0 (NVIDIA H100 ...)``)."""
+    if check_backend(backend) == "warp":
+        from twin.engine.warp_backend import device_name
+
+        return device_name()
+    return "CPU"
+
+
 def run_batch(*, scenario: Scenario, sims: Sequence[SimSpec], effects: Effects | Sequence[Effects] | None = None,
               backend: str = DEFAULT_BACKEND, nthread: int = 1) -> list[BatchRun]:
     """Every simulation of ``sims`` in closed loop on the twin, by ``backend``.
@@ -70,9 +102,7 @@ def run_batch(*, scenario: Scenario, sims: Sequence[SimSpec], effects: Effects |
     ``scenario``, ``sims``, ``effects`` and ``nthread`` are those of
     :func:`twin.engine.batch.run_twin_batch`.
     """
-    if backend not in _BACKENDS:
-        raise ParameterError("backend", backend, "one of " + ", ".join(_BACKENDS))
-    return _BACKENDS[backend](scenario=scenario, sims=sims, effects=effects, nthread=nthread)
+    return _BACKENDS[check_backend(backend)](scenario=scenario, sims=sims, effects=effects, nthread=nthread)
 
 
 def completed_run(trajectory: Trajectory, label: str) -> BatchRun:
@@ -105,5 +135,16 @@ def _mujoco_batch(*, scenario: Scenario, sims: Sequence[SimSpec], effects: Effec
     return run_twin_batch(scenario=scenario, sims=sims, effects=effects, nthread=nthread)
 
 
+def _warp(*, scenario: Scenario, sims: Sequence[SimSpec], effects: Effects | Sequence[Effects] | None,
+          nthread: int) -> list[BatchRun]:
+    from twin.engine.warp_backend import run_warp_batch  # Warp and MuJoCo Warp: 3 s to import, when used
+
+    return run_warp_batch(scenario=scenario, sims=sims, effects=effects, nthread=nthread)
+
+
 register_backend(DEFAULT_BACKEND, _mujoco_batch)
 register_backend("scalar", _scalar)
+if importlib.util.find_spec("mujoco_warp") is not None:
+    register_backend("warp", _warp)
+else:
+    _MISSING["warp"] = WARP_INSTALL

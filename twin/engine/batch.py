@@ -133,6 +133,21 @@ def _loop_key(loop: LoopSettings) -> tuple:
     return (loop.sample_time, loop.substeps, loop.samples, loop.encoder_resolution, loop.bristle_friction)
 
 
+def shared_loop(scenario: Scenario, per_sim: Sequence[Effects]) -> tuple[dict[Effects, LoopSettings], LoopSettings]:
+    """The loop settings of each set of effects in ``per_sim``, and the one loop they all share.
+
+    Raises
+    ------
+    ParameterError
+        Effects that do not share the loop (sampling, encoder quantization).
+    """
+    loops = {e: LoopSettings.from_scenario(scenario, e) for e in dict.fromkeys(per_sim)}
+    if len({_loop_key(loop) for loop in loops.values()}) != 1:
+        raise ParameterError("effects", sorted({str(_loop_key(loop)) for loop in loops.values()}),
+                             "effects that share the loop (sampling, encoder quantization) in one batch")
+    return loops, next(iter(loops.values()))
+
+
 @dataclass(eq=False)
 class _Group:
     """The simulations of one model structure (one set of effects): one :class:`mujoco.batch.Batch`."""
@@ -193,11 +208,7 @@ def run_twin_batch(*, scenario: Scenario, sims: Sequence[SimSpec],
     """
     sims = list(sims)
     per_sim = effects_per_sim(scenario, sims, effects)
-    loops = {e: LoopSettings.from_scenario(scenario, e) for e in dict.fromkeys(per_sim)}
-    if len({_loop_key(loop) for loop in loops.values()}) != 1:
-        raise ParameterError("effects", sorted({str(_loop_key(loop)) for loop in loops.values()}),
-                             "effects that share the loop (sampling, encoder quantization) in one batch")
-    loop = next(iter(loops.values()))
+    loops, loop = shared_loop(scenario, per_sim)
     h = scenario.physics_timestep
     M = len(sims)
     groups: list[_Group] = []

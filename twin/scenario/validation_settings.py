@@ -25,6 +25,7 @@ module), saved with every scenario and read back from TOML::
     physics_timestep = 0.0002
     physics_integrator = "implicitfast"
     sampling = "random"
+    backend = "mujoco-batch"
 
     [validation.statistics]
     confidence = 0.95
@@ -69,6 +70,11 @@ Why the defaults are what they are:
 ``sampling = "random"``
     Each sample from its own random stream; ``"sobol"`` draws the samples'
     uniforms from one scrambled Sobol' sequence instead (:mod:`twin.validation.sampling`).
+``backend = "mujoco-batch"``
+    The engine backend that steps the Monte Carlo's runs (``belt-twin validate
+    --backend``): ``mujoco-batch``, MuJoCo in C on the CPU; ``warp``, MuJoCo
+    Warp on a GPU (the ``gpu`` extra; docs/validation.md). The name is checked
+    against the engine's registry when the validation starts.
 ``confidence = 0.95``, ``quantiles = [0.5, 0.95, 0.99]``
     The Monte Carlo's statistics (:mod:`twin.validation.statistics`): the
     exceedance probability's interval and the quantiles' intervals at 95 %, the
@@ -228,6 +234,7 @@ class MonteCarloSettings:
     physics_timestep: float = 2e-4  # s, the Monte Carlo's MuJoCo step (belt-twin convergence)
     physics_integrator: Integrator = Integrator.IMPLICITFAST  # MuJoCo's integrator of the Monte Carlo runs
     sampling: Sampling = Sampling.RANDOM  # how the samples' uniforms are drawn: random streams or Sobol' points
+    backend: str = "mujoco-batch"  # the engine backend stepping the runs (twin.engine.backends: checked there)
 
     def __post_init__(self):
         _require_count("samples", self.samples, 0)
@@ -249,6 +256,8 @@ class MonteCarloSettings:
         require_positive("physics_timestep", self.physics_timestep)
         object.__setattr__(self, "physics_integrator", integrator(self.physics_integrator, "physics_integrator"))
         object.__setattr__(self, "sampling", sampling(self.sampling))
+        if not isinstance(self.backend, str) or not self.backend:
+            raise ParameterError("backend", self.backend, "the name of an engine backend, such as mujoco-batch")
 
 
 @dataclass(frozen=True)

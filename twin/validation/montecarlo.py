@@ -3,7 +3,8 @@
 For each sample (:mod:`twin.validation.sampling`) and controller:
 
 - the twin with the scenario's effects, in closed loop
-  (:func:`~twin.engine.batch.run_twin_batch`) at the Monte Carlo's physics
+  (:func:`~twin.engine.backends.run_batch` on the backend of
+  ``[validation.monte_carlo] backend``) at the Monte Carlo's physics
   step and integrator (``[validation.monte_carlo]``, chosen by
   ``belt-twin convergence``; :meth:`Scenario.monte_carlo_scenario
   <twin.scenario.Scenario.monte_carlo_scenario>`), judged ok / not settled /
@@ -84,7 +85,7 @@ def run_chunk(task: ChunkTask) -> dict[str, dict]:
     sc = task.scenario.monte_carlo_scenario()  # the Monte Carlo's own physics step and integrator
     r = sc.reference
     samples, sims = chunk_sims(sc, task.designs, task.indices)
-    twins = run_batch(scenario=sc, sims=sims)
+    twins = run_batch(scenario=sc, sims=sims, backend=sc.validation.monte_carlo.backend)
     predictions = predict_batch(scenario=sc, sims=sims, K_L_scale=sc.validation.reduced_K_L_scale,
                                 effects=sc.effects)
     out: dict[str, dict] = {}

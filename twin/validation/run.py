@@ -20,7 +20,8 @@ The run folder (built atomically, :func:`twin.runs.folder.atomic_run_folder`)::
 (:mod:`twin.validation.thresholds`), ``consistency``
 (:mod:`twin.validation.consistency`), ``budget``
 (:func:`twin.validation.budget.assemble`) and ``monte_carlo`` (``samples``,
-``seed``, ``summary`` of :func:`twin.validation.montecarlo.summarize` and
+``seed``, ``sampling``, ``backend`` (the engine backend that stepped it),
+``summary`` of :func:`twin.validation.montecarlo.summarize` and
 ``records``, one per sample) and ``statistics``
 (:func:`twin.validation.mismatch_statistics.mismatch_statistics`: per design
 the exceedance probability of the mismatch threshold with its interval, the
@@ -63,6 +64,7 @@ from twin.runs.trajectory import Trajectory
 from twin.scenario import Scenario
 from twin.validation import budget as budget_mod
 from twin.validation import tasks as work
+from twin.engine.backends import DEFAULT_BACKEND, backend_device, check_backend
 from twin.engine.batch import SimSpec
 from twin.engine.checkpoint import Checkpoint, fingerprint
 from twin.validation.consistency import ConsistencyResult, PairResidual, linearization_residual
@@ -96,9 +98,9 @@ class ValidationResult:
 
 
 def with_overrides(scenario: Scenario, *, samples: int | None = None, seed: int | None = None,
-                   until_decided: bool = False) -> Scenario:
-    """``scenario`` with the command line's ``--samples``, ``--seed`` and ``--until-decided`` written into its
-    validation section.
+                   until_decided: bool = False, backend: str | None = None) -> Scenario:
+    """``scenario`` with the command line's ``--samples``, ``--seed``, ``--until-decided`` and ``--backend``
+    written into its validation section.
 
     ``--samples N`` is a fixed sample of ``N``: it turns the question's stopping
     rule off (``[validation.question] stop_when_decided``); ``--until-decided``
@@ -110,7 +112,8 @@ def with_overrides(scenario: Scenario, *, samples: int | None = None, seed: int 
                                                    "that stops when decided: [validation.question] max_samples)")
     mc = scenario.validation.monte_carlo
     try:
-        mc = replace(mc, **{k: v for k, v in (("samples", samples), ("seed", seed)) if v is not None})
+        mc = replace(mc, **{k: v for k, v in (("samples", samples), ("seed", seed), ("backend", backend))
+                            if v is not None})
     except ParameterError as err:
         raise ParameterError(f"--{err.name}", err.value, err.expected) from None
     question = scenario.validation.question
@@ -120,7 +123,9 @@ def with_overrides(scenario: Scenario, *, samples: int | None = None, seed: int 
 
 
 def check_scenario(scenario: Scenario) -> None:
-    """Refuse what the validation cannot compare: a duration that is not a whole number of periods."""
+    """Refuse what the validation cannot compare or run: a duration that is not a whole number of periods,
+    a Monte Carlo backend that is not installed (:func:`twin.engine.backends.check_backend`)."""
+    check_backend(scenario.validation.monte_carlo.backend, "validation.monte_carlo.backend")
     n = round(scenario.duration / scenario.control_period)
     if not math.isclose(n * scenario.control_period, scenario.duration, rel_tol=1e-9, abs_tol=0.0):
         raise ParameterError("duration", scenario.duration,
@@ -262,6 +267,8 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
         references = budget_mod.reference_tasks(scenario, designs, budget_mod.needed_references(budget_mod.CONFIGS))
         progress.total = (2 * n_pairs + len(references) + len(budget_mod.TASK_GROUPS)
                           + planned_chunks(scenario, designs))
+        if mc.backend != DEFAULT_BACKEND:
+            progress.note(f"Monte Carlo on the {mc.backend} backend: {backend_device(mc.backend)}")
         with open_executor(executor, workers=workers, scheduler=scheduler, preload=work.PRELOAD) as ex:
             consistency = _consistency(scenario, designs, ex, checkpoint=checkpoint, stored=stored,
                                        progress=progress, counts=counts)
@@ -279,8 +286,8 @@ def validate(scenario: Scenario, out: str | Path, *, executor: ExecutorKind | st
                 verdicts += failure_verdicts(summary, names, th)
                 if question_doc is not None:
                     verdicts += question_verdicts(question_doc, names)
-                mc_doc = {"samples": len(records), "seed": mc.seed, "sampling": mc.sampling.value, "summary": summary,
-                          "records": records}
+                mc_doc = {"samples": len(records), "seed": mc.seed, "sampling": mc.sampling.value,
+                          "backend": mc.backend, "summary": summary, "records": records}
                 if records:
                     statistics = mismatch_statistics(records, names, threshold=th.mismatch_max_rad,
                                                      settings=scenario.validation.statistics,
