@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
 
@@ -95,6 +96,18 @@ def test_every_figure_is_a_finite_positive_number(quick):
     _positive(data, ("total_s",), "report")
     assert data["machine"]["cores"] == cores()
     assert data["machine"]["mujoco"] and data["machine"]["python"]
+    # when and at which commit: what the README's times say of themselves (twin.bench.readme)
+    import datetime
+
+    assert datetime.datetime.fromisoformat(data["machine"]["date_utc"]).utcoffset() == datetime.timedelta(0)
+    assert data["machine"]["commit"] is None or re.fullmatch(r"[0-9a-f]{7,40}\+?", data["machine"]["commit"])
+    # the short commands: model timed whole (exit 0), the others not run on the quick sizes, never a time
+    commands = data["commands"]
+    assert list(commands) == ["model", "excite", "convergence --quick"]
+    assert commands["model"]["code"] == 0 and commands["model"]["seconds"] > 0
+    assert all(commands[c]["code"] is None and commands[c]["seconds"] is None for c in ("excite",
+                                                                                        "convergence --quick"))
+    assert 0 < data["reproduce"]["review_check_s"]  # `review --check` of the folder reproduce wrote: it matched
 
 
 def test_the_figures_count_what_the_quick_sizes_ask(quick):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 import re
@@ -19,13 +20,12 @@ from twin.plant.builder import backlash_penetration_bound
 from twin.runs.folder import CONTROLLER_KEYS, VERTEX_KEYS, check_run_folder, read_metrics
 from twin.runs.trajectory import TRAJECTORY_COLUMNS, read_trajectory
 from twin.scenario import Scenario, load_scenario, save_scenario
+from controllers.spec import DesignSpec, LoopCertificateSpec
 from twin.scenario.comparison_settings import ComparisonSettings
 
 # its module-scoped fixtures are built once: the whole file runs on one xdist worker (pyproject.toml)
 pytestmark = pytest.mark.xdist_group("reproduce")
 
-# The paper's scenario as embedded (5 s: hinf, the slowest, settles in ~3.7 s).
-DURATION = Scenario().duration
 FIGURES = tuple(f.filename for f in PAPER_FIGURES) + (CASES_FIGURE, MISMATCH_FIGURE)
 
 
@@ -39,26 +39,49 @@ def home(tmp_path_factory):
 
 #: The ``run_dir`` fixture's progress lines.
 PROGRESS = io.StringIO()
-SMALL = Scenario(duration=DURATION, comparison=ComparisonSettings(front_points=2, synthesis="lmi", baselines=False))
+#: The paper's scenario as ``reproduce`` runs it by default (the refined family matched, the LMI family beside
+#: it), but its fronts at two points and without the PID baseline: neither enters the headline verdicts
+#: (the claims are judged on the paper's three matched designs; a design's matching does not depend on the
+#: fronts or on the other designs), so the README's list must be this run's to the last digit. The fronts'
+#: and the baseline's own tests are tests/paper/test_comparison.py's.
+PAPER = Scenario(comparison=ComparisonSettings(front_points=2, baselines=False))
 
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory, home):
     out = tmp_path_factory.mktemp("runs") / "paper"
-    # the fair comparison's fronts at two points, the LMI family (the refined family's matching, fronts and
-    # certificates have their own tests: tests/paper/test_comparison.py): this file tests reproduce's
-    # contract, which is the same for both families, at half the refined family's cost (this fixture and
-    # the determinism re-run were 48 s and 45 s of the suite with it); the paper's designs alone
-    # (``baselines = false``: the PID baseline's matching and front are tests/paper/test_comparison.py's)
-    result = reproduce(SMALL, out, progress=Progress(0, stream=PROGRESS))
+    result = reproduce(PAPER, out, progress=Progress(0, stream=PROGRESS))
     assert result.path == out.resolve() or result.path == out
     return out, result
+
+
+def test_the_scenario_is_the_default_but_for_the_fronts_and_the_baseline():
+    default = Scenario()
+    assert dataclasses.replace(PAPER, comparison=default.comparison) == default
+    assert dataclasses.replace(PAPER.comparison, front_points=default.comparison.front_points,
+                               baselines=default.comparison.baselines) == default.comparison
+
+
+def test_the_readmes_headline_verdicts_are_a_fresh_runs(run_dir):
+    """Every number the README quotes about the paper's claims is this run's: ``python -m
+    twin.paper.headline RUN README.md`` after a ``reproduce`` is what makes this pass again."""
+    from pathlib import Path
+
+    from twin.paper import headline
+
+    run_dir, result = run_dir
+    report = headline.block_of((run_dir / "report.md").read_text(), "report.md")
+    lmi = json.loads((run_dir / "comparison.json").read_text())["lmi_family"]["claim_1"]
+    assert report == headline.headline_markdown(result.verdicts, lmi)
+    assert report.count("\n") == 3  # the three claims
+    readme = Path(__file__).resolve().parents[2] / "README.md"
+    assert headline.block_of(readme.read_text(), "README.md") == report
 
 
 def test_the_progress_counts_to_the_steps_it_announces_and_names_them(run_dir):
     _, result = run_dir
     lines = PROGRESS.getvalue().splitlines()
-    n_comparison, n_designs = comparison_steps(SMALL), len(paper_names())
+    n_comparison, n_designs = comparison_steps(PAPER), len(paper_names())
     total = n_comparison + n_designs + result.runs
     assert result.runs == n_designs * 4 * 2  # the summary's "24 runs": designs x cases x plants
     assert lines[0] == (f"reproduce: {total} steps: the fair comparison's {n_comparison} (matching, twin runs, "
@@ -164,12 +187,21 @@ def test_compares_backlash_iae_cell_carries_its_own_sign(run_dir):
     assert rows["hinf"][7] == "-0.1 %" and rows["robust_lq"][7] == "+2.0 %"
 
 
-def test_rerunning_the_saved_scenario_gives_identical_metrics(run_dir, tmp_path, home):
-    run_dir, _ = run_dir
-    scenario = load_scenario(run_dir / "scenario.toml")
-    again = reproduce(scenario, tmp_path / "again").path
-    assert (again / "metrics.json").read_bytes() == (run_dir / "metrics.json").read_bytes()
-    assert read_metrics(again / "metrics.json") == read_metrics(run_dir / "metrics.json")
+#: Short runs and the smallest grids: the determinism of the whole pipeline, at a tenth of the paper run's cost.
+TINY = dataclasses.replace(
+    Scenario(name="tiny"), duration=0.6,
+    design=dataclasses.replace(DesignSpec(), grid_points=1, loop=LoopCertificateSpec(grid_points=2)),
+    comparison=ComparisonSettings(synthesis="lmi", baselines=False, front_points=2, front_span=(0.5, 2.0),
+                                  tuning_horizon=0.4, tolerance=0.02, twin_tolerance=0.025))
+
+
+def test_rerunning_the_saved_scenario_gives_identical_files(tmp_path, home):
+    first = reproduce(TINY, tmp_path / "first", progress=Progress(0, enabled=False)).path
+    scenario = load_scenario(first / "scenario.toml")
+    again = reproduce(scenario, tmp_path / "again", progress=Progress(0, enabled=False)).path
+    for name in ("metrics.json", "comparison.json", "controllers.json", "mismatch.json"):
+        assert (again / name).read_bytes() == (first / name).read_bytes(), name
+    assert read_metrics(again / "metrics.json") == read_metrics(first / "metrics.json")
 
 
 def test_every_controller_settles_at_the_papers_case_on_both_plants(run_dir):

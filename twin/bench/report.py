@@ -11,6 +11,7 @@ from pathlib import Path
 import mujoco
 
 from twin.bench.calibration import CalibrationBench
+from twin.bench.commands import CommandTime
 from twin.bench.closed_loop import ClosedLoopBench
 from twin.bench.monte_carlo import MonteCarloBench
 from twin.bench.render import RenderBench
@@ -32,6 +33,8 @@ class Machine:
     numpy: str
     load_before: float | None  # 1-minute load average when the bench started (None where unknown)
     load_after: float | None
+    date_utc: str | None = None  # when the bench started, ISO 8601
+    commit: str | None = None  # the checkout's commit (git), "+" when it had uncommitted changes; None: not a checkout
 
 
 def cpu_model() -> str:
@@ -42,6 +45,23 @@ def cpu_model() -> str:
     except OSError:
         pass
     return platform.processor() or platform.machine()
+
+
+def checkout_commit() -> str | None:
+    """The short commit of the checkout this package runs from, ``+`` if it has changes; ``None`` outside git."""
+    import subprocess
+
+    root = Path(__file__).resolve().parents[2]
+    if not (root / ".git").exists():
+        return None
+    try:
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "--short=10", "HEAD"], capture_output=True,
+                              text=True, timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=10, check=True).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head + ("+" if dirty else "")
 
 
 def load_average() -> float | None:
@@ -79,12 +99,14 @@ class BenchReport:
     targets: tuple[TargetCheck, ...]
     total_s: float
     warp: WarpBench | None = None  # the Warp backend, timed on a CUDA device only
+    commands: tuple[CommandTime, ...] = ()
 
     def to_dict(self) -> dict:
         """JSON-ready: nested dicts and lists; ``synthesis`` keyed by controller."""
         data = dataclasses.asdict(self)
         data["synthesis"] = {s.controller: dataclasses.asdict(s) for s in self.synthesis}
         data["targets"] = {t.name: dataclasses.asdict(t) for t in self.targets}
+        data["commands"] = {c.command: dataclasses.asdict(c) for c in self.commands}
         return data
 
 
@@ -161,14 +183,21 @@ def bench_table(report: BenchReport) -> str:
          f"worst error {cb.worst_error_pct:.2g} %, truth in {cb.truth_in_interval}/{cb.parameters} intervals"),
         ("  one rollout of the log", f"{cb.rollout_s:.3f} s (fit / rollouts {cb.fit_over_rollouts:.2f} x)",
          f"residual {cb.residual_counts:.3f} counts"),
+        ("belt-twin review FOLDER --check (the reproduce folder)",
+         "failed" if rp.review_check_s is None else f"{rp.review_check_s:.2f} s", ""),
     ]
+    for c in report.commands:
+        rows.append((f"belt-twin {c.command}", "not run (quick)" if c.code is None else
+                     (f"{c.seconds:.2f} s" if c.seconds is not None else f"exit {c.code}"), "whole command"))
     w0 = max(len(a) for a, _, _ in rows)
     w1 = max(len(b) for _, b, _ in rows)
     m = r.machine
     load = ("" if m.load_before is None or m.load_after is None
             else f", load average {m.load_before:.2f} -> {m.load_after:.2f}")
+    when = "" if m.date_utc is None else f", {m.date_utc}"
+    commit = "" if m.commit is None else f", commit {m.commit}"
     lines = [f"belt-twin bench{' --quick' if r.quick else ''}: scenario {r.scenario}, {m.cores} cores, "
-             f"{m.cpu}, Python {m.python}, MuJoCo {m.mujoco}{load}", ""]
+             f"{m.cpu}, Python {m.python}, MuJoCo {m.mujoco}{load}{when}{commit}", ""]
     lines += [f"{a:<{w0}}  {b:<{w1}}  {c}".rstrip() for a, b, c in rows]
     lines += ["", f"bench total {r.total_s:.1f} s"]
     return "\n".join(lines) + "\n"

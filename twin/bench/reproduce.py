@@ -21,6 +21,7 @@ class ReproduceBench:
     session_s: float  # write_session of the same run folder, timed on its own
     session_share: float  # session_s / reproduce_s
     session_bytes: int  # size of the recording
+    review_check_s: float | None = None  # ``belt-twin review FOLDER --check`` of the same folder (None: it failed)
 
 
 def bench_reproduce(scenario: Scenario, *, workers: int | None = None) -> ReproduceBench:
@@ -37,5 +38,9 @@ def bench_reproduce(scenario: Scenario, *, workers: int | None = None) -> Reprod
         rrd = Path(tmp) / "session.rrd"
         session_s, _ = timed(lambda: write_session(result.path, out=rrd, title=result.path.name))
         size = rrd.stat().st_size
+        from twin.bench.commands import time_command
+
+        review_s, _ = time_command(["review", str(result.path), "--check"])
     return ReproduceBench(seconds=scenario.duration, runs=result.runs, reproduce_s=seconds,
-                          comparison_s=result.comparison_seconds, session_s=session_s, session_share=session_s / seconds, session_bytes=size)
+                          comparison_s=result.comparison_seconds, session_s=session_s,
+                          session_share=session_s / seconds, session_bytes=size, review_check_s=review_s)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import datetime
 import platform
 import sys
 import time
@@ -15,7 +16,8 @@ from twin.bench.calibration import bench_calibration
 from twin.bench.closed_loop import ClosedLoopBench, bench_closed_loop
 from twin.bench.monte_carlo import MonteCarloBench, bench_monte_carlo
 from twin.bench.render import bench_render
-from twin.bench.report import BenchReport, Machine, TargetCheck, cpu_model, load_average
+from twin.bench.commands import bench_commands
+from twin.bench.report import BenchReport, Machine, TargetCheck, checkout_commit, cpu_model, load_average
 from twin.bench.reproduce import ReproduceBench, bench_reproduce
 from twin.bench.synthesis import bench_synthesis
 from twin.bench.timing import BenchSizes, TARGET_SAMPLES, shorter_scenario
@@ -64,8 +66,10 @@ def run_bench(scenario: Scenario | None = None, *, quick: bool = False, workers:
         raise ParameterError("scenario", type(scenario).__name__, "a Scenario")
     sizes = (BenchSizes.quick if quick else BenchSizes.full)(scenario, workers=workers)
     progress = progress or Progress(0, enabled=False)
-    progress.total = 7
+    progress.total = 8
     start, load_before = time.perf_counter(), load_average()
+    date_utc = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    commit = checkout_commit()  # the code measured: the checkout as it was when the bench started
 
     synthesis, designs = bench_synthesis(scenario, repeats=sizes.synthesis_repeats)
     progress.step("synthesis: " + ", ".join(f"{s.controller} {s.repeated_s:.3f} s" for s in synthesis))
@@ -94,12 +98,17 @@ def run_bench(scenario: Scenario | None = None, *, quick: bool = False, workers:
     calibration = bench_calibration(scenario, log_s=sizes.calibration_log, names=sizes.calibration_parameters)
     progress.step(f"calibration: {calibration.fit_s:.1f} s")
 
+    commands = bench_commands(scenario, quick=quick)
+    progress.step("commands: " + ", ".join(f"{c.command} " + ("not run" if c.code is None else
+                                                              f"{c.seconds:.2f} s" if c.seconds is not None
+                                                              else f"exit {c.code}") for c in commands))
     machine = Machine(cores=cores(), cpu=cpu_model(), platform=platform.platform(),
                       python=sys.version.split()[0], mujoco=mujoco.__version__, numpy=np.__version__,
-                      load_before=load_before, load_after=load_average())
+                      load_before=load_before, load_after=load_average(), date_utc=date_utc,
+                      commit=commit)
     targets = check_targets(quick=quick, synthesis=synthesis, closed_loop=closed_loop,
                             monte_carlo=monte_carlo, reproduce=reproduce, warp=warp)
     return BenchReport(quick=quick, scenario=scenario.name, sizes=sizes, machine=machine,
                        synthesis=synthesis, closed_loop=closed_loop, monte_carlo=monte_carlo,
                        reproduce=reproduce, render=render, calibration=calibration, targets=targets,
-                       total_s=time.perf_counter() - start, warp=warp)
+                       total_s=time.perf_counter() - start, warp=warp, commands=commands)

@@ -47,6 +47,14 @@ def run(args) -> int:
     report = run_bench(scenario, quick=args.quick, workers=args.workers,
                        progress=Progress(0, enabled=not args.quiet))
     print(bench_table(report), end="")
+    recorded = Path(__file__).resolve().parents[2] / "docs" / "bench.json"
+    if not args.quick and recorded.is_file():  # a checkout: how far the README's times are from these
+        from twin.bench.readme import against_recorded
+
+        try:
+            print("\n".join(["", *against_recorded(report.to_dict(), json.loads(recorded.read_text()))]))
+        except (ValueError, KeyError):
+            print(f"\n{recorded}: not a bench's JSON (not compared)")
     if out is not None:
         text = json.dumps(report.to_dict(), indent=1, allow_nan=False) + "\n"
         write_bytes_atomic(text.encode(), out)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from typing import Callable, Iterable, Mapping
 
+from twin.paper import headline
 from twin.paper.claims import Verdict
 from twin.presentation.tables import markdown_table
 from twin.design.design_set import CERTIFIED_WORDS, CHECK_WORDS, OUTCOME, STORED, DesignSet
@@ -96,11 +97,13 @@ def reproduce_report(*, scenario: Scenario, controllers: Mapping[str, dict],
                      metrics: Mapping[RunKey, StepMetrics], mismatches: Mapping[tuple[str, str], LoadAngleMismatch],
                      verdicts: Iterable[Verdict], figures: Mapping[str, str], videos: Iterable[str] = (),
                      cases: Iterable[str], design_set: DesignSet, designs: Iterable[str] = (),
-                     fair: Iterable[str] = ()) -> str:
+                     fair: Iterable[str] = (), lmi_claim_1: Mapping | None = None) -> str:
     """The whole ``report.md`` (figures referenced by their run-folder paths); ``design_set`` the
     designs that ran, ``designs`` its section (:meth:`twin.design.design_set.DesignSet.report_section`
-    and notes), before the claims."""
+    and notes), before the claims. It opens with the headline verdicts (:mod:`twin.paper.headline`,
+    ``lmi_claim_1`` the LMI family's first claim), the list the README quotes."""
     cases = tuple(cases)
+    verdicts = tuple(verdicts)
     sc = scenario
     lines = [
         f"# belt-twin reproduce: scenario `{sc.name}`",
@@ -111,6 +114,14 @@ def reproduce_report(*, scenario: Scenario, controllers: Mapping[str, dict],
         f"{sc.duration:g} s, controller sampled every {sc.control_period * 1e3:g} ms "
         f"(physics step {sc.physics_timestep * 1e3:g} ms). Twin effects on: {effects_label(sc.effects)}. "
         f"Reduced model: dead zone {'on' if sc.reduced.dead_zone else 'off'}, LuGre {sc.reduced.lugre.value}.",
+        "",
+        "## Headline verdicts",
+        "",
+        headline.BEGIN,
+        "",
+        headline.headline_markdown(verdicts, lmi_claim_1).rstrip("\n"),
+        "",
+        headline.END,
         "",
         *designs,
         "## The paper's claims, measured",

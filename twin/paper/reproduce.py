@@ -190,7 +190,8 @@ def reproduce(scenario: Scenario, out: str | Path, *, video: bool = False,
 
         run.write_text(REPORT_FILE, reproduce_report(
             scenario=scenario, controllers=controllers, metrics=metrics, mismatches=mismatches, verdicts=verdicts,
-            figures=figures, videos=videos, cases=cases, design_set=design_set, designs=designs_text, fair=fair))
+            figures=figures, videos=videos, cases=cases, design_set=design_set, designs=designs_text, fair=fair,
+            lmi_claim_1=(doc.get("lmi_family") or {}).get("claim_1") if matched else None))
         write_session(run.partial, title=run.final.name)
         final = run.final
     return ReproduceResult(path=final, runs=n_runs, seconds=progress.elapsed, paper_case=paper,

@@ -1,0 +1,61 @@
+"""The headline verdicts: rendered from the verdicts, carried from a report into the README and nowhere else.
+
+That the README's list is a fresh run's is tests/paper/test_reproduce.py's (it has the run).
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from twin.paper import headline
+from twin.paper.claims import Verdict
+
+
+def _verdict(claim, plant, holds, measured):
+    return Verdict(claim, "hinf", plant, "vertex1", "a definition", holds, measured, "evidence")
+
+
+VERDICTS = (_verdict("claim one", "twin", False, "IAE 0.367 vs robust_lq 0.292 rad s"),
+            _verdict("claim two", "twin", True, "RMS 5e-3 rad"),
+            _verdict("claim one", "reduced", False, "IAE 0.366 vs robust_lq 0.291 rad s"),
+            _verdict("claim two", "reduced", None, "not run: the backlash changes no run"))
+
+
+def test_one_item_per_claim_with_each_plants_outcome_and_numbers():
+    text = headline.headline_markdown(VERDICTS, {"holds": True, "measured": "IAE 0.3 vs robust_lq 0.31 rad s"})
+    items = text.splitlines()
+    assert len(items) == 2 and all(i.startswith("- *claim ") and i.endswith(".") for i in items)
+    assert ("**does not hold** on the twin (IAE 0.367 vs robust_lq 0.292 rad s); **does not hold** on the reduced "
+            "model (IAE 0.366 vs robust_lq 0.291 rad s); the paper's LMI family, matched beside it: **holds** "
+            "(IAE 0.3 vs robust_lq 0.31 rad s).") in items[0]
+    # a claim the runs cannot test is "not run", never "holds"
+    assert "**holds** on the twin (RMS 5e-3 rad); **not run** on the reduced model" in items[1]
+    assert "LMI family" not in headline.headline_markdown(VERDICTS, None)
+
+
+def test_the_block_is_carried_from_a_report_into_the_readme_and_nothing_else_changes(tmp_path):
+    block = headline.headline_markdown(VERDICTS)
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "report.md").write_text(f"# report\n\n{headline.BEGIN}\n\n{block}\n{headline.END}\n\nmore\n")
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# x\n\nbefore\n\n{headline.BEGIN}\n\n- *old* 0.1 rad\n\n{headline.END}\n\nafter\n")
+    assert headline.main([str(run), str(readme)]) == 0
+    text = readme.read_text()
+    assert headline.block_of(text) == block
+    assert text.startswith("# x\n\nbefore\n\n") and text.endswith(f"{headline.END}\n\nafter\n")
+    assert headline.update_readme(run, readme) is False  # already the run's: not written again
+
+
+@pytest.mark.parametrize("text", ["no markers", f"{headline.END}\n{headline.BEGIN}",
+                                  f"{headline.BEGIN}\n{headline.BEGIN}\n{headline.END}"])
+def test_a_readme_without_one_block_is_refused_in_one_line_and_left_alone(tmp_path, capsys, text):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "report.md").write_text(f"{headline.BEGIN}\n- *a*\n{headline.END}\n")
+    readme = tmp_path / "README.md"
+    readme.write_text(text)
+    assert headline.main([str(run), str(readme)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "expected one headline block" in err and str(readme) in err
+    assert readme.read_text() == text
