@@ -53,6 +53,17 @@ def test_seconds_are_written_as_a_person_writes_them(seconds, text):
     assert readme._s(seconds) == text
 
 
+def test_the_full_convergence_study_has_one_time_in_its_help_and_in_the_readme():
+    from twin.cli import build_parser
+    from twin.convergence.study import FULL_STUDY_TIME
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+    help_text = " ".join(sub.choices["convergence"].format_help().split())
+    assert FULL_STUDY_TIME in help_text and "15 min" not in help_text
+    assert FULL_STUDY_TIME in (ROOT / "README.md").read_text()
+
+
 def test_a_command_the_bench_did_not_time_is_said_so_never_given_a_time(bench):
     b = copy.deepcopy(bench)
     b["commands"]["excite"] = {"command": "excite", "seconds": None, "code": None}

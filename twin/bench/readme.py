@@ -17,13 +17,12 @@ import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+from twin.convergence.study import FULL_STUDY_TIME
 from twin.presentation.generated import Markers, update_main
 
 BEGIN = "<!-- commands table: generated from docs/bench.json (twin.bench.readme); do not edit -->"
 END = "<!-- end of the commands table -->"
 
-#: The full physics-step study, measured once (its cost is minutes: the bench times ``--quick``).
-FULL_CONVERGENCE = "about 40 min at a load of 10-19 (2026-12-15)"
 
 #: ``(command, what it does)``, in the order of ``belt-twin --help``.
 COMMANDS = (
@@ -89,7 +88,7 @@ def times(bench: Mapping) -> dict[str, str]:
         "excite": _command(bench, "excite"),
         "calibrate": f"{_s(cb['fit_s'])} for {cb['parameters']} parameters on a {cb['log_s']:g} s synthetic log",
         "bench": _s(bench["total_s"]),
-        "convergence": f"`--quick` {_command(bench, 'convergence --quick')}; the full study {FULL_CONVERGENCE}",
+        "convergence": f"`--quick` {_command(bench, 'convergence --quick')}; the full study {FULL_STUDY_TIME}",
     }
 
 

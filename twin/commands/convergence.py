@@ -5,7 +5,7 @@ metric changes, the quantized runs' sensitivity, the cost; the reference and
 its halving record; the step chosen per purpose), ``figures/convergence.png``
 (error against cost, one curve per integrator), ``scenario.toml`` and
 ``report.md``, atomically. The full study (every controller, four cases,
-eleven steps, an extrapolated RK4 reference from 2.5e-5 s) takes about 15 minutes on 2 cores;
+eleven steps, an extrapolated RK4 reference from 2.5e-5 s) took ``FULL_STUDY_TIME``;
 ``--controllers``, ``--cases`` and ``--reference-step`` make smaller ones, and
 ``--quick`` the smallest that still runs the whole ladder (:data:`QUICK`).
 Prints a summary (the reference, the ladder, the step chosen per purpose);
@@ -15,6 +15,7 @@ Prints a summary (the reference, the ladder, the step chosen per purpose);
 from __future__ import annotations
 
 from twin.commands import add_scenario_argument, scenario_from_args
+from twin.convergence.study import FULL_STUDY_TIME
 from twin.errors import ParameterError
 
 
@@ -31,7 +32,7 @@ QUICK_HELP = ("a study in under a minute on 2 cores: every step of the ladder, b
 
 def register(sub) -> None:
     p = sub.add_parser("convergence", help="physics-step study: integrators x steps against a fine reference",
-                       description=__doc__)
+                       description=__doc__.replace("``FULL_STUDY_TIME``", FULL_STUDY_TIME))
     add_scenario_argument(p)
     p.add_argument("--out", metavar="DIR", default="runs/convergence", help="run folder (default: runs/convergence)")
     p.add_argument("--controllers", metavar="NAMES", default=None,

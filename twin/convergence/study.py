@@ -15,6 +15,9 @@ from twin.scenario.integration import Integrator
 
 #: The Monte Carlo's step error budget: this fraction of the mismatch threshold.
 MC_ERROR_FRACTION = 0.01
+#: The full study's one measured time (minutes of work: `belt-twin bench` times ``--quick``, not this);
+#: ``convergence --help`` and the README quote it from here.
+FULL_STUDY_TIME = "about 40 min at a load of 10-19 (2026-12-15)"
 
 
 def verdict_flips(scenario: Scenario, designs: Mapping, integ: Integrator, step: float, samples: int) -> dict:
