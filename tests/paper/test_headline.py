@@ -37,7 +37,8 @@ def test_the_block_is_carried_from_a_report_into_the_readme_and_nothing_else_cha
     block = headline.headline_markdown(VERDICTS)
     run = tmp_path / "run"
     run.mkdir()
-    (run / "report.md").write_text(f"# report\n\n{headline.BEGIN}\n\n{block}\n{headline.END}\n\nmore\n")
+    (run / "report.md").write_text(f"# report\n\n{headline.BEGIN}\n\n{block}\n{headline.END}\n\n"
+                                   f"{headline.METRICS_BEGIN}\n| a |\n{headline.METRICS_END}\nmore\n")
     readme = tmp_path / "README.md"
     readme.write_text(f"# x\n\nbefore\n\n{headline.BEGIN}\n\n- *old* 0.1 rad\n\n{headline.END}\n\nafter\n")
     assert headline.main([str(run), str(readme)]) == 0
@@ -52,10 +53,37 @@ def test_the_block_is_carried_from_a_report_into_the_readme_and_nothing_else_cha
 def test_a_readme_without_one_block_is_refused_in_one_line_and_left_alone(tmp_path, capsys, text):
     run = tmp_path / "run"
     run.mkdir()
-    (run / "report.md").write_text(f"{headline.BEGIN}\n- *a*\n{headline.END}\n")
+    (run / "report.md").write_text(f"{headline.BEGIN}\n- *a*\n{headline.END}\n"
+                                   f"{headline.METRICS_BEGIN}\n| a |\n{headline.METRICS_END}\n")
     readme = tmp_path / "README.md"
     readme.write_text(text)
     assert headline.main([str(run), str(readme)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "expected one headline block" in err and str(readme) in err
     assert readme.read_text() == text
+
+
+def test_every_file_is_checked_before_any_is_written(tmp_path, capsys):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "report.md").write_text(f"{headline.BEGIN}\n- *new*\n{headline.END}\n"
+                                   f"{headline.METRICS_BEGIN}\n| new |\n{headline.METRICS_END}\n")
+    good, bad = tmp_path / "README.md", tmp_path / "other.md"
+    good.write_text(f"{headline.BEGIN}\n- *old*\n{headline.END}\n")
+    bad.write_text("no block")
+    assert headline.main([str(run), str(good), str(bad)]) == 2
+    assert "- *old*" in good.read_text()  # the second file refused: the first not written either
+    assert headline.main([str(run), str(good)]) == 0
+    assert headline.block_of(good.read_text()) == "- *new*\n" and headline.METRICS_BEGIN not in good.read_text()
+
+
+def test_the_metrics_block_is_every_controller_on_both_plants_at_the_case():
+    from twin.runs.folder import RunKey
+    from twin.runs.metrics import METRIC_KEYS, StepMetrics
+
+    m = StepMetrics(**{k: float(i + 1) for i, k in enumerate(METRIC_KEYS)})
+    metrics = {RunKey("hinf", "twin", "vertex1"): m, RunKey("hinf", "reduced", "vertex1"): m,
+               RunKey("hinf", "twin", "vertex2"): m}
+    lines = headline.paper_case_metrics_markdown(metrics, "vertex1").splitlines()
+    assert len(lines) == 4 and lines[0].startswith("| controller | plant | " + " | ".join(METRIC_KEYS[:2]))
+    assert lines[2].startswith("| `hinf` | twin | 1 | 2 |") and lines[3].startswith("| `hinf` | reduced |")

@@ -62,9 +62,10 @@ def test_the_scenario_is_the_default_but_for_the_fronts_and_the_baseline():
                                baselines=default.comparison.baselines) == default.comparison
 
 
-def test_the_readmes_headline_verdicts_are_a_fresh_runs(run_dir):
-    """Every number the README quotes about the paper's claims is this run's: ``python -m
-    twin.paper.headline RUN README.md`` after a ``reproduce`` is what makes this pass again."""
+def test_the_readmes_and_the_docs_paper_numbers_are_a_fresh_runs(run_dir):
+    """Every number the README and docs/reproduce.md quote about the paper's claims and the paper's case is
+    this run's: ``python -m twin.paper.headline RUN README.md docs/reproduce.md`` after a ``reproduce`` is
+    what makes this pass again."""
     from pathlib import Path
 
     from twin.paper import headline
@@ -74,8 +75,15 @@ def test_the_readmes_headline_verdicts_are_a_fresh_runs(run_dir):
     lmi = json.loads((run_dir / "comparison.json").read_text())["lmi_family"]["claim_1"]
     assert report == headline.headline_markdown(result.verdicts, lmi)
     assert report.count("\n") == 3  # the three claims
-    readme = Path(__file__).resolve().parents[2] / "README.md"
-    assert headline.block_of(readme.read_text(), "README.md") == report
+    root = Path(__file__).resolve().parents[2]
+    assert headline.block_of((root / "README.md").read_text(), "README.md") == report
+    # docs/reproduce.md quotes the same list and the step metrics at the paper's case, both this run's
+    doc = (root / "docs" / "reproduce.md").read_text()
+    assert headline.block_of(doc, "docs/reproduce.md") == report
+    table = headline.METRICS_MARKERS.block_of((run_dir / "report.md").read_text(), "report.md")
+    assert table == headline.paper_case_metrics_markdown(result.metrics, result.paper_case)
+    assert headline.METRICS_MARKERS.block_of(doc, "docs/reproduce.md") == table
+    assert len(table.splitlines()) == 2 + 2 * 3  # header, rule, three designs on two plants
 
 
 def test_the_progress_counts_to_the_steps_it_announces_and_names_them(run_dir):

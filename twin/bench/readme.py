@@ -18,7 +18,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from twin.convergence.study import FULL_STUDY_TIME
-from twin.presentation.generated import Markers, update_main
+from twin.presentation.generated import Markers, update_main, write_blocks
 
 BEGIN = "<!-- commands table: generated from docs/bench.json (twin.bench.readme); do not edit -->"
 END = "<!-- end of the commands table -->"
@@ -149,12 +149,12 @@ def _bench_table(bench_json: Path) -> str:
 
 def update_readme(bench_json: Path, readme: Path) -> bool:
     """Write the table of ``bench_json`` into ``readme``; ``True`` when it changed."""
-    return MARKERS.write(readme, _bench_table(bench_json))
+    return write_blocks(readme, {MARKERS: _bench_table(bench_json)})
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    return update_main(argv, tool="twin.bench.readme", source="BENCH_JSON", markers=MARKERS,
-                       make_block=_bench_table, errors=(KeyError,))
+    return update_main(argv, tool="twin.bench.readme", source="BENCH_JSON",
+                       make_blocks=lambda path: {MARKERS: _bench_table(path)}, errors=(KeyError,))
 
 
 if __name__ == "__main__":

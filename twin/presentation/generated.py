@@ -10,7 +10,7 @@ block with what the code makes of a fresh or recorded run.
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,29 +35,51 @@ class Markers:
         head, rest = text.split(self.begin, 1)
         return head + self.begin + "\n\n" + block.strip("\n") + "\n\n" + self.end + rest.split(self.end, 1)[1]
 
-    def write(self, path: Path, block: str) -> bool:
-        """Put ``block`` into the file ``path``; ``True`` when the file changed (else it is not written)."""
-        old = Path(path).read_text(encoding="utf-8")
-        new = self.with_block(old, block, str(path))
-        if new != old:
-            Path(path).write_text(new, encoding="utf-8")
-        return new != old
+    def present(self, text: str) -> bool:
+        """Whether ``text`` holds either marker (a malformed pair is then refused by :meth:`with_block`)."""
+        return self.begin in text or self.end in text
 
 
-def update_main(argv: Sequence[str] | None, *, tool: str, source: str, markers: Markers,
-                make_block: Callable[[Path], str], errors: tuple[type[BaseException], ...] = ()) -> int:
-    """``python -m TOOL SOURCE README.md``: the block made from ``SOURCE`` written into the README.
+def with_blocks(text: str, blocks: Mapping[Markers, str], where: str = "text") -> str:
+    """``text`` with each block put where its markers are; ``ValueError`` when it holds none of them."""
+    present = [m for m in blocks if m.present(text)]
+    if not present:
+        raise ValueError(f"{where}: expected one " + " or ".join(f"{m.what} ({m.begin!r} ... {m.end!r})"
+                                                                  for m in blocks))
+    for m in present:
+        text = m.with_block(text, blocks[m], where)
+    return text
 
-    Exit 0 (one line: updated, or already so), 2 with one line naming the problem (nothing written).
+
+def write_blocks(path: Path, blocks: Mapping[Markers, str]) -> bool:
+    """:func:`with_blocks` on the file ``path``; ``True`` when it changed (else it is not written)."""
+    old = Path(path).read_text(encoding="utf-8")
+    new = with_blocks(old, blocks, str(path))
+    if new != old:
+        Path(path).write_text(new, encoding="utf-8")
+    return new != old
+
+
+def update_main(argv: Sequence[str] | None, *, tool: str, source: str,
+                make_blocks: Callable[[Path], Mapping[Markers, str]],
+                errors: tuple[type[BaseException], ...] = ()) -> int:
+    """``python -m TOOL SOURCE FILE...``: the blocks made from ``SOURCE`` written into each file.
+
+    Exit 0 (one line per file: updated, or already so), 2 with one line naming the problem
+    (no file written: every file is checked before the first is written).
     """
     args = list(sys.argv[1:] if argv is None else argv)
-    if len(args) != 2:
-        print(f"usage: python -m {tool} {source} README.md", file=sys.stderr)
+    if len(args) < 2:
+        print(f"usage: python -m {tool} {source} FILE...", file=sys.stderr)
         return 2
     try:
-        changed = markers.write(Path(args[1]), make_block(Path(args[0])))
+        blocks = make_blocks(Path(args[0]))
+        for target in args[1:]:  # every target checked first: nothing half-done
+            with_blocks(Path(target).read_text(encoding="utf-8"), blocks, target)
+        changed = {target: write_blocks(Path(target), blocks) for target in args[1:]}
     except (OSError, ValueError, *errors) as err:
         print(f"{tool}: error: {err}", file=sys.stderr)
         return 2
-    print(f"{args[1]}: {markers.what} {'updated' if changed else 'unchanged: already the source'}")
+    for target, did in changed.items():
+        print(f"{target}: generated blocks {'updated' if did else 'unchanged: already the source'}")
     return 0
