@@ -87,3 +87,16 @@ def test_the_metrics_block_is_every_controller_on_both_plants_at_the_case():
     lines = headline.paper_case_metrics_markdown(metrics, "vertex1").splitlines()
     assert len(lines) == 4 and lines[0].startswith("| controller | plant | " + " | ".join(METRIC_KEYS[:2]))
     assert lines[2].startswith("| `hinf` | twin | 1 | 2 |") and lines[3].startswith("| `hinf` | reduced |")
+
+
+def test_a_block_the_run_does_not_have_is_refused_never_left_as_if_renewed(tmp_path, capsys):
+    run = tmp_path / "run"
+    run.mkdir()  # a run without the LMI family: no families table in its report
+    (run / "report.md").write_text(f"{headline.BEGIN}\n- *new*\n{headline.END}\n")
+    doc = tmp_path / "comparison.md"
+    text = f"{headline.FAMILIES_MARKERS.begin}\n| old |\n{headline.FAMILIES_MARKERS.end}\n"
+    doc.write_text(text)
+    assert headline.main([str(run), str(doc)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "both families table, which the source does not" in err
+    assert doc.read_text() == text

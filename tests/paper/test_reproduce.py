@@ -64,7 +64,8 @@ def test_the_scenario_is_the_default_but_for_the_fronts_and_the_baseline():
 
 def test_the_readmes_and_the_docs_paper_numbers_are_a_fresh_runs(run_dir):
     """Every number the README and docs/reproduce.md quote about the paper's claims and the paper's case is
-    this run's: ``python -m twin.paper.headline RUN README.md docs/reproduce.md`` after a ``reproduce`` is
+    this run's: ``python -m twin.paper.headline RUN README.md docs/reproduce.md docs/comparison.md`` after a
+    ``reproduce`` is
     what makes this pass again."""
     from pathlib import Path
 
@@ -84,6 +85,10 @@ def test_the_readmes_and_the_docs_paper_numbers_are_a_fresh_runs(run_dir):
     assert table == headline.paper_case_metrics_markdown(result.metrics, result.paper_case)
     assert headline.METRICS_MARKERS.block_of(doc, "docs/reproduce.md") == table
     assert len(table.splitlines()) == 2 + 2 * 3  # header, rule, three designs on two plants
+    # docs/comparison.md quotes the comparison's table of both families at equal effort
+    families = headline.FAMILIES_MARKERS.block_of((run_dir / "report.md").read_text(), "report.md")
+    assert headline.FAMILIES_MARKERS.block_of((root / "docs" / "comparison.md").read_text()) == families
+    assert len(families.splitlines()) == 2 + 2 * 3  # the LMI gain and the refined one of each paper design
 
 
 def test_the_progress_counts_to_the_steps_it_announces_and_names_them(run_dir):

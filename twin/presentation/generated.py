@@ -40,13 +40,16 @@ class Markers:
         return self.begin in text or self.end in text
 
 
-def with_blocks(text: str, blocks: Mapping[Markers, str], where: str = "text") -> str:
-    """``text`` with each block put where its markers are; ``ValueError`` when it holds none of them."""
+def with_blocks(text: str, blocks: Mapping[Markers, str | None], where: str = "text") -> str:
+    """``text`` with each block put where its markers are; ``ValueError`` when it holds none of them, or
+    one whose block is ``None`` (the source has none: the old one must not stay as if renewed)."""
     present = [m for m in blocks if m.present(text)]
     if not present:
         raise ValueError(f"{where}: expected one " + " or ".join(f"{m.what} ({m.begin!r} ... {m.end!r})"
                                                                   for m in blocks))
     for m in present:
+        if blocks[m] is None:
+            raise ValueError(f"{where}: holds a {m.what}, which the source does not")
         text = m.with_block(text, blocks[m], where)
     return text
 

@@ -13,6 +13,7 @@ from collections.abc import Mapping
 import matplotlib
 
 from twin.paper.comparison.baseline import baseline_section
+from twin.paper.headline import FAMILIES_MARKERS  # docs/comparison.md quotes the families table
 from twin.paper.report import MARGIN_HEADER, margin_cells
 from twin.presentation.palette import controller_colour
 from twin.presentation.png import png_bytes
@@ -286,7 +287,7 @@ def _families_section(doc: Mapping) -> list[str]:
             "paper's case, exact angles: the matching's accepted run). The verdicts above are the refined "
             "family's; on the paper's LMI family claim 1 "
             f"{'holds' if c['holds'] else 'does not hold'} ({c['measured']}).", "",
-            *families_table(doc), ""]
+            FAMILIES_MARKERS.begin, "", *families_table(doc), "", FAMILIES_MARKERS.end, ""]
 
 
 def compare_summary(doc: Mapping, *, folder, seconds: float, designs: tuple[str, ...] = ()):
