@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
 
 import numpy as np
 import pytest
 import scipy.signal as sig
 
-from controllers.certificate import certify, step_response
+from controllers.certificate import MAX_STEP_SAMPLES, StepResponse, certify, step_response
+from controllers.errors import SpecError
 from controllers.lti import hinf_norm, l1_norms, lq_cost, zoh
 from controllers.spec import DesignSpec, PoleRegion
 from support.paper_problem import paper_design, scalar
@@ -409,3 +412,276 @@ def test_the_quantization_bound_is_reached_by_the_worst_encoder_errors():
     assert reached == pytest.approx(l1, rel=1e-9)  # the loop is linear: the worst sequence adds up
     assert bound == pytest.approx(reached, rel=1e-8), (bound, reached)
     assert np.abs(impulse[0][-50:]).max() < 1e-9 * np.abs(impulse[0]).max()  # the horizon holds the response
+
+
+# --- survivors of the complete mutation run of controllers/certificate.py (docs/maintainers/mutation.md) ---
+
+
+def _second_order_servo(a: float, b: float):
+    """``(servo model, K)``: ``theta' = u``, ``q' = r - theta``, ``u = a b q - (a + b) theta``, state ``[q, theta]``
+    (theta is row 1, where :func:`step_response` reads theta_l): closed-loop poles ``-a`` and ``-b``, and from rest
+    ``theta(t) = r (1 - (b e^{-at} - a e^{-bt}) / (b - a))``, ``u(t) = r a b (e^{-at} - e^{-bt}) / (b - a)``."""
+    from controllers.augmentation import ServoModel
+
+    A = np.array([[0.0, -1.0], [0.0, 0.0]])
+    B1 = np.array([[0.0, 1.0], [0.0, 0.0]])  # w = [d, r]: r drives the integrator
+    B2 = np.array([[0.0], [1.0]])
+    return ServoModel(A=A, B1=B1, B2=B2), np.array([[a * b, -(a + b)]])
+
+
+def _closed_form_figures(a: float, b: float, reference: float) -> tuple[float, float]:
+    """``(settling, peak_torque)`` of :func:`_second_order_servo`: the 2 % settling time (theta rises monotonically,
+    so the last exit is the one crossing) and the torque's peak at ``t* = ln(b / a) / (b - a)``."""
+    from scipy.optimize import brentq
+
+    def gap(t):
+        return (b * math.exp(-a * t) - a * math.exp(-b * t)) / (b - a) - 0.02
+
+    settling = brentq(gap, 0.0, 50.0 / a, xtol=1e-14)
+    t_peak = math.log(b / a) / (b - a)
+    return settling, abs(reference) * a * b * (math.exp(-a * t_peak) - math.exp(-b * t_peak)) / (b - a)
+
+
+@pytest.mark.parametrize("a, b, horizon", [(0.5, 2.0, 16.0), (20.0, 40.0, 1.0)])
+def test_step_response_of_real_poles_against_the_closed_form(a, b, horizon):
+    """Poles ``-a``, ``-b``: the horizon is 8 / a (at least 1 s), the settling time the end of the grid step holding the
+    closed form's crossing of the 2 % band, the peak torque the closed form's (the grid passes within dt of t*)."""
+    m, K = _second_order_servo(a, b)
+    dt = 1e-3
+    settling, peak = _closed_form_figures(a, b, 0.1)
+    res = step_response(m, K, reference=0.1, time_step=dt)
+    assert res.horizon == pytest.approx(horizon, rel=1e-12)
+    assert settling < res.settling_time <= settling + dt * (1 + 1e-9)
+    assert res.peak_torque == pytest.approx(peak, rel=(a * dt) ** 2 + 1e-9)
+    assert -0.1 < res.overshoot_pct <= 0.0  # theta rises monotonically: no overshoot, settled near r at the horizon
+    # a step of -r is the mirror image: the same torque magnitude, settling and overshoot
+    neg = step_response(m, K, reference=-0.1, time_step=dt)
+    assert neg.peak_torque == pytest.approx(res.peak_torque, rel=1e-12)
+    assert neg.settling_time == pytest.approx(res.settling_time, rel=1e-12)
+    assert neg.overshoot_pct == pytest.approx(res.overshoot_pct, rel=1e-9, abs=1e-12)
+
+
+def test_a_step_that_does_not_settle_within_the_120_s_cap_reports_the_end_of_the_horizon():
+    """Slowest pole -0.01 1/s: 8 / 0.01 = 800 s is capped at 120 s; theta is still 30 % short of r there, so the last
+    sample outside the band is the horizon's own (lsim on the same grid, to a hundredth of a step)."""
+    m, K = _second_order_servo(0.01, 1.0)
+    dt = 0.01
+    res = step_response(m, K, reference=0.1, time_step=dt)
+    assert res.horizon == 120.0
+    settling, overshoot, peak = _lsim_settling(m, K, 0.1, res.horizon, dt)
+    assert settling == pytest.approx(120.0 + dt, abs=1e-9)
+    assert res.settling_time == pytest.approx(settling, abs=0.01 * dt)
+    assert res.overshoot_pct == pytest.approx(overshoot, abs=1e-6)
+    assert overshoot == pytest.approx(-100 * (math.exp(-1.2) - 0.01 * math.exp(-120.0)) / 0.99, rel=1e-9)  # closed form
+
+
+@pytest.mark.parametrize("a", [-0.5, 0.0])
+def test_an_unstable_or_marginal_loop_is_not_simulated(a):
+    """A pole at +0.5 or at the origin: no step is simulated, every figure infinite and the horizon 0."""
+    m, K = _second_order_servo(a, 2.0)
+    assert step_response(m, K, reference=0.1, time_step=1e-3) == StepResponse(math.inf, math.inf, math.inf, 0.0)
+
+
+def test_a_step_that_needs_more_than_the_sample_limit_is_not_simulated():
+    """16 s at 4e-6 s is 4e6 samples, twice MAX_STEP_SAMPLES: refused; at 1e-5 s (1.6e6) simulated."""
+    m, K = _second_order_servo(0.5, 2.0)
+    assert step_response(m, K, reference=0.1, time_step=4e-6) == StepResponse(math.inf, math.inf, math.inf, 0.0)
+    assert step_response(m, K, reference=0.1, time_step=16.0 / (0.8 * MAX_STEP_SAMPLES)).horizon == 16.0
+
+
+def test_the_refusals_name_the_parameter():
+    m, K, output = _two_inertia_design(0.5)
+    args = dict(K=K, state_names=_NAMES, vertices=[m], grid=(), output=output, bound=1.0, region=PoleRegion.none(),
+                sample_time=1e-3, torque_limit=1.0, reference=0.1, encoder_resolution=1e-3)
+    with pytest.raises(SpecError) as bad:
+        certify(bound_name="mu", **args)
+    assert (bad.value.name, bad.value.value, bad.value.expected) == ("bound_name", "mu", "gamma or cost_bound")
+    with pytest.raises(SpecError) as bad:
+        certify(bound_name="cost_bound", **args)
+    assert (bad.value.name, bad.value.value, bad.value.expected) == (
+        "initial_covariance", None, "the LQ design's initial-state variances")
+
+
+def test_the_certificate_carries_its_inputs_and_names_its_points():
+    """The bound, limits, period and resolution it was given; the grid points named grid1, grid2, ... in order;
+    its dictionary is its fields (the JSON the run folder stores)."""
+    m, K, output = _two_inertia_design(0.5)
+    m2, K2, _ = _two_inertia_design(0.7)
+    cert = certify(K=K, state_names=_NAMES, vertices=[m], grid=[m, m2], output=output, bound_name="gamma",
+                   bound=7.5, region=PoleRegion.none(), sample_time=1e-3, torque_limit=0.3, reference=0.1,
+                   encoder_resolution=2e-3, torque_check=False)
+    assert (cert.bound_name, cert.bound, cert.torque_limit, cert.sample_time, cert.encoder_resolution) == (
+        "gamma", 7.5, 0.3, 1e-3, 2e-3)
+    assert [p.name for p in cert.vertices] == ["vertex1"] and [p.name for p in cert.grid] == ["grid1", "grid2"]
+    assert cert.grid[0].hinf_norm == pytest.approx(cert.vertices[0].hinf_norm, rel=1e-12)  # the same model
+    assert cert.grid[1].min_damping < 0.7  # the other gain on the same plant: another loop
+    d = cert.to_dict()
+    assert set(d) == {"ok", "failures", "bound_name", "bound", "torque_limit", "sample_time", "encoder_resolution",
+                      "vertices", "grid"}
+    assert (d["ok"], d["failures"], d["bound_name"], d["bound"], d["torque_limit"], d["sample_time"],
+            d["encoder_resolution"]) == (cert.ok, list(cert.failures), "gamma", 7.5, 0.3, 1e-3, 2e-3)
+    assert [p["name"] for p in d["vertices"]] == ["vertex1"] and [p["name"] for p in d["grid"]] == ["grid1", "grid2"]
+    v = d["vertices"][0]
+    assert set(v) == {f.name for f in dataclasses.fields(cert.vertices[0])}
+    assert v["step"]["horizon"] == cert.vertices[0].step.horizon and v["hinf_norm"] == cert.vertices[0].hinf_norm
+    json.dumps(d)  # plain numbers, lists and dicts
+
+
+def test_the_damping_of_slow_poles_is_their_own():
+    """The least damped pair (0.2) placed at 0.8 rad/s, inside the unit circle of the s-plane: reported 0.2."""
+    from controllers.augmentation import ServoModel
+
+    m, _, output = _two_inertia_design(0.5)
+    K = -sig.place_poles(m.A, m.B2, _pair(0.2, 0.8) + _pair(0.8, 60.0) + [-20.0]).gain_matrix[0]
+    p = _certify_one(ServoModel(m.A, m.B1, m.B2), K, output, sample_time=1e-3, region=PoleRegion.none()).vertices[0]
+    assert p.min_damping == pytest.approx(0.2, rel=1e-9)
+
+
+def test_a_pole_at_the_origin_is_unstable_and_a_real_pole():
+    """No integral gain leaves the integrator's pole at 0 exactly: refused as unstable; a loop with every pole at
+    the origin (A = 0, K = 0) reports the damping of a real pole, 1."""
+    from controllers.augmentation import ServoModel
+
+    m, K, output = _two_inertia_design(0.5)
+    K0 = K.copy()
+    K0[4] = 0.0
+    cert = _certify_one(m, K0, output, sample_time=1e-3, region=PoleRegion.none())
+    assert cert.vertices[0].max_real_part == 0.0
+    assert cert.failures == ("vertex1: unstable (largest real part of the poles 0 1/s)",)
+    zero = ServoModel(np.zeros((5, 5)), m.B1, m.B2)
+    p = _certify_one(zero, np.zeros(5), output, sample_time=1e-3, region=PoleRegion.none()).vertices[0]
+    assert p.max_pole_magnitude == 0.0 and p.min_damping == 1.0
+
+
+def test_the_hinf_norm_and_the_lq_cost_count_the_torque_in_the_output():
+    """``z = C2 x + D2 u`` with a torque weight, in a row of its own and in one shared with theta_l (where the sign
+    of ``D2 K`` against ``C2`` matters): the certificate's norm is the frequency sweep's of ``C2 + D2 K``, its LQ
+    cost ``trace(Sigma0 P)`` of the Lyapunov equation with ``Q + K' R K`` (scipy)."""
+    from scipy.linalg import solve_continuous_lyapunov
+
+    from controllers.augmentation import PerformanceOutput
+
+    m, K, _ = _two_inertia_design(0.5)
+    C2 = np.eye(5)[[1, 4]]
+    out = PerformanceOutput(C2=np.vstack([C2, np.zeros((1, 5)), np.eye(5)[[1]]]),
+                            D2=np.array([[0.0], [0.0], [30.0], [30.0]]))
+    A = m.A + m.B2 @ K[None, :]
+    Cz = out.C2 + out.D2 @ K[None, :]
+    p = _certify_one(m, K, out, sample_time=1e-3, region=PoleRegion.none()).vertices[0]
+    sweep = _sweep(A, m.B1, Cz, w=np.concatenate([[0.0], np.logspace(-1, 3, 4000)]))
+    assert sweep <= p.hinf_norm * (1 + 1e-6) and sweep >= p.hinf_norm * (1 - 1e-3)
+    for other in (out.C2, out.C2 - out.D2 @ K[None, :]):  # without the torque, or with its sign flipped
+        assert abs(_sweep(A, m.B1, other, w=np.concatenate([[0.0], np.logspace(-1, 3, 4000)])) - sweep) > 0.01 * sweep
+    # the LQ cost is x' Q x + u' R u, Q = C2' C2, R = D2' D2: an output whose rows keep x and u apart (C2' D2 = 0)
+    out = PerformanceOutput(C2=out.C2[:3], D2=out.D2[:3])
+    Cz = out.C2 + out.D2 @ K[None, :]
+    S = np.diag([1e-4, 1e-4, 1e-2, 1e-2, 1e-6])
+    lq = certify(K=K, state_names=_NAMES, vertices=[m], grid=(), output=out, bound_name="cost_bound", bound=math.inf,
+                 region=PoleRegion.none(), sample_time=1e-3, torque_limit=1.0, reference=0.1, encoder_resolution=1e-3,
+                 initial_covariance=np.diag(S), torque_check=False).vertices[0]
+    P = solve_continuous_lyapunov(A.T, -Cz.T @ Cz)
+    assert lq.lq_cost == pytest.approx(float(np.trace(S @ P)), rel=1e-8)
+
+
+def _hand_filtered_loop(m, K, T, tau):
+    """:func:`_hand_sampled_loop` (estimated velocities) with the low-pass ``w_k = beta w_{k-1} + (1 - beta) v_k``,
+    ``beta = exp(-T / tau)``, on the backward difference ``v_k``. State ``[x_k, theta_{k-1}, w_{k-1}, q_{k-1}, e_{k-1}]``."""
+    from scipy.linalg import expm
+
+    E = expm(np.block([[m.A[:4, :4], m.B2[:4]], [np.zeros((1, 5))]]) * T)
+    Phi, Gam = E[:4, :4], E[:4, 4]
+    beta = math.exp(-T / tau)
+    n = 10
+    e_k = np.zeros(n)
+    e_k[1] = -1.0
+    q_k = np.zeros(n)
+    q_k[8], q_k[9] = 1.0, T / 2
+    q_k += T / 2 * e_k
+    w_k = np.zeros((2, n))
+    for i in (0, 1):
+        w_k[i, 6 + i] = beta
+        w_k[i, i] += (1 - beta) / T
+        w_k[i, 4 + i] -= (1 - beta) / T
+    u_k = K[4] * q_k + K[2] * w_k[0] + K[3] * w_k[1]
+    u_k[:2] += K[:2]
+    M = np.zeros((n, n))
+    M[:4, :4] = Phi
+    M[:4] += np.outer(Gam, u_k)
+    M[4, 0] = M[5, 1] = 1.0
+    M[6:8] = w_k
+    M[8], M[9] = q_k, e_k
+    return M
+
+
+def test_the_velocity_filter_and_the_friction_free_loop_are_the_runtime_loop():
+    """With a 3 ms low-pass on the estimated velocities the estimated radius is the hand-built filtered loop's (and
+    differs from the unfiltered one); the friction-free radius of a vertex given itself as the friction-free model is
+    its own estimated radius."""
+    m, K, output = _two_inertia_design(0.5)
+    T, tau = 5e-3, 3e-3
+    cert = certify(K=K, state_names=_NAMES, vertices=[m], grid=(), output=output, bound_name="gamma", bound=math.inf,
+                   region=PoleRegion.none(), sample_time=T, torque_limit=1.0, reference=0.1, encoder_resolution=1e-3,
+                   velocity_filter_time_constant=tau, friction_free=[m], torque_check=False)
+    p = cert.vertices[0]
+    filtered = float(np.abs(np.linalg.eigvals(_hand_filtered_loop(m, K, T, tau))).max())
+    plain = float(np.abs(np.linalg.eigvals(_hand_sampled_loop(m, K, T, estimated=True))).max())
+    assert abs(filtered - plain) > 1e-3
+    assert p.sampled_spectral_radius_estimated == pytest.approx(filtered, rel=1e-9)
+    assert p.friction_free_spectral_radius == pytest.approx(filtered, rel=1e-9)
+
+
+def test_the_step_is_resolved_to_a_tenth_of_the_fastest_pole_s_time_constant():
+    """At T = 5 ms the fastest pole (60 rad/s) sets the step's grid, 0.1 / 60 s: the reported settling time lies
+    within that of the true one (lsim at 1e-5 s); T's own grid would be 3 ms late."""
+    m, K, output = _two_inertia_design(0.5)
+    p = _certify_one(m, K, output, sample_time=5e-3, region=PoleRegion.none()).vertices[0]
+    fine, _, _ = _lsim_settling(m, K[None, :], 0.1, 0.5, 1e-5)  # settled by 0.26 s
+    assert fine < p.step.settling_time <= fine + 0.1 / 60.0 + 1e-5
+
+
+@pytest.mark.parametrize("T, unstable", [(0.02, ("estimated",)), (0.025, ("exact", "estimated"))])
+def test_a_sampled_loop_that_diverges_is_named_and_its_step_not_simulated(T, unstable):
+    """The continuous loop is stable; at T = 20 ms the estimated-velocity loop's radius is 1.12 (exact 0.96), at 25 ms
+    both are above 1 (1.24, 1.22): each unstable source is named, nothing else fails, and no step is simulated."""
+    m, K, output = _two_inertia_design(0.5)
+    radius = {"exact": float(np.abs(np.linalg.eigvals(_hand_sampled_loop(m, K, T, estimated=False))).max()),
+              "estimated": float(np.abs(np.linalg.eigvals(_hand_sampled_loop(m, K, T, estimated=True))).max())}
+    assert all((1.0 < radius[s] < 2.0) == (s in unstable) for s in radius), radius
+    cert = _certify_one(m, K, output, sample_time=T, region=PoleRegion.none())
+    assert [f.split(" unstable")[0] for f in cert.failures] == [
+        f"vertex1: sampled loop with {s} velocities" for s in unstable]
+    assert cert.vertices[0].step == StepResponse(math.inf, math.inf, math.inf, 0.0)
+
+
+def test_a_step_too_long_for_the_sample_limit_is_named():
+    """Poles at 3000 and 2000 rad/s and a slow one at -0.1 1/s: 80 s on a grid of 0.1 / 3000 s is 2.4e6 samples."""
+    m, _, output = _two_inertia_design(0.5)
+    K = -sig.place_poles(m.A, m.B2, _pair(0.7, 3000.0) + _pair(0.7, 2000.0) + [-0.1]).gain_matrix[0]
+    cert = _certify_one(m, K, output, sample_time=1e-4, region=PoleRegion.none())
+    assert cert.failures == (f"vertex1: unsaturated step not simulated: its fastest pole 3000 rad/s needs more than "
+                             f"{MAX_STEP_SAMPLES} samples (bound the poles: the region's max_pole_magnitude_per_sample)",)
+
+
+def test_each_bound_holds_at_equality_and_names_what_exceeds_it():
+    """A norm, a cost or a peak torque equal to its bound passes; the norm above its bound is named with both."""
+    m, K, output = _two_inertia_design(0.5)
+    p = _certify_one(m, K, output, sample_time=1e-3, region=PoleRegion.none()).vertices[0]
+    args = dict(K=K, state_names=_NAMES, vertices=[m], grid=(), output=output, region=PoleRegion.none(),
+                sample_time=1e-3, reference=0.1, encoder_resolution=1e-3)
+    assert certify(bound_name="gamma", bound=p.hinf_norm, torque_limit=p.step.peak_torque, **args).ok
+    cost = certify(bound_name="cost_bound", bound=math.inf, torque_limit=1.0, initial_covariance=[1.0] * 5,
+                   **args).vertices[0].lq_cost
+    assert certify(bound_name="cost_bound", bound=cost, torque_limit=1.0, initial_covariance=[1.0] * 5, **args).ok
+    low = certify(bound_name="gamma", bound=0.5 * p.hinf_norm, torque_limit=1.0, **args)
+    assert low.failures == (f"vertex1: H-infinity norm {p.hinf_norm:.6g} above the certified gamma "
+                            f"{0.5 * p.hinf_norm:.6g}",)
+
+
+def test_poles_on_the_decay_and_disc_margins_pass():
+    """Slowest real part -20 1/s and fastest |s| = 60 rad/s exactly (to rounding): a decay margin of 20 1/s and a
+    disc of 60 rad/s hold them (rounding is forgiven, as for the damping cone)."""
+    m, K, output = _two_inertia_design(0.5)
+    T = 1e-3
+    edge = _certify_one(m, K, output, sample_time=T,
+                        region=PoleRegion(min_decay_rate=20.0, max_pole_magnitude_per_sample=60.0 * T))
+    assert edge.ok, edge.failures
