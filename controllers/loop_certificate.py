@@ -13,7 +13,7 @@ the operating points the loop actually visits:
   spring ``z' = v``, friction ``sigma0 z + sigma1 v``; the LuGre observer
   likewise integrates the angle increment (``phi = 1``, ``b = T``);
 - **sliding** (steady sliding at a speed): ``dz' = b dv - a dz`` with
-  ``a = sigma0 |v| / g(v)`` and ``b = |v| g'(v) / g(v)`` (the Stribeck slope);
+  ``a = sigma0 |v| / g(v)`` and ``b = v g'(v) / g(v)`` (the Stribeck slope);
   the observer's update linearized alike. The scenario's certificate uses rest
   alone (:mod:`twin.design.loop_models` says why: at the step's speed ``b`` is
   zero and the loop is the friction-free one; near the Stribeck speed steady
@@ -102,12 +102,13 @@ def _stribeck(c: BristleCurve, v: float) -> tuple[float, float]:
 def sliding_jacobian(curve: BristleCurve, speed: float) -> tuple[float, float]:
     """``(a, b)`` of ``dz' = b dv - a dz``: eq. 18 linearized at steady sliding at ``speed``.
 
-    ``a = sigma0 |v| / g(v)``, ``b = |v| g'(v) / g(v)``; at rest ``(0, 1)``: ``z' = v``.
+    ``a = sigma0 |v| / g(v)``, ``b = v g'(v) / g(v)`` (the Stribeck slope, negative at
+    either sign of ``v``); at rest ``(0, 1)``: ``z' = v``.
     """
     if speed == 0:
         return 0.0, 1.0
     g, dg = _stribeck(curve, speed)
-    return curve.sigma0 * abs(speed) / g, abs(speed) * dg / g
+    return curve.sigma0 * abs(speed) / g, speed * dg / g
 
 
 def bristle_update(curve: BristleCurve, speed: float, T: float) -> tuple[float, float]:
