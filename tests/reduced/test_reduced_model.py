@@ -70,7 +70,7 @@ def _assert_rel(actual, expected, rel):
     actual, expected = np.asarray(actual), np.asarray(expected)
     floor = rel * 1e-6 * np.max(np.abs(expected))
     err = np.abs(actual - expected)
-    bad = err > rel * np.abs(expected) + floor
+    bad = ~(err <= rel * np.abs(expected) + floor)  # a NaN on either side fails too
     assert not bad.any(), f"max error {err.max():.3g} at {np.argwhere(bad)[:3].tolist()}"
 
 
@@ -214,3 +214,29 @@ def test_design_model_refuses_non_positive_inertia(J_d_star, J_l, name):
     assert info.value.name == name
     with pytest.raises(ParameterError):
         belt_mode(PLANT, J_d_star, J_l)
+
+
+# --- survivors of the complete mutation run of twin/reduced/model.py (docs/maintainers/mutation.md) ---------
+
+
+def test_the_model_s_dictionary_is_its_inertias_and_matrices():
+    """The ``model --json`` vertex: ``J_d``, ``J_l`` and the four matrices as nested lists, nothing else."""
+    import json
+
+    m = design_model(PLANT, 4.0e-4, 6.5e-3)
+    d = m.to_dict()
+    assert d == {"J_d": 4.0e-4, "J_l": 6.5e-3, "A": m.A.tolist(), "B1": m.B1.tolist(), "B2": m.B2.tolist(),
+                 "C": m.C.tolist()}
+    assert json.loads(json.dumps(d)) == d
+    assert (m.J_d_star, m.J_l) == (4.0e-4, 6.5e-3)
+
+
+def test_the_bristle_couples_into_the_acceleration_with_sigma0_less_sigma1_a():
+    """eq. 22-23 substituted into the friction torque ``sigma0 z + sigma1 z'``: ``(sigma0 - sigma1 a) z + sigma1 omega``
+    on each disc, so ``A[2, 4] = -(sigma0 - sigma1 a_d) / J_d*`` and ``A[3, 5] = -(sigma0 - sigma1 a_l) / J_l``."""
+    J_d, J_l = 4.0e-4, 6.5e-3
+    A = design_model(PLANT, J_d, J_l).A
+    assert np.isfinite(A).all()
+    for row, col, f, a, J in ((2, 4, PLANT.lugre_drive, PLANT.linearization_gain_drive, J_d),
+                              (3, 5, PLANT.lugre_load, PLANT.linearization_gain_load, J_l)):
+        assert A[row, col] == pytest.approx(-(f.sigma0 - f.sigma1 * a) / J, rel=1e-14)
