@@ -283,3 +283,231 @@ def test_the_lugre_observer_with_exact_speeds_follows_eq_18():
             expected = math.copysign(g / f.sigma0, v) * (1.0 - math.exp(-f.sigma0 * abs(v) * n * T / g))
             assert z == pytest.approx(expected, rel=1e-9, abs=1e-15), n
     assert abs(ctl.bristle_estimates[0]) > 0.5 * curves[0].coulomb / curves[0].sigma0
+
+
+# --- survivors of the complete mutation run of controllers/runtime.py (docs/maintainers/mutation.md) ----------
+
+_CURVE_FIELDS = ("sigma0", "coulomb", "static", "stribeck_velocity", "stribeck_exponent")
+
+
+@pytest.mark.parametrize("field", _CURVE_FIELDS)
+def test_a_curve_parameter_that_is_not_a_positive_number_is_refused_by_name(field):
+    from controllers.runtime import BristleCurve
+
+    good = dict(sigma0=10.0, coulomb=0.01, static=0.015, stribeck_velocity=0.02, stribeck_exponent=2.0)
+    for bad in (0.0, -1.0):
+        with pytest.raises(SpecError) as info:
+            BristleCurve(**dict(good, **{field: bad}))
+        assert (info.value.name, info.value.value, info.value.expected) == (field, bad, "a finite number > 0")
+    for bad in (math.inf, math.nan, True):
+        with pytest.raises(SpecError) as info:
+            BristleCurve(**dict(good, **{field: bad}))
+        assert info.value.name == field and info.value.expected == "a finite real number"
+
+
+@pytest.mark.parametrize("v, z0", [(1.0, 0.0), (-1.0, 2e-4), (0.3, -1e-3)])
+def test_the_bristle_advance_is_the_integrated_ode_at_unit_speed(v, z0):
+    """eq. 18 at frozen speed integrated by Radau (the Stribeck speed 2 rad/s puts 1 rad/s on the slope)."""
+    from scipy.integrate import solve_ivp
+
+    from controllers.runtime import BristleCurve
+
+    c = BristleCurve(sigma0=50.0, coulomb=0.05, static=0.07, stribeck_velocity=2.0, stribeck_exponent=1.5)
+    g = c.coulomb + (c.static - c.coulomb) * math.exp(-abs(v / 2.0) ** 1.5)
+    ref = solve_ivp(lambda t, z: [v - c.sigma0 * abs(v) * z[0] / g], (0, 2e-3), [z0], method="Radau",
+                    rtol=1e-12, atol=1e-15).y[0, -1]
+    assert c.advance(z0, v, 2e-3) == pytest.approx(ref, rel=1e-8, abs=1e-14)
+
+
+def test_exact_velocities_need_both():
+    ctl = RuntimeController(K=[0.0] * 5, state_names=NAMES4, sample_time=T, velocity="exact")
+    for given in ((1.0, None), (None, 1.0)):
+        with pytest.raises(SpecError) as info:
+            ctl.step(0.0, 0.0, 0.0, *given)
+        assert (info.value.name, info.value.value, info.value.expected) == (
+            "omega_d, omega_l", given, "both velocities with velocity = exact")
+
+
+def test_negative_saturation_mirrors_the_positive_one():
+    """The blocked load of the anti-windup test with a reference of -pi/2: the torque sits at -limit, saturated, and
+    the integrator is held where K_q q = -limit."""
+    K = [-1.0, -2.0, -0.1, -0.1, 5.0]
+    limit = 0.5
+    ctl = RuntimeController(K=K, state_names=NAMES4, sample_time=T, torque_limit=limit)
+    assert ctl.saturated is False  # no torque yet
+    first = ctl.step(0.0, 0.0, -math.pi / 2)
+    assert first == 0.0 and ctl.saturated is False  # q_0 = 0: nothing to clip yet, and a plain bool
+    torques = [ctl.step(0.0, 0.0, -math.pi / 2) for _ in range(2000)]
+    assert min(torques) >= -limit and torques[-1] == -limit and ctl.saturated is True
+    assert K[-1] * ctl.integrator == pytest.approx(-limit, rel=1e-12)
+    ctl.reset()
+    assert ctl.saturated is False and ctl.integrator == 0.0
+
+
+def test_without_integral_gain_saturation_does_not_stop_the_integral():
+    """K_q = 0: no increment of the integrator pushes the torque out, so q stays the trapezoidal integral of e."""
+    limit, e = 0.5, 0.8
+    ctl = RuntimeController(K=[-1.0, 0.0, 0.0, 0.0, 0.0], state_names=NAMES4, sample_time=T, torque_limit=limit)
+    for _ in range(100):
+        u = ctl.step(-2.0, 0.0, e)  # K theta_d = 2 N m: saturated throughout
+    assert u == limit and ctl.saturated
+    assert ctl.integrator == pytest.approx(e * 99 * T, rel=1e-12)
+
+
+@pytest.mark.parametrize("tau", [0.0, 3e-3])
+def test_the_first_sample_starts_from_rest_whatever_the_measured_speeds(tau):
+    """Exact velocities (0.3, -0.05) rad/s at the first sample: the bristle estimates and the integral start at 0;
+    with estimated velocities and a low-pass the velocity estimates do too (v_0 = 0)."""
+    K = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]
+    exact = RuntimeController(K=K, state_names=NAMES6, sample_time=T, bristle_poles=POLES, velocity="exact",
+                              velocity_filter_time_constant=tau)
+    u = exact.step(0.2, 0.1, 0.5, omega_d=0.3, omega_l=-0.05)
+    # z_0 = 0 to rounding (a first estimate of the mean speed alone would be g0 omega ~ 1e-6 rad)
+    assert exact.bristle_estimates == pytest.approx((0.0, 0.0), abs=1e-15) and exact.integrator == 0.0
+    assert u == pytest.approx(0.2 + 2 * 0.1 + 3 * 0.3 + 4 * -0.05, rel=1e-12)
+    est = RuntimeController(K=K, state_names=NAMES6, sample_time=T, bristle_poles=POLES,
+                            velocity_filter_time_constant=tau)
+    assert est.step(0.2, 0.1, 0.5) == pytest.approx(0.2 + 2 * 0.1, rel=1e-12)
+    assert est.velocity_estimates == (0.0, 0.0) and est.bristle_estimates == (0.0, 0.0)
+
+
+def test_the_exact_velocity_realization_takes_the_linearized_update_on_the_interval_s_mean_speed():
+    """With exact velocities the bristle update linearized at a point, ``dz_k = phi dz_{k-1} + b dv``, takes
+    ``dv = (omega_{k-1} + omega_k) / 2``: the realization's rows (hand values of phi and b)."""
+    ctl = RuntimeController(K=[1.0] * 7, state_names=NAMES6, sample_time=T, bristle_poles=POLES, velocity="exact")
+    (phi_d, b_d), (phi_l, b_l) = (0.9, 2e-4), (0.8, 3e-4)
+    real = linear_realization(ctl, bristle_update=((phi_d, b_d), (phi_l, b_l)))
+    m, y = real.memory, real.inputs
+    for z, w, prev, phi, b in (("z_d_hat", "omega_d", "omega_d_prev", phi_d, b_d),
+                               ("z_l_hat", "omega_l", "omega_l_prev", phi_l, b_l)):
+        assert real.A[m.index(z), m.index(z)] == pytest.approx(phi, rel=1e-15)
+        assert real.A[m.index(z), m.index(prev)] == pytest.approx(b / 2, rel=1e-15)
+        assert real.B[m.index(z), y.index(w)] == pytest.approx(b / 2, rel=1e-15)
+
+
+@pytest.mark.parametrize("velocity", ["estimated", "exact"])
+def test_the_realization_s_inputs_are_the_angles_the_reference_and_the_exact_speeds(velocity):
+    """Named in order; the reference enters only the error: ``q_k = q_{k-1} + T (e_{k-1} + e_k) / 2``, ``e = r - theta_l``."""
+    ctl = RuntimeController(K=[1.0] * 5, state_names=NAMES4, sample_time=T, velocity=velocity)
+    real = linear_realization(ctl)
+    assert real.inputs == ("theta_d", "theta_l", "reference") + (("omega_d", "omega_l") if velocity == "exact" else ())
+    r, th = real.inputs.index("reference"), real.inputs.index("theta_l")
+    q, e = real.memory.index("q"), real.memory.index("e_prev")
+    assert (real.B[q, r], real.B[e, r], real.B[q, th], real.B[e, th]) == pytest.approx((T / 2, 1.0, -T / 2, -1.0))
+    assert np.count_nonzero(real.B[:, r]) == 2
+
+
+def test_the_low_pass_lags_both_velocity_estimates_alike():
+    """Ramps of 0.4 and -0.7 rad/s on the two angles from rest: the backward difference is the slope from the
+    second sample on (0 at the first), so the low-pass gives ``w_k = s (1 - beta^k)``, ``beta = exp(-T / tau)``."""
+    tau = 4e-3
+    beta = math.exp(-T / tau)
+    ctl = RuntimeController(K=[0.0] * 5, state_names=NAMES4, sample_time=T, velocity_filter_time_constant=tau)
+    slopes = (0.4, -0.7)
+    for k in range(30):
+        ctl.step(slopes[0] * k * T, slopes[1] * k * T, 0.0)
+        expected = tuple(s * (1 - beta ** k) for s in slopes)
+        assert ctl.velocity_estimates == pytest.approx(expected, rel=1e-9, abs=1e-15), k
+
+
+def _refusal(**kw) -> tuple:
+    args = dict(K=[1.0] * 5, state_names=NAMES4, sample_time=T)
+    args.update(kw)
+    with pytest.raises(SpecError) as info:
+        RuntimeController(**args)
+    return info.value.name, info.value.value, info.value.expected
+
+
+def test_every_refusal_of_the_controller_names_the_parameter_the_value_and_what_was_expected():
+    names = ("theta_d", "theta_l", "omega_d", "omega_l", "q")
+    assert _refusal(state_names=names) == ("state_names", names, f"{NAMES4} or {NAMES6}")
+    assert _refusal(K=[1.0] * 4) == ("K", [1.0] * 4, f"5 gains, one per state of {NAMES4}")
+    name, value, expected = _refusal(K=[1.0, 2.0, math.nan, 4.0, 5.0])
+    assert (name, math.isnan(value), expected) == ("K[2]", True, "a finite real number")
+    assert _refusal(sample_time=math.inf) == ("sample_time", math.inf, "a finite real number")
+    assert _refusal(sample_time="1 ms") == ("sample_time", "1 ms", "a finite real number")  # not a number at all
+    assert _refusal(sample_time=0.0) == ("sample_time", 0.0, "a period > 0 s")
+    assert _refusal(sample_time=-T) == ("sample_time", -T, "a period > 0 s")
+    assert _refusal(velocity="psychic") == ("velocity", "psychic", "one of estimated, exact")
+    assert _refusal(velocity_filter_time_constant=-1e-3) == (
+        "velocity_filter_time_constant", -1e-3, "a time constant >= 0 s")
+    assert _refusal(velocity_filter_time_constant=math.inf) == (
+        "velocity_filter_time_constant", math.inf, "a finite real number")
+    for limit in (0.0, -1.0):
+        assert _refusal(torque_limit=limit) == ("torque_limit", limit, "a torque > 0 N m, or None for no limit")
+    assert _refusal(torque_limit=math.inf) == ("torque_limit", math.inf, "a finite real number")
+    six = dict(K=[1.0] * 7, state_names=NAMES6)
+    for poles in (None, (1.0,), (1.0, 2.0, 3.0)):
+        assert _refusal(bristle_poles=poles, **six) == (
+            "bristle_poles", poles, "(a_d, a_l) in 1/s for the friction states")
+    for poles in ((0.0, 5.0), (5.0, -1.0)):
+        assert _refusal(bristle_poles=poles, **six) == (
+            "bristle_poles", poles, "poles a > 0 (1/s) of z' = omega - a z")
+    assert _refusal(bristle_poles=(5.0, math.nan), **six)[::2] == ("bristle_poles[1]", "a finite real number")
+    curves = bristle_curves()
+    assert _refusal(bristle_friction=curves[:1], bristle_poles=POLES, **six) == (
+        "bristle_friction", curves[:1], "(drive, load) BristleCurve for a design with friction states")
+
+
+def test_integer_gains_and_periods_are_numbers():
+    ctl = RuntimeController(K=[1, 2, 3, 4, 5], state_names=NAMES4, sample_time=1)
+    assert ctl.K == (1.0, 2.0, 3.0, 4.0, 5.0) and ctl.sample_time == 1.0
+    assert ctl.step(1, 2, 0) == pytest.approx(5.0)
+
+
+@pytest.mark.parametrize("velocity", ["estimated", "exact"])
+def test_each_disc_s_lugre_observer_follows_its_own_curve_on_the_stribeck_slope(velocity):
+    """Speeds of 0.02 and -0.015 rad/s, on the Stribeck slope where the drive's and the load's curves differ
+    (above it their g / sigma0 and sigma0 / g coincide): each estimate is eq. 18's solution with its disc's curve.
+    Estimated velocities: the first sample's speed is 0 (z stays 0), then the angle increments give the speed."""
+    from support.oracles import stribeck
+
+    curves = bristle_curves()
+    speeds = (0.02, -0.015)
+    ctl = RuntimeController(K=[0.0] * 7, state_names=NAMES6, sample_time=T, bristle_poles=POLES,
+                            bristle_friction=curves, velocity=velocity)
+    targets = [math.copysign(float(stribeck(f, v)) / f.sigma0, v) for f, v in zip(curves, speeds)]
+    swapped = float(stribeck(curves[1], speeds[0])) / curves[1].sigma0  # the drive's speed on the load's curve
+    assert abs(swapped - targets[0]) > 0.02 * targets[0]  # the curves differ here
+    for k in range(60):
+        if velocity == "exact":
+            ctl.step(0.0, 0.0, 0.0, omega_d=speeds[0], omega_l=speeds[1])
+            t = (k + 1) * T  # the first sample starts at z = 0 and advances one period
+        else:
+            ctl.step(speeds[0] * k * T, speeds[1] * k * T, 0.0)
+            t = k * T
+        for z, f, v, target in zip(ctl.bristle_estimates, curves, speeds, targets):
+            g = float(stribeck(f, v))
+            assert z == pytest.approx(target * (1.0 - math.exp(-f.sigma0 * abs(v) * t / g)), rel=1e-9, abs=1e-15), k
+
+
+def test_a_law_without_friction_states_has_no_bristle_poles_and_ignores_a_bristle_update():
+    ctl = RuntimeController(K=[1.0] * 5, state_names=NAMES4, sample_time=T, bristle_poles=POLES)
+    assert ctl.bristle_poles is None
+    plain, updated = linear_realization(ctl), linear_realization(ctl, bristle_update=((0.5, 1e-3), (0.5, 1e-3)))
+    for a, b in ((plain.A, updated.A), (plain.B, updated.B), (plain.C, updated.C), (plain.D, updated.D)):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_slow_bristle_poles_are_accepted():
+    """Any pole a > 0 is a decaying filter, however slow (0.5 1/s: phi = exp(-a T) just below 1)."""
+    ctl = RuntimeController(K=[1.0] * 7, state_names=NAMES6, sample_time=T, bristle_poles=(0.5, 0.8))
+    assert ctl.bristle_poles == (0.5, 0.8)
+    assert ctl._phi == pytest.approx((math.exp(-0.5 * T), math.exp(-0.8 * T)), rel=1e-15)
+
+
+def test_the_step_that_integrates_up_to_the_limit_is_not_a_clip_and_the_law_is_odd():
+    """A blocked load, references of +-pi/2: the first sample that reaches the limit gets there by keeping part of
+    the integrator's increment, exactly at +-limit and not flagged as clipped; negating the reference negates every
+    torque bit for bit and leaves every flag as it is (the law is odd)."""
+    K = [-1.0, -2.0, -0.1, -0.1, 5.0]
+    limit = 0.5
+    runs = {}
+    for sign in (1.0, -1.0):
+        ctl = RuntimeController(K=K, state_names=NAMES4, sample_time=T, torque_limit=limit)
+        runs[sign] = [(ctl.step(0.0, 0.0, sign * math.pi / 2), ctl.saturated) for _ in range(400)]
+    for sign, run in runs.items():
+        k = next(i for i, (u, _) in enumerate(run) if abs(u) >= limit)
+        assert run[k] == (sign * limit, False)  # integrated up to the edge: not clipped
+        assert all(abs(u) < limit and not s for u, s in run[:k])
+    assert [(-u, s) for u, s in runs[1.0]] == runs[-1.0]
