@@ -220,3 +220,131 @@ def test_bad_arguments_name_the_parameter():
     ReducedSimulator(PLANT, BOX.paper_case(), FULL, physics_timestep=0.99 * MAX_STEP_RATE / rate)
     with pytest.raises(ParameterError):
         ReducedSimulator(PLANT, BOX.paper_case(), FULL, physics_timestep=0.0)
+
+
+# --- survivors of the complete mutation run of twin/reduced/simulator.py (docs/maintainers/mutation.md) ------
+
+
+def test_a_bad_initial_state_is_refused_with_the_value_and_what_was_expected():
+    sim = ReducedSimulator(PLANT, BOX.paper_case(), FULL, physics_timestep=H)
+    for x0 in ([0.0] * 5, [math.inf] + [0.0] * 5, ["a"] * 6, 3.0):
+        with pytest.raises(ParameterError) as info:
+            sim.reset(x0)
+        assert (info.value.name, info.value.value, info.value.expected) == ("x0", x0, "six finite numbers")
+    assert sim.state == [0.0] * 6  # nothing changed
+
+
+def test_stepping_in_pieces_is_stepping_at_once_while_both_discs_slide():
+    """The state is the whole state: 3000 steps at once or as 1500 + 1500 (both discs moving at the split, so the
+    bristle rates recomputed at the start of a call are those the single call carries over), bit for bit."""
+    a = ReducedSimulator(PLANT, BOX.paper_case(), FULL, physics_timestep=H)
+    b = ReducedSimulator(PLANT, BOX.paper_case(), FULL, physics_timestep=H)
+    a.advance(0.2, 3000)
+    b.advance(0.2, 1500)
+    assert abs(b.omega_d) > 0.1 and abs(b.omega_l) > 0.1
+    b.advance(0.2, 1500)
+    assert a.state == b.state
+
+
+def test_creeping_bristles_relax_as_the_ode_says():
+    """Free discs decelerating from 3e-3 and -2e-3 rad/s through speeds where the bristle rate sigma0 |v| / g falls
+    below 1 1/s (the drive stops and reverses): the simulator's state over 20 ms against Radau on the model's own
+    ODE (rtol 1e-11); the bristle deflection is 1e-6 rad, the error 4e-10 (measured)."""
+    case = BOX.paper_case()
+    x0 = [0.0, 0.0, 3e-3, -2e-3, 0.0, 0.0]
+    plant = ReducedPlant(PLANT, case, FULL)
+    ref = solve_ivp(lambda t, x: plant.derivatives(x, 0.0), (0.0, 0.02), x0, method="Radau", rtol=1e-11,
+                    atol=1e-16).y[:, -1]
+    sim = ReducedSimulator(PLANT, case, FULL, physics_timestep=H)
+    sim.reset(x0)
+    sim.advance(0.0, 200)
+    x = np.array(sim.state)
+    assert ref[2] * x0[2] < 0  # the drive reversed: it crossed the slow bristle rates
+    np.testing.assert_allclose(x[[0, 1, 4, 5]], ref[[0, 1, 4, 5]], rtol=0, atol=1e-8)
+    np.testing.assert_allclose(x[2:4], ref[2:4], rtol=0, atol=1e-6)
+    pieces = ReducedSimulator(PLANT, case, FULL, physics_timestep=H)
+    pieces.reset(x0)
+    pieces.advance(0.0, 100)  # split where the speeds are near the Stribeck curve's knee: g(v) is still curved
+    pieces.advance(0.0, 100)
+    assert pieces.state == sim.state  # bit for bit
+
+
+@pytest.mark.parametrize("disc", ["drive", "load"])
+def test_the_step_bound_counts_the_bristle_damping_when_it_dominates(disc):
+    """A bristle damping sigma1 large enough that its rate (c + sigma1) / J beats the bristle springs: the
+    mechanical rate is the spectral radius of the two-mass model written out here with that damping."""
+    case = BOX.paper_case()
+    J_d, J_l, K, g = case.J_d_star, case.J_l, PLANT.K_L, PLANT.transmission.g_dl
+    key = "lugre_drive" if disc == "drive" else "lugre_load"
+    sigma1 = 1.0 if disc == "drive" else 20.0  # 2500 and 3077 1/s against sqrt(sigma0 / J) of 158 and 88 1/s
+    plant = dataclasses.replace(PLANT, **{key: dataclasses.replace(getattr(PLANT, key), sigma1=sigma1)})
+    cd = plant.c_d + plant.lugre_drive.sigma1
+    cl = plant.c_l + plant.lugre_load.sigma1
+    A = np.array([[0, 0, 1, 0], [0, 0, 0, 1], [-K / (g * g * J_d), K / (g * J_d), -cd / J_d, 0],
+                  [K / (g * J_l), -K / J_l, 0, -cl / J_l]])
+    rho = float(np.abs(np.linalg.eigvals(A)).max())
+    springs = max(math.sqrt(plant.lugre_drive.sigma0 / J_d), math.sqrt(plant.lugre_load.sigma0 / J_l))
+    assert rho > 10 * springs
+    assert mechanical_rate(plant, case, FULL) == pytest.approx(rho, rel=1e-12)
+    off = ReducedOptions(dead_zone=True, lugre=LuGreMode.OFF)  # no friction: neither the damping nor the springs
+    A[2, 2], A[3, 3] = -plant.c_d / J_d, -plant.c_l / J_l
+    assert mechanical_rate(plant, case, off) == pytest.approx(float(np.abs(np.linalg.eigvals(A)).max()), rel=1e-12)
+
+
+def test_a_bad_physics_timestep_is_refused_with_its_value():
+    for h in (0.0, -1e-4, math.nan):
+        with pytest.raises(ParameterError) as info:
+            ReducedSimulator(PLANT, BOX.paper_case(), FULL, physics_timestep=h)
+        assert info.value.name == "physics_timestep" and (info.value.value == h or math.isnan(h))
+    with pytest.raises(ParameterError) as info:
+        ReducedSimulator(PLANT, BOX.paper_case(), FULL, physics_timestep=1e-2)
+    assert (info.value.name, info.value.value) == ("physics_timestep", 1e-2)
+
+
+def test_advance_refuses_with_the_value_and_what_was_expected_and_takes_zero_steps():
+    sim = ReducedSimulator(PLANT, BOX.paper_case(), FULL, physics_timestep=H)
+    for tau in (math.inf, "0.1", True):
+        with pytest.raises(ParameterError) as info:
+            sim.advance(tau, 1)
+        assert (info.value.name, info.value.value, info.value.expected) == ("tau", tau, "a finite torque in N m")
+    for n in (-1, 1.5, True):
+        with pytest.raises(ParameterError) as info:
+            sim.advance(0.1, n)
+        assert (info.value.name, info.value.value, info.value.expected) == (
+            "nsteps", n, "a whole number of steps >= 0")
+    sim.advance(0.1, 0)  # nothing to do, and no error
+    assert sim.state == [0.0] * 6 and sim.steps == 0
+
+
+def test_a_too_coarse_step_is_refused_with_the_largest_step_accepted():
+    case = BOX.paper_case()
+    rate = mechanical_rate(PLANT, case, FULL)
+    with pytest.raises(ParameterError) as info:
+        ReducedSimulator(PLANT, case, FULL, physics_timestep=1e-2)
+    assert info.value.expected == (f"<= {MAX_STEP_RATE / rate:.3g} s for the reduced model at case {case.name} "
+                                   f"(fastest mechanical rate {rate:.4g} 1/s)")
+    assert MAX_STEP_RATE / rate == pytest.approx(1.265e-3, rel=1e-3)  # 0.2 / sqrt(10 / 4e-4)
+
+
+def test_the_simulator_s_model_is_the_plant_at_its_case():
+    case = BOX.vertices()[3]
+    sim = ReducedSimulator(PLANT, case, FULL, physics_timestep=H)
+    x = [0.01, 0.002, 0.3, -0.1, 1e-4, -2e-4]
+    assert sim.model.derivatives(x, 0.1) == ReducedPlant(PLANT, case, FULL).derivatives(x, 0.1)
+
+
+def test_the_bristle_damping_term_near_the_stribeck_speed_matches_the_ode():
+    """Free discs at 0.02 and 0.015 rad/s (the Stribeck speed, where g(v) bends most) with relaxed bristles: the
+    bristles load up fast (z' = v - sigma0 |v| z / g far from 0), so the sigma1 z' part of the friction, evaluated
+    in every RK4 stage, carries. 10 ms against Radau (rtol 1e-12) on the model's own ODE: measured errors 3.2e-7
+    and 4.0e-8 rad/s on the speeds, 3.7e-9 and 9.2e-10 rad on the angles."""
+    case = BOX.paper_case()
+    x0 = [0.0, 0.0, 0.02, 0.015, 0.0, 0.0]
+    plant = ReducedPlant(PLANT, case, FULL)
+    ref = solve_ivp(lambda t, x: plant.derivatives(x, 0.0), (0.0, 0.01), x0, method="Radau", rtol=1e-12,
+                    atol=1e-16).y[:, -1]
+    sim = ReducedSimulator(PLANT, case, FULL, physics_timestep=H)
+    sim.reset(x0)
+    sim.advance(0.0, 100)
+    err = np.abs(np.array(sim.state) - ref)
+    assert err[0] < 1e-8 and err[1] < 2e-9 and err[2] < 6e-7 and err[3] < 2e-7, err
