@@ -77,6 +77,8 @@ def test_the_bench_says_how_far_its_figures_are_from_the_recorded_ones(bench):
     now["reproduce"]["reproduce_s"] = bench["reproduce"]["reproduce_s"] * 0.5
     lines = readme.against_recorded(now, bench)
     assert lines[0].startswith("against docs/bench.json (the README's times: ")
+    m = bench["machine"]
+    assert lines[0].endswith(f"load {m['load_before']:.2f} -> {m['load_after']:.2f}):")
     row = next(line for line in lines if line.startswith("  reproduce: "))
     assert row.endswith("(-50 %)")
 

@@ -124,8 +124,10 @@ def _get(d: Mapping, path: tuple[str, ...]):
 def against_recorded(now: Mapping, recorded: Mapping) -> list[str]:
     """Lines saying how ``now``'s times differ from the ``recorded`` bench's (the README's): stale shows."""
     m = recorded["machine"]
+    load = ("unknown" if m.get("load_before") is None or m.get("load_after") is None
+            else f"{m['load_before']:.2f} -> {m['load_after']:.2f}")
     lines = [f"against docs/bench.json (the README's times: {m.get('date_utc')}, commit {m.get('commit')}, "
-             f"load {m.get('load_before')} -> {m.get('load_after')}):"]
+             f"load {load}):"]
     for label, path in COMPARED:
         try:
             a, b = float(_get(recorded, path)), float(_get(now, path))
