@@ -102,8 +102,7 @@ def _stribeck(c: BristleCurve, v: float) -> tuple[float, float]:
 def sliding_jacobian(curve: BristleCurve, speed: float) -> tuple[float, float]:
     """``(a, b)`` of ``dz' = b dv - a dz``: eq. 18 linearized at steady sliding at ``speed``.
 
-    ``a = sigma0 |v| / g(v)``, ``b = v g'(v) / g(v)`` (the Stribeck slope, negative at
-    either sign of ``v``); at rest ``(0, 1)``: ``z' = v``.
+    ``a = sigma0 |v| / g(v)``, ``b = v g'(v) / g(v)`` (< 0 at either sign); at rest ``(0, 1)``: ``z' = v``.
     """
     if speed == 0:
         return 0.0, 1.0
