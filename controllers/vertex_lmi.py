@@ -310,12 +310,12 @@ def analyse(problem: Problem, K: np.ndarray, *, margin: float, tolerance: float,
         return b, slacks, _checked(problem, K_hat, problem._P(dec, v), slacks, b, design=design, what=what)
 
     try:
-        b, slacks, residual = attempt(1.0, 1.0, inaccurate=True)
+        b, slacks, residual = attempt(*ANALYSIS_ATTEMPTS[0], inaccurate=True)
     except DesignError:
         try:  # the backed-off centre (ANALYSIS_BACKOFF), when the first solve reached a bound
             if not reached:
                 raise
-            b, slacks, residual = attempt(1.0, 1.0, inaccurate=True,
+            b, slacks, residual = attempt(*ANALYSIS_ATTEMPTS[0], inaccurate=True,
                                           fixed_bound=reached[0] * (1.0 + ANALYSIS_BACKOFF))
         except DesignError:
             for i, (wider, looser) in enumerate(ANALYSIS_ATTEMPTS[1:], start=1):

@@ -252,13 +252,7 @@ def test_creeping_bristles_relax_as_the_ode_says():
     ODE (rtol 1e-11); the bristle deflection is 1e-6 rad, the error 4e-10 (measured)."""
     case = BOX.paper_case()
     x0 = [0.0, 0.0, 3e-3, -2e-3, 0.0, 0.0]
-    plant = ReducedPlant(PLANT, case, FULL)
-    ref = solve_ivp(lambda t, x: plant.derivatives(x, 0.0), (0.0, 0.02), x0, method="Radau", rtol=1e-11,
-                    atol=1e-16).y[:, -1]
-    sim = ReducedSimulator(PLANT, case, FULL, physics_timestep=H)
-    sim.reset(x0)
-    sim.advance(0.0, 200)
-    x = np.array(sim.state)
+    ref, x = _unforced_against_radau(case, x0, steps=200, rtol=1e-11)
     assert ref[2] * x0[2] < 0  # the drive reversed: it crossed the slow bristle rates
     np.testing.assert_allclose(x[[0, 1, 4, 5]], ref[[0, 1, 4, 5]], rtol=0, atol=1e-8)
     np.testing.assert_allclose(x[2:4], ref[2:4], rtol=0, atol=1e-6)
@@ -266,7 +260,7 @@ def test_creeping_bristles_relax_as_the_ode_says():
     pieces.reset(x0)
     pieces.advance(0.0, 100)  # split where the speeds are near the Stribeck curve's knee: g(v) is still curved
     pieces.advance(0.0, 100)
-    assert pieces.state == sim.state  # bit for bit
+    assert list(pieces.state) == x.tolist()  # bit for bit
 
 
 @pytest.mark.parametrize("disc", ["drive", "load"])
@@ -340,11 +334,17 @@ def test_the_bristle_damping_term_near_the_stribeck_speed_matches_the_ode():
     and 4.0e-8 rad/s on the speeds, 3.7e-9 and 9.2e-10 rad on the angles."""
     case = BOX.paper_case()
     x0 = [0.0, 0.0, 0.02, 0.015, 0.0, 0.0]
+    ref, x = _unforced_against_radau(case, x0, steps=100, rtol=1e-12)
+    err = np.abs(x - ref)
+    assert err[0] < 1e-8 and err[1] < 2e-9 and err[2] < 6e-7 and err[3] < 2e-7, err
+
+
+def _unforced_against_radau(case, x0, *, steps: int, rtol: float):
+    """``(Radau's state, the simulator's state)`` after ``steps`` physics steps at zero torque from ``x0``."""
     plant = ReducedPlant(PLANT, case, FULL)
-    ref = solve_ivp(lambda t, x: plant.derivatives(x, 0.0), (0.0, 0.01), x0, method="Radau", rtol=1e-12,
+    ref = solve_ivp(lambda t, x: plant.derivatives(x, 0.0), (0.0, steps * H), x0, method="Radau", rtol=rtol,
                     atol=1e-16).y[:, -1]
     sim = ReducedSimulator(PLANT, case, FULL, physics_timestep=H)
     sim.reset(x0)
-    sim.advance(0.0, 100)
-    err = np.abs(np.array(sim.state) - ref)
-    assert err[0] < 1e-8 and err[1] < 2e-9 and err[2] < 6e-7 and err[3] < 2e-7, err
+    sim.advance(0.0, steps)
+    return ref, np.array(sim.state)

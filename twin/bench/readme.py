@@ -18,7 +18,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from twin.convergence.study import FULL_STUDY_TIME
-from twin.presentation.generated import Markers, update_main, write_blocks
+from twin.presentation.generated import Markers, update_main
 
 BEGIN = "<!-- commands table: generated from docs/bench.json (twin.bench.readme); do not edit -->"
 END = "<!-- end of the commands table -->"
@@ -147,11 +147,6 @@ def block_of(text: str, where: str = "text") -> str:
 
 def _bench_table(bench_json: Path) -> str:
     return table(json.loads(Path(bench_json).read_text(encoding="utf-8")))
-
-
-def update_readme(bench_json: Path, readme: Path) -> bool:
-    """Write the table of ``bench_json`` into ``readme``; ``True`` when it changed."""
-    return write_blocks(readme, {MARKERS: _bench_table(bench_json)})
 
 
 def main(argv: Sequence[str] | None = None) -> int:

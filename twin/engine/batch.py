@@ -90,6 +90,14 @@ class BatchRun:
         return self.failure is None
 
 
+def law_torque(ctrl_law: BatchController, res, reference, theta_d, theta_l, omega_d, omega_l) -> np.ndarray:
+    """Every sim's torque from the runtime law: exact angles and velocities when ``res`` is ``None``, else the
+    encoder counts at resolution ``res`` (the law then estimates the velocities itself)."""
+    if res is None:
+        return ctrl_law.step(theta_d, theta_l, reference, omega_d, omega_l)
+    return ctrl_law.step(quantize_angles(theta_d, res), quantize_angles(theta_l, res), reference)
+
+
 def stripped_twin_model(*, plant: PlantParams, case: InertiaCase, effects: Effects, physics_timestep: float,
                         integrator: Integrator | str = Integrator.IMPLICITFAST) -> mujoco.MjModel:
     """The twin of :func:`twin.plant.builder.build_twin` without geoms, with collisions and sensors disabled.
@@ -267,10 +275,7 @@ def run_twin_batch(*, scenario: Scenario, sims: Sequence[SimSpec],
                         i = int(g.index[local])
                         fail(i, k, f"{_warning_cause(g.batch.warning[local])}, raised after t = {since:.4f} s")
                         failures[i] = _located_failure(scenario, sims[i], g.effects) or failures[i]
-            if res is None:
-                tau = ctrl_law.step(theta_d, theta_l, reference, omega_d, omega_l)
-            else:
-                tau = ctrl_law.step(quantize_angles(theta_d, res), quantize_angles(theta_l, res), reference)
+            tau = law_torque(ctrl_law, res, reference, theta_d, theta_l, omega_d, omega_l)
             rec[0, k], rec[1, k], rec[2, k], rec[3, k], rec[4, k] = theta_d, theta_l, omega_d, omega_l, tau
             if k < n:
                 for g in groups:

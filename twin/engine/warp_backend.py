@@ -54,11 +54,10 @@ wp.config.log_level = wp.LOG_ERROR  # no banner, no line per loaded module, no C
 import mujoco_warp as mjw  # noqa: E402 (after Warp's settings)
 
 from controllers.runtime_batch import BatchController  # noqa: E402
-from twin.engine.batch import (BatchRun, Failure, SimSpec, effects_per_sim, shared_loop,  # noqa: E402
-                               stripped_twin_model)
+from twin.engine.batch import (BatchRun, Failure, SimSpec, effects_per_sim, law_torque,  # noqa: E402
+                               shared_loop, stripped_twin_model)
 from twin.engine.loop import RUNAWAY_ANGLE, effects_label  # noqa: E402
 from twin.errors import ParameterError  # noqa: E402
-from twin.plant.encoders import quantize_angles  # noqa: E402
 from twin.plant.physics import twin_ids  # noqa: E402
 from twin.scenario import Effects, Scenario  # noqa: E402
 
@@ -253,10 +252,7 @@ def run_warp_batch(*, scenario: Scenario, sims: Sequence[SimSpec], effects: Effe
                             stopped[i], active[i], suspect[i] = k, False, True
                 if suspect.any():
                     _park(groups, suspect)
-                if res is None:
-                    tau = ctrl_law.step(theta_d, theta_l, reference, omega_d, omega_l)
-                else:
-                    tau = ctrl_law.step(quantize_angles(theta_d, res), quantize_angles(theta_l, res), reference)
+                tau = law_torque(ctrl_law, res, reference, theta_d, theta_l, omega_d, omega_l)
                 rec[0, k], rec[1, k], rec[2, k], rec[3, k], rec[4, k] = theta_d, theta_l, omega_d, omega_l, tau
                 if k < n:
                     for g, c in zip(groups, ctrl):

@@ -39,7 +39,8 @@ FAMILIES_END = "<!-- end of the both families table -->"
 PLANT_WORDS = {"twin": "the twin", "reduced": "the reduced model"}
 
 
-def _outcome(holds: bool | None) -> str:
+def outcome(holds: bool | None) -> str:
+    """A claim's outcome in words, the same in the report and the README."""
     return "not run" if holds is None else ("holds" if holds else "does not hold")
 
 
@@ -56,10 +57,10 @@ def headline_markdown(verdicts: Sequence[Verdict], lmi_claim_1: Mapping | None =
     for i, (claim, vs) in enumerate(claims.items()):
         first = vs[0]
         text = (f"- *{claim}* (`{first.controller}` at {first.case}; tested: {first.definition}): "
-                + "; ".join(f"**{_outcome(v.holds)}** on {PLANT_WORDS.get(v.plant_kind, v.plant_kind)} "
+                + "; ".join(f"**{outcome(v.holds)}** on {PLANT_WORDS.get(v.plant_kind, v.plant_kind)} "
                             f"({v.measured})" for v in vs))
         if i == 0 and lmi_claim_1 is not None:
-            text += (f"; the paper's LMI family, matched beside it: **{_outcome(lmi_claim_1['holds'])}** "
+            text += (f"; the paper's LMI family, matched beside it: **{outcome(lmi_claim_1['holds'])}** "
                      f"({lmi_claim_1['measured']})")
         items.append(text + ".")
     return "\n".join(items) + "\n"

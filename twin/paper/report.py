@@ -88,7 +88,7 @@ def mismatch_section(mismatches: Mapping[tuple[str, str], LoadAngleMismatch]) ->
 def verdicts_section(verdicts: Iterable[Verdict], *, label: Callable[[str], str] = str) -> list[str]:
     """One item per claim and plant: the controller judged, the definition tested, the outcome, the numbers."""
     return [f"- **{v.claim}**: `{v.controller}` on the {v.plant_kind} at {label(v.case)}: "
-            f"{ {True: 'holds', False: 'does not hold', None: 'not run'}[v.holds]}. Tested: {v.definition}. "
+            f"{headline.outcome(v.holds)}. Tested: {v.definition}. "
             f"Measured: {v.evidence}."
             for v in verdicts]
 

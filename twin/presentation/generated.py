@@ -77,12 +77,15 @@ def update_main(argv: Sequence[str] | None, *, tool: str, source: str,
         return 2
     try:
         blocks = make_blocks(Path(args[0]))
-        for target in args[1:]:  # every target checked first: nothing half-done
-            with_blocks(Path(target).read_text(encoding="utf-8"), blocks, target)
-        changed = {target: write_blocks(Path(target), blocks) for target in args[1:]}
+        texts = {t: Path(t).read_text(encoding="utf-8") for t in args[1:]}
+        new = {t: with_blocks(old, blocks, t) for t, old in texts.items()}  # every target first: nothing half-done
+        for t, text in new.items():
+            if text != texts[t]:
+                Path(t).write_text(text, encoding="utf-8")
     except (OSError, ValueError, *errors) as err:
         print(f"{tool}: error: {err}", file=sys.stderr)
         return 2
+    changed = {t: new[t] != texts[t] for t in texts}
     for target, did in changed.items():
         print(f"{target}: generated blocks {'updated' if did else 'unchanged: already the source'}")
     return 0
