@@ -134,3 +134,79 @@ def test_encoders_read_whole_counts_below_the_angle():
         Encoder(0)
     with pytest.raises(ParameterError):
         quantize(1.0, 0.0)
+
+
+def _expected_ids(model) -> dict[str, int]:
+    """The addresses of TwinIds by a second route: MuJoCo's name lookup field by field, -1 where absent."""
+    import mujoco
+
+    def joint(name, field):
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        return -1 if jid < 0 else int(getattr(model, field)[jid])
+
+    def actuator(name):
+        return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+
+    def act(name):
+        aid = actuator(name)
+        return -1 if aid < 0 else int(model.actuator_actadr[aid])
+
+    def sensor(name):
+        sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)
+        return -1 if sid < 0 else int(model.sensor_adr[sid])
+
+    hub = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, builder.HUB_BODY)
+    return dict(
+        qpos_drive=joint(builder.DRIVE_JOINT, "jnt_qposadr"), qvel_drive=joint(builder.DRIVE_JOINT, "jnt_dofadr"),
+        qpos_load=joint(builder.LOAD_JOINT, "jnt_qposadr"), qvel_load=joint(builder.LOAD_JOINT, "jnt_dofadr"),
+        qpos_idler=joint(builder.IDLER_JOINT, "jnt_qposadr"), qvel_idler=joint(builder.IDLER_JOINT, "jnt_dofadr"),
+        qpos_slack=joint(builder.SLACK_JOINT, "jnt_qposadr"), qvel_slack=joint(builder.SLACK_JOINT, "jnt_dofadr"),
+        ctrl_motor=actuator(builder.MOTOR), force_motor=actuator(builder.MOTOR),
+        force_friction_drive=actuator(builder.FRICTION_DRIVE), force_friction_load=actuator(builder.FRICTION_LOAD),
+        act_drive=act(builder.FRICTION_DRIVE), act_load=act(builder.FRICTION_LOAD),
+        load_belt=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, builder.LOAD_BELT),
+        sensor_encoder_drive=sensor(builder.SENSOR_ENCODER_DRIVE),
+        sensor_encoder_load=sensor(builder.SENSOR_ENCODER_LOAD),
+        hub_mocap=-1 if hub < 0 else int(model.body_mocapid[hub]),
+    )
+
+
+@pytest.mark.parametrize("name", MECHANISMS)
+def test_the_ids_are_the_models_addresses_and_minus_one_where_absent(name):
+    """Every address of TwinIds is a plain int equal to MuJoCo's own lookup; an absent element is -1."""
+    twin = build_twin(plant=PLANT, case=CASE, effects=MECHANISMS[name], physics_timestep=H)
+    ids = dataclasses.asdict(TwinPhysics.from_twin(twin).ids)
+    assert all(type(v) is int for v in ids.values())
+    assert ids == _expected_ids(twin.model)
+    effects = MECHANISMS[name]
+    absent = {k for k, v in ids.items() if v == -1}
+    expected_absent = set()
+    if not effects.lugre:
+        expected_absent |= {"force_friction_drive", "force_friction_load", "act_drive", "act_load"}
+    if twin.idler is IdlerModel.MERGED:
+        expected_absent |= {"qpos_idler", "qvel_idler"}
+    else:
+        expected_absent |= {"hub_mocap"}
+    if twin.backlash_model is not BacklashModel.SLACK_HINGE:
+        expected_absent |= {"qpos_slack", "qvel_slack"}
+    assert absent == expected_absent
+
+
+def test_the_motor_is_the_models_only_control():
+    """The LuGre actuators take no input (``input="none"``): the motor torque is the one control."""
+    p = TwinPhysics.from_twin(build_twin(plant=PLANT, case=CASE, effects=Effects(), physics_timestep=H))
+    assert (p.mj_model.nu, p.mj_model.na) == (1, 2)
+    p.set_motor_torque(0.25)
+    assert p.named.data.ctrl[builder.MOTOR] == 0.25 and p.ids.ctrl_motor == 0
+
+
+def test_a_copy_owns_its_model_unless_asked_to_share():
+    """dm_control's copy semantics: a per-run parameter set on a copy does not reach the original."""
+    p = TwinPhysics.from_twin(build_twin(plant=PLANT, case=CASE, effects=Effects(), physics_timestep=H))
+    k = float(p.model.tendon_stiffness[p.ids.load_belt])
+    c = p.copy()
+    c.model.tendon_stiffness[c.ids.load_belt] = 2 * k
+    assert p.model.tendon_stiffness[p.ids.load_belt] == k
+    shared = p.copy(share_model=True)
+    shared.model.tendon_stiffness[shared.ids.load_belt] = 3 * k
+    assert p.model.tendon_stiffness[p.ids.load_belt] == 3 * k
