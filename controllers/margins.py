@@ -24,7 +24,8 @@ convention, ``S = 1 / (1 + L)``). At every point of the inertia box:
   :func:`controllers.loop_certificate.loop_matrix`), ``d`` the largest whole
   number below the margin (``tolerated_delay_samples``).
 
-The margins are computed from frequency responses on a log grid
+The margins are computed from frequency responses (:func:`loop_response`:
+python-control's own evaluation, bit for bit, on all frequencies at once) on a log grid
 (:data:`SCREEN_FREQUENCIES` points from :data:`LOWEST_FREQUENCY` to just below
 the Nyquist frequency) at every point; at the points within
 :data:`SCREEN_SLACK` of the smallest, every extremum and crossover is refined
@@ -116,9 +117,23 @@ class _Screen:
         return min((g for g, _ in self.phase_crossovers), default=math.inf)
 
 
+def loop_response(L: control.StateSpace, w: np.ndarray) -> np.ndarray:
+    """``L(e^{j w T})`` at the sorted frequencies ``w`` (rad/s), python-control's evaluation to the bit.
+
+    ``L.frequency_response`` (without slycot) solves ``(zI - A) X = B`` and forms
+    ``C X + D`` one frequency at a time in Python; here the same LAPACK solve
+    and product run on all frequencies stacked, the loop's cost without its
+    per-frequency overhead (the screen evaluates every point of the box).
+    """
+    z = np.exp(1j * np.asarray(w, dtype=float) * L.dt)
+    A, B = np.asarray(L.A), np.asarray(L.B)
+    X = np.linalg.solve(z[:, None, None] * np.eye(A.shape[0]) - A, np.broadcast_to(B, (len(z), *B.shape)))
+    return (np.asarray(L.C) @ X + np.asarray(L.D))[:, 0, 0]
+
+
 def _screen(L: control.StateSpace, sample_time: float) -> _Screen:
     w = frequency_grid(sample_time)
-    H = np.asarray(L.frequency_response(w).complex).ravel()
+    H = loop_response(L, w)
     dm = 1.0 / np.abs(1.0 / (1.0 + H) - 0.5)  # balanced disk margin at each frequency
     i = int(np.argmin(dm))
     lw = np.log(w)
@@ -155,9 +170,8 @@ def _disk(L: control.StateSpace, screen: _Screen) -> tuple[float, float, float, 
 
 def _crossings(L: control.StateSpace, w: np.ndarray):
     """``(gm, pm, wpc, wgc)`` of :func:`control.stability_margins` on ``L``'s response at ``w``."""
-    resp = L.frequency_response(w)
-    gm, pm, _, wpc, wgc, _ = _control().stability_margins(
-        (np.asarray(resp.magnitude).ravel(), np.degrees(np.asarray(resp.phase).ravel()), w), returnall=True)
+    H = loop_response(L, w)
+    gm, pm, _, wpc, wgc, _ = _control().stability_margins((np.abs(H), np.degrees(np.angle(H)), w), returnall=True)
     return np.atleast_1d(gm), np.atleast_1d(pm), np.atleast_1d(wpc), np.atleast_1d(wgc)
 
 

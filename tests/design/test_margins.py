@@ -13,7 +13,7 @@ import scipy.optimize
 
 from controllers.loop_certificate import (deflated_spectral_radius, discretize, invariant_support, loop_matrix,
                                           operating_law)
-from controllers.margins import box_margins, plant_input_loop, point_margins
+from controllers.margins import box_margins, frequency_grid, loop_response, plant_input_loop, point_margins
 from controllers.runtime import linear_realization
 from twin.design.bristle import bristle_curves
 from twin.design.designs import design_one
@@ -115,6 +115,17 @@ def test_margins_at_one_point_equal_a_hand_computation(small, lq, friction):
     a = hand["disk_margin"]
     assert ours.disk_gain_margin_db == pytest.approx(20 * math.log10((2 + a) / (2 - a)), rel=1e-6)
     assert ours.disk_phase_margin_deg == pytest.approx(math.degrees(2 * math.atan(a / 2)), rel=1e-6)
+
+
+def test_the_stacked_response_is_python_controls_to_the_bit(small, lq):
+    """loop_response evaluates L on the unit circle exactly as ``L.frequency_response`` does."""
+    case = dense_grid(small)[0]
+    L = plant_input_loop(discretize(linearized_plant(small.plant, case, REST), lq.sample_time),
+                         linear_realization(lq.runtime_controller(torque_limit=None)), lq.sample_time)
+    w = frequency_grid(lq.sample_time)
+    ours = loop_response(L, w)
+    np.testing.assert_array_equal(ours, np.asarray(L.frequency_response(w).complex).ravel())
+    assert ours.shape == w.shape and np.ptp(np.abs(ours)) > 1.0  # a response that varies, not a constant
 
 
 def test_the_delay_and_gain_margins_bite(small, lq):
