@@ -97,7 +97,10 @@ def test_bad_scenario_exits_2_in_process(tmp_path, capsys, filename):
 
 
 def test_bad_scenarios_exit_2_from_a_fresh_process(tmp_path):
-    for filename, (text, name, expected) in BAD_SCENARIOS.items():
+    """The process's own exit path, for one value refused, one file that is no TOML and one that is missing
+    (every message is checked in process above; a fresh process costs ~2 s of imports)."""
+    for filename in ("nonfinite.toml", "malformed.toml"):
+        text, name, expected = BAD_SCENARIOS[filename]
         path = tmp_path / filename
         path.write_text(text)
         result = _run_script(["model", "--scenario", str(path)], cwd=tmp_path)
@@ -106,7 +109,7 @@ def test_bad_scenarios_exit_2_from_a_fresh_process(tmp_path):
         assert "Traceback" not in result.stderr
         assert result.stderr.startswith(f"belt-twin model: error: {name} = ")
         assert expected in result.stderr
-    for missing, expected in ((tmp_path / "nope.toml", "existing TOML file"), (tmp_path, "readable TOML file")):
+    for missing, expected in ((tmp_path / "nope.toml", "existing TOML file"),):
         result = _run_script(["model", "--scenario", str(missing)], cwd=tmp_path)
         assert result.returncode == 2 and "Traceback" not in result.stderr
         assert expected in result.stderr
