@@ -4,7 +4,8 @@ Under ``loadgroup`` a test without an ``xdist_group`` mark goes to whichever
 worker is free, so a module-scoped fixture would be built once per worker that
 runs a test of its file (a whole ``reproduce``, a calibration fit, twice). A file
 that defines one marks itself with a module-level ``pytestmark`` group; a test
-may add a group of its own (its fixture then is built on its own worker).
+may add a group of its own (its fixture then is built on its own worker). Files
+that share a session fixture of their folder's ``conftest.py`` share its group.
 """
 
 from __future__ import annotations
@@ -62,7 +63,18 @@ def test_every_file_with_a_module_scoped_fixture_runs_on_one_worker():
         if group is not None:
             groups.setdefault(group, []).append(str(path.relative_to(TESTS)))
     assert not missing, "add pytestmark = pytest.mark.xdist_group(NAME) to: " + "; ".join(missing)
-    assert {g: f for g, f in groups.items() if len(f) > 1} == {}  # one group per file, no file waits on another
+    # one group per file, no file waits on another; but files that read one costly session fixture of their
+    # folder's conftest.py are one group, so that one worker builds it once for all of them
+    shared = {g: f for g, f in groups.items() if len(f) > 1}
+    for group, names in shared.items():
+        folders = {str(Path(n).parent) for n in names}
+        assert len(folders) == 1, (group, names)
+        conftest = TESTS / folders.pop() / "conftest.py"
+        fixtures = _shared_fixtures(ast.parse(conftest.read_text(encoding="utf-8"))) if conftest.is_file() else []
+        assert fixtures, f"group {group!r} spans {names} without a shared fixture in {conftest}"
+        for n in names:
+            assert any(f in (TESTS / n).read_text(encoding="utf-8") for f in fixtures), (group, n, fixtures)
+    assert set(shared) <= {"paper"}  # the one shared group today: the paper's reproduce
     assert "test_calibration.py" in " ".join(f for fs in groups.values() for f in fs)  # the rule was seen at work
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import io
 import json
 import math
 import re
@@ -12,49 +11,46 @@ import numpy as np
 import pytest
 
 from controllers.registry import paper_names
-from controllers.spec import DesignSpec
+from controllers.spec import DesignSpec, LoopCertificateSpec
 from twin.cli import main
 from twin.errors import ParameterError
-from twin.paper.comparison.folder import compare
 from twin.paper.comparison.matching import match_design
 from twin.paper.comparison.study import comparison_steps
-from twin.process.progress import Progress
 from twin.paper.report import MARGIN_HEADER
 from twin.runs.metrics import METRIC_KEYS
 from twin.runs.trajectory import read_trajectory
 from twin.scenario import Scenario
 from twin.scenario.comparison_settings import ComparisonSettings
+from support.paper_run import PAPER, PROGRESS
 
-# its module-scoped fixtures are built once: the whole file runs on one xdist worker (pyproject.toml)
-pytestmark = pytest.mark.xdist_group("comparison")
+# its fixture is the reproduce of tests/paper/conftest.py, built once for this file and test_reproduce.py:
+# both run whole on one xdist worker (pyproject.toml)
+pytestmark = pytest.mark.xdist_group("paper")
 
-# a shorter run and a two-point front keep the study small; the matching, the certificates
-# (11 x 11 grid) and the files are the real ones
+#: A shorter run for the tests that run a comparison of their own (the matching's refusals).
 SMALL = dataclasses.replace(Scenario(name="small"), duration=1.5,
                             comparison=ComparisonSettings(front_points=2, front_span=(0.5, 3.0)))
 
 
-#: The comparison's progress lines (the ``folder`` fixture's run).
-PROGRESS = io.StringIO()
-
-
 @pytest.fixture(scope="module")
-def folder(tmp_path_factory):
-    out = tmp_path_factory.mktemp("compare") / "run"
-    result = compare(SMALL, out, workers=1, progress=Progress(0, stream=PROGRESS))
-    return result.path
+def folder(paper_run):
+    """The fair comparison's files of the paper's reproduce (:data:`support.paper_run.PAPER`)."""
+    return paper_run[0]
 
 
-def test_the_progress_counts_every_step_it_says_with_each_ones_own_time(folder):
-    lines = PROGRESS.getvalue().splitlines()
-    n = comparison_steps(SMALL)
+def test_the_progress_counts_every_step_it_says_with_each_ones_own_time(paper_run):
+    # reproduce's announcement, then the comparison's steps (the rest: test_reproduce.py)
+    lines = PROGRESS.getvalue().splitlines()[1:1 + comparison_steps(PAPER)]
     counted = [re.match(r"\[\s*(\d+)/(\d+)\] (.*) \((\d+\.\d\d) s\)$", line) for line in lines]
-    assert all(counted) and len(counted) == n, lines  # every line an item, timed
-    assert [int(m.group(1)) for m in counted] == list(range(1, n + 1))
-    assert {int(m.group(2)) for m in counted} == {n}  # the total said from the start is the total counted
-    # each item's own time, measured where it ran: a run of 1.5 s of twin takes more than 5 ms, also when its
+    assert all(counted) and len(counted) == comparison_steps(PAPER), lines  # every line an item, timed
+    # each item's own time, measured where it ran: a run of 5 s of twin takes more than 5 ms, also when its
     # result is collected long after it finished (before, such lines said "(0.00 s)")
     assert min(float(m.group(4)) for m in counted) >= 0.01, lines
+
+
+def _ran(folder) -> set[str]:
+    """The designs reproduce ran, with their ``trajectories/`` (the PID baseline is compared, not run there)."""
+    return set(json.loads((folder / "controllers.json").read_text()))
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +59,7 @@ def doc(folder):
 
 
 def test_matched_designs_peak_at_the_budget_on_the_twin(doc, folder):
-    budget = 0.9 * SMALL.plant.torque_limit
+    budget = 0.9 * PAPER.plant.torque_limit
     assert doc["budget_nm"] == pytest.approx(budget, rel=1e-12)
     for name, d in doc["designs"].items():
         assert d["twin_peak_torque_nm"] == pytest.approx(budget, rel=0.03), name
@@ -71,7 +67,7 @@ def test_matched_designs_peak_at_the_budget_on_the_twin(doc, folder):
         assert twin_runs[-1]["W_e"] == d["W_e"] or any(e["W_e"] == d["W_e"] for e in twin_runs)
         assert d["spec"]["W_e"] == d["W_e"]
         # every other weight is common to the three designs
-        assert d["spec"]["W_x"][:4] == list(SMALL.comparison.W_x) and d["spec"]["W_u"] == SMALL.comparison.W_u
+        assert d["spec"]["W_x"][:4] == list(PAPER.comparison.W_x) and d["spec"]["W_u"] == PAPER.comparison.W_u
 
 
 def test_raising_the_budget_never_raises_the_iae(doc):
@@ -126,8 +122,8 @@ def test_the_matched_hinf_feeds_back_no_bristle_estimate(folder):
 def test_comparison_json_contract(doc, folder):
     assert set(doc) >= {"budget_nm", "budget_fraction", "torque_limit_nm", "paper_case", "family", "designs",
                         "fronts", "verdicts"}
-    assert doc["paper_case"] == SMALL.box.paper_case().name
-    vertices = {c.name for c in SMALL.box.vertices()}
+    assert doc["paper_case"] == PAPER.box.paper_case().name
+    vertices = {c.name for c in PAPER.box.vertices()}
     for name, d in doc["designs"].items():
         assert set(d) >= {"W_e", "twin_peak_torque_nm", "worst_vertex", "metrics", "backlash_sensitivity", "certificate"}
         assert d["worst_vertex"] in vertices
@@ -159,18 +155,18 @@ def test_comparison_json_contract(doc, folder):
         assert cells[first:first + 3] == [f"{disk['disk_gain_margin_db']:.3g} / {disk['disk_phase_margin_deg']:.3g}",
                               f"{min(m['gain_margin'] for m in ms):.3g}",
                               f"{delay['delay_margin_samples']:.3g} ({delay['tolerated_delay_samples']} tolerated)"]
-    for name in doc["designs"]:
-        for case in SMALL.box.cases():
+    for name in _ran(folder):
+        for case in PAPER.box.cases():
             traj = read_trajectory(folder / "trajectories" / f"{name}__twin__{case.name}.csv")
             if case.name == doc["paper_case"]:
                 peak = float(np.abs(traj.tau).max())  # the stored run (encoder counts on)
-                assert peak <= SMALL.plant.torque_limit * (1 + 1e-12)
+                assert peak <= PAPER.plant.torque_limit * (1 + 1e-12)
 
 
 def test_the_refined_designs_are_compared_tight_and_beside_the_lmi_family(doc, folder):
     """The default family is the refined one: certified within 1.10 of its true worst case, never worse than its
     LMI start, each on its own objective best or flagged; the LMI family matched to the same budget beside it."""
-    assert doc["synthesis"] == "refined" == SMALL.comparison.synthesis
+    assert doc["synthesis"] == "refined" == PAPER.comparison.synthesis
     for name in ("hinf", "hinf_backlash"):
         d = doc["designs"][name]
         r, s = d["synthesis"], d["sampled_loop"]
@@ -190,7 +186,7 @@ def test_the_refined_designs_are_compared_tight_and_beside_the_lmi_family(doc, f
     assert set(lmi["designs"]) == set(paper_names()) < set(doc["designs"])
     for name, e in lmi["designs"].items():
         assert not e["synthesis"]["refined"]
-        assert abs(e["twin_peak_torque_nm"] / doc["budget_nm"] - 1) <= SMALL.comparison.acceptance
+        assert abs(e["twin_peak_torque_nm"] / doc["budget_nm"] - 1) <= PAPER.comparison.acceptance
         assert e["tuning"][-1]["plant_kind"] == "twin"
     assert "Both synthesis families at equal effort" in report and "LMI (common X)" in report
     assert isinstance(lmi["claim_1"]["holds"], bool)
@@ -208,12 +204,12 @@ def test_the_matched_designs_run_from_their_controllers_json(folder, tmp_path, i
     scenario_file = folder / "scenario.toml"
     out = tmp_path / "sim"
     assert main(["simulate", "--scenario", str(scenario_file), "--controller", "robust_lq", "--plant", "twin",
-                 "--case", SMALL.box.paper_case().name, "--design", str(folder / "controllers.json"),
+                 "--case", PAPER.box.paper_case().name, "--design", str(folder / "controllers.json"),
                  "--out", str(out)]) == 0
     again = read_trajectory(next((out / "trajectories").iterdir()))
-    stored = read_trajectory(folder / "trajectories" / f"robust_lq__twin__{SMALL.box.paper_case().name}.csv")
+    stored = read_trajectory(folder / "trajectories" / f"robust_lq__twin__{PAPER.box.paper_case().name}.csv")
     np.testing.assert_array_equal(again.as_array(), stored.as_array())
-    assert DesignSpec() == SMALL.design  # the stored designs, not the scenario's hand weights, ran
+    assert DesignSpec() == PAPER.design  # the stored designs, not the scenario's hand weights, ran
 
 
 def test_simulate_runs_the_matched_design_bit_for_bit(folder, tmp_path, isolated, capsys):
@@ -226,7 +222,7 @@ def test_simulate_runs_the_matched_design_bit_for_bit(folder, tmp_path, isolated
     np.testing.assert_array_equal(again.as_array(), matched.as_array())
     W_e = json.loads((folder / "comparison.json").read_text())["designs"]["hinf"]["W_e"]
     named = json.loads((out / "metrics.json").read_text())["design_set"]
-    assert named["source"] == "matched" and named["designs"]["hinf"]["W_e"] == W_e != SMALL.design.hinf.W_e
+    assert named["source"] == "matched" and named["designs"]["hinf"]["W_e"] == W_e != PAPER.design.hinf.W_e
     compared = json.loads((folder / "metrics.json").read_text())["design_set"]
     assert named["designs"]["hinf"] == compared["designs"]["hinf"]  # the same record as compare's
     printed = capsys.readouterr().out
@@ -259,11 +255,13 @@ def test_the_effort_runs_are_in_the_folder_and_peak_at_the_budget(doc, folder):
         for which in ("paper_case", "worst_vertex"):
             case = d["effort"][which]["case"]
             exact = read_trajectory(folder / "effort" / f"{name}__twin__{case}.csv")
-            counts = read_trajectory(folder / "trajectories" / f"{name}__twin__{case}.csv")
-            for traj, angles in ((exact, "exact_angles"), (counts, "encoder_counts")):
+            runs = [(exact, "exact_angles")]
+            if name in _ran(folder):
+                runs.append((read_trajectory(folder / "trajectories" / f"{name}__twin__{case}.csv"), "encoder_counts"))
+            for traj, angles in runs:
                 e = d["effort"][which][angles]
                 assert float(np.abs(traj.tau).max()) == pytest.approx(e["peak_torque_nm"], rel=1e-12)
-                n_at_limit = int(np.sum(np.abs(traj.tau) >= SMALL.plant.torque_limit * (1 - 1e-9)))
+                n_at_limit = int(np.sum(np.abs(traj.tau) >= PAPER.plant.torque_limit * (1 - 1e-9)))
                 assert e["saturated_samples"] == n_at_limit and e["saturated"] == (n_at_limit > 0)
         # the effort run at the paper's case is the run the budget was matched on
         exact = read_trajectory(folder / "effort" / f"{name}__twin__{doc['paper_case']}.csv")
@@ -279,9 +277,9 @@ def test_the_stored_effort_run_is_the_stored_design_with_exact_angles(folder):
     from twin.paper.comparison.front import case_run_task
     from twin.design.stored_designs import load_designs
 
-    design = load_designs(folder / "controllers.json", SMALL)["hinf_backlash"]
-    again, _ = case_run_task(SMALL, design, SMALL.box.paper_case(), exact_angles=True)
-    stored = read_trajectory(folder / "effort" / f"hinf_backlash__twin__{SMALL.box.paper_case().name}.csv")
+    design = load_designs(folder / "controllers.json", PAPER)["hinf_backlash"]
+    again, _ = case_run_task(PAPER, design, PAPER.box.paper_case(), exact_angles=True)
+    stored = read_trajectory(folder / "effort" / f"hinf_backlash__twin__{PAPER.box.paper_case().name}.csv")
     np.testing.assert_array_equal(again.as_array(), stored.as_array())
 
 
@@ -291,6 +289,8 @@ def test_the_torque_energy_is_the_zero_order_hold_integral_of_the_csv(doc, folde
     for name, d in doc["designs"].items():
         case = doc["paper_case"]
         for sub, angles in (("effort", "exact_angles"), ("trajectories", "encoder_counts")):
+            if sub == "trajectories" and name not in _ran(folder):
+                continue
             traj = read_trajectory(folder / sub / f"{name}__twin__{case}.csv")
             energy = d["effort"]["paper_case"][angles]["torque_energy_n2m2s"]
             assert energy == pytest.approx(_left_rectangles(traj), rel=1e-12), (name, angles)
@@ -341,7 +341,7 @@ def test_saturated_front_points_are_marked_and_the_worst_vertex_is_labelled(doc,
     # the label, recomputed from the worst vertex's effort runs
     equal = all(not d["effort"]["worst_vertex"]["exact_angles"]["saturated"]
                 and abs(d["effort"]["worst_vertex"]["exact_angles"]["peak_torque_nm"] / budget - 1)
-                <= SMALL.comparison.acceptance for d in doc["designs"].values())
+                <= PAPER.comparison.acceptance for d in doc["designs"].values())
     assert doc["worst_vertex_comparison"] == ("at equal effort" if equal else "not at equal effort")
     report = (folder / "report.md").read_text()
     assert f"The worst-vertex comparison is **{doc['worst_vertex_comparison']}**" in report
@@ -367,9 +367,9 @@ def test_the_folder_check_asks_for_the_effort_runs(folder, tmp_path):
     assert check_run_folder(folder, required_files=files).ok
     copy = tmp_path / "copy"
     shutil.copytree(folder, copy)
-    (copy / "effort" / f"robust_lq__twin__{SMALL.box.paper_case().name}.csv").unlink()
+    (copy / "effort" / f"robust_lq__twin__{PAPER.box.paper_case().name}.csv").unlink()
     problems = check_run_folder(copy, required_files=files).problems
-    assert problems == (f"effort/: no effort run robust_lq__twin__{SMALL.box.paper_case().name}.csv "
+    assert problems == (f"effort/: no effort run robust_lq__twin__{PAPER.box.paper_case().name}.csv "
                         f"of comparison.json",)
 
 
@@ -390,7 +390,7 @@ def test_the_backlash_closed_reference_run_differs_from_the_run_with_the_gap(doc
     """The backlash cost's reference (the same twin, exact angles, slack hinge engaged) really closes the gap:
     its load angle departs from the run with the gap by more than half the gap's half-width, and its IAE
     differs (a reference run computed against itself would give zeros here)."""
-    alpha = SMALL.plant.backlash
+    alpha = PAPER.plant.backlash
     for name, d in doc["designs"].items():
         b = d["backlash_sensitivity"]
         assert b["max_deviation_rad"] > 0.5 * alpha, (name, b)
@@ -401,13 +401,11 @@ def test_the_pid_baseline_is_matched_certified_on_the_front_and_measured_against
     """The PID, matched like the paper's designs: within the acceptance (3 %) of the budget on the twin, both
     certificates, its matched point on its front; each paper design's IAE set against it, the verdicts not."""
     pid = doc["designs"]["pid"]
-    assert not pid["paper"] and abs(pid["twin_peak_torque_nm"] / doc["budget_nm"] - 1) <= SMALL.comparison.acceptance
+    assert not pid["paper"] and abs(pid["twin_peak_torque_nm"] / doc["budget_nm"] - 1) <= PAPER.comparison.acceptance
     assert pid["certificate"]["status"] == "certified" and pid["certificate"]["bound"] is None  # no bound claimed
     front = doc["fronts"]["pid"]
     (matched,) = [p for p in front if p["matched"]]
     assert matched["W_e"] == pid["W_e"] and matched["status"] == "certified" and len(front) == 3
-    entry = json.loads((folder / "controllers.json").read_text())["pid"]
-    assert entry["K"][0][4] == pid["W_e"] and entry["certified"]  # K_i = W_e / W_u, W_u = 1
     over = doc["over_baselines"]["pid"]
     assert set(over) == set(paper_names())
     pid_wv = pid["effort"]["worst_vertex"]["exact_angles"]
@@ -416,7 +414,42 @@ def test_the_pid_baseline_is_matched_certified_on_the_front_and_measured_against
         assert r["iae_ratio_paper_case"] == iae / pid["metrics"]["paper_case"]["iae"]
         wv = doc["designs"][name]["effort"]["worst_vertex"]["exact_angles"]
         assert r["worst_vertex_at_equal_effort"] == all(
-            not e["saturated"] and abs(e["peak_torque_nm"] / doc["budget_nm"] - 1) <= SMALL.comparison.acceptance
+            not e["saturated"] and abs(e["peak_torque_nm"] / doc["budget_nm"] - 1) <= PAPER.comparison.acceptance
             for e in (wv, pid_wv))
     assert "Over the baseline `pid`" in (folder / "report.md").read_text()
     assert {v["controller"] for v in doc["verdicts"]} == {"hinf"}
+
+
+#: The smallest comparison that runs every step of ``compare``: short runs, the smallest grids, the LMI family.
+TINY = dataclasses.replace(
+    Scenario(name="tiny"), duration=0.6,
+    design=dataclasses.replace(DesignSpec(), grid_points=1, loop=LoopCertificateSpec(grid_points=2)),
+    comparison=ComparisonSettings(synthesis="lmi", front_points=2, front_span=(0.5, 2.0), tuning_horizon=0.4,
+                                  tolerance=0.02, twin_tolerance=0.025))
+
+
+def test_compare_writes_every_matched_design_with_its_runs_and_counts_its_steps(tmp_path):
+    """``compare``'s own folder (the tests above read reproduce's): every matched design, the PID baseline
+    among them, in controllers.json with its twin runs at every case, and its progress counted to the total
+    it announced, each item with its own time."""
+    from twin.paper.comparison.folder import compare
+    from twin.process.progress import Progress
+    import io
+
+    printed = io.StringIO()
+    result = compare(TINY, tmp_path / "run", workers=1, progress=Progress(0, stream=printed))
+    folder = result.path
+    doc = json.loads((folder / "comparison.json").read_text())
+    controllers = json.loads((folder / "controllers.json").read_text())
+    assert set(controllers) == set(doc["designs"]) == {*paper_names(), "pid"}
+    pid = doc["designs"]["pid"]
+    assert controllers["pid"]["K"][0][4] == pid["W_e"] and controllers["pid"]["certified"]  # K_i = W_e / W_u
+    for name in controllers:
+        for case in TINY.box.cases():
+            assert read_trajectory(folder / "trajectories" / f"{name}__twin__{case.name}.csv").t[-1] > 0.5
+    lines = printed.getvalue().splitlines()
+    n = comparison_steps(TINY)
+    counted = [re.match(r"\[\s*(\d+)/(\d+)\] (.*) \((\d+\.\d\d) s\)$", line) for line in lines]
+    assert all(counted) and len(counted) == n, lines  # every line an item, timed
+    assert [int(m.group(1)) for m in counted] == list(range(1, n + 1))
+    assert {int(m.group(2)) for m in counted} == {n}  # the total said from the start is the total counted

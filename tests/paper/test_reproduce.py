@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import io
 import json
 import re
 
@@ -22,9 +21,10 @@ from twin.runs.trajectory import TRAJECTORY_COLUMNS, read_trajectory
 from twin.scenario import Scenario, load_scenario, save_scenario
 from controllers.spec import DesignSpec, LoopCertificateSpec
 from twin.scenario.comparison_settings import ComparisonSettings
+from support.paper_run import PAPER, PROGRESS
 
-# its module-scoped fixtures are built once: the whole file runs on one xdist worker (pyproject.toml)
-pytestmark = pytest.mark.xdist_group("reproduce")
+# its fixtures are built once: the whole file runs on one xdist worker (pyproject.toml)
+pytestmark = pytest.mark.xdist_group("paper")  # with test_comparison.py: one reproduce for both
 
 FIGURES = tuple(f.filename for f in PAPER_FIGURES) + (CASES_FIGURE, MISMATCH_FIGURE)
 
@@ -37,29 +37,18 @@ def home(tmp_path_factory):
         yield home
 
 
-#: The ``run_dir`` fixture's progress lines.
-PROGRESS = io.StringIO()
-#: The paper's scenario as ``reproduce`` runs it by default (the refined family matched, the LMI family beside
-#: it), but its fronts at two points and without the PID baseline: neither enters the headline verdicts
-#: (the claims are judged on the paper's three matched designs; a design's matching does not depend on the
-#: fronts or on the other designs), so the README's list must be this run's to the last digit. The fronts'
-#: and the baseline's own tests are tests/paper/test_comparison.py's.
-PAPER = Scenario(comparison=ComparisonSettings(front_points=2, baselines=False))
-
-
 @pytest.fixture(scope="module")
-def run_dir(tmp_path_factory, home):
-    out = tmp_path_factory.mktemp("runs") / "paper"
-    result = reproduce(PAPER, out, progress=Progress(0, stream=PROGRESS))
+def run_dir(paper_run):
+    out, result = paper_run
     assert result.path == out.resolve() or result.path == out
     return out, result
 
 
-def test_the_scenario_is_the_default_but_for_the_fronts_and_the_baseline():
+def test_the_scenario_is_the_default_but_for_the_fronts():
     default = Scenario()
     assert dataclasses.replace(PAPER, comparison=default.comparison) == default
     assert dataclasses.replace(PAPER.comparison, front_points=default.comparison.front_points,
-                               baselines=default.comparison.baselines) == default.comparison
+                               front_span=default.comparison.front_span) == default.comparison
 
 
 def test_the_readmes_and_the_docs_paper_numbers_are_a_fresh_runs(run_dir):
@@ -151,9 +140,9 @@ def test_the_effort_runs_are_in_the_run_folder_at_the_budget(run_dir):
     doc = json.loads((run_dir / "comparison.json").read_text())
     budget = Scenario().comparison.budget_fraction * Scenario().plant.torque_limit
     names = sorted(p.name for p in (run_dir / "effort").iterdir())
-    assert names == sorted(f"{c}__twin__{k}.csv" for c in paper_names()  # baselines = false: no PID
+    assert names == sorted(f"{c}__twin__{k}.csv" for c in (*paper_names(), "pid")  # the PID baseline's too
                            for k in ("vertex1", "vertex2", "vertex3", "vertex4"))
-    assert "pid" in controller_names() and "pid" not in doc["designs"] and not doc["over_baselines"]
+    assert set(doc["over_baselines"]) == {"pid"} and "pid" not in json.loads((run_dir / "controllers.json").read_text())
     for name, d in doc["designs"].items():
         traj = read_trajectory(run_dir / "effort" / f"{name}__twin__vertex1.csv")
         assert float(np.abs(traj.tau).max()) == pytest.approx(budget, rel=0.03), name
@@ -215,6 +204,11 @@ def test_rerunning_the_saved_scenario_gives_identical_files(tmp_path, home):
     for name in ("metrics.json", "comparison.json", "controllers.json", "mismatch.json"):
         assert (again / name).read_bytes() == (first / name).read_bytes(), name
     assert read_metrics(again / "metrics.json") == read_metrics(first / "metrics.json")
+    # baselines = false: the PID is neither matched nor measured against
+    doc = json.loads((first / "comparison.json").read_text())
+    assert "pid" in controller_names() and "pid" not in doc["designs"] and not doc["over_baselines"]
+    assert sorted(p.name for p in (first / "effort").iterdir()) == sorted(
+        f"{c}__twin__{k}.csv" for c in paper_names() for k in ("vertex1", "vertex2", "vertex3", "vertex4"))
 
 
 def test_every_controller_settles_at_the_papers_case_on_both_plants(run_dir):
