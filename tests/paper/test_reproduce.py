@@ -78,6 +78,10 @@ def test_the_readmes_and_the_docs_paper_numbers_are_a_fresh_runs(run_dir):
     families = headline.FAMILIES_MARKERS.block_of((run_dir / "report.md").read_text(), "report.md")
     assert headline.FAMILIES_MARKERS.block_of((root / "docs" / "comparison.md").read_text()) == families
     assert len(families.splitlines()) == 2 + 2 * 3  # the LMI gain and the refined one of each paper design
+    # and the comparison's table of the matched designs (the PID baseline among them)
+    matched = headline.MATCHED_MARKERS.block_of((run_dir / "report.md").read_text(), "report.md")
+    assert headline.MATCHED_MARKERS.block_of((root / "docs" / "comparison.md").read_text()) == matched
+    assert [row.split("|")[1].strip() for row in matched.splitlines()[2:]] == [*paper_names(), "pid"]
 
 
 def test_the_progress_counts_to_the_steps_it_announces_and_names_them(run_dir):

@@ -13,7 +13,7 @@ from collections.abc import Mapping
 import matplotlib
 
 from twin.paper.comparison.baseline import baseline_section
-from twin.paper.headline import FAMILIES_MARKERS  # docs/comparison.md quotes the families table
+from twin.paper.headline import FAMILIES_MARKERS, MATCHED_MARKERS  # docs/comparison.md quotes these tables
 from twin.paper.report import MARGIN_HEADER, margin_cells
 from twin.presentation.palette import controller_colour
 from twin.presentation.png import png_bytes
@@ -233,7 +233,7 @@ def fair_comparison_section(doc: Mapping, *, figure: str, same_designs: bool = T
         f"{doc['saturation']['rule']} (rtol "
         f"{doc['saturation']['rtol']:g}): its peak is the limit and measures no effort.",
         "",
-        *matched_table(doc),
+        MATCHED_MARKERS.begin, "", *matched_table(doc), "", MATCHED_MARKERS.end,
         "",
         "Verdicts at equal effort:",
         "",
