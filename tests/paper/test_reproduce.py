@@ -53,8 +53,8 @@ def test_the_scenario_is_the_default_but_for_the_fronts():
 
 def test_the_readmes_and_the_docs_paper_numbers_are_a_fresh_runs(run_dir):
     """Every number the README and docs/reproduce.md quote about the paper's claims and the paper's case is
-    this run's: ``python -m twin.paper.headline RUN README.md docs/reproduce.md docs/comparison.md`` after a
-    ``reproduce`` is
+    this run's: ``python -m twin.paper.headline RUN README.md docs/reproduce.md docs/comparison.md
+    docs/controllers.md`` after a ``reproduce`` is
     what makes this pass again."""
     from pathlib import Path
 
@@ -77,6 +77,7 @@ def test_the_readmes_and_the_docs_paper_numbers_are_a_fresh_runs(run_dir):
     # docs/comparison.md quotes the comparison's table of both families at equal effort
     families = headline.FAMILIES_MARKERS.block_of((run_dir / "report.md").read_text(), "report.md")
     assert headline.FAMILIES_MARKERS.block_of((root / "docs" / "comparison.md").read_text()) == families
+    assert headline.FAMILIES_MARKERS.block_of((root / "docs" / "controllers.md").read_text()) == families
     assert len(families.splitlines()) == 2 + 2 * 3  # the LMI gain and the refined one of each paper design
     # and the comparison's table of the matched designs (the PID baseline among them)
     matched = headline.MATCHED_MARKERS.block_of((run_dir / "report.md").read_text(), "report.md")

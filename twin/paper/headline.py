@@ -10,12 +10,12 @@ quoted number that differs from the program's fails the suite.
 
 :func:`update_readme` copies the list of a run's ``report.md`` into a README
 (``python -m twin.paper.headline RUN_FOLDER README.md docs/reproduce.md
-docs/comparison.md``), the
+docs/comparison.md docs/controllers.md``), the
 only way those numbers change; :func:`paper_case_metrics_markdown` is the
 second block, the step metrics at the paper's case (docs/reproduce.md quotes it); the
 third and fourth, the comparison's tables of both synthesis families at equal effort
 (:data:`FAMILIES_BEGIN`) and of the matched designs (:data:`MATCHED_BEGIN`), written by
-:mod:`twin.paper.comparison.presentation`; docs/comparison.md quotes both.
+:mod:`twin.paper.comparison.presentation`; docs/comparison.md quotes both, docs/controllers.md the first.
 """
 
 from __future__ import annotations
