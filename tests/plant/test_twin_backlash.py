@@ -226,3 +226,25 @@ def test_the_dead_zone_refuses_a_belt_damper():
     with pytest.raises(ParameterError, match="effects.belt_damping"):
         build_twin(plant=PLANT, case=BOX.paper_case(), effects=dataclasses.replace(DEAD_ZONE, belt_damping=True),
                    physics_timestep=H, scene=False)
+
+
+def test_the_resting_part_of_the_bound_holds_a_stop_that_is_not_critically_damped():
+    """``(1 - d) a_u (tc zeta)^2`` at e = 0.5 (``zeta`` = 0.255): the pressed stop settles below it, at a stated
+    share of it (0.398, measured at 1e-5 s; at ``zeta`` = 1 it is exact, the test above). A bound written with
+    ``tc / zeta`` would be ``zeta^-4`` = 230 times larger, which the critically damped test cannot see."""
+    from twin.plant import contact
+
+    e = 0.5
+    plant = dataclasses.replace(PLANT, backlash_restitution=e)
+    assert contact.dampratio(e) == pytest.approx(0.2553, rel=1e-3)
+    pressed, _ = _free_stop(e, 1e-5, v0=0.0, torque=0.01, seconds=0.03)
+    resting = backlash_penetration_bound(plant=plant, impact_speed=1e-12, contact_torque=0.01)
+    assert 0.39 * resting <= pressed[-1] / PLANT.transmission.g_il <= resting
+
+
+@pytest.mark.parametrize("kw, name", [(dict(impact_speed=0.0, contact_torque=1.0), "impact_speed"),
+                                      (dict(impact_speed=1.0, contact_torque=-1.0), "contact_torque")])
+def test_the_bound_refuses_a_speed_or_torque_that_is_not_positive_by_name(kw, name):
+    with pytest.raises(ParameterError) as err:
+        backlash_penetration_bound(plant=PLANT, **kw)
+    assert err.value.name == name and str(err.value).startswith(f"{name} = ")

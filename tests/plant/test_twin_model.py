@@ -344,3 +344,32 @@ def test_the_twin_model_carries_what_it_was_built_from():
     case = BOX.vertices()[2]
     twin = build_twin(plant=PLANT, case=case, effects=Effects(), physics_timestep=H, scene=False)
     assert (twin.plant, twin.case, twin.effects, twin.physics_timestep) == (PLANT, case, Effects(), H)
+
+
+@pytest.mark.parametrize("effects, name, expected", [
+    (dataclasses.replace(Effects(), idler_inertia=False), "effects.drive_belt_compliance",
+     "false when effects.idler_inertia is false (a compliant drive belt needs the idler's inertia: a massless "
+     "idler between two belts has no equation of motion)"),
+    (dataclasses.replace(Effects.none(), physical_backlash=True, belt_damping=True), "effects.belt_damping",
+     "false when the backlash is the dead zone (effects.idler_inertia false, physical_backlash true): inside the "
+     "backlash the belt transmits nothing, and MuJoCo's tendon damper would act there too; turn idler_inertia on "
+     "for the slack hinge, which carries the belt damping"),
+])
+def test_a_mechanism_the_twin_cannot_build_is_refused_with_the_whole_reason(effects, name, expected):
+    with pytest.raises(ParameterError) as info:
+        mechanism(effects)
+    assert (info.value.name, info.value.expected) == (name, expected) and info.value.value is True
+
+
+def test_a_case_that_is_no_inertia_case_is_refused_by_its_name():
+    with pytest.raises(ParameterError) as info:
+        build_twin(plant=PLANT, case="vertex1", effects=Effects(), physics_timestep=H)
+    assert str(info.value) == "case = 'str': expected a InertiaCase"
+
+
+def test_the_integrator_asked_for_is_the_models_and_the_scene_is_the_default():
+    twin = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects(), physics_timestep=H, integrator="rk4")
+    assert twin.model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    default = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects(), physics_timestep=H)
+    bare = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects(), physics_timestep=H, scene=False)
+    assert default.model.ncam > bare.model.ncam and default.model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
