@@ -228,18 +228,20 @@ def test_the_dead_zone_refuses_a_belt_damper():
                    physics_timestep=H, scene=False)
 
 
-def test_the_resting_part_of_the_bound_holds_a_stop_that_is_not_critically_damped():
-    """``(1 - d) a_u (tc zeta)^2`` at e = 0.5 (``zeta`` = 0.255): the pressed stop settles below it, at a stated
-    share of it (0.398, measured at 1e-5 s; at ``zeta`` = 1 it is exact, the test above). A bound written with
-    ``tc / zeta`` would be ``zeta^-4`` = 230 times larger, which the critically damped test cannot see."""
+def test_the_resting_part_of_the_bound_is_the_pressed_stop_off_critical_damping():
+    """``(1 - d) a_u (tc zeta)^2`` at e = 0.3 (``zeta`` = 0.497): the pressed stop settles at it (measured 1 - 5e-9
+    of it at 1e-5 s), as at ``zeta`` = 1 (the test above). A bound written with ``tc / zeta`` would be
+    ``zeta^-4`` = 16 times larger, which the critically damped test cannot see. (At e = 0.5 and above this
+    stop at 1e-5 s chatters on instead of settling, its penetration swinging about 3 times the resting part;
+    the whole bound, with the measured relative speed, still holds there.)"""
     from twin.plant import contact
 
-    e = 0.5
+    e = 0.3
     plant = dataclasses.replace(PLANT, backlash_restitution=e)
-    assert contact.dampratio(e) == pytest.approx(0.2553, rel=1e-3)
+    assert contact.dampratio(e) == pytest.approx(0.4972, rel=1e-3)
     pressed, _ = _free_stop(e, 1e-5, v0=0.0, torque=0.01, seconds=0.03)
     resting = backlash_penetration_bound(plant=plant, impact_speed=1e-12, contact_torque=0.01)
-    assert 0.39 * resting <= pressed[-1] / PLANT.transmission.g_il <= resting
+    assert pressed[-1] / PLANT.transmission.g_il == pytest.approx(resting, rel=1e-6)
 
 
 @pytest.mark.parametrize("kw, name", [(dict(impact_speed=0.0, contact_torque=1.0), "impact_speed"),
