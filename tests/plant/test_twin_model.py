@@ -373,3 +373,21 @@ def test_the_integrator_asked_for_is_the_models_and_the_scene_is_the_default():
     default = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects(), physics_timestep=H)
     bare = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects(), physics_timestep=H, scene=False)
     assert default.model.ncam > bare.model.ncam and default.model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+
+
+def test_a_scenarios_twin_is_its_plant_case_effects_step_and_integrator():
+    """build_scenario_twin against build_twin given the scenario's fields one by one."""
+    from twin.plant.builder import build_scenario_twin
+    from twin.scenario import Scenario
+
+    sc = dataclasses.replace(Scenario(), physics_timestep=2.5e-4, physics_integrator="rk4",
+                             plant=dataclasses.replace(PLANT, K_L=9.0), effects=Effects.none())
+    twin = build_scenario_twin(sc, "vertex3", scene=False)
+    assert (twin.plant, twin.case, twin.effects, twin.physics_timestep) == (
+        sc.plant, sc.box.case("vertex3"), sc.effects, 2.5e-4)
+    assert twin.model.opt.timestep == 2.5e-4 and twin.model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    by_hand = build_twin(plant=sc.plant, case=sc.box.case("vertex3"), effects=sc.effects, physics_timestep=2.5e-4,
+                         integrator="rk4", scene=False)
+    assert np.array_equal(twin.model.body_inertia, by_hand.model.body_inertia) and twin.model.ncam == 0
+    paper = build_scenario_twin(sc, effects=Effects())  # the paper's case, the effects given, the scene
+    assert paper.case == sc.box.paper_case() and paper.effects == Effects() and paper.model.ncam > 0
