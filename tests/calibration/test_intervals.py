@@ -44,6 +44,7 @@ def test_the_correlation_length_is_the_direct_autocorrelations_first_lag_below_5
     lag = correlation_lag(both, cap=50)
     assert lag == _direct_lag(both, 50) and 12 <= lag <= 20  # the held angle sets it: about its 20 samples
     assert correlation_lag(both, cap=5) == 5  # capped
+    assert correlation_lag(both, cap=lag + 1) == lag  # a cap just above it: the lag itself, found within the cap
     still = np.column_stack([np.zeros(600), held])  # a disc at rest reads one count: no correlation of its own
     assert correlation_lag(still, cap=50) == lag
 
@@ -94,9 +95,16 @@ def test_the_null_weight_decides_which_parameters_an_unidentified_direction_reac
     x, y = rng.normal(size=(2, 300))
     eps = weight * math.sqrt(2.0)  # the null direction (1, -1, eps) / norm: eps / sqrt(2) is the weight
     J = np.column_stack([x, x + eps * y, y])
-    cov = sandwich_covariance(J, rng.normal(size=300), lag=0)
+    r = rng.normal(size=300)
+    cov = sandwich_covariance(J, r, lag=0)
     assert np.isinf(cov[0, 0]) and np.isinf(cov[1, 1])
     assert np.isinf(cov[2, 2]) == touched
+    if not touched:  # its variance is that of the identified directions: numpy's pseudo-inverse of J^T J
+        P = np.linalg.pinv(J.T @ J, rcond=1e-12, hermitian=True)
+        g = J * r[:, None]
+        S = g.reshape(-1, 2, 3).sum(axis=1)
+        oracle = 300 / (300 - 3) * P @ (S.T @ S) @ P
+        assert cov[2, 2] == pytest.approx(oracle[2, 2], rel=1e-6)
 
 
 def test_the_value_intervals_are_students_t_through_the_map():
