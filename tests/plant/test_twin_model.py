@@ -391,3 +391,77 @@ def test_a_scenarios_twin_is_its_plant_case_effects_step_and_integrator():
     assert np.array_equal(twin.model.body_inertia, by_hand.model.body_inertia) and twin.model.ncam == 0
     paper = build_scenario_twin(sc, effects=Effects())  # the paper's case, the effects given, the scene
     assert paper.case == sc.box.paper_case() and paper.effects == Effects() and paper.model.ncam > 0
+
+
+def _refusal(**kw) -> ParameterError:
+    args = dict(plant=PLANT, case=BOX.paper_case(), effects=Effects(), physics_timestep=H, scene=False) | kw
+    with pytest.raises(ParameterError) as info:
+        build_twin(**args)
+    return info.value
+
+
+def test_the_step_is_checked_against_the_stop_with_its_own_damping_ratio():
+    """A slack hinge off critical damping (e = 0.3, zeta = 0.497) has its fastest pole at 1 / (tc zeta): a step
+    between that bound and the critically damped one's is refused (with the ratio named), and accepted by a
+    twin with no stop (the dead zone); a restitution outside the stop's range is refused when the twin is built."""
+    from twin.plant import contact
+    from twin.scenario.integration import STOP_H_LAMBDA
+
+    e, tc = 0.3, PLANT.backlash_timeconst
+    zeta = contact.dampratio(e)
+    h = 0.5 * (STOP_H_LAMBDA * tc * zeta + STOP_H_LAMBDA * tc)  # between the two bounds
+    plant = dataclasses.replace(PLANT, backlash_restitution=e)
+    err = _refusal(plant=plant, effects=dataclasses.replace(Effects(), drive_belt_compliance=False), physics_timestep=h)
+    assert err.name == "physics_timestep" and f"damping ratio {zeta:.3g}" in err.expected
+    dead_zone = dataclasses.replace(Effects.none(), physical_backlash=True)
+    assert build_twin(plant=plant, case=BOX.paper_case(), effects=dead_zone, physics_timestep=h, scene=False)
+    bad = _refusal(plant=dataclasses.replace(PLANT, backlash_restitution=0.999))  # zeta below 1e-3
+    assert bad.name == "plant.backlash_restitution" and bad.value == 0.999
+
+
+def test_the_step_is_checked_against_the_drive_belt_mode_only_when_the_belt_is_compliant():
+    from twin.plant.builder import drive_belt_frequency
+    from twin.scenario.integration import MODE_OMEGA_H, Integrator
+
+    case = BOX.paper_case()
+    omega = drive_belt_frequency(PLANT, case, IdlerModel.COMPLIANT)
+    assert omega > 0 and drive_belt_frequency(PLANT, case, IdlerModel.RIGID) is None
+    assert drive_belt_frequency(PLANT, case, IdlerModel.MERGED) is None
+    h = 1.01 * MODE_OMEGA_H[Integrator.IMPLICITFAST] / omega  # just above the mode's bound, no stop
+    compliant = dataclasses.replace(Effects.none(), idler_inertia=True, drive_belt_compliance=True)
+    err = _refusal(effects=compliant, physics_timestep=h)
+    assert err.name == "physics_timestep" and f"the drive-belt mode at {omega:.4g} rad/s" in err.expected
+    rigid = dataclasses.replace(compliant, drive_belt_compliance=False)
+    assert build_twin(plant=PLANT, case=case, effects=rigid, physics_timestep=h, scene=False)
+
+
+@pytest.mark.parametrize("disc", ["lugre_drive", "lugre_load"])
+def test_a_stribeck_exponent_mujoco_cannot_model_is_refused_by_its_name(disc):
+    plant = dataclasses.replace(PLANT, **{disc: dataclasses.replace(getattr(PLANT, disc), stribeck_exponent=1.5)})
+    err = _refusal(plant=plant)
+    assert (err.name, err.value, err.expected) == (
+        f"plant.{disc}.stribeck_exponent", 1.5, "2 (MuJoCo's native LuGre has a Stribeck exponent of 2)")
+
+
+def test_a_physical_backlash_of_zero_is_refused_and_the_record_holds_the_integrator():
+    err = _refusal(plant=dataclasses.replace(PLANT, backlash=0.0))
+    assert (err.name, err.value, err.expected) == ("plant.backlash", 0.0, "> 0 when effects.physical_backlash is on")
+    from twin.scenario.integration import Integrator
+
+    twin = build_twin(plant=PLANT, case=BOX.paper_case(), effects=Effects(), physics_timestep=H, integrator="rk4",
+                      scene=False)
+    assert twin.integrator is Integrator.RK4
+
+
+def test_the_drive_body_must_keep_an_inertia_of_its_own_only_when_the_idler_is_separate():
+    """``J_d* - J_p / g_di^2 > 0`` for a separate idler (equality refused: a massless drive body); a merged idler
+    keeps all of ``J_d*``, so a drive lighter than the idler's reflected inertia still builds. A twin without the
+    stop never reads the stop's restitution."""
+    edge = InertiaCase("edge", PLANT.J_idler_reflected, 6.5e-3)
+    err = _refusal(case=edge)
+    assert err.name == "case.J_d_star" and err.value == PLANT.J_idler_reflected
+    light = InertiaCase("light", 0.5 * PLANT.J_idler_reflected, 6.5e-3)
+    assert build_twin(plant=PLANT, case=light, effects=Effects.none(), physics_timestep=H, scene=False)
+    dead_zone = dataclasses.replace(Effects.none(), physical_backlash=True)
+    assert build_twin(plant=dataclasses.replace(PLANT, backlash_restitution=0.999), case=BOX.paper_case(),
+                      effects=dead_zone, physics_timestep=H, scene=False)
