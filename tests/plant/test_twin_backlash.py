@@ -232,7 +232,7 @@ def test_the_resting_part_of_the_bound_is_the_pressed_stop_off_critical_damping(
     """``(1 - d) a_u (tc zeta)^2`` at e = 0.3 (``zeta`` = 0.497): the pressed stop settles at it (measured 1 - 5e-9
     of it at 1e-5 s), as at ``zeta`` = 1 (the test above). A bound written with ``tc / zeta`` would be
     ``zeta^-4`` = 16 times larger, which the critically damped test cannot see. (At e = 0.5 and above this
-    stop at 1e-5 s chatters on instead of settling, its penetration swinging about 3 times the resting part;
+    stop at 1e-5 s chatters on instead of settling, its penetration swinging up to 5 times the resting part;
     the whole bound, with the measured relative speed, still holds there.)"""
     from twin.plant import contact
 

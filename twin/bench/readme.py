@@ -104,7 +104,7 @@ def table(bench: Mapping) -> str:
             f"(`docs/bench.json`; a later commit may be faster or slower: `belt-twin bench` prints how its "
             f"figures differ from these):")
     cells = times(bench)
-    rows = ["| command | what it does | time on 2 cores |", "|---|---|---|"]
+    rows = [f"| command | what it does | time on {m['cores']} cores |", "|---|---|---|"]
     rows += [f"| `{name}` | {what} | {cells[name]} |" for name, what in COMMANDS]
     return head + "\n\n" + "\n".join(rows) + "\n"
 

@@ -42,11 +42,10 @@ from dataclasses import dataclass
 
 from twin.scenario.validation_settings import Thresholds
 from twin.validation.consistency import ConsistencyResult, PairStatus
+from twin.presentation.summary import NOT_RUN, UNDECIDED  # the outcome words, one source for file and terminal
 from twin.validation.montecarlo import worst_mismatch
 
 EXIT_OK, EXIT_EXCEEDED = 0, 1
-NOT_RUN = "not run"
-UNDECIDED = "undecided"  # a question that ran and stopped without its answer (not "not run")
 
 
 @dataclass(frozen=True)
