@@ -43,9 +43,9 @@ def descend(K, active, *, f, value, free, margins, margin_jac):
     gradients) plus ``|d|^2 / (2 mu)``, the region's eigenvalue margins
     linearized as constraints; it is taken if the true max falls by a tenth
     of the predicted fall and the region holds at every active point (else
-    ``mu`` is halved). A trial step needs only the values (``value``); the
-    pieces (``f``) only where a step is taken. Returns the last accepted gain
-    and the steps taken.
+    ``mu`` is halved). A trial step needs only the values (``value``), and
+    only until one exceeds the bound; the pieces (``f``) only where a step is
+    taken. Returns the last accepted gain and the steps taken.
     """
     mu = 1e-2 * max(1.0, float(np.abs(K[0, free]).max()))
     steps = 0
@@ -64,11 +64,14 @@ def descend(K, active, *, f, value, free, margins, margin_jac):
         d, model = direction(f0, G, c, H, mu)
         if not model < -1e-7:
             break
+        # the worst points at K first: a trial step that fails is refused at its first point above the bound
+        # (the eigenvalue margins, cheaper than the norms, before them): the same steps, fewer norms
+        order = sorted(active, key=lambda i: -f(i, K)[0])
         for _ in range(BACKTRACKS):
             Kn = K.copy()
             Kn[0, free] += d
-            Fn = max(value(i, Kn) for i in active)
-            if Fn <= F * (1.0 + 0.1 * model) and all(margins(Kn, i).min() >= 0 for i in active):
+            bound = F * (1.0 + 0.1 * model)
+            if all(margins(Kn, i).min() >= 0 for i in active) and all(value(i, Kn) <= bound for i in order):
                 K, steps = Kn, steps + 1
                 mu *= 2.0
                 break

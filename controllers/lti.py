@@ -113,13 +113,31 @@ def hinf_norm(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray | None 
     return lower
 
 
+#: Zero-order holds kept by :func:`zoh` (the oldest dropped first): the certificates, the margins and the
+#: refinement discretize the same grid points for every design and every trial gain.
+ZOH_MEMO_SIZE = 4096
+_zoh_memo: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+
+
 def zoh(A: np.ndarray, B: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(Phi, Gamma)`` of ``x' = A x + B u`` under a zero-order hold of period ``T``."""
+    """``(Phi, Gamma)`` of ``x' = A x + B u`` under a zero-order hold of period ``T`` (new arrays, the caller's).
+
+    Remembered by the exact bits of ``A``, ``B`` and ``T``: a repeated call returns copies of the first
+    call's matrix exponential, the same bits without computing it again.
+    """
+    A, B = np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(B, dtype=float)
     n, m = B.shape
-    M = np.zeros((n + m, n + m))
-    M[:n, :n], M[:n, n:] = A, B
-    E = sla.expm(M * T)
-    return E[:n, :n], E[:n, n:]
+    key = (A.shape, B.shape, A.tobytes(), B.tobytes(), float(T))
+    held = _zoh_memo.get(key)
+    if held is None:
+        M = np.zeros((n + m, n + m))
+        M[:n, :n], M[:n, n:] = A, B
+        E = sla.expm(M * T)
+        held = (E[:n, :n].copy(), E[:n, n:].copy())
+        if len(_zoh_memo) >= ZOH_MEMO_SIZE:
+            del _zoh_memo[next(iter(_zoh_memo))]
+        _zoh_memo[key] = held
+    return held[0].copy(), held[1].copy()
 
 
 def lq_cost(A_cl: np.ndarray, Q_cl: np.ndarray, covariance: np.ndarray) -> float:

@@ -3,8 +3,8 @@
 The suite runs in one pytest-xdist worker per core (pyproject.toml's ``addopts``;
 ``-n 0`` runs it in one process). Every worker, and every process a test starts
 (pools, ``belt-twin`` subprocesses, the python blocks of README.md and docs/, which inherit the
-environment), then gets one OpenBLAS thread (``OPENBLAS_NUM_THREADS=1``, unless
-the environment sets it): the program's matrices are small (7 x 7 ``expm``,
+environment), then gets one OpenBLAS thread (``OPENBLAS_NUM_THREADS=1``; importing ``twin`` sets it too,
+over any count: twin.process.blas): the program's matrices are small (7 x 7 ``expm``,
 15 x 15 eigenvalues), OpenBLAS splits none of them between threads, and with
 every core already busy its idle threads' hand-off made each such call cost
 milliseconds instead of microseconds (``tests/paper/test_reproduce.py``: 115 s

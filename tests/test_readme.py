@@ -106,13 +106,32 @@ def test_the_blocks_not_run_are_the_listed_ones():
                 assert info in (RUN, NOT_RUN_MARK), f"{_name(document)}: ```{info} (```python or ```python no-run)"
 
 
+#: The calls through which a block reaches the worker pool (the library's only process starter).
+POOL_CALLS = ("workers", "executor", "reproduce(", "compare(", "validate(", "open_executor")
+
+
+def starts_workers(code: str) -> bool:
+    """Whether a block reaches the worker pool, where ``python -`` differs from a script: a worker started by
+    forkserver or spawn re-imports ``__main__``, and piped in there is no file to import."""
+    return any(call in code for call in POOL_CALLS)
+
+
+def test_the_blocks_that_start_workers_are_also_run_from_stdin():
+    """The stdin mode bites: the validation guide's Monte Carlo runs a pool; a block of plain calls does not."""
+    runs = {name: starts_workers(code) for name, _, code in BLOCKS}
+    assert runs["docs/validation.md"] and not runs["docs/twin.md"]
+
+
 @pytest.mark.parametrize("name, index, code", BLOCKS, ids=[f"{n}#python{k}" for n, k, _ in BLOCKS])
 def test_every_python_block_runs_as_written(name, index, code, tmp_path):
-    """The block as a script and through ``python -``, the two at once (each in its own folders)."""
+    """The block as a script and, where it starts workers (:func:`starts_workers`), through ``python -`` too,
+    the two at once (each in its own folders). A plain script's pool, from a file and from stdin, is
+    tests/test_reliability.py's test_7_9."""
     script = tmp_path / f"block{index}.py"
     script.write_text(code)
     runs = {}
-    for mode, args in (("script", [sys.executable, str(script)]), ("stdin", [sys.executable, "-"])):
+    modes = (("script", [sys.executable, str(script)]), ("stdin", [sys.executable, "-"]))
+    for mode, args in modes if starts_workers(code) else modes[:1]:
         cwd, home = tmp_path / mode / "cwd", tmp_path / mode / "home"
         cwd.mkdir(parents=True)
         home.mkdir()

@@ -8,3 +8,7 @@ problem handed to ``controllers``, without MuJoCo), ``runs`` (closed loops, the 
 ``presentation``, ``process`` and ``errors`` serve them all. ``controllers`` holds the LMI
 designs and never imports ``twin``.
 """
+
+from twin.process.blas import one_blas_thread as _one_blas_thread
+
+_one_blas_thread()  # one BLAS thread in every process: the numbers do not depend on the count (twin.process.blas)

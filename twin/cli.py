@@ -59,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
     from twin.process.blas import one_blas_thread
 
     drop_empty_setting(os.environ)  # MUJOCO_GL="" means unset (EGL, then OSMesa), not GLFW
-    one_blas_thread()  # the workers are the parallelism (twin.process.blas); a count the user set wins
+    one_blas_thread()  # as importing twin did: one thread, here and in the workers (twin.process.blas)
     try:  # `import mujoco` fails with a traceback on a bad MUJOCO_GL; command modules import it
         check_environment()
     except ParameterError as err:

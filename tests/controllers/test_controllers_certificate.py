@@ -8,8 +8,10 @@ import math
 
 import numpy as np
 import pytest
+import scipy.linalg as sla
 import scipy.signal as sig
 
+from controllers import lti
 from controllers.certificate import MAX_STEP_SAMPLES, StepResponse, certify, step_response
 from controllers.errors import SpecError
 from controllers.lti import hinf_norm, l1_norms, lq_cost, zoh
@@ -71,6 +73,34 @@ def test_zoh_matches_scipy():
     np.testing.assert_allclose(Phi, Ad, rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(Gam, Bd, rtol=1e-10, atol=1e-14)
 
+
+
+def test_a_remembered_zoh_is_the_computed_one_owned_by_its_caller_and_bounded(monkeypatch):
+    """The memo returns the bits of the matrix exponential itself, in new arrays each call (a caller that
+    writes into one leaves the next call's alone), keyed by the exact bits (a change in the last bit of ``A``
+    or of ``T`` is a new hold), and drops its oldest entry at its size."""
+    monkeypatch.setattr(lti, "_zoh_memo", {})
+    monkeypatch.setattr(lti, "ZOH_MEMO_SIZE", 3)
+    rng = np.random.default_rng(5)
+    A, B, T = rng.normal(size=(4, 4)), rng.normal(size=(4, 1)), 1e-3
+    E = sla.expm(np.block([[A, B], [np.zeros((1, 5))]]) * T)
+    Phi, Gam = zoh(A, B, T)
+    np.testing.assert_array_equal(Phi, E[:4, :4])
+    np.testing.assert_array_equal(Gam, E[:4, 4:])
+    Phi[:] = 0.0
+    again, _ = zoh(A, B, T)
+    np.testing.assert_array_equal(again, E[:4, :4])
+    assert len(lti._zoh_memo) == 1
+    A2 = A.copy()
+    A2[0, 0] = np.nextafter(A2[0, 0], np.inf)
+    zoh(A2, B, T)
+    assert len(lti._zoh_memo) == 2  # one bit of A: a hold of its own, not the remembered one
+    zoh(A, B, np.nextafter(T, 1.0))
+    assert len(lti._zoh_memo) == 3
+    zoh(A, 2 * B, T)
+    held = [(a, b, t) for _, _, a, b, t in lti._zoh_memo]
+    assert len(held) == 3 and (A.tobytes(), B.tobytes(), T) not in held  # the oldest, the first hold, dropped
+    np.testing.assert_array_equal(zoh(A, B, T)[0], E[:4, :4])  # dropped first, computed again: the same bits
 
 def test_l1_norm_is_the_sum_of_the_impulse_response():
     rng = np.random.default_rng(4)

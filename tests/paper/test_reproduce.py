@@ -83,6 +83,23 @@ def test_the_readmes_and_the_docs_paper_numbers_are_a_fresh_runs(run_dir):
     matched = headline.MATCHED_MARKERS.block_of((run_dir / "report.md").read_text(), "report.md")
     assert headline.MATCHED_MARKERS.block_of((root / "docs" / "comparison.md").read_text()) == matched
     assert [row.split("|")[1].strip() for row in matched.splitlines()[2:]] == [*paper_names(), "pid"]
+    # docs/controllers.md quotes the matched designs' margins, every record of comparison.json's in its cells
+    margins = headline.MARGINS_MARKERS.block_of((run_dir / "report.md").read_text(), "report.md")
+    assert headline.MARGINS_MARKERS.block_of((root / "docs" / "controllers.md").read_text()) == margins
+    designs = json.loads((run_dir / "comparison.json").read_text())["designs"]
+    rows = {row.split("|")[1].strip(" `"): [c.strip() for c in row.split("|")[2:-1]] for row in margins.splitlines()[2:]}
+    assert list(rows) == [*paper_names(), "pid"]
+    for name, cells in rows.items():
+        records = designs[name]["certificate"]["margins"]
+        assert len(cells) == 3 * len(records) == 6  # rest, with and without friction
+        for k, m in enumerate(records):
+            disk, gain, delay = cells[3 * k: 3 * k + 3]
+            assert float(disk.split(" dB")[0]) == pytest.approx(m["disk_gain_margin_db"], rel=5e-3)
+            assert disk.endswith(f", {m['disk_worst_point']})") and f"`alpha` " in disk
+            assert gain.startswith("x") and gain.endswith(f" ({m['gain_worst_point']})")
+            assert float(gain[1:].split()[0]) == pytest.approx(m["gain_margin"], rel=5e-3)
+            assert delay.endswith(f" ({m['tolerated_delay_samples']}; {m['delay_worst_point']})")
+            assert float(delay.split()[0]) == pytest.approx(m["delay_margin_samples"], rel=5e-3)
 
 
 def test_the_progress_counts_to_the_steps_it_announces_and_names_them(run_dir):

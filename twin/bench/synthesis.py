@@ -25,7 +25,7 @@ class SynthesisBench:
     synthesis_s: float  # Design.synthesis_time of the best repeated call (scaling, LMI solve, residual)
     certificate_s: float  # repeated_s - synthesis_s: the certificate and the bookkeeping
     solver_iterations: int  # Clarabel's iterations
-    margins_s: float  # the loop's margins on the dense grid (with_margins), best of two calls
+    margins_s: float  # the loop's margins on the dense grid (with_margins), best of two calls (one: quick)
     refinement_s: float  # the refined design (refine = true): refinement and its partitioned certificate
     refined_tightness: float  # its certified bound / true worst case on the vertices and the dense grid
 
@@ -59,7 +59,8 @@ def bench_synthesis(scenario: Scenario, *, repeats: int) -> tuple[tuple[Synthesi
                                   synthesis_s=best_design.synthesis_time,
                                   certificate_s=best - best_design.synthesis_time,
                                   solver_iterations=int(best_design.solver.iterations),
-                                  margins_s=min(timed(lambda: with_margins(scenario, design))[0] for _ in range(2)),
+                                  margins_s=min(timed(lambda: with_margins(scenario, design))[0]
+                                                for _ in range(min(2, repeats))),
                                   **_refinement(scenario, name, refined)))
         designs[name] = design
     return tuple(out), designs

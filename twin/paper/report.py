@@ -40,6 +40,42 @@ def margin_cells(margins: list[dict] | None) -> tuple[str, str, str]:
             f"{_margin(delay['delay_margin_samples']):.3g} ({delay['tolerated_delay_samples']} tolerated)")
 
 
+def _sig(value: float, digits: int) -> str:
+    """``value`` to ``digits`` significant digits, trailing zeros kept (``inf`` where nothing limits it)."""
+    return "inf" if math.isinf(value) else f"{value:#.{digits}g}".rstrip(".")
+
+
+def margin_record_cells(m: dict) -> tuple[str, str, str]:
+    """One record of ``loop_certificate.margins`` (an operating point, with or without friction) as table cells,
+    each with the point of the box where it is smallest: disk gain / phase (``alpha``), gain, delay (tolerated)."""
+    if m["unstable_points"]:
+        return (f"none: unstable at {', '.join(m['unstable_points'])}",) * 3
+    return (f"{_sig(_margin(m['disk_gain_margin_db']), 3)} dB / {_sig(_margin(m['disk_phase_margin_deg']), 3)} deg "
+            f"(`alpha` {_sig(_margin(m['disk_margin']), 4)}, {m['disk_worst_point']})",
+            f"x{_sig(_margin(m['gain_margin']), 3)} ({m['gain_worst_point']})",
+            f"{_sig(_margin(m['delay_margin_samples']), 3)} ({m['tolerated_delay_samples']}; "
+            f"{m['delay_worst_point']})")
+
+
+def margins_table(margins_of: Mapping[str, list[dict] | None]) -> list[str]:
+    """Per design, every record of its loop's margins (``loop_certificate.margins``): the smallest over the box of
+    each margin with the point that sets it, one column group per operating point and friction. Designs whose
+    margins were not run are left out; ``[]`` when none has them."""
+    designs = {name: m for name, m in margins_of.items() if m}
+    if not designs:
+        return []
+    records = [(m["operating_point"], m["friction"]) for m in next(iter(designs.values()))]
+    header = ["design"]
+    for point, friction in records:
+        where = f"{'with' if friction else 'without'} friction ({point})"
+        header += [f"{where}: disk gain / phase", "gain margin", "delay margin (tolerated; where)"]
+    rows = []
+    for name, ms in designs.items():
+        by = {(m["operating_point"], m["friction"]): m for m in ms}
+        rows.append((f"`{name}`", *(c for r in records for c in margin_record_cells(by[r]))))
+    return markdown_table(header, rows)
+
+
 def controllers_section(controllers: Mapping[str, dict], design_set: DesignSet) -> list[str]:
     """The designs: objective, certified (every check of ``design_set``), fastest pole, margins, gains.
 

@@ -13,8 +13,8 @@ from collections.abc import Mapping
 import matplotlib
 
 from twin.paper.comparison.baseline import baseline_section
-from twin.paper.headline import FAMILIES_MARKERS, MATCHED_MARKERS  # docs/comparison.md quotes these tables
-from twin.paper.report import MARGIN_HEADER, margin_cells
+from twin.paper.headline import FAMILIES_MARKERS, MARGINS_MARKERS, MATCHED_MARKERS  # the docs quote these tables
+from twin.paper.report import MARGIN_HEADER, margin_cells, margins_table
 from twin.presentation.palette import controller_colour
 from twin.presentation.png import png_bytes
 from twin.presentation.tables import markdown_table
@@ -256,6 +256,7 @@ def fair_comparison_section(doc: Mapping, *, figure: str, same_designs: bool = T
         "margin as simultaneous gain and phase, the gain increase, and the extra samples of delay (with the "
         "whole samples a direct test tolerates).",
         "",
+        *_margins_block(doc),
         *front_table(doc),
         "",
         "Tightness: each design's objective (the H-infinity norm of its performance channel, or its LQ cost) "
@@ -276,6 +277,16 @@ def fair_comparison_section(doc: Mapping, *, figure: str, same_designs: bool = T
         *_families_section(doc),
     ]
     return lines
+
+
+def _margins_block(doc: Mapping) -> list[str]:
+    """Every margin record of each matched design (the report's other tables show the smallest), each with the
+    point of the box that sets it; docs/controllers.md quotes it."""
+    table = margins_table({name: d["certificate"].get("margins") for name, d in doc["designs"].items()})
+    if not table:
+        return []
+    return ["Each matched design's margins, with and without the friction, each with the point of the box "
+            "where it is smallest:", "", MARGINS_MARKERS.begin, "", *table, "", MARGINS_MARKERS.end, ""]
 
 
 def _families_section(doc: Mapping) -> list[str]:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 
 import numpy as np
@@ -10,20 +9,18 @@ import pytest
 
 from twin.cli import main
 from twin.runs.trajectory import read_trajectory
-from twin.scenario import Scenario, save_scenario
 
-# its module-scoped fixtures are built once: the whole file runs on one xdist worker (pyproject.toml)
-pytestmark = pytest.mark.xdist_group("cli_stored_design")
+# the paper's run folder (tests/paper/conftest.py) is read, never written: one xdist group with the other
+# files that read it (pyproject.toml)
+pytestmark = pytest.mark.xdist_group("paper")
 
 
 @pytest.fixture(scope="module")
-def stored(tmp_path_factory):
-    """``belt-twin design`` of a short scenario: its folder (controllers.json, scenario.toml)."""
-    root = tmp_path_factory.mktemp("stored")
-    scenario_file = root / "short.toml"
-    save_scenario(dataclasses.replace(Scenario(name="short"), duration=0.3), scenario_file)
-    assert main(["design", "--scenario", str(scenario_file), "--out", str(root / "design")]) == 0
-    return root / "design"
+def stored(paper_run):
+    """The stored designs of the paper's reproduce (its matched set): the folder with controllers.json and
+    scenario.toml."""
+    folder, _ = paper_run
+    return folder
 
 
 def _simulate(stored, out, *extra) -> int:
@@ -40,6 +37,9 @@ def test_a_stored_design_runs_bit_identically(stored, tmp_path, isolated):
     written = json.loads((tmp_path / "stored" / "controllers.json").read_text())["hinf"]
     read = json.loads((stored / "controllers.json").read_text())["hinf"]
     assert read["certified"] and not written.pop("certified")  # its design-model certificate was not re-checked
+    # the loop certificate is recomputed from the gains, its margins not (the run's own file carries the study's)
+    assert read["loop_certificate"]["margins"] and written["loop_certificate"].pop("margins") is None
+    read["loop_certificate"].pop("margins")
     assert written == {k: v for k, v in read.items() if k != "certified"}
 
 
