@@ -24,7 +24,7 @@ convention, ``S = 1 / (1 + L)``). At every point of the inertia box:
   :func:`controllers.loop_certificate.loop_matrix`), ``d`` the largest whole
   number below the margin (``tolerated_delay_samples``).
 
-The margins are computed from frequency responses (:func:`loop_response`:
+The margins are computed from frequency responses (:func:`controllers.broken_loop.loop_response`:
 python-control's own evaluation, bit for bit, on all frequencies at once) on a log grid
 (:data:`SCREEN_FREQUENCIES` points from :data:`LOWEST_FREQUENCY` to just below
 the Nyquist frequency) at every point; at the points within
@@ -43,9 +43,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from controllers.broken_loop import LoopMatrices, loop_matrices, loop_response, plant_input_loop, python_control
 from controllers.loop_certificate import (LoopPlant, OperatingPoint, deflated_spectral_radius, discretize,
-                                          invariant_support, loop_matrix, measured_output, observer_kind,
-                                          operating_law)
+                                          invariant_support, loop_matrix, observer_kind, operating_law)
 from controllers.runtime import BristleCurve, LinearRealization, RuntimeController, VelocitySource
 
 if TYPE_CHECKING:
@@ -60,28 +60,10 @@ SCREEN_SLACK = 0.05  # points screened within 5 % of the smallest value are refi
 MAX_TESTED_DELAY = 100
 
 
-def _control():
-    """python-control, imported when margins are computed (it loads scipy.signal and matplotlib: ~1 s)."""
-    import control
-
-    return control
-
-
 def frequency_grid(sample_time: float) -> np.ndarray:
     """The screening grid, rad/s: log-spaced from :data:`LOWEST_FREQUENCY` to just below ``pi / T``."""
     return np.logspace(math.log10(LOWEST_FREQUENCY), math.log10(0.999 * math.pi / sample_time),
                        SCREEN_FREQUENCIES)
-
-
-def plant_input_loop(plant: tuple[np.ndarray, np.ndarray], law: LinearRealization,
-                     sample_time: float) -> control.StateSpace:
-    """``L(z) = -C(z) P(z)``: the sampled loop broken at the plant input (torque to torque)."""
-    Phi, Gam = plant
-    Cy = measured_output(law, Phi.shape[0])
-    used = [i for i in range(len(law.inputs)) if Cy[i].any()]  # the reference input is 0
-    P = _control().ss(Phi, Gam, Cy[used], np.zeros((len(used), 1)), sample_time)
-    C = _control().ss(law.A, law.B[:, used], law.C, law.D[:, used], sample_time)
-    return -(C * P)
 
 
 @dataclass(frozen=True)
@@ -117,21 +99,7 @@ class _Screen:
         return min((g for g, _ in self.phase_crossovers), default=math.inf)
 
 
-def loop_response(L: control.StateSpace, w: np.ndarray) -> np.ndarray:
-    """``L(e^{j w T})`` at the sorted frequencies ``w`` (rad/s), python-control's evaluation to the bit.
-
-    ``L.frequency_response`` (without slycot) solves ``(zI - A) X = B`` and forms
-    ``C X + D`` one frequency at a time in Python; here the same LAPACK solve
-    and product run on all frequencies stacked, the loop's cost without its
-    per-frequency overhead (the screen evaluates every point of the box).
-    """
-    z = np.exp(1j * np.asarray(w, dtype=float) * L.dt)
-    A, B = np.asarray(L.A), np.asarray(L.B)
-    X = np.linalg.solve(z[:, None, None] * np.eye(A.shape[0]) - A, np.broadcast_to(B, (len(z), *B.shape)))
-    return (np.asarray(L.C) @ X + np.asarray(L.D))[:, 0, 0]
-
-
-def _screen(L: control.StateSpace, sample_time: float) -> _Screen:
+def _screen(L: control.StateSpace | LoopMatrices, sample_time: float) -> _Screen:
     w = frequency_grid(sample_time)
     H = loop_response(L, w)
     dm = 1.0 / np.abs(1.0 / (1.0 + H) - 0.5)  # balanced disk margin at each frequency
@@ -162,7 +130,7 @@ def _disk(L: control.StateSpace, screen: _Screen) -> tuple[float, float, float, 
     w, i, best = screen.grid, screen.disk_index, (math.inf,)
     for _ in range(2):
         w = _local(w, i)
-        DM, DGM, DPM = _control().disk_margins(L, w, returnall=True)
+        DM, DGM, DPM = python_control().disk_margins(L, w, returnall=True)
         i = int(np.argmin(DM))
         best = min(best, (float(DM[i]), float(DGM[i]), float(DPM[i]), float(w[i])))
     return best
@@ -171,7 +139,8 @@ def _disk(L: control.StateSpace, screen: _Screen) -> tuple[float, float, float, 
 def _crossings(L: control.StateSpace, w: np.ndarray):
     """``(gm, pm, wpc, wgc)`` of :func:`control.stability_margins` on ``L``'s response at ``w``."""
     H = loop_response(L, w)
-    gm, pm, _, wpc, wgc, _ = _control().stability_margins((np.abs(H), np.degrees(np.angle(H)), w), returnall=True)
+    gm, pm, _, wpc, wgc, _ = python_control().stability_margins((np.abs(H), np.degrees(np.angle(H)), w),
+                                                                 returnall=True)
     return np.atleast_1d(gm), np.atleast_1d(pm), np.atleast_1d(wpc), np.atleast_1d(wgc)
 
 
@@ -281,8 +250,8 @@ def box_margins(law: LinearRealization, observer: str, operating_point: str,
         if not rho < 1.0:
             unstable.append(p.name)
             continue
-        loops[p.name] = (pd, support, plant_input_loop(pd, law, sample_time))
-        screens[p.name] = _screen(loops[p.name][2], sample_time)
+        loops[p.name] = (pd, support)
+        screens[p.name] = _screen(loop_matrices(pd, law, sample_time), sample_time)
     if unstable:
         first = unstable[0]
         return BoxMargins(operating_point=operating_point, friction=friction, points=len(plants), disk_margin=0.0,
@@ -291,16 +260,23 @@ def box_margins(law: LinearRealization, observer: str, operating_point: str,
                           delay_margin_samples=0.0, delay_frequency=math.nan, delay_worst_point=first,
                           tolerated_delay_samples=-1, delay_test_agrees=True, unstable_points=tuple(unstable))
 
+    built: dict[str, control.StateSpace] = {}  # python-control's loop, built at the points refined only
+
+    def loop(name):
+        if name not in built:
+            built[name] = plant_input_loop(loops[name][0], law, sample_time)
+        return built[name]
+
     def worst(key, refine):
         low = min(getattr(s, key) for s in screens.values())
-        found = {n: refine(loops[n][2], s) for n, s in screens.items() if getattr(s, key) <= low * (1 + SCREEN_SLACK)}
+        found = {n: refine(loop(n), s) for n, s in screens.items() if getattr(s, key) <= low * (1 + SCREEN_SLACK)}
         name = min(found, key=lambda n: (found[n][0], n))
         return name, found[name]
 
     disk_at, (alpha, dgm, dpm, w_disk) = worst("disk_margin", _disk)
     gain_at, (gain, w_gain) = worst("gain_margin", lambda L, s: _limiting(L, s, "phase", sample_time))
     delay_at, (delay, w_delay) = worst("delay_margin_samples", lambda L, s: _limiting(L, s, "gain", sample_time))
-    pd, support, _ = loops[delay_at]
+    pd, support = loops[delay_at]
     below = math.ceil(delay) - 1 if math.isfinite(delay) else 0  # the largest whole number below the margin
     if below >= MAX_TESTED_DELAY:  # a crossover far below the control band: tested up to the cap
         below = MAX_TESTED_DELAY

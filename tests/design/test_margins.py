@@ -13,7 +13,8 @@ import scipy.optimize
 
 from controllers.loop_certificate import (deflated_spectral_radius, discretize, invariant_support, loop_matrix,
                                           operating_law)
-from controllers.margins import box_margins, frequency_grid, loop_response, plant_input_loop, point_margins
+from controllers.broken_loop import loop_matrices, loop_response, plant_input_loop
+from controllers.margins import box_margins, frequency_grid, point_margins
 from controllers.runtime import linear_realization
 from twin.design.bristle import bristle_curves
 from twin.design.designs import design_one
@@ -115,6 +116,19 @@ def test_margins_at_one_point_equal_a_hand_computation(small, lq, friction):
     a = hand["disk_margin"]
     assert ours.disk_gain_margin_db == pytest.approx(20 * math.log10((2 + a) / (2 - a)), rel=1e-6)
     assert ours.disk_phase_margin_deg == pytest.approx(math.degrees(2 * math.atan(a / 2)), rel=1e-6)
+
+
+@pytest.mark.parametrize("friction", [True, False])
+def test_the_screens_loop_matrices_are_python_controls_series_to_the_bit(small, lq, friction):
+    """The screen reads L's matrices without building a StateSpace per point: the same arrays as
+    ``-(C * P)`` (the law has states: a non-trivial block structure)."""
+    case = dense_grid(small)[-1]
+    plant = discretize(linearized_plant(small.plant, case, REST if friction else None), lq.sample_time)
+    law = linear_realization(lq.runtime_controller(torque_limit=None))
+    L, ours = plant_input_loop(plant, law, lq.sample_time), loop_matrices(plant, law, lq.sample_time)
+    assert np.asarray(law.A).size > 0 and ours.dt == L.dt
+    for name in "ABCD":
+        np.testing.assert_array_equal(getattr(ours, name), np.asarray(getattr(L, name)), err_msg=name)
 
 
 def test_the_stacked_response_is_python_controls_to_the_bit(small, lq):
