@@ -59,7 +59,10 @@ def level_crossings(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, 
     S = g * g * np.eye(D.shape[0]) - D @ D.T
     Ri = np.linalg.inv(R)
     Ah = A + B @ Ri @ D.T @ C
-    H = np.block([[Ah, g * B @ Ri @ B.T], [-g * C.T @ np.linalg.solve(S, C), -Ah.T]])
+    n = A.shape[0]
+    H = np.empty((2 * n, 2 * n))  # the blocks copied in place (np.block's result, without its generic assembly)
+    H[:n, :n], H[:n, n:] = Ah, g * B @ Ri @ B.T
+    H[n:, :n], H[n:, n:] = -g * C.T @ np.linalg.solve(S, C), -Ah.T
     ev = np.linalg.eigvals(H)
     tol = rtol * max(1.0, float(np.abs(ev).max()))
     return np.sort(np.abs(ev[(np.abs(ev.real) <= tol) & (ev.imag >= 0)].imag))

@@ -140,8 +140,8 @@ def test_the_figures_count_what_the_quick_sizes_ask(quick):
     warp = data["warp"]  # timed on a CUDA device only, of the quick sizes' samples
     assert warp["samples"] == mc["samples"] and (warp["status"] == "ran") == (warp["sweep_s"] is not None)
     assert 0 <= mc["fixed_s"] <= mc["command_s"] and mc["fixed_s"] < mc["command_floor_s"]
-    cb = data["calibration"]  # a 1 s synthetic log, K_L alone
-    assert cb["samples"] == 1000 and cb["parameters"] == 1
+    cb = data["calibration"]  # a 0.5 s synthetic log, K_L alone
+    assert cb["samples"] == 500 and cb["parameters"] == 1
     assert cb["physics_steps"] == (cb["samples"] - 1) * (cl["physics_steps"] // cl["control_samples"])
     assert 0 <= cb["truth_in_interval"] <= cb["parameters"]
 

@@ -85,11 +85,12 @@ def run_bench(scenario: Scenario | None = None, *, quick: bool = False, workers:
     progress.step("Monte Carlo on the warp backend: " + (f"{warp.sweep_s:.2f} s on {warp.device}" if warp.ran
                                                           else warp.status))
     rep = shorter_scenario(scenario, sizes.reproduce_duration)
-    if quick:  # the fair comparison's fronts at two points, the LMI family, no baseline, the loop certificate
-        # on a 3 x 3 grid: every step of reproduce at a fraction of its cost (its figure is no target here)
+    if quick:  # the fair comparison's fronts at two points, the LMI family, no baseline, the design's grid at
+        # the vertices alone and the loop certificate's on 3 x 3: every step of reproduce at a fraction of its
+        # cost (its figure is no target here)
         rep = dataclasses.replace(rep, comparison=dataclasses.replace(rep.comparison, front_points=2,
                                                                       synthesis="lmi", baselines=False),
-                                  design=dataclasses.replace(rep.design, loop=dataclasses.replace(
+                                  design=dataclasses.replace(rep.design, grid_points=1, loop=dataclasses.replace(
                                       rep.design.loop, grid_points=3)))
     reproduce = bench_reproduce(rep, workers=sizes.workers)
     progress.step(f"reproduce: {reproduce.reproduce_s:.2f} s")

@@ -71,7 +71,7 @@ class BenchSizes:
         return cls(duration=min(0.2, scenario.duration), repeats=2, synthesis_repeats=1,
                    samples=n, workers=n,
                    reproduce_duration=min(0.3, scenario.duration), render_frames=8,
-                   render_size=(160, 120), calibration_log=1.0, calibration_parameters=("K_L",))
+                   render_size=(160, 120), calibration_log=0.5, calibration_parameters=("K_L",))
 
 
 def best_time(fn: Callable[[], object], *, repeats: int) -> float:
