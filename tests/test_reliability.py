@@ -393,18 +393,31 @@ def test_7_9_a_plain_script_runs_the_pool_and_its_workers_end_when_it_is_killed(
 # ------------------------------------------------------------------ 8 small inconsistencies
 
 
-def test_8_out_empty_plant_flag_and_design_into_a_folder_of_user_files(isolated, capsys):
+def test_8_out_empty_plant_flag_and_design_into_a_folder_of_user_files(isolated, capsys, monkeypatch):
+    import twin.commands.simulate as simulate
+    import twin.commands.validate as validate
+
+    def designed(*args, **kwargs):
+        raise AssertionError("the designs were made before --out was checked")
+
     _, cwd = isolated
+    for command in (simulate, validate):  # a bad --out is refused before the designs' work
+        monkeypatch.setattr(command, "designs_from_args", designed)
     assert main(["simulate", "--controller", "hinf", "--plant", "reduced", "--case", "vertex1", "--out", ""]) == 2
     assert "--out = ''" in capsys.readouterr().err and list(cwd.iterdir()) == []
+    mine = cwd / "mine"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("precious")
+    for argv in (["simulate", "--controller", "hinf", "--plant", "reduced", "--case", "vertex1"],
+                 ["validate", "--samples", "1", "--quiet"]):
+        assert main([*argv, "--out", str(mine)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "--out = " in err and "holds other files" in err, err
     assert main(["simulate", "--controller", "hinf", "--plant", "bogus", "--case", "vertex1"]) == 2
     assert "error: --plant = 'bogus'" in capsys.readouterr().err
     assert main(["simulate", "--scenario", "nofile.toml", "--controller", "hinf", "--plant", "twin",
                  "--case", "vertex1"]) == 2
     assert "error: --scenario = 'nofile.toml'" in capsys.readouterr().err
-    mine = cwd / "mine"
-    mine.mkdir()
-    (mine / "thesis.tex").write_text("precious")
     assert main(["design", "--out", str(mine)]) == 2
     assert "error: --out = " in capsys.readouterr().err
     assert sorted(p.name for p in mine.iterdir()) == ["thesis.tex"]

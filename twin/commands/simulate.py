@@ -40,7 +40,7 @@ def run(args) -> int:
     from twin.presentation.summary import print_summary
     from twin.paper.report import metrics_section
     from twin.review import write_session
-    from twin.runs.folder import CONTROLLERS_FILE, REPORT_FILE, RunKey, atomic_run_folder
+    from twin.runs.folder import CONTROLLERS_FILE, REPORT_FILE, RunKey, atomic_run_folder, check_run_folder_target
 
     if args.controller not in controller_names() and getattr(args, "design", None) is None:
         raise ParameterError("--controller", args.controller, "one of " + ", ".join(controller_names()))
@@ -55,6 +55,7 @@ def run(args) -> int:
         raise ParameterError("--case", err.value, err.expected) from None
     key = RunKey(args.controller, kind.value, case.name)
     out = f"runs/{key.stem}" if args.out is None else args.out  # --out "": refused, not the default
+    check_run_folder_target(out)  # a bad --out before the design's work
     designs = designs_from_args(args, scenario, [args.controller])  # refused before the folder is made
     with atomic_run_folder(out) as run:
         run.write_scenario(scenario)

@@ -57,6 +57,7 @@ def run(args) -> int:
     from twin.process.executors import check_executor
     from twin.validation.run import check_scenario, validate, with_overrides  # the physics stack: when used
     from twin.validation.summary import validation_summary
+    from twin.runs.folder import check_run_folder_target
 
     scenario = with_overrides(scenario_from_args(args), samples=args.samples, seed=args.seed,
                               until_decided=args.until_decided, backend=args.backend)
@@ -64,6 +65,7 @@ def run(args) -> int:
         check_backend(args.backend, "--backend")  # named as the user wrote it
     check_scenario(scenario)  # bad input first: before the designs are made
     check_executor(args.executor, workers=args.workers, scheduler=args.scheduler)
+    check_run_folder_target(args.out)  # a bad --out before the designs' work
     progress = Progress(0, enabled=not args.quiet)
     designs = designs_from_args(args, scenario, on_design=lambda name, d, seconds: progress.note(
         f"{name}: designed ({seconds:.2f} s)"))

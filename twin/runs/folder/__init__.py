@@ -9,7 +9,8 @@ from twin.runs.folder.layout import (PLANTS, FOLDER_MODE, RUN_MARKER, SCENARIO_F
                                      EFFORT_DIR, FIGURE_DIR, VIDEO_DIR, RUN_FOLDER_FILES, CONTROLLER_KEYS, VERTEX_KEYS,
                                      VALIDATION_FILE, RUN_OWNED, PNG_SIGNATURE, RRD_SIGNATURE, RunKey)
 from twin.runs.folder.jsonio import DESIGN_SET_KEY, json_ready, json_bytes, metrics_document, read_metrics
-from twin.runs.folder.writer import RunFolderWriter, written_entries, remove_stale_partials, atomic_run_folder
+from twin.runs.folder.writer import (RunFolderWriter, written_entries, remove_stale_partials, atomic_run_folder,
+                                     check_run_folder_target)
 from twin.runs.folder.check import RunFolderCheck, check_run_folder
 
 __all__ = [
@@ -18,5 +19,6 @@ __all__ = [
     "RUN_FOLDER_FILES",
     "CONTROLLER_KEYS", "VERTEX_KEYS", "VALIDATION_FILE", "RUN_OWNED", "PNG_SIGNATURE", "RRD_SIGNATURE",
     "RunKey", "DESIGN_SET_KEY", "json_ready", "json_bytes", "metrics_document", "read_metrics", "RunFolderWriter",
-    "written_entries", "remove_stale_partials", "atomic_run_folder", "RunFolderCheck", "check_run_folder",
+    "written_entries", "remove_stale_partials", "atomic_run_folder", "check_run_folder_target", "RunFolderCheck",
+    "check_run_folder",
 ]

@@ -196,6 +196,23 @@ def remove_stale_partials(final: Path) -> None:
             shutil.rmtree(p, ignore_errors=True)
 
 
+def check_run_folder_target(out: str | os.PathLike) -> Path:
+    """The checks of ``out`` that :func:`atomic_run_folder` makes before it creates anything (a name, not a file
+    or a link, not a folder of other files), for a command to refuse a bad ``--out`` before its work; the
+    absolute path. Whether its parent can be written is checked when the folder is made.
+
+    Raises
+    ------
+    ParameterError
+        ``--out``, as :func:`atomic_run_folder` would.
+    """
+    if not isinstance(out, (str, os.PathLike)) or not os.fspath(out):
+        raise _out_error(out, "a path is needed")
+    final = Path(os.path.abspath(os.fspath(out)))
+    _check_target(final, out)
+    return final
+
+
 @contextlib.contextmanager
 def atomic_run_folder(out: str | os.PathLike) -> Iterator[RunFolderWriter]:
     """Build a run folder at ``out`` atomically (module docstring).
@@ -217,10 +234,7 @@ def atomic_run_folder(out: str | os.PathLike) -> Iterator[RunFolderWriter]:
         ``--out``: the location cannot hold a run folder (no name, a file, a
         symbolic link, a folder holding other files, not writable).
     """
-    if not isinstance(out, (str, os.PathLike)) or not os.fspath(out):
-        raise _out_error(out, "a path is needed")
-    final = Path(os.path.abspath(os.fspath(out)))
-    _check_target(final, out)
+    final = check_run_folder_target(out)
     created = _make_parents(final.parent, out)
     try:
         check_writable_folder(final.parent, name="--out", value=out)
