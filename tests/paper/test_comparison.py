@@ -225,6 +225,10 @@ def test_simulate_runs_the_matched_design_bit_for_bit(folder, tmp_path, isolated
     assert named["source"] == "matched" and named["designs"]["hinf"]["W_e"] == W_e != PAPER.design.hinf.W_e
     compared = json.loads((folder / "metrics.json").read_text())["design_set"]
     assert named["designs"]["hinf"] == compared["designs"]["hinf"]  # the same record as compare's
+    # a final design: its loop's margins computed, the very ones the comparison's matched design carries
+    margins = json.loads((out / "controllers.json").read_text())["hinf"]["loop_certificate"]["margins"]
+    assert margins and margins == json.loads((folder / "controllers.json").read_text())["hinf"]["loop_certificate"][
+        "margins"]
     printed = capsys.readouterr().out
     assert f"hinf: W_e = {W_e:.4g}, certified" in printed
     # the summary: what ran, the design set, the certificate, the metrics with their units, what next

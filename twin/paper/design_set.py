@@ -73,10 +73,11 @@ def resolve_designs(scenario: Scenario, names: Sequence[str] | None = None, *, s
         start = time.perf_counter()
         if comparison is not None:
             designs[name] = comparison.designs[name].design
-        else:
+        else:  # a final design: with its loop's margins, as the comparison's matched designs carry them
+            from twin.design.loop_models import with_margins
             from twin.paper.comparison.matching import match_design
 
-            designs[name] = match_design(scenario, name).design
+            designs[name] = with_margins(scenario, match_design(scenario, name).design)
         if on_design is not None:
             on_design(name, designs[name], time.perf_counter() - start)
     return DesignSet(MATCHED, designs)
