@@ -31,13 +31,20 @@ def python_control():
     return control
 
 
+def _read_inputs(law: LinearRealization, n: int) -> tuple[np.ndarray, list[int]]:
+    """``(C_y, used)``: the rows of :func:`~controllers.loop_certificate.measured_output` that read the plant's
+    ``n`` states and their indices among the law's inputs (the reference input is 0)."""
+    Cy = measured_output(law, n)
+    used = [i for i in range(len(law.inputs)) if Cy[i].any()]
+    return Cy[used], used
+
+
 def plant_input_loop(plant: tuple[np.ndarray, np.ndarray], law: LinearRealization,
                      sample_time: float) -> control.StateSpace:
     """``L(z) = -C(z) P(z)``: the sampled loop broken at the plant input (torque to torque)."""
     Phi, Gam = plant
-    Cy = measured_output(law, Phi.shape[0])
-    used = [i for i in range(len(law.inputs)) if Cy[i].any()]  # the reference input is 0
-    P = python_control().ss(Phi, Gam, Cy[used], np.zeros((len(used), 1)), sample_time)
+    Cy, used = _read_inputs(law, Phi.shape[0])
+    P = python_control().ss(Phi, Gam, Cy, np.zeros((len(used), 1)), sample_time)
     C = python_control().ss(law.A, law.B[:, used], law.C, law.D[:, used], sample_time)
     return -(C * P)
 
@@ -58,10 +65,9 @@ def loop_matrices(plant: tuple[np.ndarray, np.ndarray], law: LinearRealization, 
     """The matrices of :func:`plant_input_loop`, to the bit: ``StateSpace.__mul__``'s block concatenation of
     ``C * P`` (``[[P.A, 0], [C.B P.C, C.A]]``, ``[P.B; C.B P.D]``, ``[C.D P.C, C.C]``, ``C.D P.D``), negated."""
     Phi, Gam = plant
-    Cy = measured_output(law, Phi.shape[0])
-    used = [i for i in range(len(law.inputs)) if Cy[i].any()]
+    Cy, used = _read_inputs(law, Phi.shape[0])
     f = lambda M: np.array(M, dtype=float, ndmin=2)  # noqa: E731  (python-control's _ssmatrix)
-    PA, PB, PC, PD = f(Phi), f(Gam), f(Cy[used]), np.zeros((len(used), 1))
+    PA, PB, PC, PD = f(Phi), f(Gam), f(Cy), np.zeros((len(used), 1))
     KA, KB, KC, KD = f(law.A), f(np.asarray(law.B)[:, used]), f(law.C), f(np.asarray(law.D)[:, used])
     A = np.concatenate((np.concatenate((PA, np.zeros((PA.shape[0], KA.shape[1]))), axis=1),
                         np.concatenate((KB @ PC, KA), axis=1)), axis=0)

@@ -56,10 +56,8 @@ def main(argv: list[str] | None = None) -> int:
     from twin.process.interrupts import signal_name, signals_as_interrupt
     from twin.process.library_output import held_library_messages
 
-    from twin.process.blas import one_blas_thread
-
     drop_empty_setting(os.environ)  # MUJOCO_GL="" means unset (EGL, then OSMesa), not GLFW
-    one_blas_thread()  # as importing twin did: one thread, here and in the workers (twin.process.blas)
+    # one BLAS thread, here and in the workers: importing twin set it (twin.process.blas)
     try:  # `import mujoco` fails with a traceback on a bad MUJOCO_GL; command modules import it
         check_environment()
     except ParameterError as err:

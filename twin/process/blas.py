@@ -26,14 +26,14 @@ from collections.abc import MutableMapping
 THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
-def user_set(environ: MutableMapping[str, str] = os.environ) -> bool:
+def other_count_set(environ: MutableMapping[str, str] = os.environ) -> bool:
     """Whether a thread count other than one is set (any of :data:`THREAD_VARIABLES`, non-empty)."""
     return any(environ.get(v, "").strip() not in ("", "1") for v in THREAD_VARIABLES)
 
 
 def one_blas_thread(environ: MutableMapping[str, str] = os.environ) -> bool:
     """One thread for this process's pools and the workers'; ``True`` when it replaced another count the user set."""
-    replaced = user_set(environ)
+    replaced = other_count_set(environ)
     for v in THREAD_VARIABLES:
         environ[v] = "1"
     if "numpy" in sys.modules:  # its BLAS loaded with another count; else it reads the variables when it loads
